@@ -1,0 +1,58 @@
+# platehand robot + simulated cell configuration (the built-in default).
+# Units: lengths in mm, angles in degrees, times in ms unless a key says otherwise.
+# Frames: T_a_b is the pose of frame b in frame a (docs/frames.md).
+loop:
+  period_ms: 1.0          # fixed RT rate (1 kHz)
+  clock: virtual          # virtual (deterministic, faster than real time) or real
+  stale_after_ms: 3.0     # an arm sample older than this is a stale stream
+
+rt:
+  policy: best_effort     # enforce | best_effort | off
+  priority: 80            # SCHED_FIFO priority 1..99
+  cpu: -1                 # pin the RT thread to this CPU; -1 leaves affinity alone
+  prefault_stack_kb: 256
+
+drivers:
+  arm: sim                # sim (the only arm driver so far)
+  gripper: sim
+
+sim:
+  seed: 1
+  contact:
+    stiffness_n_per_mm: 1000.0
+    hunt_crossley_alpha_s_per_m: 80.0   # contact damping F = k d (1 + 1.5 alpha d')
+    substep_us: 25.0
+  arms:
+    R1:
+      pose_in_world: {xyz_mm: [0, 200, 0], rpy_deg: [0, 0, 0]}
+      workspace_radius_mm: 950
+      apparent_mass_kg: 0.5
+      probe: {sphere_diameter_mm: 10.0, stem_length_mm: 30.0}
+      noise: {position_sigma_mm: 0.0167, velocity_sigma_mm_s: 0.2, force_sigma_n: 0.15, stamp_jitter_us: 20}
+    R2:
+      pose_in_world: {xyz_mm: [0, -200, 0], rpy_deg: [0, 0, 0]}
+      workspace_radius_mm: 950
+      apparent_mass_kg: 0.5
+      noise: {position_sigma_mm: 0.0167, velocity_sigma_mm_s: 0.2, force_sigma_n: 0.15, stamp_jitter_us: 20}
+  gripper: {max_width_mm: 110, max_speed_mm_s: 100}
+  boxes:
+    # The study's mockup1 cube (section 3.3), 87 x 95 x 42 mm, on a bench 200 mm above the arms' bases.
+    - name: mockup
+      size_mm: [87, 95, 42]
+      pose_in_world: {xyz_mm: [450, 150, 221], rpy_deg: [0, 0, 0]}
+
+touch:
+  approach_speed_mm_s: 10.0
+  max_travel_mm: 20.0
+  standoff_mm: 8.0
+  retract_mm: 15.0
+  stiffness_n_per_m: 800.0
+  damping_n_s_per_m: 40.0
+  force_limit_n: 15.0
+  abort_force_n: 14.0
+  detector:
+    arm_fraction: 0.6
+    zero_band_fraction: 0.1
+    debounce_samples: 2     # at-zero samples that confirm a crossing, or one with force_confirm_n
+    force_confirm_n: 1.0
+    force_backstop_n: 8.0

@@ -1,0 +1,163 @@
+#include "config/robot_config.hpp"
+
+#include "geometry/se3.hpp"
+
+namespace platehand::config {
+
+namespace {
+constexpr double kMm = 1e-3;
+
+void read_arm(const YamlReader& node, drivers::sim::SimArmParams& arm, bool is_probe_arm) {
+  node.only_keys({"pose_in_world", "workspace_radius_mm", "workspace_centre_mm", "apparent_mass_kg", "max_speed_mm_s",
+                  "max_accel_mm_s2", "probe", "noise"});
+  if (node.has("pose_in_world")) arm.T_world_base = read_pose(node, "pose_in_world");
+  arm.workspace_radius_m = node.positive_or("workspace_radius_mm", arm.workspace_radius_m / kMm) * kMm;
+  if (node.has("workspace_centre_mm")) {
+    const auto c = node.numbers<3>("workspace_centre_mm");
+    arm.workspace_centre_base_m = Eigen::Vector3d(c[0], c[1], c[2]) * kMm;
+  }
+  arm.apparent_mass_kg = node.positive_or("apparent_mass_kg", arm.apparent_mass_kg);
+  arm.max_speed_mps = node.positive_or("max_speed_mm_s", arm.max_speed_mps / kMm) * kMm;
+  arm.max_accel_mps2 = node.positive_or("max_accel_mm_s2", arm.max_accel_mps2 / kMm) * kMm;
+  arm.has_probe = is_probe_arm;
+  if (node.has("probe")) {
+    if (!is_probe_arm) node.fail("probe", "only R1 carries the touch probe");
+    const YamlReader probe = node.child("probe");
+    probe.only_keys({"sphere_diameter_mm", "stem_length_mm"});
+    arm.probe_sphere_radius_m = 0.5 * probe.positive_or("sphere_diameter_mm", 2.0 * arm.probe_sphere_radius_m / kMm) * kMm;
+    arm.probe_stem_length_m = probe.positive_or("stem_length_mm", arm.probe_stem_length_m / kMm) * kMm;
+  }
+  const YamlReader noise = node.child_or_empty("noise");
+  noise.only_keys({"position_sigma_mm", "velocity_sigma_mm_s", "force_sigma_n", "stamp_jitter_us"});
+  arm.noise.position_sigma_m = noise.non_negative_or("position_sigma_mm", arm.noise.position_sigma_m / kMm) * kMm;
+  arm.noise.velocity_sigma_mps = noise.non_negative_or("velocity_sigma_mm_s", arm.noise.velocity_sigma_mps / kMm) * kMm;
+  arm.noise.force_sigma_n = noise.non_negative_or("force_sigma_n", arm.noise.force_sigma_n);
+  arm.noise.stamp_jitter_sigma_ns = noise.non_negative_or("stamp_jitter_us", arm.noise.stamp_jitter_sigma_ns / 1e3) * 1e3;
+}
+
+void read_sim(const YamlReader& sim, drivers::sim::SimCellParams& p) {
+  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes"});
+  const long seed = sim.integer_or("seed", static_cast<long>(p.seed));
+  if (seed < 0) sim.fail("seed", "must not be negative");
+  p.seed = static_cast<std::uint64_t>(seed);
+  const YamlReader contact = sim.child_or_empty("contact");
+  contact.only_keys({"stiffness_n_per_mm", "hunt_crossley_alpha_s_per_m", "substep_us"});
+  p.contact.stiffness_npm = contact.positive_or("stiffness_n_per_mm", p.contact.stiffness_npm * kMm) / kMm;
+  p.contact.hunt_crossley_alpha_spm = contact.non_negative_or("hunt_crossley_alpha_s_per_m", p.contact.hunt_crossley_alpha_spm);
+  p.contact.substep_s = contact.positive_or("substep_us", p.contact.substep_s * 1e6) * 1e-6;
+  const YamlReader arms = sim.child_or_empty("arms");
+  arms.only_keys({"R1", "R2"});
+  if (arms.has("R1")) read_arm(arms.child("R1"), p.r1, true);
+  if (arms.has("R2")) read_arm(arms.child("R2"), p.r2, false);
+  const YamlReader gripper = sim.child_or_empty("gripper");
+  gripper.only_keys({"max_width_mm", "max_speed_mm_s"});
+  p.gripper.max_width_m = gripper.positive_or("max_width_mm", p.gripper.max_width_m / kMm) * kMm;
+  p.gripper.max_speed_mps = gripper.positive_or("max_speed_mm_s", p.gripper.max_speed_mps / kMm) * kMm;
+  if (sim.has("boxes")) {
+    p.boxes.clear();
+    for (const YamlReader& b : sim.sequence("boxes")) {
+      b.only_keys({"name", "size_mm", "pose_in_world"});
+      drivers::sim::SimBox box;
+      box.name = b.text("name");
+      const auto size = b.numbers<3>("size_mm");
+      for (int i = 0; i < 3; ++i)
+        if (!(size[static_cast<std::size_t>(i)] > 0.0))
+          b.fail("size_mm", "every side must be positive, got " + std::to_string(size[static_cast<std::size_t>(i)]));
+      box.size_m = Eigen::Vector3d(size[0], size[1], size[2]) * kMm;
+      box.T_world_box = read_pose(b, "pose_in_world");
+      p.boxes.push_back(box);
+    }
+  }
+}
+
+void read_touch(const YamlReader& t, TouchConfig& c) {
+  t.only_keys({"approach_speed_mm_s", "max_travel_mm", "standoff_mm", "retract_mm", "stiffness_n_per_m",
+               "damping_n_s_per_m", "force_limit_n", "abort_force_n", "detector"});
+  c.approach_speed_mps = t.positive_or("approach_speed_mm_s", c.approach_speed_mps / kMm) * kMm;
+  c.max_travel_m = t.positive_or("max_travel_mm", c.max_travel_m / kMm) * kMm;
+  c.standoff_m = t.positive_or("standoff_mm", c.standoff_m / kMm) * kMm;
+  c.retract_m = t.non_negative_or("retract_mm", c.retract_m / kMm) * kMm;
+  fsm::TouchParams& p = c.params;
+  p.stiffness_npm = t.positive_or("stiffness_n_per_m", p.stiffness_npm);
+  p.damping_nspm = t.non_negative_or("damping_n_s_per_m", p.damping_nspm);
+  p.force_limit_n = t.positive_or("force_limit_n", p.force_limit_n);
+  p.abort_force_n = t.positive_or("abort_force_n", p.abort_force_n);
+  const YamlReader d = t.child_or_empty("detector");
+  d.only_keys({"arm_fraction", "zero_band_fraction", "debounce_samples", "force_confirm_n", "force_backstop_n"});
+  p.detector.arm_fraction = d.positive_or("arm_fraction", p.detector.arm_fraction);
+  p.detector.zero_band_fraction = d.non_negative_or("zero_band_fraction", p.detector.zero_band_fraction);
+  const long debounce = d.integer_or("debounce_samples", p.detector.debounce_samples);
+  if (debounce < 1 || debounce > 50) d.fail("debounce_samples", "must be in 1..50");
+  p.detector.debounce_samples = static_cast<int>(debounce);
+  p.detector.force_confirm_n = d.positive_or("force_confirm_n", p.detector.force_confirm_n);
+  p.detector.force_backstop_n = d.positive_or("force_backstop_n", p.detector.force_backstop_n);
+  if (p.detector.arm_fraction >= 1.0) d.fail("arm_fraction", "must be below 1 (a fraction of approach speed)");
+  if (p.detector.zero_band_fraction >= p.detector.arm_fraction)
+    d.fail("zero_band_fraction", "must be below arm_fraction, or the detector could never arm and fire");
+  p.detector.approach_speed_mps = c.approach_speed_mps;
+  p.detector.max_travel_m = c.max_travel_m;
+}
+
+RobotConfig parse(const YamlReader& root) {
+  RobotConfig c;
+  c.source = root.file();
+  c.sim = drivers::sim::default_cell_params();
+  root.only_keys({"loop", "rt", "drivers", "sim", "touch", "vision", "lab"});
+  const YamlReader loop = root.child_or_empty("loop");
+  loop.only_keys({"period_ms", "clock", "stale_after_ms"});
+  c.loop.period_ns = static_cast<std::int64_t>(loop.positive_or("period_ms", 1.0) * 1e6);
+  if (c.loop.period_ns < 50'000) loop.fail("period_ms", "must be at least 0.05 ms");
+  const std::string clock = loop.text_or("clock", "virtual");
+  if (clock == "virtual") c.loop.clock = ClockKind::kVirtual;
+  else if (clock == "real") c.loop.clock = ClockKind::kReal;
+  else loop.fail("clock", "must be 'virtual' or 'real', got '" + clock + "'");
+  c.loop.stale_after_ns = static_cast<std::int64_t>(loop.positive_or("stale_after_ms", 3.0) * 1e6);
+
+  const YamlReader rt = root.child_or_empty("rt");
+  rt.only_keys({"policy", "priority", "cpu", "prefault_stack_kb", "lock_memory"});
+  try {
+    c.rt.policy = rt::parse_rt_policy(rt.text_or("policy", "best_effort"));
+  } catch (const std::invalid_argument& e) {
+    rt.fail("policy", e.what());
+  }
+  const long priority = rt.integer_or("priority", 80);
+  if (priority < 1 || priority > 99) rt.fail("priority", "must be in 1..99, got " + std::to_string(priority));
+  c.rt.fifo_priority = static_cast<int>(priority);
+  const long cpu = rt.integer_or("cpu", -1);
+  if (cpu < -1 || cpu > 1023) rt.fail("cpu", "must be -1 (no pinning) or a CPU index");
+  c.rt.cpu = static_cast<int>(cpu);
+  c.rt.prefault_stack_bytes = static_cast<std::size_t>(rt.non_negative_or("prefault_stack_kb", 256) * 1024);
+  c.rt.lock_memory = rt.boolean_or("lock_memory", true);
+
+  const YamlReader drivers = root.child_or_empty("drivers");
+  drivers.only_keys({"arm", "gripper", "camera"});
+  c.drivers.arm = drivers.text_or("arm", "sim");
+  c.drivers.gripper = drivers.text_or("gripper", "sim");
+  if (c.drivers.arm != "sim") drivers.fail("arm", "unknown driver '" + c.drivers.arm + "' (available: sim)");
+  if (c.drivers.gripper != "sim")
+    drivers.fail("gripper", "unknown driver '" + c.drivers.gripper + "' (available: sim)");
+
+  read_sim(root.child_or_empty("sim"), c.sim);
+  read_touch(root.child_or_empty("touch"), c.touch);
+  return c;
+}
+}  // namespace
+
+Eigen::Isometry3d read_pose(const YamlReader& node, const std::string& key) {
+  const YamlReader pose = node.child(key);
+  pose.only_keys({"xyz_mm", "rpy_deg"});
+  const auto xyz = pose.numbers<3>("xyz_mm");
+  const auto rpy = pose.numbers_or<3>("rpy_deg", {0, 0, 0});
+  return geometry::make_pose_rpy(xyz[0] * kMm, xyz[1] * kMm, xyz[2] * kMm, geometry::deg_to_rad(rpy[0]),
+                                 geometry::deg_to_rad(rpy[1]), geometry::deg_to_rad(rpy[2]));
+}
+
+RobotConfig load_robot_config(const std::string& path) { return parse(YamlReader::from_file(path)); }
+
+RobotConfig load_robot_config_text(const std::string& text, const std::string& label) {
+  return parse(YamlReader::from_text(text, label));
+}
+
+RobotConfig default_robot_config() { return load_robot_config_text(default_robot_yaml(), "<built-in robot.yaml>"); }
+
+}  // namespace platehand::config

@@ -1,0 +1,76 @@
+#include "drivers/sim/box_contact.hpp"
+
+#include <ccd/ccd.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace platehand::drivers::sim {
+
+namespace {
+struct CcdSphere {
+  Eigen::Vector3d centre;
+  double radius;
+};
+
+void copy_out(const Eigen::Vector3d& v, ccd_vec3_t* out) noexcept {
+  ccdVec3Set(out, v.x(), v.y(), v.z());
+}
+Eigen::Vector3d in(const ccd_vec3_t* v) noexcept { return {ccdVec3X(v), ccdVec3Y(v), ccdVec3Z(v)}; }
+
+void box_support(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) noexcept {
+  const auto* box = static_cast<const OrientedBox*>(obj);
+  const Eigen::Vector3d d_box = box->T_world_box.linear().transpose() * in(dir);
+  const Eigen::Vector3d corner(std::copysign(box->half_extents_m.x(), d_box.x()),
+                               std::copysign(box->half_extents_m.y(), d_box.y()),
+                               std::copysign(box->half_extents_m.z(), d_box.z()));
+  copy_out(box->T_world_box * corner, out);
+}
+void box_centre(const void* obj, ccd_vec3_t* out) noexcept {
+  copy_out(static_cast<const OrientedBox*>(obj)->T_world_box.translation(), out);
+}
+void sphere_support(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) noexcept {
+  const auto* s = static_cast<const CcdSphere*>(obj);
+  Eigen::Vector3d d = in(dir);
+  const double n = d.norm();
+  d = n > 0.0 ? Eigen::Vector3d(d / n) : Eigen::Vector3d::UnitZ();
+  copy_out(s->centre + s->radius * d, out);
+}
+void sphere_centre(const void* obj, ccd_vec3_t* out) noexcept {
+  copy_out(static_cast<const CcdSphere*>(obj)->centre, out);
+}
+}  // namespace
+
+double signed_distance_to_box(const OrientedBox& box, const Eigen::Vector3d& p_world) noexcept {
+  const Eigen::Vector3d p = box.T_world_box.inverse() * p_world;
+  const Eigen::Vector3d q = p.cwiseAbs() - box.half_extents_m;
+  const double outside = q.cwiseMax(0.0).norm();
+  const double inside = std::min(q.maxCoeff(), 0.0);
+  return outside + inside;
+}
+
+SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
+                                 double radius_m) noexcept {
+  SphereContact contact;
+  if (signed_distance_to_box(box, centre_world) >= radius_m) return contact;
+  const CcdSphere sphere{centre_world, radius_m};
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = box_support;
+  ccd.support2 = sphere_support;
+  ccd.center1 = box_centre;
+  ccd.center2 = sphere_centre;
+  ccd.max_iterations = 200;
+  ccd.mpr_tolerance = 1e-10;  // metres: the default 1e-4 would be 0.1 mm
+  ccd_real_t depth = 0;
+  ccd_vec3_t dir, pos;
+  if (ccdMPRPenetration(&box, &sphere, &ccd, &depth, &dir, &pos) != 0) return contact;
+  contact.in_contact = depth > 0.0;
+  contact.depth_m = depth;
+  // libccd's dir moves obj2 (the sphere) out of obj1 (the box): the outward normal.
+  contact.normal = in(&dir).normalized();
+  contact.point_m = in(&pos);
+  return contact;
+}
+
+}  // namespace platehand::drivers::sim

@@ -1,0 +1,27 @@
+#pragma once
+// Sphere-vs-oriented-box contact through libccd's MPR. Pure algorithm, no sim state:
+// tested on its own in tests/drivers/sim/box_contact_test.cpp. RT-safe (no allocation).
+#include <Eigen/Geometry>
+
+namespace platehand::drivers::sim {
+
+struct OrientedBox {
+  Eigen::Isometry3d T_world_box = Eigen::Isometry3d::Identity();  // box centre and axes
+  Eigen::Vector3d half_extents_m = Eigen::Vector3d::Zero();
+};
+
+struct SphereContact {
+  bool in_contact = false;
+  double depth_m = 0.0;                                   // penetration, >= 0
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();       // unit, out of the box towards the sphere
+  Eigen::Vector3d point_m = Eigen::Vector3d::Zero();      // libccd's contact position
+};
+
+// Cheap exact distance from a point to the box surface (negative inside); used as the
+// broad phase before MPR runs.
+double signed_distance_to_box(const OrientedBox& box, const Eigen::Vector3d& p_world) noexcept;
+
+SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
+                                 double radius_m) noexcept;
+
+}  // namespace platehand::drivers::sim

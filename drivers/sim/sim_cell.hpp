@@ -1,0 +1,102 @@
+#pragma once
+// The simulated cell: two Cartesian arms in one world frame, static instrument boxes,
+// R1's probe contacting them through libccd, and R2's gripper. Deterministic per seed.
+// advance_*() and sample_*() are RT-safe (no allocation after construction).
+#include <array>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "drivers/sim/box_contact.hpp"
+#include "drivers/sim/sim_params.hpp"
+#include "hal/arm.hpp"
+#include "hal/gripper.hpp"
+
+namespace platehand::drivers::sim {
+
+enum class ArmId : std::uint8_t { kR1 = 0, kR2 = 1 };
+
+// Ground truth of one arm, in its base frame.
+struct ArmTruth {
+  Eigen::Vector3d position_base_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d velocity_base_mps = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_base_tcp = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d contact_force_base_n = Eigen::Vector3d::Zero();
+  bool in_contact = false;
+  double contact_depth_m = 0.0;
+  int contact_box = -1;
+};
+
+struct ArmFaultInjection {
+  bool freeze_stream = false;     // reads keep returning the last sample (stale stream)
+};
+
+class SimCell {
+ public:
+  explicit SimCell(const SimCellParams& params);  // non-RT
+
+  const SimCellParams& params() const noexcept { return params_; }
+  const SimArmParams& arm_params(ArmId id) const noexcept { return arm(id).params; }
+
+  // RT. Integrate the arm from its last time to `t_ns` under its latched command.
+  void advance_arm(ArmId id, std::int64_t t_ns) noexcept;
+  // RT. Latch a command (validated by the driver).
+  void latch_arm_command(ArmId id, const hal::ArmCommand& command) noexcept;
+  // RT. Noisy measured sample of the arm at its current time.
+  void sample_arm(ArmId id, hal::ArmState& out) noexcept;
+
+  void advance_gripper(std::int64_t t_ns) noexcept;
+  void latch_gripper_command(const hal::GripperCommand& command) noexcept;
+  void sample_gripper(hal::GripperState& out) noexcept;
+
+  // Non-RT scene edits and queries.
+  void set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::int64_t t_ns);
+  const ArmTruth& arm_truth(ArmId id) const noexcept { return arm(id).truth; }
+  ArmFaultInjection& arm_faults(ArmId id) noexcept { return arm(id).faults; }
+  std::size_t box_count() const noexcept { return boxes_.size(); }
+  const OrientedBox& box(std::size_t i) const noexcept { return boxes_[i]; }
+  const std::string& box_name(std::size_t i) const noexcept { return params_.boxes[i].name; }
+  void set_box_pose(std::size_t i, const Eigen::Isometry3d& T_world_box);
+  // Width of the object between R2's fingers (0 = nothing); set by the scene.
+  void set_object_between_fingers(double width_m) noexcept { object_width_m_ = width_m; }
+  std::uint64_t workspace_violations(ArmId id) const noexcept { return arm(id).workspace_violations; }
+  double peak_contact_force_n(ArmId id) const noexcept { return arm(id).peak_contact_force_n; }
+  void reset_peak_contact_force(ArmId id) noexcept { arm(id).peak_contact_force_n = 0.0; }
+  // First time (ns) the probe touched any box since the last reset; -1 if none.
+  std::int64_t first_contact_ns(ArmId id) const noexcept { return arm(id).first_contact_ns; }
+  void reset_first_contact(ArmId id) noexcept { arm(id).first_contact_ns = -1; }
+
+ private:
+  struct ArmSim {
+    SimArmParams params;
+    ArmTruth truth;
+    hal::ArmCommand command;
+    ArmFaultInjection faults;
+    std::int64_t time_ns = 0;
+    bool time_initialised = false;
+    std::uint64_t sequence = 0;
+    hal::ArmState last_sample;
+    std::mt19937_64 rng;
+    std::uint64_t workspace_violations = 0;
+    double peak_contact_force_n = 0.0;
+    std::int64_t first_contact_ns = -1;
+  };
+  ArmSim& arm(ArmId id) noexcept { return arms_[static_cast<std::size_t>(id)]; }
+  const ArmSim& arm(ArmId id) const noexcept { return arms_[static_cast<std::size_t>(id)]; }
+  void integrate(ArmSim& a, double dt_s) noexcept;
+  Eigen::Vector3d contact_force(ArmSim& a, const Eigen::Vector3d& p_base, const Eigen::Vector3d& v_base) noexcept;
+  bool near_any_box(const ArmSim& a, double margin_m) const noexcept;
+
+  SimCellParams params_;
+  std::array<ArmSim, 2> arms_;
+  std::vector<OrientedBox> boxes_;
+  // Gripper state (R2).
+  hal::GripperCommand gripper_command_;
+  double gripper_width_m_ = 0.0;
+  double object_width_m_ = 0.0;
+  std::int64_t gripper_time_ns_ = 0;
+  std::uint64_t gripper_sequence_ = 0;
+  std::mt19937_64 gripper_rng_;
+};
+
+}  // namespace platehand::drivers::sim

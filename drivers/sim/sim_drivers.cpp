@@ -1,0 +1,56 @@
+#include "drivers/sim/sim_drivers.hpp"
+
+#include <cmath>
+
+namespace platehand::drivers::sim {
+
+hal::CallbackReturn SimArmDriver::on_activate() {
+  have_last_ = false;
+  cell_.advance_arm(id_, clock_.now_ns());
+  return hal::CallbackReturn::kSuccess;
+}
+
+hal::ReturnType SimArmDriver::read(hal::ArmState& state) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  cell_.advance_arm(id_, clock_.now_ns());
+  cell_.sample_arm(id_, state);
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType SimArmDriver::write(const hal::ArmCommand& command) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  const std::int64_t now = clock_.now_ns();
+  const double dt = have_last_ ? static_cast<double>(now - last_write_ns_) * 1e-9 : 0.0;
+  const hal::CommandCheck check = hal::check_arm_command(command, have_last_ ? &last_accepted_ : nullptr, dt, limits_);
+  if (check != hal::CommandCheck::kOk) {
+    ++rejected_commands_;
+    last_rejection_ = check;
+    // Keep the previous (safe) command latched: hold, never pass garbage on.
+    return hal::ReturnType::kError;
+  }
+  cell_.latch_arm_command(id_, command);
+  last_accepted_ = command;
+  have_last_ = true;
+  last_write_ns_ = now;
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType SimGripperDriver::read(hal::GripperState& state) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  cell_.advance_gripper(clock_.now_ns());
+  cell_.sample_gripper(state);
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType SimGripperDriver::write(const hal::GripperCommand& command) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  if (!std::isfinite(command.width_m) || !std::isfinite(command.force_n) || !std::isfinite(command.speed_mps) ||
+      command.width_m < 0.0 || command.force_n < 0.0 || command.speed_mps <= 0.0) {
+    ++rejected_commands_;
+    return hal::ReturnType::kError;
+  }
+  cell_.latch_gripper_command(command);
+  return hal::ReturnType::kOk;
+}
+
+}  // namespace platehand::drivers::sim

@@ -1,0 +1,52 @@
+#pragma once
+// HAL glue over SimCell. read() advances the simulated world to the clock's now and
+// samples it; write() validates and latches the command for the coming period.
+#include <cstdint>
+
+#include "drivers/sim/sim_cell.hpp"
+#include "hal/arm.hpp"
+#include "hal/command_check.hpp"
+#include "hal/gripper.hpp"
+#include "rt/clock.hpp"
+
+namespace platehand::drivers::sim {
+
+class SimArmDriver final : public hal::ArmInterface {
+ public:
+  SimArmDriver(SimCell& cell, ArmId id, const rt::Clock& clock, hal::CommandLimits limits = {}) noexcept
+      : cell_(cell), id_(id), clock_(clock), limits_(limits) {}
+
+  hal::ReturnType read(hal::ArmState& state) noexcept override;         // RT
+  hal::ReturnType write(const hal::ArmCommand& command) noexcept override;  // RT
+
+  // Faults are counted, not thrown.
+  std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
+  hal::CommandCheck last_rejection() const noexcept { return last_rejection_; }
+
+ private:
+  hal::CallbackReturn on_activate() override;
+  SimCell& cell_;
+  ArmId id_;
+  const rt::Clock& clock_;
+  hal::CommandLimits limits_;
+  hal::ArmCommand last_accepted_;
+  bool have_last_ = false;
+  std::int64_t last_write_ns_ = 0;
+  std::uint64_t rejected_commands_ = 0;
+  hal::CommandCheck last_rejection_ = hal::CommandCheck::kOk;
+};
+
+class SimGripperDriver final : public hal::GripperInterface {
+ public:
+  SimGripperDriver(SimCell& cell, const rt::Clock& clock) noexcept : cell_(cell), clock_(clock) {}
+  hal::ReturnType read(hal::GripperState& state) noexcept override;
+  hal::ReturnType write(const hal::GripperCommand& command) noexcept override;
+  std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
+
+ private:
+  SimCell& cell_;
+  const rt::Clock& clock_;
+  std::uint64_t rejected_commands_ = 0;
+};
+
+}  // namespace platehand::drivers::sim

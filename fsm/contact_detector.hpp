@@ -1,0 +1,63 @@
+#pragma once
+// Contact by velocity zero-crossing (study section 2.4.3, Figure 4): during an impedance
+// approach, contact is the moment the measured TCP velocity along the approach
+// direction falls to zero after having reached approach speed. RT, allocation-free.
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "hal/arm.hpp"
+
+namespace platehand::fsm {
+
+struct ContactDetectorParams {
+  double approach_speed_mps = 0.010;
+  double arm_fraction = 0.6;         // armed once v_along >= arm_fraction * approach speed
+  double zero_band_fraction = 0.1;   // v_along <= this * approach speed counts as zero (hysteresis)
+  int debounce_samples = 2;          // consecutive at-zero samples that confirm a crossing...
+  double force_confirm_n = 1.0;      // ...or one at-zero sample with this much reaction force
+  double force_backstop_n = 8.0;     // reaction force along -approach that declares contact anyway
+  double max_travel_m = 0.020;       // beyond this from the start point: a miss
+};
+
+enum class DetectorEvent : std::uint8_t { kNone, kContact, kMiss };
+enum class ContactVia : std::uint8_t { kNone, kZeroCrossing, kForceBackstop };
+const char* to_string(ContactVia via) noexcept;
+
+class ContactDetector {
+ public:
+  // RT. Begin watching an approach from `start_position` along unit `direction`.
+  void start(const Eigen::Vector3d& start_position, const Eigen::Vector3d& direction,
+             const ContactDetectorParams& params) noexcept;
+  // RT. Feed one fresh sample; returns kContact or kMiss once, then keeps returning it.
+  DetectorEvent update(const hal::ArmState& sample) noexcept;
+
+  bool armed() const noexcept { return armed_; }
+  DetectorEvent outcome() const noexcept { return outcome_; }
+  ContactVia via() const noexcept { return via_; }
+  const Eigen::Vector3d& contact_point() const noexcept { return contact_point_; }  // valid on kContact
+  std::int64_t contact_stamp_ns() const noexcept { return contact_stamp_ns_; }
+  double travel_m() const noexcept { return travel_m_; }
+  double peak_speed_mps() const noexcept { return peak_speed_; }
+
+ private:
+  ContactDetectorParams params_;
+  Eigen::Vector3d start_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d direction_ = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d previous_position_ = Eigen::Vector3d::Zero();
+  double previous_speed_ = 0.0;
+  std::int64_t previous_stamp_ns_ = 0;
+  bool have_previous_ = false;
+  bool armed_ = false;
+  int at_zero_count_ = 0;
+  Eigen::Vector3d candidate_point_ = Eigen::Vector3d::Zero();
+  std::int64_t candidate_stamp_ns_ = 0;
+  DetectorEvent outcome_ = DetectorEvent::kNone;
+  ContactVia via_ = ContactVia::kNone;
+  Eigen::Vector3d contact_point_ = Eigen::Vector3d::Zero();
+  std::int64_t contact_stamp_ns_ = 0;
+  double travel_m_ = 0.0;
+  double peak_speed_ = 0.0;
+};
+
+}  // namespace platehand::fsm

@@ -1,0 +1,50 @@
+#pragma once
+// Cartesian arm stream: state in, command out, once per RT cycle.
+#include <cstdint>
+
+#include "hal/lifecycle.hpp"
+#include "hal/types.hpp"
+
+namespace platehand::hal {
+
+enum class ArmMode : std::uint8_t { kIdle, kPosition, kImpedance };
+const char* to_string(ArmMode mode) noexcept;
+
+struct ArmState {
+  StreamHeader header;
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();  // metres
+  Vector6d tcp_twist = Vector6d::Zero();    // [v (m/s); w (rad/s)] in the base frame
+  Vector6d tcp_wrench = Vector6d::Zero();   // measured external [f (N); tau (N m)] on the TCP, base frame
+  ArmMode active_mode = ArmMode::kIdle;
+};
+
+struct CartesianPositionTarget {
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
+  double max_linear_speed_mps = 0.1;
+  double max_angular_speed_radps = 0.5;
+};
+
+struct CartesianImpedanceTarget {
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
+  Vector6d stiffness = Vector6d::Zero();  // [N/m x3; N m/rad x3]
+  Vector6d damping = Vector6d::Zero();    // [N s/m x3; N m s/rad x3]
+  double force_limit_n = 15.0;            // spring force saturates here
+};
+
+struct ArmCommand {
+  StreamHeader header;
+  ArmMode mode = ArmMode::kIdle;
+  CartesianPositionTarget position;    // used when mode == kPosition
+  CartesianImpedanceTarget impedance;  // used when mode == kImpedance
+};
+
+class ArmInterface : public LifecycleComponent {
+ public:
+  // RT: latest streamed state. A driver whose stream has not delivered a new sample
+  // returns the previous one unchanged (same sequence), so staleness is visible.
+  virtual ReturnType read(ArmState& state) noexcept = 0;
+  // RT: validated command for this cycle (see command_check.hpp).
+  virtual ReturnType write(const ArmCommand& command) noexcept = 0;
+};
+
+}  // namespace platehand::hal

@@ -1,0 +1,24 @@
+#pragma once
+// Plain data shared by every HAL interface. Fixed-size only: nothing here allocates.
+#include <cstdint>
+
+#include <Eigen/Geometry>
+
+namespace platehand::hal {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+// Result of a read()/write() call, as in ros2_control's hardware_interface::return_type,
+// plus DEACTIVATE so a component can ask the loop to take it down cleanly.
+enum class ReturnType : std::uint8_t { kOk, kError, kDeactivate };
+
+// Every sample on every stream carries these two, so that a driver on a real bus
+// (CAN, UDP) fits the same interface and a stale or missing sample is visible.
+struct StreamHeader {
+  std::int64_t stamp_ns = 0;    // acquisition time on the loop's clock
+  std::uint64_t sequence = 0;   // strictly increasing per stream; 0 = never received
+};
+
+const char* to_string(ReturnType value) noexcept;
+
+}  // namespace platehand::hal

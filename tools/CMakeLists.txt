@@ -1,0 +1,15 @@
+# Composition of the layers for the binary and the tests (not RT-critical glue).
+add_library(platehand_app STATIC
+  app/sim_touch_session.cpp
+  cli/args.cpp
+)
+target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_drivers_sim platehand_rt
+                                           nlohmann_json::nlohmann_json)
+
+add_executable(platehand
+  cli/main.cpp
+  cli/cmd_probe.cpp
+  cli/cmd_latency.cpp
+)
+target_link_libraries(platehand PRIVATE platehand_app)

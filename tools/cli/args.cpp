@@ -1,0 +1,85 @@
+#include "tools/cli/args.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+namespace platehand::tools {
+
+Args::Args(const std::vector<std::string>& argv, std::set<std::string> flags, std::set<std::string> options) {
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    std::string a = argv[i];
+    std::string inline_value;
+    bool has_inline = false;
+    if (const auto eq = a.find('='); a.rfind("--", 0) == 0 && eq != std::string::npos) {
+      inline_value = a.substr(eq + 1);
+      a = a.substr(0, eq);
+      has_inline = true;
+    }
+    if (flags.count(a)) {
+      if (has_inline) throw UsageError(a + " takes no value");
+      flags_set_.insert(a);
+    } else if (options.count(a)) {
+      if (has_inline) {
+        values_[a] = inline_value;
+      } else {
+        if (i + 1 >= argv.size()) throw UsageError(a + " needs a value");
+        values_[a] = argv[++i];
+      }
+    } else {
+      std::string known;
+      for (const auto& f : flags) known += " " + f;
+      for (const auto& o : options) known += " " + o + " V";
+      throw UsageError("unknown argument '" + argv[i] + "' (accepted:" + known + ")");
+    }
+  }
+}
+
+std::string Args::text(const std::string& name, const std::string& fallback) const {
+  const auto it = values_.find(name);
+  return it == values_.end() ? fallback : it->second;
+}
+
+std::string Args::required_text(const std::string& name) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) throw UsageError(name + " is required");
+  return it->second;
+}
+
+long Args::integer(const std::string& name, long fallback, long min, long max) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) return fallback;
+  errno = 0;
+  char* end = nullptr;
+  const long v = std::strtol(it->second.c_str(), &end, 10);
+  if (it->second.empty() || *end != '\0' || errno != 0)
+    throw UsageError(name + " expects an integer, got '" + it->second + "'");
+  if (v < min || v > max)
+    throw UsageError(name + " must be in " + std::to_string(min) + ".." + std::to_string(max) + ", got " + it->second);
+  return v;
+}
+
+double Args::number(const std::string& name, double fallback, double min, double max) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) return fallback;
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (it->second.empty() || *end != '\0' || !std::isfinite(v))
+    throw UsageError(name + " expects a finite number, got '" + it->second + "'");
+  if (v < min || v > max)
+    throw UsageError(name + " must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + it->second);
+  return v;
+}
+
+std::uint64_t Args::seed(const std::string& name, std::uint64_t fallback) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) return fallback;
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long v = std::strtoull(it->second.c_str(), &end, 10);
+  if (it->second.empty() || it->second[0] == '-' || *end != '\0' || errno != 0)
+    throw UsageError(name + " expects a non-negative integer, got '" + it->second + "'");
+  return v;
+}
+
+}  // namespace platehand::tools

@@ -1,0 +1,20 @@
+#pragma once
+// Subcommands of the one `platehand` binary. Each takes its own argv (after the
+// subcommand name) and returns the process exit code. Exceptions are caught in main.
+#include <string>
+#include <vector>
+
+namespace platehand::tools {
+
+using Argv = std::vector<std::string>;
+
+int cmd_probe(const Argv& args);
+int cmd_latency(const Argv& args);
+
+// Exit codes shared by all subcommands.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;   // the job ran and did not meet its goal
+inline constexpr int kExitUsage = 2;     // bad arguments
+inline constexpr int kExitConfig = 3;    // bad configuration / input file
+
+}  // namespace platehand::tools

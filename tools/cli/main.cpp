@@ -1,0 +1,59 @@
+// platehand: one binary, git-style subcommands.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "config/yaml_reader.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+
+namespace {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(const platehand::tools::Argv&);
+};
+
+const Command kCommands[] = {
+    {"probe", "touch-probe instrument faces in the simulated cell and report contact statistics",
+     platehand::tools::cmd_probe},
+    {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},
+};
+
+void print_usage(std::FILE* out) {
+  std::fprintf(out, "usage: platehand <command> [options]   (platehand <command> --help for its options)\n\ncommands:\n");
+  for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
+      std::strcmp(argv[1], "help") == 0) {
+    print_usage(argc < 2 ? stderr : stdout);
+    return argc < 2 ? platehand::tools::kExitUsage : platehand::tools::kExitOk;
+  }
+  const std::string name = argv[1];
+  platehand::tools::Argv rest(argv + 2, argv + argc);
+  for (const Command& c : kCommands) {
+    if (name != c.name) continue;
+    try {
+      return c.run(rest);
+    } catch (const platehand::tools::UsageError& e) {
+      std::fprintf(stderr, "platehand %s: %s\n", c.name, e.what());
+      return platehand::tools::kExitUsage;
+    } catch (const platehand::config::ConfigError& e) {
+      std::fprintf(stderr, "platehand %s: config error: %s\n", c.name, e.what());
+      return platehand::tools::kExitConfig;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "platehand %s: error: %s\n", c.name, e.what());
+      return platehand::tools::kExitFailure;
+    }
+  }
+  std::fprintf(stderr, "platehand: unknown command '%s'\n\n", name.c_str());
+  print_usage(stderr);
+  return platehand::tools::kExitUsage;
+}
