@@ -101,6 +101,11 @@ void begin_phase(TouchMemory& m, std::int64_t now, double expected_s) noexcept {
   m.phase_timeout_s = expected_s + m.params.phase_timeout_margin_s;
 }
 
+bool arrived(const TouchMemory& m, const TouchInputs& in, double elapsed) noexcept {
+  return m.segment.evaluate(elapsed).finished &&
+         (in.arm.T_base_tcp.translation() - m.segment.goal().translation()).norm() <= m.params.arrive_tolerance_m;
+}
+
 // Classify the inputs into one event for the current state.
 TouchEvent classify(TouchMemory& m, const TouchInputs& in) noexcept {
   if (in.abort) return E::kAbort;
@@ -114,7 +119,7 @@ TouchEvent classify(TouchMemory& m, const TouchInputs& in) noexcept {
   switch (m.state) {
     case S::kMoveToStandoff:
       if (force_n > m.params.abort_force_n) return E::kForceLimit;  // unexpected collision
-      if (m.segment.evaluate(elapsed).finished) return E::kMotionDone;
+      if (arrived(m, in, elapsed)) return E::kMotionDone;
       break;
     case S::kSettle:
       if (force_n > m.params.abort_force_n) return E::kForceLimit;
@@ -129,7 +134,7 @@ TouchEvent classify(TouchMemory& m, const TouchInputs& in) noexcept {
       break;
     }
     case S::kRetract:
-      if (m.segment.evaluate(elapsed).finished) return E::kMotionDone;
+      if (arrived(m, in, elapsed)) return E::kMotionDone;
       break;
     default: break;
   }

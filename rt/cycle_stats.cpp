@@ -37,7 +37,7 @@ std::int64_t LatencyHistogram::quantile_ns(double q) const noexcept {
   std::uint64_t seen = 0;
   for (int b = 0; b < kBins; ++b) {
     seen += bins_[static_cast<std::size_t>(b)];
-    if (seen >= std::max<std::uint64_t>(rank, 1)) return std::min(upper_edge(b), max_ns_);
+    if (seen >= std::max<std::uint64_t>(rank, 1)) return b == kBins - 1 ? max_ns_ : std::min(upper_edge(b), max_ns_);
   }
   return max_ns_;
 }

@@ -46,6 +46,8 @@ RtSetupReport configure_realtime_thread(const RtSetupOptions& options) {
   if (options.fifo_priority < 1 || options.fifo_priority > 99)
     throw std::invalid_argument("rt.priority must be in 1..99, got " + std::to_string(options.fifo_priority));
 
+  if (options.cpu >= CPU_SETSIZE)
+    throw std::invalid_argument("rt.cpu must be below " + std::to_string(CPU_SETSIZE) + ", got " + std::to_string(options.cpu));
   if (options.lock_memory) {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
       report.memory_locked = true;

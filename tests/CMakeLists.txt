@@ -1,1 +1,48 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# platehand_test(<name> <source...> LIBS <libs...> [LABELS <labels...>])
+function(platehand_test name)
+  cmake_parse_arguments(T "" "" "LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+platehand_test(hal_test hal/lifecycle_test.cpp hal/stream_monitor_test.cpp hal/command_check_test.cpp
+  LIBS platehand_hal LABELS unit)
+platehand_test(rt_test rt/clock_test.cpp rt/loop_test.cpp rt/cycle_stats_test.cpp rt/rt_setup_test.cpp
+  LIBS platehand_rt LABELS unit)
+# Lock-free hand-off and the threaded log: the TSan build runs these.
+platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.cpp rt/rt_log_test.cpp
+  LIBS platehand_rt LABELS concurrency)
+platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp
+  LIBS platehand_geometry LABELS unit)
+platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_test.cpp
+  LIBS platehand_drivers_sim LABELS unit)
+platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp
+  LIBS platehand_fsm platehand_app LABELS unit)
+platehand_test(config_test config/robot_config_test.cpp
+  LIBS platehand_config LABELS unit)
+platehand_test(cycle_test tools/determinism_test.cpp
+  LIBS platehand_app LABELS unit)
+
+# The operator-new counter replaces global new/delete: not under sanitizers, which own them.
+if(PLATEHAND_SANITIZE STREQUAL "")
+  platehand_test(allocation_test tools/allocation_test.cpp LIBS platehand_app LABELS unit)
+endif()
+
+# The binary's commands, end to end: exit codes and JSON fields.
+add_test(NAME cli.probe_json
+  COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=probe_json
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
+add_test(NAME cli.bad_arguments
+  COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
+          -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
+set_tests_properties(cli.probe_json cli.bad_arguments PROPERTIES LABELS "cli")
+
+if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
+  add_subdirectory(benchmarks)
+endif()

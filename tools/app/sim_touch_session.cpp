@@ -53,6 +53,7 @@ SimTouchOutcome SimTouchSession::touch(const Eigen::Vector3d& face_point_world, 
   for (std::uint64_t i = 0; i < max_cycles; ++i) {
     loop_->run_one_cycle(*touch_cycle_);
     ++out.cycles;
+    if (on_cycle) on_cycle(touch_cycle_->last_state());
     if (touch_cycle_->last_outputs().finished) break;
   }
   out.result = touch_cycle_->routine().result();

@@ -4,6 +4,7 @@
 // driven to touch a given face point. Used by `platehand probe`, the localisation eval
 // and the tests. Non-RT set-up; the cycles it runs are the RT path.
 #include <cstdint>
+#include <functional>
 #include <memory>
 
 #include "config/robot_config.hpp"
@@ -42,6 +43,8 @@ class SimTouchSession {
   double sim_time_s() const noexcept { return static_cast<double>(clock_.now_ns()) * 1e-9; }
   // The tool orientation used for every touch: probe pointing down (world -z).
   static Eigen::Matrix3d probe_orientation_world();
+  // Optional observer of every streamed R1 state (tests hash these for determinism).
+  std::function<void(const hal::ArmState&)> on_cycle;
 
  private:
   config::RobotConfig config_;

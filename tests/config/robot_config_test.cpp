@@ -1,0 +1,92 @@
+#include "config/robot_config.hpp"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+namespace platehand::config {
+namespace {
+
+// Expect a ConfigError whose message names the key and says why.
+void expect_error(const std::string& yaml, const std::string& key, const std::string& reason_part) {
+  try {
+    load_robot_config_text(yaml, "test.yaml");
+    FAIL() << "expected a ConfigError for " << key;
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "test.yaml");
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(reason_part), std::string::npos) << e.what();
+  }
+}
+
+TEST(RobotConfig, BuiltInDefaultLoads) {
+  const RobotConfig c = default_robot_config();
+  EXPECT_EQ(c.loop.period_ns, 1'000'000);
+  EXPECT_EQ(c.loop.clock, ClockKind::kVirtual);
+  EXPECT_EQ(c.rt.policy, rt::RtPolicy::kBestEffort);
+  ASSERT_EQ(c.sim.boxes.size(), 1u);
+  EXPECT_NEAR(c.sim.boxes[0].size_m.x(), 0.087, 1e-12);
+  EXPECT_NEAR(c.sim.r1.probe_sphere_radius_m, 0.005, 1e-12);
+  EXPECT_NEAR(c.touch.approach_speed_mps, 0.010, 1e-12);
+}
+
+TEST(RobotConfig, EmptyFileMeansDefaults) {
+  const RobotConfig c = load_robot_config_text("", "empty.yaml");
+  EXPECT_EQ(c.loop.period_ns, 1'000'000);
+}
+
+TEST(RobotConfig, NegativePeriodNamesTheKey) { expect_error("loop: {period_ms: -1}", "loop.period_ms", "positive"); }
+
+TEST(RobotConfig, UnknownDriverNamesTheKey) {
+  expect_error("drivers: {arm: ur5_rtde}", "drivers.arm", "unknown driver 'ur5_rtde'");
+}
+
+TEST(RobotConfig, ZeroSizeBoxNamesTheKey) {
+  expect_error(
+      "sim:\n  boxes:\n    - {name: a, size_mm: [10, 0, 10], pose_in_world: {xyz_mm: [0, 0, 0]}}\n",
+      "sim.boxes[0].size_mm", "positive");
+}
+
+TEST(RobotConfig, YamlTypeErrorNamesTheKey) {
+  expect_error("loop: {period_ms: fast}", "loop.period_ms", "expected a number");
+  expect_error("sim: {arms: {R1: {noise: {position_sigma_mm: [1]}}}}", "sim.arms.R1.noise.position_sigma_mm",
+               "expected a number");
+  expect_error("sim:\n  boxes:\n    - {name: a, size_mm: [1, 2], pose_in_world: {xyz_mm: [0, 0, 0]}}\n",
+               "sim.boxes[0].size_mm", "list of 3");
+}
+
+TEST(RobotConfig, UnknownKeysAreErrorsNotIgnored) {
+  expect_error("loop: {perod_ms: 1}", "loop.perod_ms", "unknown key");
+}
+
+TEST(RobotConfig, OtherRangeChecks) {
+  expect_error("rt: {priority: 0}", "rt.priority", "1..99");
+  expect_error("rt: {policy: sometimes}", "rt.policy", "enforce");
+  expect_error("loop: {clock: wall}", "loop.clock", "'virtual' or 'real'");
+  expect_error("touch: {detector: {zero_band_fraction: 0.9}}", "touch.detector.zero_band_fraction", "arm_fraction");
+  expect_error("sim: {arms: {R2: {probe: {sphere_diameter_mm: 10}}}}", "sim.arms.R2.probe", "only R1");
+}
+
+TEST(RobotConfig, MissingFileAndSyntaxErrorAreClear) {
+  try {
+    load_robot_config("/nonexistent/robot.yaml");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "/nonexistent/robot.yaml");
+    EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos);
+  }
+  expect_error("loop: {period_ms: [1, 2}", "", "syntax error at line 1");
+}
+
+TEST(RobotConfig, LoadsAFileAndOverrides) {
+  const std::string path = ::testing::TempDir() + "/robot_test.yaml";
+  std::ofstream(path) << "loop: {period_ms: 2.0}\nsim: {seed: 9}\ntouch: {approach_speed_mm_s: 5}\n";
+  const RobotConfig c = load_robot_config(path);
+  EXPECT_EQ(c.source, path);
+  EXPECT_EQ(c.loop.period_ns, 2'000'000);
+  EXPECT_EQ(c.sim.seed, 9u);
+  EXPECT_NEAR(c.touch.approach_speed_mps, 0.005, 1e-12);
+}
+
+}  // namespace
+}  // namespace platehand::config
