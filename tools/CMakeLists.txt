@@ -1,15 +1,20 @@
 # Composition of the layers for the binary and the tests (not RT-critical glue).
 add_library(platehand_app STATIC
   app/sim_touch_session.cpp
+  app/touch_localizer.cpp
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_drivers_sim platehand_rt
+target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_rt
                                            nlohmann_json::nlohmann_json)
 
 add_executable(platehand
   cli/main.cpp
   cli/cmd_probe.cpp
   cli/cmd_latency.cpp
+  cli/cmd_localize.cpp
+  cli/cmd_eval.cpp
+  cli/opencv_handeye.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app)
+target_link_libraries(platehand PRIVATE platehand_app opencv_core opencv_calib3d)
+target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -87,7 +87,8 @@ bool SimCell::near_any_box(const ArmSim& a, double margin_m) const noexcept {
   const Eigen::Vector3d c = a.params.T_world_base * a.truth.position_base_m;
   for (const OrientedBox& b : boxes_)
     if (signed_distance_to_box(b, c) < a.params.probe_sphere_radius_m + margin_m) return true;
-  return false;
+  return has_transient_obstacle_ &&
+         signed_distance_to_box(transient_obstacle_, c) < a.params.probe_sphere_radius_m + margin_m;
 }
 
 Eigen::Vector3d SimCell::contact_force(ArmSim& a, const Eigen::Vector3d& p_base, const Eigen::Vector3d& v_base) noexcept {
@@ -99,8 +100,10 @@ Eigen::Vector3d SimCell::contact_force(ArmSim& a, const Eigen::Vector3d& p_base,
   const Eigen::Vector3d c_world = a.params.T_world_base * p_base;
   const Eigen::Vector3d v_world = R_wb * v_base;
   Eigen::Vector3d f_world = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < boxes_.size(); ++i) {
-    const SphereContact c = sphere_box_contact(boxes_[i], c_world, a.params.probe_sphere_radius_m);
+  const std::size_t n_obstacles = boxes_.size() + (has_transient_obstacle_ ? 1 : 0);
+  for (std::size_t i = 0; i < n_obstacles; ++i) {
+    const OrientedBox& obstacle = i < boxes_.size() ? boxes_[i] : transient_obstacle_;
+    const SphereContact c = sphere_box_contact(obstacle, c_world, a.params.probe_sphere_radius_m);
     if (!c.in_contact) continue;
     const double depth_rate = -v_world.dot(c.normal);
     const double f = std::max(

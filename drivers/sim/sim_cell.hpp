@@ -57,6 +57,13 @@ class SimCell {
   const OrientedBox& box(std::size_t i) const noexcept { return boxes_[i]; }
   const std::string& box_name(std::size_t i) const noexcept { return params_.boxes[i].name; }
   void set_box_pose(std::size_t i, const Eigen::Isometry3d& T_world_box);
+  // A small extra obstacle (debris, a cable) that the probe can hit before the face: how
+  // false early contacts are scripted. One slot; non-RT.
+  void set_transient_obstacle(const OrientedBox& obstacle) noexcept {
+    transient_obstacle_ = obstacle;
+    has_transient_obstacle_ = true;
+  }
+  void clear_transient_obstacle() noexcept { has_transient_obstacle_ = false; }
   // Width of the object between R2's fingers (0 = nothing); set by the scene.
   void set_object_between_fingers(double width_m) noexcept { object_width_m_ = width_m; }
   std::uint64_t workspace_violations(ArmId id) const noexcept { return arm(id).workspace_violations; }
@@ -90,6 +97,8 @@ class SimCell {
   SimCellParams params_;
   std::array<ArmSim, 2> arms_;
   std::vector<OrientedBox> boxes_;
+  OrientedBox transient_obstacle_;
+  bool has_transient_obstacle_ = false;
   // Gripper state (R2).
   hal::GripperCommand gripper_command_;
   double gripper_width_m_ = 0.0;

@@ -20,6 +20,8 @@ struct Command {
 const Command kCommands[] = {
     {"probe", "touch-probe instrument faces in the simulated cell and report contact statistics",
      platehand::tools::cmd_probe},
+    {"localize", "instrument pose from measured touch contacts (JSON file)", platehand::tools::cmd_localize},
+    {"eval", "accuracy evaluations: localize, handeye", platehand::tools::cmd_eval},
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},
 };
 

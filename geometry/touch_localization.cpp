@@ -1,0 +1,484 @@
+#include "geometry/touch_localization.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+namespace platehand::geometry {
+
+const char* to_string(LocalizationError e) noexcept {
+  switch (e) {
+    case LocalizationError::kNone: return "no error";
+    case LocalizationError::kNonFinite: return "a point, approach direction or the probe radius is not finite";
+    case LocalizationError::kBadFaceLabel: return "face labels must be 1, 2 or 3";
+    case LocalizationError::kMissingFace: return "a face has no contact";
+    case LocalizationError::kTooFewPoints: return "too few contacts: need at least a 3-2-1 split over the three faces";
+    case LocalizationError::kCollinearPoints: return "the points on a face are collinear or coincide";
+    case LocalizationError::kNonOrthogonalFaces: return "the faces are not mutually perpendicular within tolerance";
+    case LocalizationError::kInconsistentFaceLabels: return "approach directions contradict the face labels";
+    case LocalizationError::kTiltExceeded: return "face 1 is not parallel to the reference xy plane (Assumption II)";
+    case LocalizationError::kOutliersUnresolvable: return "outliers found, and too few contacts remain without them";
+    case LocalizationError::kNoConvergence: return "the least-squares fit did not converge";
+  }
+  return "?";
+}
+
+const char* error_code(LocalizationError e) noexcept {
+  switch (e) {
+    case LocalizationError::kNone: return "none";
+    case LocalizationError::kNonFinite: return "non_finite";
+    case LocalizationError::kBadFaceLabel: return "bad_face_label";
+    case LocalizationError::kMissingFace: return "missing_face";
+    case LocalizationError::kTooFewPoints: return "too_few_points";
+    case LocalizationError::kCollinearPoints: return "collinear_points";
+    case LocalizationError::kNonOrthogonalFaces: return "non_orthogonal_faces";
+    case LocalizationError::kInconsistentFaceLabels: return "inconsistent_face_labels";
+    case LocalizationError::kTiltExceeded: return "tilt_exceeded";
+    case LocalizationError::kOutliersUnresolvable: return "outliers_unresolvable";
+    case LocalizationError::kNoConvergence: return "no_convergence";
+  }
+  return "?";
+}
+
+namespace {
+
+using Mask = std::array<bool, kMaxContacts>;  // true = point is used
+
+struct FaceStats {
+  std::array<int, 3> count{};
+  std::array<Eigen::Vector3d, 3> mean_approach{};  // unit
+};
+
+LocalizationResult failure(LocalizationError e, int face = 0) noexcept {
+  LocalizationResult r;
+  r.error = e;
+  r.error_face = face;
+  return r;
+}
+
+FaceStats face_stats(const ContactSet& s, const Mask& used) noexcept {
+  FaceStats st;
+  for (auto& a : st.mean_approach) a.setZero();
+  for (int i = 0; i < s.count; ++i) {
+    if (!used[static_cast<std::size_t>(i)]) continue;
+    const FaceContact& c = s.contacts[static_cast<std::size_t>(i)];
+    const auto k = static_cast<std::size_t>(c.face - 1);
+    ++st.count[k];
+    st.mean_approach[k] += c.approach.normalized();
+  }
+  for (auto& a : st.mean_approach)
+    if (a.norm() > 0) a.normalize();
+  return st;
+}
+
+bool split_is_sufficient(const std::array<int, 3>& count) noexcept {
+  std::array<int, 3> c = count;
+  std::sort(c.begin(), c.end(), std::greater<int>());
+  return c[0] >= 3 && c[1] >= 2 && c[2] >= 1;
+}
+
+// Input checks shared by both solvers.
+LocalizationResult validate(const ContactSet& s, const Mask& used) noexcept {
+  if (!std::isfinite(s.probe_radius_m) || s.probe_radius_m < 0.0) return failure(LocalizationError::kNonFinite);
+  if (s.count < 6 || s.count > kMaxContacts) return failure(LocalizationError::kTooFewPoints);
+  for (int i = 0; i < s.count; ++i) {
+    const FaceContact& c = s.contacts[static_cast<std::size_t>(i)];
+    if (c.face < 1 || c.face > 3) return failure(LocalizationError::kBadFaceLabel);
+    if (!c.centre.allFinite() || !c.approach.allFinite()) return failure(LocalizationError::kNonFinite, c.face);
+    if (c.approach.norm() < 1e-9) return failure(LocalizationError::kNonFinite, c.face);
+  }
+  const FaceStats st = face_stats(s, used);
+  for (int k = 0; k < 3; ++k)
+    if (st.count[static_cast<std::size_t>(k)] == 0) return failure(LocalizationError::kMissingFace, k + 1);
+  if (!split_is_sufficient(st.count)) return failure(LocalizationError::kTooFewPoints);
+  // Within a face the probe moved the same way; across faces roughly perpendicular ways.
+  const double same_face_cos = std::cos(deg_to_rad(45.0));
+  for (int i = 0; i < s.count; ++i) {
+    const FaceContact& c = s.contacts[static_cast<std::size_t>(i)];
+    if (c.approach.normalized().dot(st.mean_approach[static_cast<std::size_t>(c.face - 1)]) < same_face_cos)
+      return failure(LocalizationError::kInconsistentFaceLabels, c.face);
+  }
+  for (int a = 0; a < 3; ++a)
+    for (int b = a + 1; b < 3; ++b)
+      if (std::abs(st.mean_approach[static_cast<std::size_t>(a)].dot(st.mean_approach[static_cast<std::size_t>(b)])) >
+          same_face_cos)
+        return failure(LocalizationError::kInconsistentFaceLabels, b + 1);
+  return LocalizationResult{};
+}
+
+Eigen::Vector3d outward(const Eigen::Vector3d& n, const Eigen::Vector3d& approach) noexcept {
+  return n.dot(approach) > 0.0 ? Eigen::Vector3d(-n) : n;
+}
+
+// Frame from orthogonal outward normals by label: x = n2, z = n1, y = z × x.
+void finish_frame(const ContactSet& s, const Mask& used, const std::array<Eigen::Vector3d, 3>& n,
+                  const std::array<double, 3>& centre_offsets, LocalizationResult& r) noexcept {
+  r.outward_normals = n;
+  Eigen::Matrix3d N;
+  Eigen::Vector3d d;
+  for (int k = 0; k < 3; ++k) {
+    r.face_offsets_m[static_cast<std::size_t>(k)] = centre_offsets[static_cast<std::size_t>(k)] - s.probe_radius_m;
+    N.row(k) = n[static_cast<std::size_t>(k)].transpose();
+    d(k) = r.face_offsets_m[static_cast<std::size_t>(k)];
+  }
+  Eigen::Matrix3d R;
+  R.col(0) = n[1];
+  R.col(2) = n[0];
+  R.col(1) = n[0].cross(n[1]);
+  r.T_ref_inst = make_pose(R, N.partialPivLu().solve(d));
+  double sum_sq = 0.0;
+  int used_count = 0;
+  for (int i = 0; i < s.count; ++i) {
+    const FaceContact& c = s.contacts[static_cast<std::size_t>(i)];
+    const auto k = static_cast<std::size_t>(c.face - 1);
+    const double res = n[k].dot(c.centre) - centre_offsets[k];
+    r.residuals_m[static_cast<std::size_t>(i)] = res;
+    if (used[static_cast<std::size_t>(i)]) {
+      sum_sq += res * res;
+      ++used_count;
+    }
+  }
+  r.rms_residual_m = used_count ? std::sqrt(sum_sq / used_count) : 0.0;
+  r.tilt_rad = std::acos(std::clamp(std::abs(n[0].z()), 0.0, 1.0));
+}
+
+// Least-squares plane through a face's used points: returns false if collinear.
+bool fit_plane(const ContactSet& s, const Mask& used, int face, double collinear_ratio, Eigen::Vector3d& normal,
+               Eigen::Vector3d& centroid, int& count) noexcept {
+  centroid.setZero();
+  count = 0;
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == face) {
+      centroid += s.contacts[static_cast<std::size_t>(i)].centre;
+      ++count;
+    }
+  if (count < 3) return false;
+  centroid /= count;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == face) {
+      const Eigen::Vector3d q = s.contacts[static_cast<std::size_t>(i)].centre - centroid;
+      scatter += q * q.transpose();
+    }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(scatter, Eigen::ComputeFullU);
+  const Eigen::Vector3d sv = svd.singularValues().cwiseSqrt();
+  if (sv(0) <= 0.0 || sv(1) < collinear_ratio * sv(0) || sv(1) < 1e-4) return false;
+  normal = svd.matrixU().col(2);
+  return true;
+}
+
+// Joint model: rotation (three orthogonal outward normals) + three centre-plane offsets.
+struct JointModel {
+  std::array<Eigen::Vector3d, 3> n;
+  std::array<double, 3> d;
+};
+
+// Closed-form start: primary plane fit, secondary direction, tertiary by cross product.
+LocalizationResult initialise(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
+                              JointModel& m) noexcept {
+  const FaceStats st = face_stats(s, used);
+  // Primary: a face with >= 3 non-collinear points, face 1 first.
+  int primary = 0;
+  Eigen::Vector3d n_p, c_p;
+  int count = 0;
+  int collinear_face = 0;
+  for (int k : {1, 2, 3}) {
+    if (st.count[static_cast<std::size_t>(k - 1)] < 3) continue;
+    if (fit_plane(s, used, k, o.collinear_ratio, n_p, c_p, count)) {
+      primary = k;
+      break;
+    }
+    if (collinear_face == 0) collinear_face = k;
+  }
+  if (primary == 0) return failure(LocalizationError::kCollinearPoints, collinear_face);
+  n_p = outward(n_p, st.mean_approach[static_cast<std::size_t>(primary - 1)]);
+  if (o.enforce_level_face1 && primary == 1) n_p = Eigen::Vector3d(0, 0, n_p.z() >= 0 ? 1.0 : -1.0);
+
+  // Secondary: of the other faces with >= 2 points, the one whose points spread most
+  // within the primary plane; its principal direction there fixes the rotation about n_p.
+  const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - n_p * n_p.transpose();
+  int secondary = 0;
+  double best_spread = -1.0;
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+  for (int k = 1; k <= 3; ++k) {
+    if (k == primary || st.count[static_cast<std::size_t>(k - 1)] < 2) continue;
+    Eigen::Vector3d c_s = Eigen::Vector3d::Zero();
+    int n_s = 0;
+    for (int i = 0; i < s.count; ++i)
+      if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == k) {
+        c_s += s.contacts[static_cast<std::size_t>(i)].centre;
+        ++n_s;
+      }
+    c_s /= n_s;
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (int i = 0; i < s.count; ++i)
+      if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == k) {
+        const Eigen::Vector3d q = P * (s.contacts[static_cast<std::size_t>(i)].centre - c_s);
+        scatter += q * q.transpose();
+      }
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(scatter, Eigen::ComputeFullU);
+    // Extent along the principal direction (exact for two points: their distance).
+    const double spread = std::sqrt(2.0 * svd.singularValues()(0) / n_s) * std::sqrt(2.0);
+    if (spread > best_spread) {
+      best_spread = spread;
+      secondary = k;
+      direction = svd.matrixU().col(0);
+    }
+  }
+  if (secondary == 0 || best_spread < o.min_point_spread_m)
+    return failure(LocalizationError::kCollinearPoints, secondary == 0 ? (primary == 1 ? 2 : 1) : secondary);
+  const int tertiary = 6 - primary - secondary;
+  Eigen::Vector3d n_sec = n_p.cross(direction).normalized();
+  n_sec = outward(n_sec, st.mean_approach[static_cast<std::size_t>(secondary - 1)]);
+  const Eigen::Vector3d n_ter = outward(n_p.cross(n_sec), st.mean_approach[static_cast<std::size_t>(tertiary - 1)]);
+
+  m.n[static_cast<std::size_t>(primary - 1)] = n_p;
+  m.n[static_cast<std::size_t>(secondary - 1)] = n_sec;
+  m.n[static_cast<std::size_t>(tertiary - 1)] = n_ter;
+  for (int k = 0; k < 3; ++k) {
+    double sum = 0.0;
+    int c = 0;
+    for (int i = 0; i < s.count; ++i)
+      if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == k + 1) {
+        sum += m.n[static_cast<std::size_t>(k)].dot(s.contacts[static_cast<std::size_t>(i)].centre);
+        ++c;
+      }
+    m.d[static_cast<std::size_t>(k)] = sum / c;
+  }
+  return LocalizationResult{};
+}
+
+// Gauss-Newton on the joint model. Residual r_i = n_f · (p_i - c) - d'_f about the centroid c.
+int refine(const ContactSet& s, const Mask& used, const LocalizationOptions& o, JointModel& m) noexcept {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  int total = 0;
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)]) {
+      c += s.contacts[static_cast<std::size_t>(i)].centre;
+      ++total;
+    }
+  c /= total;
+  std::array<double, 3> dc;
+  for (int k = 0; k < 3; ++k) dc[static_cast<std::size_t>(k)] = m.d[static_cast<std::size_t>(k)] - m.n[static_cast<std::size_t>(k)].dot(c);
+  int it = 0;
+  for (; it < o.max_iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int i = 0; i < s.count; ++i) {
+      if (!used[static_cast<std::size_t>(i)]) continue;
+      const FaceContact& fc = s.contacts[static_cast<std::size_t>(i)];
+      const auto k = static_cast<std::size_t>(fc.face - 1);
+      const Eigen::Vector3d q = fc.centre - c;
+      const double r = m.n[k].dot(q) - dc[k];
+      Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();
+      J.head<3>() = m.n[k].cross(q);  // d(n·q)/dθ for n <- exp(θ) n
+      if (o.enforce_level_face1) J.head<2>().setZero();  // yaw only: face 1 stays level
+      J(3 + static_cast<int>(k)) = -1.0;
+      H += J * J.transpose();
+      g += J * r;
+    }
+    if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+    const Eigen::Matrix<double, 6, 1> delta = -H.ldlt().solve(g);
+    if (!delta.allFinite()) return -1;
+    const Eigen::Matrix3d dR = exp_so3(delta.head<3>());
+    for (int k = 0; k < 3; ++k) {
+      m.n[static_cast<std::size_t>(k)] = (dR * m.n[static_cast<std::size_t>(k)]).normalized();
+      dc[static_cast<std::size_t>(k)] += delta(3 + k);
+    }
+    if (delta.norm() < 1e-13) break;
+  }
+  // Re-orthonormalise (numerical drift) through the nearest rotation.
+  Eigen::Matrix3d M;
+  M.col(0) = m.n[1];
+  M.col(1) = m.n[0].cross(m.n[1]);
+  M.col(2) = m.n[0];
+  const Eigen::Matrix3d R = nearest_rotation(M);
+  const double s3 = m.n[2].dot(R.col(1)) >= 0.0 ? 1.0 : -1.0;
+  m.n[0] = R.col(2);
+  m.n[1] = R.col(0);
+  m.n[2] = s3 * R.col(1);
+  for (int k = 0; k < 3; ++k) m.d[static_cast<std::size_t>(k)] = dc[static_cast<std::size_t>(k)] + m.n[static_cast<std::size_t>(k)].dot(c);
+  return it;
+}
+
+// Full solve on a subset: init, refine, frame, residuals.
+LocalizationResult solve_subset(const ContactSet& s, const Mask& used, const LocalizationOptions& o) noexcept {
+  JointModel m;
+  LocalizationResult r = initialise(s, used, o, m);
+  if (!r.ok()) return r;
+  const int iterations = refine(s, used, o, m);
+  if (iterations < 0) return failure(LocalizationError::kNoConvergence);
+  r.iterations = iterations;
+  finish_frame(s, used, m.n, m.d, r);
+  return r;
+}
+
+double max_abs_residual(const ContactSet& s, const Mask& used, const LocalizationResult& r, int* worst) noexcept {
+  double worst_value = 0.0;
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)] && std::abs(r.residuals_m[static_cast<std::size_t>(i)]) > worst_value) {
+      worst_value = std::abs(r.residuals_m[static_cast<std::size_t>(i)]);
+      if (worst) *worst = i;
+    }
+  return worst_value;
+}
+
+// Perpendicularity and approach checks on the final fit.
+LocalizationResult check_geometry(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
+                                  LocalizationResult r) noexcept {
+  const FaceStats st = face_stats(s, used);
+  const double approach_cos = std::cos(deg_to_rad(20.0) + o.max_face_angle_error_rad);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d& n = r.outward_normals[static_cast<std::size_t>(k)];
+    // The probe moved against the face normal (within tolerance)...
+    if (-st.mean_approach[static_cast<std::size_t>(k)].dot(n) < approach_cos)
+      return failure(LocalizationError::kNonOrthogonalFaces, k + 1);
+    // ...and a face with its own plane agrees with the perpendicular model.
+    Eigen::Vector3d own, centroid;
+    int count = 0;
+    if (fit_plane(s, used, k + 1, o.collinear_ratio, own, centroid, count) &&
+        std::acos(std::clamp(std::abs(own.dot(n)), 0.0, 1.0)) > o.max_face_angle_error_rad)
+      return failure(LocalizationError::kNonOrthogonalFaces, k + 1);
+  }
+  if (!o.enforce_level_face1 && r.tilt_rad > o.max_tilt_rad) return failure(LocalizationError::kTiltExceeded, 1);
+  return r;
+}
+
+}  // namespace
+
+LocalizationResult solve_six_point_study(const ContactSet& s, const LocalizationOptions& o) noexcept {
+  Mask all{};
+  for (int i = 0; i < s.count && i < kMaxContacts; ++i) all[static_cast<std::size_t>(i)] = true;
+  LocalizationResult v = validate(s, all);
+  if (!v.ok()) return v;
+  // First 3 / 2 / 1 contacts of faces 1 / 2 / 3.
+  std::array<Eigen::Vector3d, 6> p;
+  std::array<int, 3> taken{};
+  Mask used{};
+  const std::array<int, 3> need{3, 2, 1};
+  const std::array<int, 3> base{0, 3, 5};
+  for (int i = 0; i < s.count; ++i) {
+    const auto k = static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1);
+    if (taken[k] < need[k]) {
+      p[static_cast<std::size_t>(base[k] + taken[k]++)] = s.contacts[static_cast<std::size_t>(i)].centre;
+      used[static_cast<std::size_t>(i)] = true;
+    }
+  }
+  if (taken != need) return failure(LocalizationError::kTooFewPoints);
+  const FaceStats st = face_stats(s, all);
+  // Equation 3: n1 = l12 x l23.
+  const Eigen::Vector3d l12 = p[1] - p[0], l23 = p[2] - p[1];
+  Eigen::Vector3d n1 = l12.cross(l23);
+  if (n1.norm() < o.collinear_ratio * l12.norm() * l23.norm() || n1.norm() < 1e-12)
+    return failure(LocalizationError::kCollinearPoints, 1);
+  n1 = outward(n1.normalized(), st.mean_approach[0]);
+  if (o.enforce_level_face1) n1 = Eigen::Vector3d(0, 0, n1.z() >= 0 ? 1.0 : -1.0);
+  const double d1 = n1.dot(p[0]);  // equation 4
+  // Equation 5: project p_1,2 onto plane 1 along n1, giving the third point of plane 2.
+  const Eigen::Vector3d p32 = p[3] + (d1 - n1.dot(p[3])) * n1;
+  Eigen::Vector3d n2 = (p[4] - p[3]).cross(p32 - p[3]);
+  if ((p[4] - p[3]).norm() < o.min_point_spread_m || n2.norm() < 1e-15) {
+    // p_1,2 on plane 1 makes the study's third point coincide with it; plane 2 still contains n1.
+    n2 = (p[4] - p[3]).cross(n1);
+    if ((p[4] - p[3] - n1.dot(p[4] - p[3]) * n1).norm() < o.min_point_spread_m)
+      return failure(LocalizationError::kCollinearPoints, 2);
+  }
+  n2 = outward(n2.normalized(), st.mean_approach[1]);
+  const double d2 = n2.dot(p[3]);
+  // Plane 3: p_1,3 with its projections onto planes 1 and 2.
+  const Eigen::Vector3d p23 = p[5] + (d1 - n1.dot(p[5])) * n1;
+  const Eigen::Vector3d p33 = p[5] + (d2 - n2.dot(p[5])) * n2;
+  Eigen::Vector3d n3 = (p23 - p[5]).cross(p33 - p[5]);
+  if (n3.norm() < 1e-15) n3 = n1.cross(n2);  // p_1,3 on the plane-1/plane-2 edge
+  n3 = outward(n3.normalized(), st.mean_approach[2]);
+  // Equations 6-7: T = (n1 n2 n3), SVD, U V^T; built right-handed as (n2, ±n3, n1).
+  const double handedness = n2.cross(n3).dot(n1) >= 0.0 ? 1.0 : -1.0;
+  Eigen::Matrix3d T;
+  T.col(0) = n2;
+  T.col(1) = handedness * n3;
+  T.col(2) = n1;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(T, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (!is_proper_rotation(R, 1e-9)) return failure(LocalizationError::kNonOrthogonalFaces);
+  std::array<Eigen::Vector3d, 3> n{R.col(2), R.col(0), handedness * R.col(1)};
+  // Centre-plane offsets through the points that defined each plane.
+  std::array<double, 3> d{};
+  d[0] = (n[0].dot(p[0]) + n[0].dot(p[1]) + n[0].dot(p[2])) / 3.0;
+  d[1] = (n[1].dot(p[3]) + n[1].dot(p[4])) / 2.0;
+  d[2] = n[2].dot(p[5]);
+  LocalizationResult r;
+  finish_frame(s, used, n, d, r);
+  return check_geometry(s, used, o, r);
+}
+
+LocalizationResult solve_touch_localization(const ContactSet& s, const LocalizationOptions& o) noexcept {
+  Mask used{};
+  for (int i = 0; i < s.count && i < kMaxContacts; ++i) used[static_cast<std::size_t>(i)] = true;
+  LocalizationResult v = validate(s, used);
+  if (!v.ok()) return v;
+  LocalizationResult r = solve_subset(s, used, o);
+  if (!r.ok()) return r;
+  Mask outliers{};
+  std::array<bool, 3> retouch{};
+  int outlier_count = 0;
+  // A fit that is consistent but violates the geometry (e.g. face 1 tilted by two equal
+  // false contacts) is searched for outliers too.
+  if (o.detect_outliers &&
+      (max_abs_residual(s, used, r, nullptr) > o.outlier_threshold_m || !check_geometry(s, used, o, r).ok())) {
+    // Smallest set of removed points (1, then 2, ...) that leaves a consistent fit; among
+    // equal-size sets the one with the lowest RMS residual.
+    Mask best_used{};
+    LocalizationResult best_fit;
+    bool found = false;
+    for (int k = 1; k <= o.max_outliers && !found; ++k) {
+      std::array<int, 8> idx{};
+      for (int j = 0; j < k; ++j) idx[static_cast<std::size_t>(j)] = j;
+      for (;;) {
+        Mask trial = used;
+        for (int j = 0; j < k; ++j) trial[static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])] = false;
+        if (split_is_sufficient(face_stats(s, trial).count)) {
+          const LocalizationResult fit = solve_subset(s, trial, o);
+          if (fit.ok() && max_abs_residual(s, trial, fit, nullptr) <= o.outlier_threshold_m &&
+              (!found || fit.rms_residual_m < best_fit.rms_residual_m) && check_geometry(s, trial, o, fit).ok()) {
+            found = true;
+            best_fit = fit;
+            best_used = trial;
+          }
+        }
+        // Next k-combination of 0..count-1.
+        int j = k - 1;
+        while (j >= 0 && idx[static_cast<std::size_t>(j)] == s.count - k + j) --j;
+        if (j < 0) break;
+        ++idx[static_cast<std::size_t>(j)];
+        for (int m = j + 1; m < k; ++m) idx[static_cast<std::size_t>(m)] = idx[static_cast<std::size_t>(m - 1)] + 1;
+      }
+    }
+    if (!found) {
+      int worst_point = 0;
+      max_abs_residual(s, used, r, &worst_point);
+      const int face = s.contacts[static_cast<std::size_t>(worst_point)].face;
+      LocalizationResult f = failure(LocalizationError::kOutliersUnresolvable, face);
+      f.retouch_face[static_cast<std::size_t>(face - 1)] = true;
+      f.residuals_m = r.residuals_m;
+      return f;
+    }
+    for (int i = 0; i < s.count; ++i)
+      if (used[static_cast<std::size_t>(i)] && !best_used[static_cast<std::size_t>(i)]) {
+        outliers[static_cast<std::size_t>(i)] = true;
+        retouch[static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1)] = true;
+        ++outlier_count;
+      }
+    used = best_used;
+    r = best_fit;
+  }
+  r = check_geometry(s, used, o, r);
+  r.is_outlier = outliers;
+  r.outlier_count = outlier_count;
+  r.retouch_face = retouch;
+  return r;
+}
+
+}  // namespace platehand::geometry
