@@ -61,9 +61,8 @@ double translation_error(const Pose& a, const Pose& b) noexcept {
 }
 
 double rotation_error_rad(const Pose& a, const Pose& b) noexcept {
-  const Eigen::Matrix3d dR = a.linear().transpose() * b.linear();
-  const double c = std::clamp((dR.trace() - 1.0) * 0.5, -1.0, 1.0);
-  return std::acos(c);
+  // Through the quaternion (atan2): precise near zero, unlike acos of the trace.
+  return Eigen::AngleAxisd(Eigen::Matrix3d(a.linear().transpose() * b.linear())).angle();
 }
 
 bool is_proper_rotation(const Eigen::Matrix3d& R, double tolerance) noexcept {

@@ -83,7 +83,7 @@ bool split_is_sufficient(const std::array<int, 3>& count) noexcept {
 // Input checks shared by both solvers.
 LocalizationResult validate(const ContactSet& s, const Mask& used) noexcept {
   if (!std::isfinite(s.probe_radius_m) || s.probe_radius_m < 0.0) return failure(LocalizationError::kNonFinite);
-  if (s.count < 6 || s.count > kMaxContacts) return failure(LocalizationError::kTooFewPoints);
+  if (s.count < 1 || s.count > kMaxContacts) return failure(LocalizationError::kTooFewPoints);
   for (int i = 0; i < s.count; ++i) {
     const FaceContact& c = s.contacts[static_cast<std::size_t>(i)];
     if (c.face < 1 || c.face > 3) return failure(LocalizationError::kBadFaceLabel);
@@ -93,7 +93,7 @@ LocalizationResult validate(const ContactSet& s, const Mask& used) noexcept {
   const FaceStats st = face_stats(s, used);
   for (int k = 0; k < 3; ++k)
     if (st.count[static_cast<std::size_t>(k)] == 0) return failure(LocalizationError::kMissingFace, k + 1);
-  if (!split_is_sufficient(st.count)) return failure(LocalizationError::kTooFewPoints);
+  if (s.count < 6 || !split_is_sufficient(st.count)) return failure(LocalizationError::kTooFewPoints);
   // Within a face the probe moved the same way; across faces roughly perpendicular ways.
   const double same_face_cos = std::cos(deg_to_rad(45.0));
   for (int i = 0; i < s.count; ++i) {
@@ -455,6 +455,12 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
         ++idx[static_cast<std::size_t>(j)];
         for (int m = j + 1; m < k; ++m) idx[static_cast<std::size_t>(m)] = idx[static_cast<std::size_t>(m - 1)] + 1;
       }
+    }
+    if (!found) {
+      // No outlier set explains it: a failed geometric check (non-perpendicular faces,
+      // tilt) is the more specific diagnosis.
+      const LocalizationResult g = check_geometry(s, used, o, r);
+      if (!g.ok() || max_abs_residual(s, used, r, nullptr) <= o.outlier_threshold_m) return g;
     }
     if (!found) {
       int worst_point = 0;

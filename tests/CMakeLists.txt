@@ -18,7 +18,8 @@ platehand_test(rt_test rt/clock_test.cpp rt/loop_test.cpp rt/cycle_stats_test.cp
 # Lock-free hand-off and the threaded log: the TSan build runs these.
 platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.cpp rt/rt_log_test.cpp
   LIBS platehand_rt LABELS concurrency)
-platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp
+platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp geometry/touch_localization_test.cpp
+  geometry/pose_filter_test.cpp geometry/hand_eye_test.cpp
   LIBS platehand_geometry LABELS unit)
 platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_test.cpp
   LIBS platehand_drivers_sim LABELS unit)
@@ -41,7 +42,12 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-set_tests_properties(cli.probe_json cli.bad_arguments PROPERTIES LABELS "cli")
+foreach(check localize evals)
+  add_test(NAME cli.${check}
+    COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
+            -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
+endforeach()
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals PROPERTIES LABELS "cli")
 
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)

@@ -1,0 +1,198 @@
+#include "geometry/touch_localization.hpp"
+
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "geometry/touch_plan.hpp"
+
+namespace platehand::geometry {
+namespace {
+
+constexpr double kRadius = 0.005;
+
+// Exact contacts on a corner posed at T_ref_corner (sphere centres one radius out).
+ContactSet synthetic(const Pose& T_ref_corner, std::array<int, 3> counts, double face3_sign = 1.0,
+                     double noise_m = 0.0, std::mt19937_64* rng = nullptr) {
+  TouchPlanSpec spec;
+  spec.points_per_face = counts;
+  spec.face3_sign = face3_sign;
+  TouchPlan plan;
+  EXPECT_TRUE(plan_corner_touches(T_ref_corner, spec, plan));
+  ContactSet set;
+  set.probe_radius_m = kRadius;
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int i = 0; i < plan.count; ++i) {
+    const PlannedTouch& t = plan.touches[static_cast<std::size_t>(i)];
+    FaceContact c;
+    c.face = t.face;
+    c.centre = t.point_ref + t.outward_normal_ref * kRadius;
+    if (rng) c.centre += Eigen::Vector3d(n(*rng), n(*rng), n(*rng)) * noise_m;
+    c.approach = -t.outward_normal_ref;
+    set.add(c);
+  }
+  return set;
+}
+
+Pose random_level_pose(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  return make_pose_rpy(0.4 + 0.1 * u(rng), 0.1 * u(rng), 0.2 + 0.05 * u(rng), 0, 0, kPi * u(rng));
+}
+
+void expect_pose_near(const Pose& a, const Pose& b, double tol_m, double tol_rad) {
+  EXPECT_LT(translation_error(a, b), tol_m);
+  EXPECT_LT(rotation_error_rad(a, b), tol_rad);
+}
+
+TEST(TouchLocalization, StudyAlgorithmRecoversExactPose) {
+  const Pose T = make_pose_rpy(0.45, 0.05, 0.25, 0, 0, deg_to_rad(30));
+  for (double s3 : {1.0, -1.0}) {
+    const LocalizationResult r = solve_six_point_study(synthetic(T, {3, 2, 1}, s3));
+    ASSERT_TRUE(r.ok()) << to_string(r.error);
+    expect_pose_near(r.T_ref_inst, T, 1e-9, 1e-9);
+    EXPECT_TRUE(is_proper_rotation(r.T_ref_inst.linear()));
+    EXPECT_NEAR(r.outward_normals[2].dot(s3 * T.linear().col(1)), 1.0, 1e-9);
+    for (int i = 0; i < 6; ++i) EXPECT_NEAR(r.residuals_m[static_cast<std::size_t>(i)], 0.0, 1e-12);
+  }
+}
+
+TEST(TouchLocalization, JointSolverEqualsStudyOnSixPoints) {
+  std::mt19937_64 rng(5);
+  for (int k = 0; k < 50; ++k) {
+    const ContactSet set = synthetic(random_level_pose(rng), {3, 2, 1}, k % 2 ? 1.0 : -1.0, 2e-5, &rng);
+    const LocalizationResult a = solve_six_point_study(set), b = solve_touch_localization(set);
+    ASSERT_TRUE(a.ok() && b.ok());
+    expect_pose_near(a.T_ref_inst, b.T_ref_inst, 1e-9, 1e-9);
+  }
+}
+
+TEST(TouchLocalization, PropertySolveOfTouchIsThePose) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 200; ++k) {
+    // General orientation too: the solver itself does not need Assumption II.
+    const Pose T = make_pose_rpy(0.4 * u(rng), 0.4 * u(rng), 0.3 * u(rng), 0.05 * u(rng), 0.05 * u(rng), kPi * u(rng));
+    const std::array<int, 3> counts = k % 3 == 0 ? std::array<int, 3>{3, 2, 1} : std::array<int, 3>{4, 3, 3};
+    LocalizationOptions o;
+    o.max_tilt_rad = deg_to_rad(10);
+    const LocalizationResult r = solve_touch_localization(synthetic(T, counts, k % 2 ? 1.0 : -1.0), o);
+    ASSERT_TRUE(r.ok()) << to_string(r.error);
+    expect_pose_near(r.T_ref_inst, T, 1e-9, 1e-9);
+  }
+}
+
+TEST(TouchLocalization, NoisyContactsStayWithinBounds) {
+  std::mt19937_64 rng(23);
+  for (int k = 0; k < 100; ++k) {
+    const Pose T = random_level_pose(rng);
+    const LocalizationResult r = solve_touch_localization(synthetic(T, {4, 3, 3}, 1.0, 2e-5, &rng));
+    ASSERT_TRUE(r.ok()) << to_string(r.error);
+    expect_pose_near(r.T_ref_inst, T, 2e-4, deg_to_rad(0.2));
+    EXPECT_LT(r.rms_residual_m, 1e-4);
+    EXPECT_EQ(r.outlier_count, 0);
+  }
+}
+
+TEST(TouchLocalization, FalseEarlyContactIsFoundAndItsFaceNamed) {
+  const Pose T = make_pose_rpy(0.45, 0.0, 0.25, 0, 0, 0.3);
+  for (int idx = 0; idx < 10; ++idx) {
+    ContactSet set = synthetic(T, {4, 3, 3});
+    FaceContact& c = set.contacts[static_cast<std::size_t>(idx)];
+    c.centre -= c.approach.normalized() * 0.003;  // 3 mm early
+    const LocalizationResult r = solve_touch_localization(set);
+    ASSERT_TRUE(r.ok()) << idx << ": " << to_string(r.error);
+    EXPECT_TRUE(r.retouch_face[static_cast<std::size_t>(c.face - 1)]) << idx;
+    EXPECT_EQ(r.outlier_count, 1) << idx;
+    // Faces with redundancy also tell which point it was, and the pose is clean again.
+    EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)] || c.face == 3 || c.face == 2) << idx;
+    expect_pose_near(r.T_ref_inst, T, 1e-6, 1e-6);
+  }
+}
+
+TEST(TouchLocalization, OutlierWithoutRedundancyIsReportedNotHidden) {
+  // 3-2-1 has no redundancy: residuals stay zero, so no outlier can be claimed.
+  ContactSet set = synthetic(make_pose_rpy(0.45, 0, 0.25, 0, 0, 0), {3, 2, 1});
+  const LocalizationResult r = solve_touch_localization(set);
+  EXPECT_EQ(r.outlier_count, 0);
+}
+
+TEST(TouchLocalization, DegenerateInputsGiveTypedErrors) {
+  const Pose T = make_pose_rpy(0.45, 0, 0.25, 0, 0, 0.2);
+  {  // collinear face-1 points
+    ContactSet s = synthetic(T, {3, 2, 1});
+    s.contacts[2].centre = s.contacts[0].centre + 2.0 * (s.contacts[1].centre - s.contacts[0].centre);
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kCollinearPoints);
+    EXPECT_EQ(solve_six_point_study(s).error, LocalizationError::kCollinearPoints);
+  }
+  {  // the two face-2 points coincide
+    ContactSet s = synthetic(T, {3, 2, 1});
+    s.contacts[4].centre = s.contacts[3].centre;
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kCollinearPoints);
+    EXPECT_EQ(solve_six_point_study(s).error, LocalizationError::kCollinearPoints);
+  }
+  {  // missing face 3
+    ContactSet s = synthetic(T, {3, 3, 1});
+    s.contacts[6].face = 2;
+    s.contacts[6].approach = s.contacts[3].approach;
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kMissingFace);
+  }
+  {  // bad label
+    ContactSet s = synthetic(T, {3, 2, 1});
+    s.contacts[5].face = 4;
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kBadFaceLabel);
+  }
+  {  // NaN and Inf
+    ContactSet s = synthetic(T, {3, 2, 1});
+    s.contacts[1].centre.x() = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kNonFinite);
+    s = synthetic(T, {3, 2, 1});
+    s.contacts[4].approach.y() = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(solve_six_point_study(s).error, LocalizationError::kNonFinite);
+  }
+  {  // too few
+    ContactSet s = synthetic(T, {3, 2, 1});
+    s.count = 5;  // drops the only face-3 contact
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kMissingFace);
+    s = synthetic(T, {4, 1, 1});
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kTooFewPoints);
+  }
+  {  // a face-1 point labelled as face 2 (its approach still points down)
+    ContactSet s = synthetic(T, {4, 2, 1});
+    s.contacts[3].face = 2;
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kInconsistentFaceLabels);
+  }
+  {  // face 2 leaning 30 deg off perpendicular, its points and approach agreeing
+    ContactSet s = synthetic(T, {3, 3, 1});
+    const Eigen::Vector3d axis = T.linear().col(1);
+    const Eigen::Vector3d pivot = T.translation();
+    const Eigen::Matrix3d lean = Eigen::AngleAxisd(deg_to_rad(30), axis).toRotationMatrix();
+    for (int i = 3; i < 6; ++i) {
+      s.contacts[static_cast<std::size_t>(i)].centre = pivot + lean * (s.contacts[static_cast<std::size_t>(i)].centre - pivot);
+      s.contacts[static_cast<std::size_t>(i)].approach = lean * s.contacts[static_cast<std::size_t>(i)].approach;
+    }
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kNonOrthogonalFaces);
+  }
+  {  // face 1 tilted 4 deg against Assumption II; accepted when enforcing is off and the tolerance is wide
+    const Pose tilted = make_pose_rpy(0.45, 0, 0.25, deg_to_rad(4), 0, 0.2);
+    const ContactSet s = synthetic(tilted, {3, 2, 1});
+    EXPECT_EQ(solve_touch_localization(s).error, LocalizationError::kTiltExceeded);
+    LocalizationOptions wide;
+    wide.max_tilt_rad = deg_to_rad(10);
+    EXPECT_TRUE(solve_touch_localization(s, wide).ok());
+  }
+}
+
+TEST(TouchLocalization, EnforcingLevelFace1KeepsZUp) {
+  std::mt19937_64 rng(3);
+  const Pose T = make_pose_rpy(0.45, 0, 0.25, 0, 0, 0.7);
+  LocalizationOptions o;
+  o.enforce_level_face1 = true;
+  const LocalizationResult r = solve_touch_localization(synthetic(T, {4, 3, 3}, 1.0, 3e-5, &rng), o);
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(r.outward_normals[0].z(), 1.0, 1e-12);
+  expect_pose_near(r.T_ref_inst, T, 2e-4, deg_to_rad(0.2));
+}
+
+}  // namespace
+}  // namespace platehand::geometry
