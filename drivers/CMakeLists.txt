@@ -1,1 +1,5 @@
 add_subdirectory(sim)
+if(PLATEHAND_BUILD_VISION)
+  add_subdirectory(sim_camera)
+  add_subdirectory(opencv_camera)
+endif()

@@ -15,6 +15,8 @@ add_executable(platehand
   cli/cmd_localize.cpp
   cli/cmd_eval.cpp
   cli/opencv_handeye.cpp
+  cli/cmd_vision.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app opencv_core opencv_calib3d)
+target_link_libraries(platehand PRIVATE platehand_app platehand_vision platehand_drivers_sim_camera
+                                        platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

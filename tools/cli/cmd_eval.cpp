@@ -29,7 +29,9 @@ constexpr const char* kHelp =
     "      --outlier-rate turns that fraction of touches into false early contacts (debris 2-5 mm\n"
     "      before the face); outlier detection needs redundancy, so the plan then defaults to 4,3,3.\n"
     "  handeye [--poses N] [--datasets D] [--seed S] [--noise-mm M] [--noise-deg G]\n"
-    "      N simulated R1 poses per dataset, D datasets; ours against OpenCV's methods.\n";
+    "      N simulated R1 poses per dataset, D datasets; ours against OpenCV's methods.\n"
+    "  markers [--frames N] [--seed S] [--resolution WxH] [--noise SIGMA] ...   (platehand eval markers --help)\n"
+    "      Rendered 40 mm AprilTag from random viewpoints: detection rate, pose and corner errors, flips, fps.\n";
 
 std::array<int, 3> parse_plan(const std::string& text) {
   std::array<int, 3> plan{};
@@ -328,7 +330,8 @@ int cmd_eval(const Argv& argv) {
     }
   if (argv[0] == "localize") return eval_localize(rest);
   if (argv[0] == "handeye") return eval_handeye(rest);
-  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye)");
+  if (argv[0] == "markers") return cmd_eval_markers(rest);
+  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers)");
 }
 
 }  // namespace platehand::tools

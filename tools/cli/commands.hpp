@@ -12,6 +12,7 @@ int cmd_probe(const Argv& args);
 int cmd_latency(const Argv& args);
 int cmd_localize(const Argv& args);
 int cmd_eval(const Argv& args);
+int cmd_eval_markers(const Argv& args);
 
 // Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

@@ -1,0 +1,4 @@
+# Simulated wrist camera (renders pixels); OpenCV-linked, non-RT.
+add_library(platehand_drivers_sim_camera STATIC sim_camera.cpp)
+target_include_directories(platehand_drivers_sim_camera PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_drivers_sim_camera PUBLIC platehand_vision platehand_drivers_sim opencv_imgproc)

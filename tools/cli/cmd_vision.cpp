@@ -1,0 +1,205 @@
+// Vision commands: eval markers, detect, calibrate camera, sim render-board.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/aruco/charuco.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/opencv_camera/frame_source.hpp"
+#include "drivers/sim_camera/sim_camera.hpp"
+#include "geometry/marker/marker_detector.hpp"
+#include "geometry/pose_filter.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/cli/stats.hpp"
+
+namespace platehand::tools {
+
+namespace {
+using geometry::Pose;
+namespace marker = geometry::marker;
+
+// Camera pose looking at `target` from `eye`, with a roll about the optical axis.
+Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double roll) {
+  Eigen::Matrix3d R;
+  R.col(2) = (target - eye).normalized();
+  R.col(0) = R.col(2).unitOrthogonal();
+  R.col(1) = R.col(2).cross(R.col(0));
+  return geometry::make_pose(R * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix(), eye);
+}
+
+std::array<cv::Point2d, 4> true_corners(const Pose& T_cam_marker, double size, const marker::CameraModel& cam) {
+  std::vector<cv::Point3d> c;
+  for (const auto& p : marker::marker_object_points(size)) {
+    const Eigen::Vector3d q = T_cam_marker * Eigen::Vector3d(p.x, p.y, p.z);
+    c.emplace_back(q.x(), q.y(), q.z());
+  }
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(c, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam.K, cam.distortion, px);
+  return {px[0], px[1], px[2], px[3]};
+}
+
+cv::Rect roi_around(const std::array<cv::Point2d, 4>& corners, const cv::Size& size) {
+  std::vector<cv::Point2f> pts(corners.begin(), corners.end());
+  cv::Rect r = cv::boundingRect(pts);
+  const int grow = std::max(16, r.width / 3);
+  return cv::Rect(r.x - grow, r.y - grow, r.width + 2 * grow, r.height + 2 * grow) & cv::Rect(cv::Point(), size);
+}
+
+int eval_markers(const Argv& argv) {
+  const Args args(argv, {"--json"}, {"--frames", "--seed", "--resolution", "--noise", "--marker-mm", "--refinement",
+                                     "--dict", "--frames-per-view"});
+  const long frames = args.integer("--frames", 500, 1, 100000);
+  const long per_view = args.integer("--frames-per-view", 5, 1, 100);
+  const std::uint64_t seed = args.seed("--seed", 1);
+  const double size = args.number("--marker-mm", 40.0, 5.0, 500.0) * 1e-3;
+  drivers::sim_camera::SimCameraParams params;
+  params.noise_sigma = args.number("--noise", params.noise_sigma, 0.0, 50.0);
+  if (args.has("--resolution")) {
+    int w = 0, h = 0;
+    const std::string r = args.text("--resolution", "");
+    if (std::sscanf(r.c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 48 || w > 8192 || h > 8192)
+      throw UsageError("--resolution expects WxH like 640x480, got '" + r + "'");
+    const double scale = w / 640.0;
+    params.camera.K = cv::Matx33d(600 * scale, 0, (w - 1) / 2.0, 0, 600 * scale, (h - 1) / 2.0, 0, 0, 1);
+    params.camera.size = cv::Size(w, h);
+  }
+  marker::DetectorOptions options;
+  options.dictionary = args.text("--dict", options.dictionary);
+  try {
+    if (args.has("--refinement")) options.refinement = marker::parse_corner_refinement(args.text("--refinement", ""));
+    marker::dictionary_by_name(options.dictionary);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  marker::DetectorOptions plain = options;
+  plain.refinement = marker::CornerRefinement::kSubpix;
+  const marker::MarkerDetector detector(options), plain_detector(plain);
+  drivers::sim_camera::SimCameraRenderer renderer(params, seed);
+  std::mt19937_64 rng(seed * 31 + 7);
+  std::uniform_real_distribution<double> u01(0, 1), u(-1, 1);
+
+  const Pose T_world_marker = Pose::Identity();
+  const std::vector<drivers::sim_camera::TexturedPlane> planes = {
+      drivers::sim_camera::make_marker_plane(options.dictionary, 0, size, T_world_marker)};
+  const std::map<int, double> sizes = {{0, size}};
+  std::vector<double> pos_err, rot_err, corner_err, corner_err_plain;
+  long detected = 0, flips_raw = 0, flips_filtered = 0, views = 0, ambiguous = 0;
+  double full_s = 0, roi_s = 0;
+  long full_n = 0, roi_n = 0;
+  cv::Mat image;
+  for (long f = 0; f < frames;) {
+    // A viewpoint: 0.2-0.5 m away, up to 50 deg off the marker normal, marker anywhere in view.
+    const double dist = 0.2 + 0.3 * u01(rng);
+    const double off = geometry::deg_to_rad(50.0) * u01(rng), az = geometry::kPi * u(rng);
+    const Eigen::Vector3d eye = dist * Eigen::Vector3d(std::sin(off) * std::cos(az), std::sin(off) * std::sin(az), std::cos(off));
+    const Eigen::Vector3d aim = Eigen::Vector3d(u(rng), u(rng), 0) * 0.25 * dist * 0.5;
+    const Pose T_world_cam = look_at(eye, aim, geometry::kPi * u(rng));
+    const Pose T_cam_marker = T_world_cam.inverse() * T_world_marker;
+    const auto truth = true_corners(T_cam_marker, size, params.camera);
+    bool in_view = true;
+    for (const auto& c : truth)
+      if (c.x < 4 || c.y < 4 || c.x > params.camera.size.width - 5 || c.y > params.camera.size.height - 5) in_view = false;
+    if (!in_view) continue;  // the eval is about markers the camera can see
+    ++views;
+    geometry::PoseFilter filter;
+    bool have_track = false;
+    std::array<cv::Point2d, 4> last{};
+    for (long k = 0; k < per_view && f < frames; ++k, ++f) {
+      renderer.render(T_world_cam, planes, {}, image);
+      auto t0 = std::chrono::steady_clock::now();
+      const auto obs = detector.detect(image, params.camera, sizes);
+      full_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      ++full_n;
+      if (have_track) {
+        // ROI tracking: refine the last corners in place and check the bits; else detect
+        // in a window around them; else the full frame.
+        t0 = std::chrono::steady_clock::now();
+        marker::MarkerObservation previous;
+        previous.id = 0;
+        previous.corners = last;
+        auto tracked = detector.track(image, params.camera, sizes, {previous});
+        if (tracked.empty()) tracked = detector.detect(image, params.camera, sizes, roi_around(last, image.size()));
+        if (tracked.empty()) tracked = detector.detect(image, params.camera, sizes);
+        roi_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        ++roi_n;
+      }
+      const marker::MarkerObservation* o = nullptr;
+      for (const auto& ob : obs)
+        if (ob.id == 0 && ob.has_pose) o = &ob;
+      if (!o) continue;
+      ++detected;
+      have_track = true;
+      last = o->corners;
+      if (o->ambiguous) ++ambiguous;
+      for (int c = 0; c < 4; ++c) corner_err.push_back(cv::norm(o->corners[static_cast<std::size_t>(c)] - truth[static_cast<std::size_t>(c)]));
+      for (const auto& ob : plain_detector.detect(image, params.camera, sizes))
+        if (ob.id == 0)
+          for (int c = 0; c < 4; ++c)
+            corner_err_plain.push_back(cv::norm(ob.corners[static_cast<std::size_t>(c)] - truth[static_cast<std::size_t>(c)]));
+      pos_err.push_back(geometry::translation_error(o->T_cam_marker, T_cam_marker) * 1e3);
+      const double re = geometry::rad_to_deg(geometry::rotation_error_rad(o->T_cam_marker, T_cam_marker));
+      rot_err.push_back(re);
+      if (re > 10.0) ++flips_raw;
+      filter.add(o->T_cam_marker);
+    }
+    const geometry::PoseFilterResult fr = filter.estimate();
+    if (fr.status == geometry::PoseFilterStatus::kOk &&
+        geometry::rad_to_deg(geometry::rotation_error_rad(fr.mean, T_cam_marker)) > 10.0)
+      ++flips_filtered;
+  }
+  nlohmann::json report = {
+      {"frames", frames},
+      {"views", views},
+      {"seed", seed},
+      {"resolution", std::to_string(params.camera.size.width) + "x" + std::to_string(params.camera.size.height)},
+      {"noise", params.noise_sigma},
+      {"refinement", marker::to_string(options.refinement)},
+      {"detection_rate", static_cast<double>(detected) / static_cast<double>(frames)},
+      {"pos_err_mm", {{"mean", mean_of(pos_err)}, {"p95", percentile_of(pos_err, 95)}, {"max", max_of(pos_err)}}},
+      {"rot_err_deg", {{"mean", mean_of(rot_err)}, {"p95", percentile_of(rot_err, 95)}, {"max", max_of(rot_err)}}},
+      {"flips_raw", flips_raw},
+      {"flips_after_filter", flips_filtered},
+      {"ambiguous_frames", ambiguous},
+      {"corner_err_px", {{"mean", mean_of(corner_err)}, {"p95", percentile_of(corner_err, 95)}}},
+      {"corner_err_px_aruco_subpix", {{"mean", mean_of(corner_err_plain)}, {"p95", percentile_of(corner_err_plain, 95)}}},
+      {"fps_full", full_n ? full_n / full_s : 0.0},
+      {"fps_roi", roi_n ? roi_n / roi_s : 0.0},
+  };
+  if (args.flag("--json")) {
+    std::cout << report.dump(2) << std::endl;
+  } else {
+    std::printf("eval markers: %ld frames (%ld views), detection rate %.3f\n", frames, views,
+                report["detection_rate"].get<double>());
+    std::printf("  position error mean %.3f p95 %.3f max %.3f mm; rotation mean %.3f p95 %.3f max %.3f deg\n",
+                mean_of(pos_err), percentile_of(pos_err, 95), max_of(pos_err), mean_of(rot_err), percentile_of(rot_err, 95),
+                max_of(rot_err));
+    std::printf("  corner error mean %.3f px (plain aruco subpix %.3f px); flips raw %ld, after filter %ld\n",
+                mean_of(corner_err), mean_of(corner_err_plain), flips_raw, flips_filtered);
+    std::printf("  %.0f fps full frame, %.0f fps with ROI tracking\n", report["fps_full"].get<double>(),
+                report["fps_roi"].get<double>());
+  }
+  return kExitOk;
+}
+
+constexpr const char* kEvalMarkersHelp =
+    "usage: platehand eval markers [--frames N] [--seed S] [--resolution WxH] [--noise SIGMA] [--marker-mm S]\n"
+    "                              [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME] [--json]\n";
+}  // namespace
+
+int cmd_eval_markers(const Argv& argv) {
+  for (const auto& a : argv)
+    if (a == "--help" || a == "-h") {
+      std::fputs(kEvalMarkersHelp, stdout);
+      return kExitOk;
+    }
+  return eval_markers(argv);
+}
+
+}  // namespace platehand::tools
