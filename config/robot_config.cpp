@@ -1,5 +1,7 @@
 #include "config/robot_config.hpp"
 
+#include <algorithm>
+
 #include "geometry/se3.hpp"
 
 namespace platehand::config {
@@ -36,7 +38,7 @@ void read_arm(const YamlReader& node, drivers::sim::SimArmParams& arm, bool is_p
 }
 
 void read_sim(const YamlReader& sim, drivers::sim::SimCellParams& p) {
-  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes"});
+  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes", "camera_mount_error", "camera"});
   const long seed = sim.integer_or("seed", static_cast<long>(p.seed));
   if (seed < 0) sim.fail("seed", "must not be negative");
   p.seed = static_cast<std::uint64_t>(seed);
@@ -98,6 +100,50 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
   p.detector.max_travel_m = c.max_travel_m;
 }
 
+void read_vision(const YamlReader& v, VisionConfig& c) {
+  v.only_keys({"dictionary", "refinement", "camera", "calibration_file", "camera_mount", "frames_per_estimate",
+               "standoff_mm", "search_offsets_mm"});
+  c.dictionary = v.text_or("dictionary", c.dictionary);
+  static const char* kDictionaries[] = {"apriltag_36h11", "apriltag_36h10", "apriltag_25h9", "apriltag_16h5",
+                                        "aruco_4x4_50", "aruco_5x5_100", "aruco_6x6_250", "aruco_original"};
+  if (std::none_of(std::begin(kDictionaries), std::end(kDictionaries), [&](const char* d) { return c.dictionary == d; }))
+    v.fail("dictionary", "unknown marker dictionary '" + c.dictionary + "'");
+  c.refinement = v.text_or("refinement", c.refinement);
+  static const char* kRefinements[] = {"none", "subpixel", "contour", "apriltag", "edge_fit"};
+  if (std::none_of(std::begin(kRefinements), std::end(kRefinements), [&](const char* d) { return c.refinement == d; }))
+    v.fail("refinement", "must be none, subpixel, contour, apriltag or edge_fit");
+  const YamlReader cam = v.child_or_empty("camera");
+  cam.only_keys({"width", "height", "fx", "fy", "cx", "cy", "distortion"});
+  c.camera.width_px = static_cast<int>(cam.integer_or("width", c.camera.width_px));
+  c.camera.height_px = static_cast<int>(cam.integer_or("height", c.camera.height_px));
+  if (c.camera.width_px < 16 || c.camera.height_px < 16) cam.fail("width", "image size must be at least 16x16");
+  c.camera.fx = cam.positive_or("fx", c.camera.fx);
+  c.camera.fy = cam.positive_or("fy", c.camera.fy);
+  c.camera.cx = cam.number_or("cx", (c.camera.width_px - 1) / 2.0);
+  c.camera.cy = cam.number_or("cy", (c.camera.height_px - 1) / 2.0);
+  if (cam.has("distortion")) {
+    const auto d = cam.numbers<5>("distortion");
+    for (std::size_t i = 0; i < 5; ++i) c.camera.distortion[i] = d[i];
+  }
+  c.calibration_file = v.text_or("calibration_file", "");
+  if (v.has("camera_mount")) c.T_R1tool_cam = read_pose(v, "camera_mount");
+  const long frames = v.integer_or("frames_per_estimate", c.frames_per_estimate);
+  if (frames < 1 || frames > 60) v.fail("frames_per_estimate", "must be in 1..60");
+  c.frames_per_estimate = static_cast<int>(frames);
+  c.standoff_m = v.positive_or("standoff_mm", c.standoff_m * 1e3) * 1e-3;
+  if (v.has("search_offsets_mm")) {
+    const YAML::Node list = v.node()["search_offsets_mm"];
+    if (!list.IsSequence()) v.fail("search_offsets_mm", "expected a list of [x, y, z] offsets");
+    c.search_offsets_m.clear();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      YAML::Node wrap;
+      wrap["p"] = list[i];
+      const auto p = YamlReader(wrap, v.file(), v.key_path("search_offsets_mm[" + std::to_string(i) + "]")).numbers<3>("p");
+      c.search_offsets_m.emplace_back(p[0] * kMm, p[1] * kMm, p[2] * kMm);
+    }
+  }
+}
+
 RobotConfig parse(const YamlReader& root) {
   RobotConfig c;
   c.source = root.file();
@@ -139,6 +185,9 @@ RobotConfig parse(const YamlReader& root) {
 
   read_sim(root.child_or_empty("sim"), c.sim);
   read_touch(root.child_or_empty("touch"), c.touch);
+  read_vision(root.child_or_empty("vision"), c.vision);
+  const YamlReader sim = root.child_or_empty("sim");
+  if (sim.has("camera_mount_error")) c.sim_camera_mount_error = read_pose(sim, "camera_mount_error");
   return c;
 }
 }  // namespace

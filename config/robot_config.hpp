@@ -5,6 +5,7 @@
 #include <string>
 
 #include "config/yaml_reader.hpp"
+#include "hal/camera.hpp"
 #include "drivers/sim/sim_params.hpp"
 #include "fsm/touch_routine.hpp"
 #include "rt/rt_setup.hpp"
@@ -32,6 +33,17 @@ struct TouchConfig {
   double retract_m = 0.015;
 };
 
+struct VisionConfig {
+  std::string dictionary = "apriltag_36h11";
+  std::string refinement = "edge_fit";
+  hal::CameraIntrinsics camera;                    // 640x480, f 600 px by default
+  std::string calibration_file;                    // OpenCV YAML; overrides `camera` when set
+  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // what the controller believes
+  int frames_per_estimate = 5;                     // marker poses averaged by the pose filter
+  double standoff_m = 0.30;                        // camera distance to the marker when looking
+  std::vector<Eigen::Vector3d> search_offsets_m;   // marker search pattern (camera moves, R1_0 frame)
+};
+
 struct RobotConfig {
   std::string source;  // file name or "<built-in>"
   LoopConfig loop;
@@ -39,6 +51,9 @@ struct RobotConfig {
   DriverConfig drivers;
   drivers::sim::SimCellParams sim;
   TouchConfig touch;
+  VisionConfig vision;
+  // Sim only: the true camera mount is T_R1tool_cam * this (what hand-eye calibration finds).
+  Eigen::Isometry3d sim_camera_mount_error = Eigen::Isometry3d::Identity();
 };
 
 RobotConfig load_robot_config(const std::string& path);

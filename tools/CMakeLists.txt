@@ -16,7 +16,9 @@ add_executable(platehand
   cli/cmd_eval.cpp
   cli/opencv_handeye.cpp
   cli/cmd_vision.cpp
+  cli/cmd_calibrate.cpp
+  cli/cmd_handeye.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app platehand_vision platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_vision platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

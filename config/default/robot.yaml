@@ -35,6 +35,8 @@ sim:
       apparent_mass_kg: 0.5
       noise: {position_sigma_mm: 0.0167, velocity_sigma_mm_s: 0.2, force_sigma_n: 0.15, stamp_jitter_us: 20}
   gripper: {max_width_mm: 110, max_speed_mm_s: 100}
+  # The real camera mount differs from vision.camera_mount by this (hand-eye calibration finds it).
+  camera_mount_error: {xyz_mm: [1.2, -0.8, 1.5], rpy_deg: [0.4, -0.3, 0.6]}
   boxes:
     # The study's mockup1 cube (section 3.3), 87 x 95 x 42 mm, on a bench 200 mm above the arms' bases.
     - name: mockup
@@ -56,3 +58,14 @@ touch:
     debounce_samples: 2     # at-zero samples that confirm a crossing, or one with force_confirm_n
     force_confirm_n: 1.0
     force_backstop_n: 8.0
+
+vision:
+  dictionary: apriltag_36h11   # the study used STag, which has no Debian package
+  refinement: edge_fit         # none | subpixel | contour | apriltag | edge_fit (aruco subpixel + border line fit)
+  camera: {width: 640, height: 480, fx: 600, fy: 600, cx: 319.5, cy: 239.5, distortion: [-0.08, 0.05, 0.0005, -0.0004, 0.0]}
+  # calibration_file: camera.yaml    # OpenCV FileStorage from `platehand calibrate camera`; overrides camera
+  camera_mount: {xyz_mm: [0, 60, -40], rpy_deg: [0, 0, 0]}   # T_R1tool_cam; `platehand calibrate handeye` writes it
+  frames_per_estimate: 5
+  standoff_mm: 300
+  # Marker search pattern: camera offsets (R1 base frame) tried when the marker is not in view.
+  search_offsets_mm: [[0, 0, 60], [60, 0, 0], [-60, 0, 0], [0, 60, 0], [0, -60, 0], [0, 0, 120]]

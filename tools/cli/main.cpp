@@ -22,6 +22,9 @@ const Command kCommands[] = {
      platehand::tools::cmd_probe},
     {"localize", "instrument pose from measured touch contacts (JSON file)", platehand::tools::cmd_localize},
     {"eval", "accuracy evaluations: localize, handeye", platehand::tools::cmd_eval},
+    {"detect", "detect markers and their poses on recorded or live frames", platehand::tools::cmd_detect},
+    {"calibrate", "calibrate camera (ChArUco images) or handeye (in the simulated cell)", platehand::tools::cmd_calibrate},
+    {"sim", "simulated-cell utilities: render-board", platehand::tools::cmd_sim},
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},
 };
 

@@ -1,0 +1,59 @@
+#include "fsm/arm_move_cycle.hpp"
+
+namespace platehand::fsm {
+
+const char* to_string(MoveStatus s) noexcept {
+  switch (s) {
+    case MoveStatus::kIdle: return "idle";
+    case MoveStatus::kMoving: return "moving";
+    case MoveStatus::kArrived: return "arrived";
+    case MoveStatus::kStaleStream: return "stale_stream";
+    case MoveStatus::kTimeout: return "timeout";
+    case MoveStatus::kBadGoal: return "bad_goal";
+  }
+  return "?";
+}
+
+hal::ReturnType ArmMoveCycle::read(const rt::CycleTime& time) noexcept {
+  const hal::ReturnType r = arm_.read(state_);
+  freshness_ = r == hal::ReturnType::kOk ? monitor_.check(state_.header, time.now_ns) : hal::SampleFreshness::kStale;
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
+  if (pending_) {
+    pending_ = false;
+    status_ = segment_.plan(state_.T_base_tcp, goal_, limits_) ? MoveStatus::kMoving : MoveStatus::kBadGoal;
+    start_ns_ = time.now_ns;
+  }
+  if (status_ == MoveStatus::kMoving) {
+    if (freshness_ == hal::SampleFreshness::kStale || freshness_ == hal::SampleFreshness::kNeverReceived) {
+      status_ = MoveStatus::kStaleStream;
+    } else {
+      const double t = static_cast<double>(time.now_ns - start_ns_) * 1e-9;
+      const geometry::CartesianSample s = segment_.evaluate(t);
+      command_.mode = hal::ArmMode::kPosition;
+      command_.position.T_base_tcp = s.T_base_tcp;
+      command_.position.max_linear_speed_mps = limits_.max_speed_mps * 1.5;
+      command_.position.max_angular_speed_radps = limits_.max_angular_speed_radps * 1.5;
+      have_hold_ = true;
+      if (s.finished && (state_.T_base_tcp.translation() - goal_.translation()).norm() <= tolerance_m_)
+        status_ = MoveStatus::kArrived;
+      else if (t > segment_.duration() + 3.0)
+        status_ = MoveStatus::kTimeout;
+    }
+  }
+  if (!have_hold_) {
+    command_.mode = hal::ArmMode::kPosition;
+    command_.position.T_base_tcp = state_.T_base_tcp;
+    have_hold_ = true;
+  }
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType ArmMoveCycle::write(const rt::CycleTime&) noexcept {
+  arm_.write(command_);
+  return hal::ReturnType::kOk;
+}
+
+}  // namespace platehand::fsm

@@ -1,0 +1,49 @@
+#pragma once
+// Glue: one arm following a Cartesian segment in position mode, as a loop participant.
+// Used for transfer motions (R1 between viewpoints, R2 carrying the plate).
+#include "geometry/trajectory.hpp"
+#include "hal/arm.hpp"
+#include "hal/stream_monitor.hpp"
+#include "rt/loop.hpp"
+
+namespace platehand::fsm {
+
+enum class MoveStatus : std::uint8_t { kIdle, kMoving, kArrived, kStaleStream, kTimeout, kBadGoal };
+const char* to_string(MoveStatus status) noexcept;
+
+class ArmMoveCycle final : public rt::CycleParticipant {
+ public:
+  ArmMoveCycle(hal::ArmInterface& arm, const geometry::MotionLimits& limits, std::int64_t stale_after_ns = 3'000'000)
+      : arm_(arm), limits_(limits), monitor_(stale_after_ns) {}
+
+  // Non-RT caller, between cycles: move from wherever the arm is to `goal`.
+  void request_move(const Eigen::Isometry3d& goal, double arrive_tolerance_m = 0.0005) noexcept {
+    goal_ = goal;
+    tolerance_m_ = arrive_tolerance_m;
+    pending_ = true;
+  }
+  hal::ReturnType read(const rt::CycleTime& time) noexcept override;    // RT
+  hal::ReturnType update(const rt::CycleTime& time) noexcept override;  // RT
+  hal::ReturnType write(const rt::CycleTime& time) noexcept override;   // RT
+
+  MoveStatus status() const noexcept { return status_; }
+  const hal::ArmState& last_state() const noexcept { return state_; }
+  void set_limits(const geometry::MotionLimits& limits) noexcept { limits_ = limits; }
+
+ private:
+  hal::ArmInterface& arm_;
+  geometry::MotionLimits limits_;
+  hal::StreamMonitor monitor_;
+  geometry::CartesianSegment segment_;
+  hal::ArmState state_;
+  hal::SampleFreshness freshness_ = hal::SampleFreshness::kNeverReceived;
+  hal::ArmCommand command_;
+  Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();
+  double tolerance_m_ = 0.0005;
+  bool pending_ = false;
+  bool have_hold_ = false;
+  std::int64_t start_ns_ = 0;
+  MoveStatus status_ = MoveStatus::kIdle;
+};
+
+}  // namespace platehand::fsm

@@ -1,0 +1,204 @@
+// platehand calibrate <camera|handeye>, platehand sim <render-board>.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "config/robot_config.hpp"
+#include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim_camera/sim_camera.hpp"
+#include "fsm/arm_move_cycle.hpp"
+#include "geometry/hand_eye.hpp"
+#include "geometry/marker/marker_detector.hpp"
+#include "rt/clock.hpp"
+#include "rt/loop.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+
+namespace platehand::tools {
+
+namespace {
+using geometry::Pose;
+constexpr const char* kHelp =
+    "usage: platehand calibrate handeye [--config FILE] [--poses N] [--seed S] [--write FILE] [--json]\n"
+    "  In the simulated cell: drives R1 through N generated poses looking at a calibration marker,\n"
+    "  detects it in rendered images, solves for T_R1tool_cam and compares with the cell's truth.\n"
+    "  --write FILE stores vision.camera_mount into that robot config (created from the built-in if absent).\n";
+
+nlohmann::json pose_mm_deg(const Pose& T) {
+  const Eigen::Vector3d t = T.translation() * 1e3;
+  const Eigen::Matrix3d R = T.linear();
+  // rpy with R = Rz(yaw) Ry(pitch) Rx(roll), as config poses are read.
+  const double pitch = std::asin(-std::clamp(R(2, 0), -1.0, 1.0));
+  const double roll = std::atan2(R(2, 1), R(2, 2)), yaw = std::atan2(R(1, 0), R(0, 0));
+  return {{"xyz_mm", {t.x(), t.y(), t.z()}},
+          {"rpy_deg", {geometry::rad_to_deg(roll), geometry::rad_to_deg(pitch), geometry::rad_to_deg(yaw)}}};
+}
+}  // namespace
+
+int cmd_calibrate_handeye(const Argv& argv) {
+  for (const auto& a : argv)
+    if (a == "--help" || a == "-h") {
+      std::fputs(kHelp, stdout);
+      return kExitOk;
+    }
+  const Args args(argv, {"--json"}, {"--config", "--poses", "--seed", "--write"});
+  const config::RobotConfig cfg =
+      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+  const long poses = args.integer("--poses", 15, 4, 200);
+  const std::uint64_t seed = args.seed("--seed", cfg.sim.seed);
+
+  rt::VirtualClock clock;
+  drivers::sim::SimCellParams cell_params = cfg.sim;
+  cell_params.seed = seed;
+  drivers::sim::SimCell cell(cell_params);
+  drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock);
+  arm.configure();
+  arm.activate();
+  fsm::ArmMoveCycle mover(arm, cfg.touch.params.transfer_limits, cfg.loop.stale_after_ns);
+  rt::FixedRateLoop loop(clock, cfg.loop.period_ns);
+
+  drivers::sim_camera::SimCameraParams cam_params;
+  cam_params.camera = geometry::marker::CameraModel::from_intrinsics(cfg.vision.camera);
+  drivers::sim_camera::SimCameraRenderer renderer(cam_params, seed);
+  geometry::marker::DetectorOptions det;
+  det.dictionary = cfg.vision.dictionary;
+  det.refinement = geometry::marker::parse_corner_refinement(cfg.vision.refinement);
+  const geometry::marker::MarkerDetector detector(det);
+
+  // The calibration marker on the bench in front of R1 (its pose is one of the unknowns).
+  const double marker_size = 0.040;
+  const Pose T_world_marker = geometry::make_pose_rpy(0.42, -0.05, 0.20, 0, 0, geometry::deg_to_rad(12));
+  const auto plane = drivers::sim_camera::make_marker_plane(cfg.vision.dictionary, 7, marker_size, T_world_marker);
+  const Pose T_tool_cam_true = cfg.vision.T_R1tool_cam * cfg.sim_camera_mount_error;
+  const Pose T_R1_0_world = cfg.sim.r1.T_world_base.inverse();
+
+  std::mt19937_64 rng(seed * 977 + 1);
+  std::uniform_real_distribution<double> u(-1, 1), u01(0, 1);
+  std::vector<geometry::HandEyeObservation> obs;
+  long unreachable = 0, not_seen = 0;
+  for (long i = 0; i < poses * 4 && static_cast<long>(obs.size()) < poses; ++i) {
+    // Viewpoints 0.25-0.40 m from the marker, up to 35 deg off its normal, rolled about the axis.
+    const double dist = 0.25 + 0.15 * u01(rng), tilt = geometry::deg_to_rad(35) * std::sqrt(u01(rng));
+    const double az = geometry::kPi * u(rng);
+    const Eigen::Vector3d eye = T_world_marker * (dist * Eigen::Vector3d(std::sin(tilt) * std::cos(az),
+                                                                           std::sin(tilt) * std::sin(az), std::cos(tilt)));
+    Eigen::Matrix3d R;
+    R.col(2) = (T_world_marker.translation() - eye).normalized();
+    R.col(0) = R.col(2).unitOrthogonal();
+    R.col(1) = R.col(2).cross(R.col(0));
+    R = R * Eigen::AngleAxisd(geometry::deg_to_rad(60) * u(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Pose T_world_cam = geometry::make_pose(R, eye);
+    const Pose goal = T_R1_0_world * T_world_cam * T_tool_cam_true.inverse();
+    const auto& P = cell.arm_params(drivers::sim::ArmId::kR1);
+    if ((goal.translation() - P.workspace_centre_base_m).norm() > P.workspace_radius_m - 0.02) {
+      ++unreachable;
+      continue;
+    }
+    mover.request_move(goal);
+    for (int c = 0; c < 20000; ++c) {
+      loop.run_one_cycle(mover);
+      if (mover.status() != fsm::MoveStatus::kMoving) break;
+    }
+    if (mover.status() != fsm::MoveStatus::kArrived) {
+      ++unreachable;
+      continue;
+    }
+    for (int settle = 0; settle < 200; ++settle) loop.run_one_cycle(mover);
+    // What the robot reports, and what the camera really sees from where the arm really is.
+    const Pose A = mover.last_state().T_base_tcp;
+    const auto& truth = cell.arm_truth(drivers::sim::ArmId::kR1);
+    const Pose T_world_tool_true = cfg.sim.r1.T_world_base * geometry::make_pose(truth.R_base_tcp, truth.position_base_m);
+    cv::Mat image;
+    renderer.render(T_world_tool_true * T_tool_cam_true, {plane}, {}, image);
+    const auto found = detector.detect(image, cam_params.camera, {{7, marker_size}});
+    if (found.empty() || !found[0].has_pose) {
+      ++not_seen;
+      continue;
+    }
+    obs.push_back({A, found[0].T_cam_marker});
+  }
+  if (static_cast<long>(obs.size()) < 4)
+    throw std::runtime_error("only " + std::to_string(obs.size()) + " usable views (" + std::to_string(unreachable) +
+                             " unreachable, " + std::to_string(not_seen) + " without the marker)");
+  const geometry::HandEyeResult r = geometry::solve_hand_eye(obs);
+  if (!r.ok) throw std::runtime_error("hand-eye solve failed: " + r.error);
+  const double err_mm = geometry::translation_error(r.T_R1tool_cam, T_tool_cam_true) * 1e3;
+  const double err_deg = geometry::rad_to_deg(geometry::rotation_error_rad(r.T_R1tool_cam, T_tool_cam_true));
+  const double before_mm = geometry::translation_error(cfg.vision.T_R1tool_cam, T_tool_cam_true) * 1e3;
+  nlohmann::json report = {
+      {"views", obs.size()},
+      {"unreachable", unreachable},
+      {"not_seen", not_seen},
+      {"T_R1tool_cam", pose_mm_deg(r.T_R1tool_cam)},
+      {"residual_rms_mm", r.rms_translation_m * 1e3},
+      {"residual_rms_deg", geometry::rad_to_deg(r.rms_rotation_rad)},
+      {"error_vs_truth_mm", err_mm},
+      {"error_vs_truth_deg", err_deg},
+      {"configured_mount_error_mm", before_mm},
+      {"poorly_conditioned", r.poorly_conditioned},
+      {"warning", r.conditioning_warning},
+  };
+  if (args.has("--write")) {
+    const std::string path = args.text("--write", "");
+    YAML::Node doc;
+    try {
+      doc = std::ifstream(path).good() ? YAML::LoadFile(path) : YAML::Load(config::default_robot_yaml());
+    } catch (const YAML::Exception& e) {
+      throw config::ConfigError(path, "", std::string("cannot parse: ") + e.what());
+    }
+    const nlohmann::json mount = pose_mm_deg(r.T_R1tool_cam);
+    YAML::Node m;
+    for (double v : mount["xyz_mm"]) m["xyz_mm"].push_back(v);
+    for (double v : mount["rpy_deg"]) m["rpy_deg"].push_back(v);
+    m["xyz_mm"].SetStyle(YAML::EmitterStyle::Flow);
+    m["rpy_deg"].SetStyle(YAML::EmitterStyle::Flow);
+    doc["vision"]["camera_mount"] = m;
+    std::ofstream(path) << doc << "\n";
+    config::load_robot_config(path);  // what we wrote must load
+    report["written_to"] = path;
+  }
+  if (args.flag("--json")) {
+    std::cout << report.dump(2) << std::endl;
+  } else {
+    std::printf("hand-eye from %zu views: residual RMS %.3f mm / %.3f deg\n", obs.size(), r.rms_translation_m * 1e3,
+                geometry::rad_to_deg(r.rms_rotation_rad));
+    std::printf("  T_R1tool_cam %s\n", report["T_R1tool_cam"].dump().c_str());
+    std::printf("  against the simulated truth: %.3f mm, %.3f deg (configured mount was %.3f mm off)\n", err_mm, err_deg,
+                before_mm);
+    if (r.poorly_conditioned) std::printf("  warning: %s\n", r.conditioning_warning.c_str());
+    if (args.has("--write")) std::printf("  written to %s (vision.camera_mount)\n", args.text("--write", "").c_str());
+  }
+  return kExitOk;
+}
+
+int cmd_calibrate(const Argv& argv) {
+  const std::string usage = "usage: platehand calibrate camera|handeye [options]   (--help after either)";
+  if (argv.empty()) throw UsageError(usage);
+  const Argv rest(argv.begin() + 1, argv.end());
+  if (argv[0] == "camera") return cmd_calibrate_camera(rest);
+  if (argv[0] == "handeye") return cmd_calibrate_handeye(rest);
+  if (argv[0] == "--help" || argv[0] == "-h") {
+    std::puts(usage.c_str());
+    return kExitOk;
+  }
+  throw UsageError("unknown calibration '" + argv[0] + "'; " + usage);
+}
+
+int cmd_sim(const Argv& argv) {
+  const std::string usage = "usage: platehand sim render-board [options]   (--help for them)";
+  if (argv.empty()) throw UsageError(usage);
+  const Argv rest(argv.begin() + 1, argv.end());
+  if (argv[0] == "render-board") return cmd_sim_render_board(rest);
+  if (argv[0] == "--help" || argv[0] == "-h") {
+    std::puts(usage.c_str());
+    return kExitOk;
+  }
+  throw UsageError("unknown sim utility '" + argv[0] + "'; " + usage);
+}
+
+}  // namespace platehand::tools
