@@ -1,12 +1,15 @@
 # The built-in defaults are the YAML files in default/, compiled in so the binary needs
 # no arguments and the files stay the single source of truth.
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/default/robot.yaml PLATEHAND_DEFAULT_ROBOT_YAML)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/default/lab.yaml PLATEHAND_DEFAULT_LAB_YAML)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/default/mockup_lab.yaml PLATEHAND_MOCKUP_LAB_YAML)
 configure_file(builtin_files.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_files.cpp @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS default/robot.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS default/robot.yaml default/lab.yaml default/mockup_lab.yaml)
 
 add_library(platehand_config STATIC
   yaml_reader.cpp
   robot_config.cpp
+  lab_config.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_files.cpp
 )
 target_include_directories(platehand_config PUBLIC ${PROJECT_SOURCE_DIR})

@@ -2,11 +2,13 @@
 add_library(platehand_app STATIC
   app/sim_touch_session.cpp
   app/touch_localizer.cpp
+  app/job_runner.cpp
+  app/lab_session.cpp
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_rt
-                                           nlohmann_json::nlohmann_json)
+                                           platehand_vision platehand_drivers_sim_camera nlohmann_json::nlohmann_json)
 
 add_executable(platehand
   cli/main.cpp
@@ -18,7 +20,10 @@ add_executable(platehand
   cli/cmd_vision.cpp
   cli/cmd_calibrate.cpp
   cli/cmd_handeye.cpp
+  cli/cmd_run.cpp
+  cli/cmd_experiment.cpp
 )
 target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_vision platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(platehand PRIVATE PLATEHAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -40,6 +40,7 @@ class SimTouchSession {
   fsm::TouchCycle& touch_cycle() noexcept { return *touch_cycle_; }
   drivers::sim::SimArmDriver& arm() noexcept { return *arm_; }
   const config::RobotConfig& config() const noexcept { return config_; }
+  rt::VirtualClock& clock() noexcept { return clock_; }
   double sim_time_s() const noexcept { return static_cast<double>(clock_.now_ns()) * 1e-9; }
   // The tool orientation used for every touch: probe pointing down (world -z).
   static Eigen::Matrix3d probe_orientation_world();

@@ -16,6 +16,8 @@ struct TouchLocalizerOptions {
   double standoff_m = 0.008;
   double approach_speed_mps = 0.010;
   int max_retouch_rounds = 3;
+  // How R1 gets near each touch: teleport (evals of the touch itself) or `transfer`.
+  bool teleport_between_touches = true;
 };
 
 struct TouchLocalizeOutcome {
@@ -28,6 +30,7 @@ struct TouchLocalizeOutcome {
   fsm::TouchFailure touch_failure = fsm::TouchFailure::kNone;
   int failed_face = 0;
   double sim_duration_s = 0.0;
+  geometry::TouchPlan plan;               // where it touched
 };
 
 class TouchLocalizer {
@@ -40,14 +43,24 @@ class TouchLocalizer {
 
   TouchLocalizerOptions& options() noexcept { return options_; }
 
+  // Touch the planned points of `faces` again, replace their contacts in `outcome` and
+  // solve again (the station's "touch that face again" recovery).
+  void retouch(TouchLocalizeOutcome& outcome, const std::array<bool, 3>& faces);
+  // Re-plan for an outcome produced by another localizer instance (same plan spec).
+  void adopt_plan(const TouchLocalizeOutcome& outcome) { plan_ = outcome.plan; }
+
   // Called before each touch with its plan index and whether it is a re-touch;
   // the eval uses it to script false early contacts.
   std::function<void(int index, const geometry::PlannedTouch& touch, bool retouch)> before_touch;
   std::function<void(int index, const SimTouchOutcome& outcome)> after_touch;
+  // With teleport off: move R1 (really, through the loop) to this world pose before a touch.
+  std::function<void(const geometry::Pose& T_world_tcp)> transfer;
 
  private:
+  bool touch_one(int index, bool retouch, TouchLocalizeOutcome& out);
   SimTouchSession& session_;
   TouchLocalizerOptions options_;
+  geometry::TouchPlan plan_;
 };
 
 }  // namespace platehand::app

@@ -19,6 +19,8 @@ int cmd_calibrate_camera(const Argv& args);
 int cmd_calibrate_handeye(const Argv& args);
 int cmd_calibrate(const Argv& args);
 int cmd_sim(const Argv& args);
+int cmd_run(const Argv& args);
+int cmd_experiment(const Argv& args);
 
 // Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

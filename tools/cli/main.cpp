@@ -18,6 +18,8 @@ struct Command {
 };
 
 const Command kCommands[] = {
+    {"run", "run the CMC protocol in the simulated lab (the main job)", platehand::tools::cmd_run},
+    {"experiment", "the study's experiments: mockup, instruments", platehand::tools::cmd_experiment},
     {"probe", "touch-probe instrument faces in the simulated cell and report contact statistics",
      platehand::tools::cmd_probe},
     {"localize", "instrument pose from measured touch contacts (JSON file)", platehand::tools::cmd_localize},

@@ -1,0 +1,85 @@
+#pragma once
+// The lab: stations (waypoint, VL marker, instrument), instruments (geometry, marker,
+// touch plan, handover, nest, run time), the mobile base's localisation noise and speeds,
+// and the protocol. Non-RT; errors are ConfigError naming file, key and reason.
+#include <array>
+#include <string>
+#include <vector>
+
+#include "config/yaml_reader.hpp"
+#include "geometry/handover.hpp"
+#include "geometry/touch_plan.hpp"
+
+namespace platehand::config {
+
+enum class InstrumentKind { kStorage, kProcessor, kDiscard };
+
+struct InstrumentBox {  // in the instrument frame (origin at the touch corner)
+  Eigen::Isometry3d T_inst_box = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
+};
+
+struct NestGeometry {
+  Eigen::Vector2d pocket_m{0.1288, 0.0865};  // inner size of the pocket
+  double chamfer_m = 0.002;                  // lead-in on the pocket walls
+  double lip_m = 0.003;                      // wall height above the seat
+};
+
+struct InstrumentConfig {
+  std::string name;
+  InstrumentKind kind = InstrumentKind::kProcessor;
+  Eigen::Isometry3d T_map_inst = Eigen::Isometry3d::Identity();  // true placement in the room
+  std::vector<InstrumentBox> boxes;   // rigid geometry the probe can touch
+  int marker_id = 0;
+  double marker_size_m = 0.040;
+  Eigen::Isometry3d T_inst_marker = Eigen::Isometry3d::Identity();
+  geometry::TouchPlanSpec touch;      // relative to the corner, i.e. to the marker through T_inst_marker
+  Eigen::Isometry3d T_inst_handover = Eigen::Isometry3d::Identity();
+  geometry::HandoverApproach approach;
+  NestGeometry nest;
+  double run_s = 0.0;
+};
+
+struct StationConfig {
+  std::string name;
+  Eigen::Isometry3d T_map_waypoint = Eigen::Isometry3d::Identity();  // where the base parks
+  std::string vl_marker;
+  std::string instrument;
+};
+
+struct BaseConfig {
+  double slam_error_m = 0.050, slam_error_rad = 0.035;  // after navigation (uniform bounds)
+  double vl_error_m = 0.010, vl_error_rad = 0.009;      // after VL docking
+  double speed_mps = 0.4;
+  double dock_time_s = 8.0;
+};
+
+enum class StepAction { kPick, kPlace, kRun };
+const char* to_string(StepAction action) noexcept;
+
+struct ProtocolStep {
+  std::string station;
+  StepAction action = StepAction::kPick;
+};
+
+struct LabConfig {
+  std::string source;
+  BaseConfig base;
+  std::vector<InstrumentConfig> instruments;
+  std::vector<StationConfig> stations;
+  std::vector<ProtocolStep> protocol;
+  double plate_grip_error_m = 0.0003;
+  double marker_moved_threshold_m = 0.015;  // marker differs this much from memory: full relocalisation
+  double residual_threshold_m = 0.25e-3;    // touch fit RMS beyond this: localise again
+
+  const InstrumentConfig& instrument(const std::string& name) const;
+  const StationConfig& station(const std::string& name) const;
+};
+
+LabConfig load_lab_config(const std::string& path);
+LabConfig load_lab_config_text(const std::string& text, const std::string& label);
+LabConfig default_lab_config();
+const std::string& default_lab_yaml();
+const std::string& mockup_lab_yaml();  // the study's mockup bench (experiment mockup)
+
+}  // namespace platehand::config

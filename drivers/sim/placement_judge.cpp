@@ -1,0 +1,82 @@
+#include "drivers/sim/placement_judge.hpp"
+
+#include <ccd/ccd.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "drivers/sim/box_contact.hpp"
+
+namespace platehand::drivers::sim {
+
+namespace {
+void support(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) noexcept {
+  const auto* b = static_cast<const OrientedBox*>(obj);
+  const Eigen::Vector3d d = b->T_world_box.linear().transpose() * Eigen::Vector3d(ccdVec3X(dir), ccdVec3Y(dir), ccdVec3Z(dir));
+  const Eigen::Vector3d c(std::copysign(b->half_extents_m.x(), d.x()), std::copysign(b->half_extents_m.y(), d.y()),
+                          std::copysign(b->half_extents_m.z(), d.z()));
+  const Eigen::Vector3d w = b->T_world_box * c;
+  ccdVec3Set(out, w.x(), w.y(), w.z());
+}
+void centre(const void* obj, ccd_vec3_t* out) noexcept {
+  const Eigen::Vector3d c = static_cast<const OrientedBox*>(obj)->T_world_box.translation();
+  ccdVec3Set(out, c.x(), c.y(), c.z());
+}
+double penetration(const OrientedBox& a, const OrientedBox& b) noexcept {
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = support;
+  ccd.support2 = support;
+  ccd.center1 = centre;
+  ccd.center2 = centre;
+  ccd.max_iterations = 200;
+  ccd.mpr_tolerance = 1e-10;
+  ccd_real_t depth = 0;
+  ccd_vec3_t dir, pos;
+  if (ccdMPRPenetration(&a, &b, &ccd, &depth, &dir, &pos) != 0) return 0.0;
+  return depth;
+}
+}  // namespace
+
+PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate) noexcept {
+  PlacementOutcome out;
+  const Eigen::Isometry3d T_nest_plate = nest.T_world_nest.inverse() * T_world_plate;
+  out.dx_m = T_nest_plate.translation().x();
+  out.dy_m = T_nest_plate.translation().y();
+  const Eigen::Vector3d x = T_nest_plate.linear().col(0);
+  out.dyaw_rad = std::atan2(x.y(), x.x());
+  // The plate as it would sit if lowered onto the seat: same x, y and yaw, bottom on the seat.
+  Eigen::Isometry3d seated = Eigen::Isometry3d::Identity();
+  seated.linear() = Eigen::AngleAxisd(out.dyaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  seated.translation() = Eigen::Vector3d(out.dx_m, out.dy_m, 0.5 * kPlateHeightM);
+  OrientedBox plate{nest.T_world_nest * seated, Eigen::Vector3d(kPlateLengthM, kPlateWidthM, kPlateHeightM) * 0.5};
+  // Four walls around the pocket, lip high (the chamfer is judged as a lead-in below).
+  const double t = 0.01, hx = 0.5 * nest.pocket_x_m, hy = 0.5 * nest.pocket_y_m, hz = 0.5 * nest.lip_m;
+  const Eigen::Vector3d wall_centres[4] = {{hx + t / 2, 0, hz}, {-hx - t / 2, 0, hz}, {0, hy + t / 2, hz}, {0, -hy - t / 2, hz}};
+  const Eigen::Vector3d wall_half[4] = {{t / 2, hy + t, hz}, {t / 2, hy + t, hz}, {hx + t, t / 2, hz}, {hx + t, t / 2, hz}};
+  for (int i = 0; i < 4; ++i) {
+    OrientedBox wall{nest.T_world_nest * Eigen::Translation3d(wall_centres[i]), wall_half[i]};
+    out.wall_penetration_m = std::max(out.wall_penetration_m, penetration(plate, wall));
+  }
+  const Eigen::Isometry3d seated_world = nest.T_world_nest * seated;
+  if (out.wall_penetration_m <= 1e-9) {
+    out.score = 1.0;
+    out.T_world_plate_final = seated_world;
+  } else if (out.wall_penetration_m <= nest.chamfer_m) {
+    // The chamfer guides it in: it slides to the nearest seated position.
+    out.score = 1.0;
+    Eigen::Isometry3d centred = Eigen::Isometry3d::Identity();
+    centred.translation().z() = 0.5 * kPlateHeightM;
+    out.T_world_plate_final = nest.T_world_nest * centred;
+  } else if (out.wall_penetration_m <= nest.chamfer_m + nest.minor_tolerance_m) {
+    out.score = 0.5;  // caught on the chamfer edge, tilted: a nudge would seat it
+    out.T_world_plate_final = seated_world * Eigen::Translation3d(0, 0, nest.lip_m * 0.5) *
+                              Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX());
+  } else {
+    out.score = 0.0;  // rests on the lip, where the physics put it
+    out.T_world_plate_final = seated_world * Eigen::Translation3d(0, 0, nest.lip_m);
+  }
+  return out;
+}
+
+}  // namespace platehand::drivers::sim

@@ -1,0 +1,33 @@
+#pragma once
+// Judges a plate placement the way the study scores it (section 4.1): the plate's pose
+// relative to the nest pocket, collision with the pocket walls and lip by libccd, and
+// the chamfer's lead-in. 1 = seated, 0.5 = minor misalignment (would seat with a nudge),
+// 0 = failure. Pure algorithm (own unit test); the sim cell uses it, never the controller.
+#include <Eigen/Geometry>
+
+namespace platehand::drivers::sim {
+
+inline constexpr double kPlateLengthM = 0.12776;  // ANSI/SLAS 1-2004 footprint
+inline constexpr double kPlateWidthM = 0.08548;
+inline constexpr double kPlateHeightM = 0.01435;
+
+struct NestPocket {
+  Eigen::Isometry3d T_world_nest = Eigen::Isometry3d::Identity();  // seat centre, z up, x along the long side
+  double pocket_x_m = 0.1288, pocket_y_m = 0.0865;
+  double chamfer_m = 0.002;
+  double lip_m = 0.003;
+  double minor_tolerance_m = 0.0015;  // beyond the chamfer by this much: a nudge would seat it
+};
+
+struct PlacementOutcome {
+  double score = 0.0;
+  double wall_penetration_m = 0.0;  // deepest overlap of the seated plate with a wall (libccd)
+  double dx_m = 0.0, dy_m = 0.0, dyaw_rad = 0.0;  // plate relative to the pocket centre
+  Eigen::Isometry3d T_world_plate_final = Eigen::Isometry3d::Identity();
+  const char* label() const noexcept { return score >= 1.0 ? "success" : score > 0.0 ? "minor_misalignment" : "failure"; }
+};
+
+// `T_world_plate_released`: the plate centre (bottom face centre) where the gripper let go.
+PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate_released) noexcept;
+
+}  // namespace platehand::drivers::sim

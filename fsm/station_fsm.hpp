@@ -1,0 +1,86 @@
+#pragma once
+// The station state machine (study Figures 2 and 5): Navigate -> DockVL -> LocalizeMarker
+// -> Touch -> SolvePose -> PlacePlate | PickPlate -> Retract -> Done, with the strategy
+// deciding which perception steps run, and a recovery transition for each failure.
+// Pure step(memory, event) -> (memory, outputs) over a transition table; deterministic.
+#include <array>
+#include <cstdint>
+#include <utility>
+
+namespace platehand::fsm {
+
+enum class Strategy : std::uint8_t { kVl, kCv, kCvTf };
+const char* to_string(Strategy strategy) noexcept;
+bool parse_strategy(const char* text, Strategy& out) noexcept;  // "VL", "CV", "CV+TF"
+
+enum class StationAction : std::uint8_t { kPlace, kPick };
+
+enum class StationState : std::uint8_t {
+  kNavigate, kDockVl, kLocalizeMarker, kMarkerSearch, kTouch, kSolvePose, kPlacePlate, kPickPlate, kRetract, kDone,
+  kSafeStop,
+};
+inline constexpr std::size_t kStationStateCount = 11;
+
+enum class StationEvent : std::uint8_t {
+  kStepDone,          // the current state's job succeeded
+  kMarkerNotFound,
+  kSearchExhausted,
+  kInstrumentMoved,   // marker far from the stored pose
+  kTouchRetry,        // miss or outlier: touch that face again
+  kResidualHigh,      // the touch fit does not hold together: localise again
+  kStepFailed,        // the current job failed with no recovery of its own
+  kAbort,
+};
+inline constexpr std::size_t kStationEventCount = 8;
+
+// The job the executor should run on entering the new state.
+enum class StationJob : std::uint8_t {
+  kNone, kNavigate, kDockVl, kLocalizeMarker, kMarkerSearch, kTouch, kSolvePose, kPlacePlate, kPickPlate, kRetract,
+  kSafeStop,
+};
+
+enum class Recovery : std::uint8_t { kNone, kMarkerSearch, kRetouchFace, kLocalizeAgain, kFullRelocalization, kSafeState };
+
+const char* to_string(StationState s) noexcept;
+const char* to_string(StationEvent e) noexcept;
+const char* to_string(StationJob j) noexcept;
+const char* to_string(Recovery r) noexcept;
+
+struct StationLimits {
+  int max_retouches = 4;
+  int max_relocalizations = 2;
+  int max_searches = 1;
+};
+
+struct StationMemory {
+  StationState state = StationState::kNavigate;
+  Strategy strategy = Strategy::kCvTf;
+  StationAction action = StationAction::kPlace;
+  StationLimits limits;
+  int retouches = 0;
+  int relocalizations = 0;
+  int searches = 0;
+  StationEvent safe_stop_cause = StationEvent::kStepDone;
+  StationState safe_stop_state = StationState::kNavigate;
+};
+
+struct StationOutputs {
+  StationJob job = StationJob::kNone;
+  Recovery recovery = Recovery::kNone;
+  bool finished = false;    // entered Done or SafeStop
+};
+
+// Where a successful step leads, for this strategy and action.
+StationState station_successor(StationState state, Strategy strategy, StationAction action) noexcept;
+
+// The table: next state for (state, event), before limits are applied. Exposed for tests.
+StationState station_transition(StationState state, StationEvent event, Strategy strategy, StationAction action) noexcept;
+
+// First state and its job for a new station visit.
+std::pair<StationMemory, StationOutputs> station_start(Strategy strategy, StationAction action,
+                                                       const StationLimits& limits = {}) noexcept;
+std::pair<StationMemory, StationOutputs> station_step(const StationMemory& memory, StationEvent event) noexcept;
+
+StationJob job_for(StationState state) noexcept;
+
+}  // namespace platehand::fsm

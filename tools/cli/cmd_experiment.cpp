@@ -1,0 +1,192 @@
+// platehand experiment <mockup|instruments>: the study's experiments (section 4) in the
+// simulated lab. Writes JSON, a Markdown report and PNG plots into --out; the statistics
+// (one-way ANOVA, Tukey HSD) and plots come from tools/experiment_stats.py (SciPy and
+// Matplotlib from Debian), run by /usr/bin/python3.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "config/lab_config.hpp"
+#include "config/robot_config.hpp"
+#include "tools/app/lab_session.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/cli/stats.hpp"
+
+#ifndef PLATEHAND_SOURCE_DIR
+#define PLATEHAND_SOURCE_DIR "."
+#endif
+
+namespace platehand::tools {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: platehand experiment mockup [--reps N] [--seed S] [--out DIR] [--config FILE] [--json]\n"
+    "       platehand experiment instruments [--trials N] [--seed S] [--out DIR] [--config FILE] [--lab FILE] [--json]\n"
+    "  mockup: mockup1 at seven orientations (-90..+90 deg) x N reps x strategies VL, CV, CV+TF (section 4.1).\n"
+    "  instruments: each real instrument re-posed with +-10 mm / +-5 deg noise per trial, CV+TF (section 4.2).\n"
+    "  Both write results.json, report.md and PNG plots into --out (default out/experiment-<name>).\n";
+
+std::string stats_script() {
+  if (const char* env = std::getenv("PLATEHAND_STATS_SCRIPT")) return env;
+  return std::string(PLATEHAND_SOURCE_DIR) + "/tools/experiment_stats.py";
+}
+
+// Runs the stats/plots script on results.json; returns its JSON (stdout).
+nlohmann::json run_stats(const std::string& kind, const std::filesystem::path& out) {
+  const std::string script = stats_script();
+  if (!std::filesystem::exists(script)) throw std::runtime_error("statistics script not found: " + script);
+  const std::string python = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::filesystem::path stats_file = out / "stats.json";
+  const std::string cmd = python + " '" + script + "' " + kind + " '" + (out / "results.json").string() + "' '" +
+                          out.string() + "' > '" + stats_file.string() + "'";
+  if (std::system(cmd.c_str()) != 0)
+    throw std::runtime_error("the statistics script failed (needs python3-scipy and python3-matplotlib; tools/setup installs them): " + cmd);
+  std::ifstream in(stats_file);
+  return nlohmann::json::parse(in);
+}
+
+struct Trial {
+  std::string group;      // strategy or instrument
+  double orientation_deg = 0;
+  double score = 0;
+  double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;
+  double duration_s = 0;
+  std::map<std::string, double> phases;
+  std::vector<std::string> recoveries;
+  std::string outcome, error;
+};
+
+nlohmann::json trial_json(const Trial& t) {
+  return {{"group", t.group}, {"orientation_deg", t.orientation_deg}, {"score", t.score}, {"dx_mm", t.dx_mm},
+          {"dy_mm", t.dy_mm}, {"dyaw_deg", t.dyaw_deg}, {"duration_s", t.duration_s}, {"phases_s", t.phases},
+          {"recoveries", t.recoveries}, {"outcome", t.outcome}, {"error", t.error}};
+}
+
+Trial place_once(app::LabSession& session, const std::string& group, double orientation_deg) {
+  session.give_plate_to_r2();
+  const app::StepRecord rec = session.do_step(session.lab().protocol.front(), 0);
+  Trial t;
+  t.group = group;
+  t.orientation_deg = orientation_deg;
+  t.score = std::max(0.0, rec.score);
+  t.dx_mm = rec.dx_mm;
+  t.dy_mm = rec.dy_mm;
+  t.dyaw_deg = rec.dyaw_deg;
+  t.duration_s = rec.duration_s;
+  for (const auto& p : rec.phases) t.phases[p.state] += p.seconds;
+  t.recoveries = rec.recoveries;
+  t.outcome = rec.outcome;
+  t.error = rec.error;
+  session.remove_plate();
+  return t;
+}
+
+int finish(const std::string& kind, const std::filesystem::path& out, nlohmann::json results, bool json) {
+  std::filesystem::create_directories(out);
+  std::ofstream(out / "results.json") << results.dump(2);
+  const nlohmann::json stats = run_stats(kind, out);
+  for (auto it = stats.begin(); it != stats.end(); ++it) results[it.key()] = it.value();
+  results.erase("trials_detail");
+  std::ofstream(out / "results.json") << results.dump(2);
+  if (json) std::cout << results.dump(2) << std::endl;
+  else std::printf("%s", stats.value("summary_text", std::string()).c_str());
+  std::fprintf(stderr, "experiment %s: results.json, report.md and plots in %s\n", kind.c_str(), out.string().c_str());
+  return kExitOk;
+}
+
+int experiment_mockup(const Argv& argv) {
+  const Args args(argv, {"--json"}, {"--reps", "--seed", "--out", "--config"});
+  const long reps = args.integer("--reps", 3, 1, 1000);
+  const std::uint64_t seed = args.seed("--seed", 1);
+  const std::filesystem::path out = args.text("--out", "out/experiment-mockup");
+  const config::RobotConfig robot =
+      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+  const config::LabConfig lab = config::load_lab_config_text(config::mockup_lab_yaml(), "<built-in mockup_lab.yaml>");
+  const auto& inst = lab.instruments.front();
+  const auto wall_start = std::chrono::steady_clock::now();
+  nlohmann::json trials = nlohmann::json::array();
+  const double orientations[] = {-90, -60, -30, 0, 30, 60, 90};
+  for (fsm::Strategy strategy : {fsm::Strategy::kVl, fsm::Strategy::kCv, fsm::Strategy::kCvTf}) {
+    app::LabSession session(robot, lab, seed * 101 + static_cast<std::uint64_t>(strategy), strategy);
+    // Turn the cube about its own vertical axis through its centre.
+    const Eigen::Vector3d centre_in_inst = inst.boxes.front().T_inst_box.translation();
+    for (double deg : orientations) {
+      const Eigen::Isometry3d turn = Eigen::Translation3d(centre_in_inst) *
+                                     Eigen::AngleAxisd(geometry::deg_to_rad(deg), Eigen::Vector3d::UnitZ()) *
+                                     Eigen::Translation3d(-centre_in_inst);
+      session.set_instrument_pose(inst.name, inst.T_map_inst * turn);
+      for (long r = 0; r < reps; ++r) {
+        const Trial t = place_once(session, fsm::to_string(strategy), deg);
+        trials.push_back(trial_json(t));
+        std::fprintf(stderr, "\rmockup %-5s %+4.0f deg rep %ld/%ld: %s      ", fsm::to_string(strategy), deg, r + 1, reps,
+                     t.outcome.c_str());
+      }
+    }
+  }
+  std::fprintf(stderr, "\n");
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  nlohmann::json results = {{"experiment", "mockup"}, {"reps", reps}, {"seed", seed}, {"orientations_deg", orientations},
+                            {"trials", trials}, {"wall_time_s", wall_s}};
+  return finish("mockup", out, results, args.flag("--json"));
+}
+
+int experiment_instruments(const Argv& argv) {
+  const Args args(argv, {"--json"}, {"--trials", "--seed", "--out", "--config", "--lab"});
+  const long n = args.integer("--trials", 10, 1, 10000);
+  const std::uint64_t seed = args.seed("--seed", 1);
+  const std::filesystem::path out = args.text("--out", "out/experiment-instruments");
+  const config::RobotConfig robot =
+      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+  const config::LabConfig base_lab =
+      args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  const auto wall_start = std::chrono::steady_clock::now();
+  std::mt19937_64 rng(seed * 7 + 3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  nlohmann::json trials = nlohmann::json::array();
+  for (const auto& station : base_lab.stations) {
+    const auto& inst = base_lab.instrument(station.instrument);
+    if (inst.kind != config::InstrumentKind::kProcessor) continue;
+    config::LabConfig lab = base_lab;
+    lab.protocol = {{station.name, config::StepAction::kPlace}};
+    app::LabSession session(robot, lab, seed * 131 + std::hash<std::string>{}(inst.name) % 1000, fsm::Strategy::kCvTf);
+    for (long t = 0; t < n; ++t) {
+      // Back to the default position, then +-10 mm / +-5 deg of fresh noise (section 4.2).
+      const Eigen::Isometry3d noise = geometry::make_pose_rpy(0.010 * u(rng), 0.010 * u(rng), 0, 0, 0, geometry::deg_to_rad(5) * u(rng));
+      session.set_instrument_pose(inst.name, inst.T_map_inst * noise);
+      const Trial trial = place_once(session, inst.name, 0);
+      trials.push_back(trial_json(trial));
+      std::fprintf(stderr, "\rinstruments %-18s trial %ld/%ld: %s      ", inst.name.c_str(), t + 1, n, trial.outcome.c_str());
+    }
+  }
+  std::fprintf(stderr, "\n");
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  nlohmann::json results = {{"experiment", "instruments"}, {"trials_per_instrument", n}, {"seed", seed}, {"trials", trials},
+                            {"wall_time_s", wall_s}};
+  return finish("instruments", out, results, args.flag("--json"));
+}
+}  // namespace
+
+int cmd_experiment(const Argv& argv) {
+  if (argv.empty() || argv[0] == "--help" || argv[0] == "-h") {
+    std::fputs(kHelp, argv.empty() ? stderr : stdout);
+    return argv.empty() ? kExitUsage : kExitOk;
+  }
+  const Argv rest(argv.begin() + 1, argv.end());
+  for (const auto& a : rest)
+    if (a == "--help" || a == "-h") {
+      std::fputs(kHelp, stdout);
+      return kExitOk;
+    }
+  if (argv[0] == "mockup") return experiment_mockup(rest);
+  if (argv[0] == "instruments") return experiment_instruments(rest);
+  throw UsageError("unknown experiment '" + argv[0] + "' (available: mockup, instruments)");
+}
+
+}  // namespace platehand::tools

@@ -1,0 +1,84 @@
+// platehand run: the CMC protocol in the simulated lab (the main job).
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "config/lab_config.hpp"
+#include "config/robot_config.hpp"
+#include "tools/app/lab_session.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/cli/run_report.hpp"
+
+namespace platehand::tools {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: platehand run [--lab FILE] [--config FILE] [--runs N] [--seed S] [--strategy VL|CV|CV+TF] [--json] [--quiet]\n"
+    "  Runs the lab's protocol (built-in: the CMC protocol storage -> pipetting station (Run) ->\n"
+    "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab.\n"
+    "  Live progress goes to stderr; the summary (or --json) to stdout. Exit 0 when every run completed.\n";
+}  // namespace
+
+fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
+  if (!args.has("--strategy")) return fallback;
+  fsm::Strategy s;
+  const std::string text = args.text("--strategy", "");
+  if (!fsm::parse_strategy(text.c_str(), s)) throw UsageError("--strategy must be VL, CV or CV+TF, got '" + text + "'");
+  return s;
+}
+
+int cmd_run(const Argv& argv) {
+  for (const auto& a : argv)
+    if (a == "--help" || a == "-h") {
+      std::fputs(kHelp, stdout);
+      return kExitOk;
+    }
+  const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy"});
+  const config::RobotConfig robot =
+      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+  const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  const long runs = args.integer("--runs", 1, 1, 1000);
+  const std::uint64_t seed = args.seed("--seed", robot.sim.seed);
+  const fsm::Strategy strategy = parse_strategy_arg(args, fsm::Strategy::kCvTf);
+  const bool json = args.flag("--json"), quiet = args.flag("--quiet");
+  const bool tty = isatty(STDERR_FILENO) != 0;
+
+  const auto wall_start = std::chrono::steady_clock::now();
+  app::LabSession session(robot, lab, seed, strategy);
+  std::string last;
+  const app::ProgressFn progress = [&](const std::string& line) {
+    if (quiet) return;
+    // Same station and state: overwrite the line on a terminal, skip it in a log.
+    const std::string key = line.substr(0, line.rfind("  t="));
+    if (key == last && !tty) return;
+    std::fprintf(stderr, tty ? "\r\033[K%s" : "%s\n", line.c_str());
+    last = key;
+  };
+  std::vector<app::RunRecord> records;
+  long completed = 0;
+  for (long r = 0; r < runs; ++r) {
+    records.push_back(session.run_protocol(static_cast<int>(r), progress));
+    if (records.back().completed) ++completed;
+    else break;  // a failed run leaves the lab in a state the next run cannot start from
+  }
+  if (tty && !quiet) std::fprintf(stderr, "\n");
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
+  if (json) {
+    std::cout << report.dump(2) << std::endl;
+  } else {
+    print_run_summary(records, completed, runs, session.sim_time_s(), wall_s);
+  }
+  if (completed != runs) {
+    std::fprintf(stderr, "platehand run: %ld of %ld runs completed; stopped at %s\n", completed, runs,
+                 records.empty() ? "start" : records.back().failure.c_str());
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace platehand::tools
