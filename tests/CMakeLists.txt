@@ -21,14 +21,19 @@ platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.
 platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp geometry/touch_localization_test.cpp
   geometry/pose_filter_test.cpp geometry/hand_eye_test.cpp
   LIBS platehand_geometry LABELS unit)
-platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_test.cpp
+platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_test.cpp drivers/sim/lab_sim_test.cpp
   LIBS platehand_drivers_sim LABELS unit)
-platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp
+platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
-platehand_test(config_test config/robot_config_test.cpp
+platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp
   LIBS platehand_config LABELS unit)
 platehand_test(cycle_test tools/determinism_test.cpp
   LIBS platehand_app LABELS unit)
+
+if(PLATEHAND_BUILD_VISION)
+  platehand_test(lab_test tools/lab_session_test.cpp LIBS platehand_app LABELS lab)
+  platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_app platehand_drivers_opencv_camera LABELS vision)
+endif()
 
 # The operator-new counter replaces global new/delete: not under sanitizers, which own them.
 if(PLATEHAND_SANITIZE STREQUAL "")
@@ -42,12 +47,12 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-foreach(check localize evals)
+foreach(check localize evals run vision)
   add_test(NAME cli.${check}
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
 endforeach()
-set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals PROPERTIES LABELS "cli")
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.vision PROPERTIES LABELS "cli")
 
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)

@@ -96,8 +96,12 @@ bool refine_corners_by_edges(const cv::Mat& gray, const CameraModel& camera, std
   cv::projectPoints(std::vector<cv::Point3d>(normalised.begin(), normalised.end()), cv::Vec3d(0, 0, 0),
                     cv::Vec3d(0, 0, 0), camera.K, camera.distortion, projected);
   for (int k = 0; k < 4; ++k) {
-    // A refined corner far from the detector's is a failed fit, not a better corner.
-    if (cv::norm(projected[static_cast<std::size_t>(k)] - corners[static_cast<std::size_t>(k)]) > 2.0) return false;
+    // A refined corner far from the detector's is a failed fit, not a better corner. The
+    // polygon fit can cut an acute corner by several pixels, so "far" scales with the side.
+    const double side = std::min(cv::norm(corners[static_cast<std::size_t>(k)] - corners[static_cast<std::size_t>((k + 1) % 4)]),
+                                 cv::norm(corners[static_cast<std::size_t>(k)] - corners[static_cast<std::size_t>((k + 3) % 4)]));
+    if (cv::norm(projected[static_cast<std::size_t>(k)] - corners[static_cast<std::size_t>(k)]) > std::max(2.0, 0.12 * side))
+      return false;
   }
   for (int k = 0; k < 4; ++k) corners[static_cast<std::size_t>(k)] = projected[static_cast<std::size_t>(k)];
   return true;

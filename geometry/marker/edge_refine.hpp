@@ -12,7 +12,7 @@
 namespace platehand::geometry::marker {
 
 struct EdgeRefineOptions {
-  double search_px = 3.0;        // half-width of the search across each edge
+  double search_px = 4.0;        // half-width of the search across each edge
   double corner_margin = 0.12;   // skip this fraction of each side next to the corners
   double smoothing_sigma_px = 0.8;
   int min_points_per_edge = 6;

@@ -1,5 +1,6 @@
 #include "tools/app/lab_session.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -365,10 +366,17 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
   o.teleport_between_touches = false;
   TouchLocalizer localizer(session_ref(), o);
   localizer.transfer = [this](const Pose& T_world_tcp) { move_r1_safely(T_world_tcp); };
+  localizer.after_touch = [this](int index, const SimTouchOutcome& o) {
+    if (o.result.failure != fsm::TouchFailure::kNone)
+      log("touch " + std::to_string(index) + " failed: " + fsm::to_string(o.result.failure) + ", trying it again");
+  };
   localizer.before_touch = [&](int, const geometry::PlannedTouch& t, bool) {
     session_->cell().clear_transient_obstacle();
-    if (faults_.false_contacts <= 0) return;
-    --faults_.false_contacts;
+    const int touch_index = touches_seen_++;
+    const auto& listed = faults_.false_contact_touches;
+    const bool scripted = std::find(listed.begin(), listed.end(), touch_index) != listed.end();
+    if (!scripted && faults_.false_contacts <= 0) return;
+    if (!scripted) --faults_.false_contacts;
     drivers::sim::OrientedBox debris;  // 3 mm in front of the real face where this touch arrives
     debris.half_extents_m = Eigen::Vector3d(0.004, 0.004, 0.0005);
     Eigen::Matrix3d R;
@@ -382,6 +390,7 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
       depth = std::max(depth, -drivers::sim::signed_distance_to_box(session_->cell().box(i), face_point));
     debris.T_world_box = geometry::make_pose(R, face_point + t.outward_normal_ref * (0.0035 - depth));
     session_->cell().set_transient_obstacle(debris);
+    log("scripted debris before a face-" + std::to_string(t.face) + " touch");
   };
   if (!retry || !v.touched) {
     const Pose T_world_corner_prior =

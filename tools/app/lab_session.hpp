@@ -30,7 +30,7 @@ namespace platehand::app {
 struct FaultScript {
   int hide_marker_frames = 0;        // the next N captured frames do not show the marker
   int false_contacts = 0;            // the next N touches hit debris 3 mm before the face
-  bool bias_face_once = false;       // one face's contacts all read 1 mm early: the fit holds, the residual does not
+  std::vector<int> false_contact_touches;  // ...or these touches (counted from 0 over the session)
   bool marker_never_visible = false; // unrecoverable
 };
 
@@ -134,6 +134,7 @@ class LabSession {
   Eigen::Isometry3d T_map_plate_ = Eigen::Isometry3d::Identity();
   std::string current_station_;
   std::vector<std::string> trace_;
+  int touches_seen_ = 0;
   ProgressFn progress_;
   std::string progress_prefix_;
 };

@@ -1,0 +1,83 @@
+#include <gtest/gtest.h>
+
+#include "drivers/sim/placement_judge.hpp"
+#include "drivers/sim/sim_instrument.hpp"
+
+namespace platehand::drivers::sim {
+namespace {
+
+using S = InstrumentState;
+using C = InstrumentCommand;
+
+TEST(SimInstrument, EveryStateCommandPair) {
+  // Accepted transitions (SiLA labware transfer + Run); everything else is rejected unchanged.
+  auto accepted = [](S s, C c) -> int {
+    if (c == C::kReportFault) return static_cast<int>(S::kFault);
+    if (c == C::kReset) return s == S::kFault ? static_cast<int>(S::kIdle) : -1;
+    if (s == S::kIdle && c == C::kPrepareForInput) return static_cast<int>(S::kReadyForInput);
+    if (s == S::kReadyForInput && c == C::kLabwareDelivered) return static_cast<int>(S::kLoaded);
+    if (s == S::kLoaded && c == C::kStartRun) return static_cast<int>(S::kRunning);
+    if (s == S::kLoaded && c == C::kPrepareForOutput) return static_cast<int>(S::kReadyForOutput);
+    if (s == S::kRunning && c == C::kRunFinished) return static_cast<int>(S::kLoaded);
+    if (s == S::kReadyForOutput && c == C::kLabwareRemoved) return static_cast<int>(S::kIdle);
+    return -1;
+  };
+  for (int si = 0; si < kInstrumentStateCount; ++si)
+    for (int ci = 0; ci < kInstrumentCommandCount; ++ci) {
+      const auto s = static_cast<S>(si);
+      const auto c = static_cast<C>(ci);
+      const InstrumentStepResult r = instrument_step(s, c);
+      const int want = accepted(s, c);
+      if (want < 0) {
+        EXPECT_EQ(r.error, InstrumentError::kWrongState) << to_string(s) << " " << to_string(c);
+        EXPECT_EQ(r.state, s);
+      } else {
+        EXPECT_EQ(r.error, InstrumentError::kNone) << to_string(s) << " " << to_string(c);
+        EXPECT_EQ(static_cast<int>(r.state), want);
+      }
+    }
+}
+
+TEST(SimInstrument, RunTakesItsConfiguredTime) {
+  SimInstrument i(60.0);
+  ASSERT_EQ(i.command(C::kPrepareForInput, 0), InstrumentError::kNone);
+  ASSERT_EQ(i.command(C::kLabwareDelivered, 1), InstrumentError::kNone);
+  ASSERT_EQ(i.command(C::kStartRun, 10), InstrumentError::kNone);
+  i.tick(69.9);
+  EXPECT_EQ(i.state(), S::kRunning);
+  EXPECT_EQ(i.command(C::kPrepareForOutput, 69.9), InstrumentError::kWrongState);
+  i.tick(70.0);
+  EXPECT_EQ(i.state(), S::kLoaded);
+}
+
+NestPocket nest() {
+  NestPocket n;
+  n.T_world_nest = Eigen::Isometry3d(Eigen::Translation3d(0.5, 0.1, 0.2)) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ());
+  n.pocket_x_m = 0.1288;
+  n.pocket_y_m = 0.0865;
+  n.chamfer_m = 0.002;
+  return n;
+}
+
+Eigen::Isometry3d plate_at(const NestPocket& n, double dx, double dy, double yaw) {
+  return n.T_world_nest * Eigen::Translation3d(dx, dy, 0.5 * kPlateHeightM + 0.001) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
+}
+
+TEST(PlacementJudge, ScoresLikeTheStudy) {
+  const NestPocket n = nest();
+  EXPECT_EQ(judge_placement(n, plate_at(n, 0, 0, 0)).score, 1.0);               // seated
+  EXPECT_EQ(judge_placement(n, plate_at(n, 0.0015, -0.001, 0)).score, 1.0);     // the chamfer guides it in
+  const PlacementOutcome minor = judge_placement(n, plate_at(n, 0.003, 0, 0));   // 2.5 mm into the wall
+  EXPECT_EQ(minor.score, 0.5);
+  EXPECT_STREQ(minor.label(), "minor_misalignment");
+  const PlacementOutcome bad = judge_placement(n, plate_at(n, 0, 0.006, 0));
+  EXPECT_EQ(bad.score, 0.0);
+  EXPECT_GT(bad.wall_penetration_m, 0.004);
+  // A failed placement stays where the physics put it: on the lip, not in the seat.
+  EXPECT_GT((n.T_world_nest.inverse() * bad.T_world_plate_final).translation().z(), 0.5 * kPlateHeightM + 0.002);
+  EXPECT_EQ(judge_placement(n, plate_at(n, 0, 0, 0.08)).score, 0.0);  // a 4.6 deg twist jams the corners
+  EXPECT_NEAR(judge_placement(n, plate_at(n, 0.0004, 0.0002, 0)).dx_m, 0.0004, 1e-9);
+}
+
+}  // namespace
+}  // namespace platehand::drivers::sim

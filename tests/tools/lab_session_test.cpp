@@ -1,0 +1,99 @@
+// The station machine driving the simulated lab: each recovery path by a scripted fault,
+// and determinism of the event trace.
+#include <gtest/gtest.h>
+
+#include "config/lab_config.hpp"
+#include "config/robot_config.hpp"
+#include "tools/app/lab_session.hpp"
+
+namespace platehand::app {
+namespace {
+
+class LabSessionTest : public ::testing::Test {
+ protected:
+  config::RobotConfig robot = config::default_robot_config();
+  config::LabConfig lab = config::default_lab_config();
+  const config::ProtocolStep pick_storage{"storage", config::StepAction::kPick};
+  const config::ProtocolStep place_sealer{"plate_sealer", config::StepAction::kPlace};
+
+  bool has(const StepRecord& r, const std::string& recovery) {
+    return std::find(r.recoveries.begin(), r.recoveries.end(), recovery) != r.recoveries.end();
+  }
+};
+
+TEST_F(LabSessionTest, PickAndPlaceSucceedWithoutRecoveries) {
+  LabSession s(robot, lab, 3, fsm::Strategy::kCvTf);
+  const StepRecord pick = s.do_step(pick_storage, 0);
+  ASSERT_TRUE(pick.ok) << pick.error;
+  EXPECT_TRUE(s.plate_in_gripper());
+  const StepRecord place = s.do_step(place_sealer, 0);
+  ASSERT_TRUE(place.ok) << place.error;
+  EXPECT_EQ(place.score, 1.0);
+  EXPECT_TRUE(place.recoveries.empty());
+  EXPECT_LT(std::abs(place.dx_mm), 1.5);
+}
+
+TEST_F(LabSessionTest, MarkerNotFoundRecoversBySearchPattern) {
+  LabSession s(robot, lab, 4, fsm::Strategy::kCvTf);
+  s.faults().hide_marker_frames = robot.vision.frames_per_estimate + 1;  // the first look and the first search view
+  const StepRecord pick = s.do_step(pick_storage, 0);
+  EXPECT_TRUE(pick.ok) << pick.error;
+  EXPECT_TRUE(has(pick, "marker_search"));
+}
+
+TEST_F(LabSessionTest, FalseContactIsTouchedAgain) {
+  LabSession s(robot, lab, 5, fsm::Strategy::kCvTf);
+  s.faults().false_contacts = 1;  // the first touch (face 1) hits debris
+  const StepRecord pick = s.do_step(pick_storage, 0);
+  EXPECT_TRUE(pick.ok) << pick.error;
+  EXPECT_TRUE(has(pick, "retouch_face"));
+}
+
+TEST_F(LabSessionTest, FitThatWillNotHoldLocalizesAgain) {
+  LabSession s(robot, lab, 6, fsm::Strategy::kCvTf);
+  s.faults().false_contact_touches = {0, 6};  // the first touch, and the first of its face's re-touches
+  const StepRecord pick = s.do_step(pick_storage, 0);
+  EXPECT_TRUE(pick.ok) << pick.error;
+  EXPECT_TRUE(has(pick, "retouch_face"));
+  EXPECT_TRUE(has(pick, "localize_again"));
+}
+
+TEST_F(LabSessionTest, MovedInstrumentIsFullyRelocalized) {
+  LabSession s(robot, lab, 7, fsm::Strategy::kCvTf);
+  ASSERT_TRUE(s.do_step(pick_storage, 0).ok);
+  s.remove_plate();
+  s.put_plate_in("plate_storage");
+  Eigen::Isometry3d moved = s.instrument_pose("plate_storage");
+  moved.translation() += Eigen::Vector3d(0.06, -0.03, 0.0);
+  s.set_instrument_pose("plate_storage", moved);
+  s.put_plate_in("plate_storage");
+  const StepRecord again = s.do_step(pick_storage, 0);
+  EXPECT_TRUE(again.ok) << again.error;
+  EXPECT_TRUE(has(again, "full_relocalization"));
+}
+
+TEST_F(LabSessionTest, UnrecoverableEndsInASafeStateWithTheCause) {
+  LabSession s(robot, lab, 8, fsm::Strategy::kCvTf);
+  s.give_plate_to_r2();
+  s.faults().marker_never_visible = true;
+  const StepRecord place = s.do_step(place_sealer, 0);
+  EXPECT_FALSE(place.ok);
+  EXPECT_EQ(place.outcome, "safe_stop");
+  EXPECT_TRUE(has(place, "safe_state"));
+  EXPECT_NE(place.error.find("search_exhausted"), std::string::npos) << place.error;
+  EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
+}
+
+TEST_F(LabSessionTest, SameSeedSameEventTrace) {
+  LabSession a(robot, lab, 11, fsm::Strategy::kCvTf), b(robot, lab, 11, fsm::Strategy::kCvTf);
+  a.do_step(pick_storage, 0);
+  b.do_step(pick_storage, 0);
+  EXPECT_EQ(a.trace(), b.trace());
+  EXPECT_GT(a.trace().size(), 5u);
+  LabSession c(robot, lab, 12, fsm::Strategy::kCvTf);
+  c.do_step(pick_storage, 0);
+  EXPECT_NE(a.trace(), c.trace());
+}
+
+}  // namespace
+}  // namespace platehand::app
