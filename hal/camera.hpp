@@ -29,7 +29,8 @@ struct CameraFrame {
 
 class CameraInterface : public LifecycleComponent {
  public:
-  // Non-RT: block until a frame newer than `after_sequence` is available or timeout.
+  // Non-RT: block until the next frame is available (or timeout); kDeactivate at the end of a
+  // recording, kError on a device fault. The frame's pixels stay valid until the next call.
   virtual ReturnType capture(CameraFrame& frame, std::int64_t timeout_ns) = 0;
 };
 
