@@ -49,6 +49,21 @@ double signed_distance_to_box(const OrientedBox& box, const Eigen::Vector3d& p_w
   return outside + inside;
 }
 
+double box_box_penetration(const OrientedBox& a, const OrientedBox& b) noexcept {
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = box_support;
+  ccd.support2 = box_support;
+  ccd.center1 = box_centre;
+  ccd.center2 = box_centre;
+  ccd.max_iterations = 200;
+  ccd.mpr_tolerance = 1e-10;
+  ccd_real_t depth = 0;
+  ccd_vec3_t dir, pos;
+  if (ccdMPRPenetration(&a, &b, &ccd, &depth, &dir, &pos) != 0) return 0.0;
+  return depth;
+}
+
 SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
                                  double radius_m) noexcept {
   SphereContact contact;

@@ -21,6 +21,9 @@ struct SphereContact {
 // broad phase before MPR runs.
 double signed_distance_to_box(const OrientedBox& box, const Eigen::Vector3d& p_world) noexcept;
 
+// Penetration depth of two oriented boxes through libccd MPR (0 when apart).
+double box_box_penetration(const OrientedBox& a, const OrientedBox& b) noexcept;
+
 SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
                                  double radius_m) noexcept;
 

@@ -1,7 +1,5 @@
 #include "drivers/sim/placement_judge.hpp"
 
-#include <ccd/ccd.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -9,34 +7,6 @@
 
 namespace platehand::drivers::sim {
 
-namespace {
-void support(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) noexcept {
-  const auto* b = static_cast<const OrientedBox*>(obj);
-  const Eigen::Vector3d d = b->T_world_box.linear().transpose() * Eigen::Vector3d(ccdVec3X(dir), ccdVec3Y(dir), ccdVec3Z(dir));
-  const Eigen::Vector3d c(std::copysign(b->half_extents_m.x(), d.x()), std::copysign(b->half_extents_m.y(), d.y()),
-                          std::copysign(b->half_extents_m.z(), d.z()));
-  const Eigen::Vector3d w = b->T_world_box * c;
-  ccdVec3Set(out, w.x(), w.y(), w.z());
-}
-void centre(const void* obj, ccd_vec3_t* out) noexcept {
-  const Eigen::Vector3d c = static_cast<const OrientedBox*>(obj)->T_world_box.translation();
-  ccdVec3Set(out, c.x(), c.y(), c.z());
-}
-double penetration(const OrientedBox& a, const OrientedBox& b) noexcept {
-  ccd_t ccd;
-  CCD_INIT(&ccd);
-  ccd.support1 = support;
-  ccd.support2 = support;
-  ccd.center1 = centre;
-  ccd.center2 = centre;
-  ccd.max_iterations = 200;
-  ccd.mpr_tolerance = 1e-10;
-  ccd_real_t depth = 0;
-  ccd_vec3_t dir, pos;
-  if (ccdMPRPenetration(&a, &b, &ccd, &depth, &dir, &pos) != 0) return 0.0;
-  return depth;
-}
-}  // namespace
 
 PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate) noexcept {
   PlacementOutcome out;
@@ -56,7 +26,7 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
   const Eigen::Vector3d wall_half[4] = {{t / 2, hy + t, hz}, {t / 2, hy + t, hz}, {hx + t, t / 2, hz}, {hx + t, t / 2, hz}};
   for (int i = 0; i < 4; ++i) {
     OrientedBox wall{nest.T_world_nest * Eigen::Translation3d(wall_centres[i]), wall_half[i]};
-    out.wall_penetration_m = std::max(out.wall_penetration_m, penetration(plate, wall));
+    out.wall_penetration_m = std::max(out.wall_penetration_m, box_box_penetration(plate, wall));
   }
   const Eigen::Isometry3d seated_world = nest.T_world_nest * seated;
   if (out.wall_penetration_m <= 1e-9) {

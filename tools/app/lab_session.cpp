@@ -32,6 +32,28 @@ std::string fmt(double v, int digits = 1) {
 }
 }  // namespace
 
+// Both arms and the gripper stream every cycle: `a` follows its request, `b` holds.
+struct BothArms final : rt::CycleParticipant {
+  fsm::ArmMoveCycle& a;
+  fsm::ArmMoveCycle& b;
+  drivers::sim::SimGripperDriver& g;
+  hal::GripperState gs;
+  BothArms(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, drivers::sim::SimGripperDriver& z) : a(x), b(y), g(z) {}
+  hal::ReturnType read(const rt::CycleTime& t) noexcept override {
+    g.read(gs);
+    b.read(t);
+    return a.read(t);
+  }
+  hal::ReturnType update(const rt::CycleTime& t) noexcept override {
+    b.update(t);
+    return a.update(t);
+  }
+  hal::ReturnType write(const rt::CycleTime& t) noexcept override {
+    b.write(t);
+    return a.write(t);
+  }
+};
+
 struct LabSession::Visit {
   const config::StationConfig* station = nullptr;
   const config::InstrumentConfig* inst = nullptr;
@@ -148,26 +170,7 @@ bool LabSession::move_arm(fsm::ArmMoveCycle& mover, const Pose& goal, double tol
   mover.request_move(goal, tolerance_m);
   // Both arms stream every cycle: the one moving follows its segment, the other holds.
   fsm::ArmMoveCycle& other = &mover == r1_mover_.get() ? *r2_mover_ : *r1_mover_;
-  struct Both final : rt::CycleParticipant {
-    fsm::ArmMoveCycle& a;
-    fsm::ArmMoveCycle& b;
-    drivers::sim::SimGripperDriver& g;
-    hal::GripperState gs;
-    Both(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, drivers::sim::SimGripperDriver& z) : a(x), b(y), g(z) {}
-    hal::ReturnType read(const rt::CycleTime& t) noexcept override {
-      g.read(gs);
-      b.read(t);
-      return a.read(t);
-    }
-    hal::ReturnType update(const rt::CycleTime& t) noexcept override {
-      b.update(t);
-      return a.update(t);
-    }
-    hal::ReturnType write(const rt::CycleTime& t) noexcept override {
-      b.write(t);
-      return a.write(t);
-    }
-  } both(mover, other, *gripper_);
+  BothArms both(mover, other, *gripper_);
   for (int i = 0; i < 60000; ++i) {
     session_->loop().run_one_cycle(both);
     if (mover.status() != fsm::MoveStatus::kMoving && i > 0) break;
@@ -201,26 +204,7 @@ void LabSession::move_r1_safely(const Pose& T_world_tcp) {
 }
 
 void LabSession::idle_cycles(double seconds) {
-  struct Hold final : rt::CycleParticipant {
-    fsm::ArmMoveCycle& a;
-    fsm::ArmMoveCycle& b;
-    drivers::sim::SimGripperDriver& g;
-    hal::GripperState gs;
-    Hold(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, drivers::sim::SimGripperDriver& z) : a(x), b(y), g(z) {}
-    hal::ReturnType read(const rt::CycleTime& t) noexcept override {
-      g.read(gs);
-      b.read(t);
-      return a.read(t);
-    }
-    hal::ReturnType update(const rt::CycleTime& t) noexcept override {
-      b.update(t);
-      return a.update(t);
-    }
-    hal::ReturnType write(const rt::CycleTime& t) noexcept override {
-      b.write(t);
-      return a.write(t);
-    }
-  } hold(*r1_mover_, *r2_mover_, *gripper_);
+  BothArms hold(*r1_mover_, *r2_mover_, *gripper_);
   const auto cycles = static_cast<long>(seconds * 1e9 / static_cast<double>(session_->loop().period_ns()));
   for (long i = 0; i < std::max(1L, cycles); ++i) session_->loop().run_one_cycle(hold);
 }
