@@ -1,0 +1,44 @@
+// Marker detection + pose at 640x480: full frame against ROI tracking (refine the last
+// corners and check the bits). Run: build/bin/bench_vision
+#include <benchmark/benchmark.h>
+
+#include "drivers/sim_camera/sim_camera.hpp"
+#include "geometry/marker/marker_detector.hpp"
+
+namespace platehand {
+namespace {
+
+struct Scene {
+  drivers::sim_camera::SimCameraParams params;
+  cv::Mat image;
+  geometry::marker::MarkerDetector detector;
+  std::map<int, double> sizes{{3, 0.04}};
+  Scene() {
+    drivers::sim_camera::SimCameraRenderer renderer(params, 1);
+    Eigen::Matrix3d R;
+    R << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+    const geometry::Pose T_world_cam = geometry::make_pose(R, Eigen::Vector3d(0.03, 0.02, 0.35)) *
+                                       geometry::make_pose_rpy(0, 0, 0, 0.3, -0.2, 0.5);
+    renderer.render(T_world_cam, {drivers::sim_camera::make_marker_plane("apriltag_36h11", 3, 0.04, geometry::Pose::Identity())},
+                    {}, image);
+  }
+};
+
+void BM_DetectFullFrame(benchmark::State& state) {
+  Scene s;
+  for (auto _ : state) benchmark::DoNotOptimize(s.detector.detect(s.image, s.params.camera, s.sizes));
+}
+void BM_DetectRoiTracked(benchmark::State& state) {
+  Scene s;
+  const auto first = s.detector.detect(s.image, s.params.camera, s.sizes);
+  if (first.empty()) {
+    state.SkipWithError("marker not found");
+    return;
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(s.detector.track(s.image, s.params.camera, s.sizes, first));
+}
+BENCHMARK(BM_DetectFullFrame)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DetectRoiTracked)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace platehand
