@@ -17,8 +17,8 @@ struct Scene {
     drivers::sim_camera::SimCameraRenderer renderer(params, 1);
     Eigen::Matrix3d R;
     R << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-    const geometry::Pose T_world_cam = geometry::make_pose(R, Eigen::Vector3d(0.03, 0.02, 0.35)) *
-                                       geometry::make_pose_rpy(0, 0, 0, 0.3, -0.2, 0.5);
+    const geometry::Pose T_world_cam = geometry::make_pose(R, Eigen::Vector3d(0.01, 0.01, 0.35)) *
+                                       geometry::make_pose_rpy(0, 0, 0, 0.1, -0.05, 0.5);
     renderer.render(T_world_cam, {drivers::sim_camera::make_marker_plane("apriltag_36h11", 3, 0.04, geometry::Pose::Identity())},
                     {}, image);
   }
