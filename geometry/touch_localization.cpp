@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -330,7 +331,7 @@ double max_abs_residual(const ContactSet& s, const Mask& used, const Localizatio
 LocalizationResult check_geometry(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
                                   LocalizationResult r) noexcept {
   const FaceStats st = face_stats(s, used);
-  const double approach_cos = std::cos(deg_to_rad(20.0) + o.max_face_angle_error_rad);
+  const double approach_cos = std::cos(deg_to_rad(10.0) + o.max_face_angle_error_rad);
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d& n = r.outward_normals[static_cast<std::size_t>(k)];
     // The probe moved against the face normal (within tolerance)...
@@ -424,14 +425,36 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   Mask outliers{};
   std::array<bool, 3> retouch{};
   int outlier_count = 0;
-  // A fit that is consistent but violates the geometry (e.g. face 1 tilted by two equal
-  // false contacts) is searched for outliers too.
-  if (o.detect_outliers &&
-      (max_abs_residual(s, used, r, nullptr) > o.outlier_threshold_m || !check_geometry(s, used, o, r).ok())) {
-    // Smallest set of removed points (1, then 2, ...) that leaves a consistent fit; among
-    // equal-size sets the one with the lowest RMS residual.
-    Mask best_used{};
-    LocalizationResult best_fit;
+  // Outliers are judged against the data's own noise as well as the fixed threshold: a point
+  // is out when its deletion residual (against the fit without it) exceeds
+  // max(threshold, 5 sigma of that fit), and a candidate inlier set is consistent when its
+  // fit's residuals stay within max(threshold, 5 sigma of its own fit).
+  auto sigma_of = [&](const Mask& m, const LocalizationResult& fit) {
+    const int n = static_cast<int>(std::count(m.begin(), m.begin() + s.count, true));
+    return n > 6 ? fit.rms_residual_m * std::sqrt(static_cast<double>(n) / (n - 6)) : 0.0;
+  };
+  auto limit_for = [&](const Mask& m, const LocalizationResult& fit) {
+    return std::max(o.outlier_threshold_m, 5.0 * sigma_of(m, fit));
+  };
+  // Does any point of `m` stand out from the fit without it?
+  auto has_suspect = [&](const Mask& m, const LocalizationResult& fit_all) {
+    for (int i = 0; i < s.count; ++i) {
+      if (!m[static_cast<std::size_t>(i)]) continue;
+      Mask without = m;
+      without[static_cast<std::size_t>(i)] = false;
+      if (!split_is_sufficient(face_stats(s, without).count)) {
+        if (std::abs(fit_all.residuals_m[static_cast<std::size_t>(i)]) > limit_for(m, fit_all)) return true;
+        continue;
+      }
+      const LocalizationResult fit = solve_subset(s, without, o);
+      if (fit.ok() && std::abs(fit.residuals_m[static_cast<std::size_t>(i)]) > limit_for(without, fit)) return true;
+    }
+    return false;
+  };
+  // Smallest set of removed points (1, then 2, ...) whose fit passes `accept`; among equal-size
+  // sets the one with the lowest RMS residual.
+  auto search = [&](const std::function<bool(const Mask&, const LocalizationResult&)>& accept, Mask& best_used,
+                    LocalizationResult& best_fit) {
     bool found = false;
     for (int k = 1; k <= o.max_outliers && !found; ++k) {
       std::array<int, 8> idx{};
@@ -441,28 +464,57 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
         for (int j = 0; j < k; ++j) trial[static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])] = false;
         if (split_is_sufficient(face_stats(s, trial).count)) {
           const LocalizationResult fit = solve_subset(s, trial, o);
-          if (fit.ok() && max_abs_residual(s, trial, fit, nullptr) <= o.outlier_threshold_m &&
-              (!found || fit.rms_residual_m < best_fit.rms_residual_m) && check_geometry(s, trial, o, fit).ok()) {
+          if (fit.ok() && (!found || fit.rms_residual_m < best_fit.rms_residual_m) && check_geometry(s, trial, o, fit).ok() &&
+              accept(trial, fit)) {
             found = true;
             best_fit = fit;
             best_used = trial;
           }
         }
-        // Next k-combination of 0..count-1.
-        int j = k - 1;
+        int j = k - 1;  // next k-combination of 0..count-1
         while (j >= 0 && idx[static_cast<std::size_t>(j)] == s.count - k + j) --j;
         if (j < 0) break;
         ++idx[static_cast<std::size_t>(j)];
         for (int m = j + 1; m < k; ++m) idx[static_cast<std::size_t>(m)] = idx[static_cast<std::size_t>(m - 1)] + 1;
       }
     }
+    return found;
+  };
+  const bool geometry_ok = check_geometry(s, used, o, r).ok();
+  if (o.detect_outliers && (!geometry_ok || max_abs_residual(s, used, r, nullptr) > o.outlier_threshold_m)) {
+    Mask best_used{};
+    LocalizationResult best_fit;
+    // 1. Against the fixed threshold (touch noise is far below it).
+    bool found = search([&](const Mask& m, const LocalizationResult& f) {
+      return max_abs_residual(s, m, f, nullptr) <= o.outlier_threshold_m;
+    }, best_used, best_fit);
+    if (found) {
+      // Points within the inlier fit's own noise are not outliers after all (noisy data).
+      const double limit = limit_for(best_used, best_fit);
+      bool returned = false;
+      for (int i = 0; i < s.count; ++i)
+        if (used[static_cast<std::size_t>(i)] && !best_used[static_cast<std::size_t>(i)] &&
+            std::abs(best_fit.residuals_m[static_cast<std::size_t>(i)]) <= limit) {
+          best_used[static_cast<std::size_t>(i)] = true;
+          returned = true;
+        }
+      if (returned) best_fit = solve_subset(s, best_used, o);
+    } else if (geometry_ok && !has_suspect(used, r)) {
+      // 2. Noisy but consistent: nothing stands out from its own noise.
+      best_used = used;
+      best_fit = r;
+      found = true;
+    } else {
+      // 3. Against the data's own noise.
+      found = search([&](const Mask& m, const LocalizationResult& f) {
+        return max_abs_residual(s, m, f, nullptr) <= limit_for(m, f) && !has_suspect(m, f);
+      }, best_used, best_fit);
+    }
     if (!found) {
       // No outlier set explains it: a failed geometric check (non-perpendicular faces,
       // tilt) is the more specific diagnosis.
       const LocalizationResult g = check_geometry(s, used, o, r);
-      if (!g.ok() || max_abs_residual(s, used, r, nullptr) <= o.outlier_threshold_m) return g;
-    }
-    if (!found) {
+      if (!g.ok()) return g;
       int worst_point = 0;
       max_abs_residual(s, used, r, &worst_point);
       const int face = s.contacts[static_cast<std::size_t>(worst_point)].face;

@@ -196,7 +196,6 @@ int eval_localize(const Argv& argv) {
       }
     for (int k = 0; k < 3; ++k)
       if (out.retouched_face[static_cast<std::size_t>(k)] && !face_had_outlier[static_cast<std::size_t>(k)]) ++false_alarms;
-    if (pe > 1.0) { std::fprintf(stderr, "trial %ld pe %.3f retouched %d%d%d rounds %d:", trial, pe, out.retouched_face[0], out.retouched_face[1], out.retouched_face[2], out.retouch_rounds); for (int i = 0; i < p.count; ++i) if (injected_here[i]) std::fprintf(stderr, " inj%d(face%d)", i, p.touches[i].face); std::fprintf(stderr, " outl %d err %s\n", out.result.outlier_count, geometry::error_code(out.result.error)); }
     if (face_had_outlier[0] || face_had_outlier[1] || face_had_outlier[2])
       worst_with_outliers_mm = std::max(worst_with_outliers_mm, pe);
   }
