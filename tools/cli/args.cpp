@@ -2,9 +2,19 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 
 namespace platehand::tools {
+
+bool wants_help(const std::vector<std::string>& argv, const char* help) {
+  for (const auto& a : argv)
+    if (a == "--help" || a == "-h") {
+      std::fputs(help, stdout);
+      return true;
+    }
+  return false;
+}
 
 Args::Args(const std::vector<std::string>& argv, std::set<std::string> flags, std::set<std::string> options) {
   for (std::size_t i = 0; i < argv.size(); ++i) {

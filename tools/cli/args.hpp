@@ -15,6 +15,9 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// True (after printing `help` to stdout) when --help or -h is among the arguments.
+bool wants_help(const std::vector<std::string>& argv, const char* help);
+
 class Args {
  public:
   // `flags` take no value (e.g. --json); `options` take one.

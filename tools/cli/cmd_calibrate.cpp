@@ -23,14 +23,6 @@ namespace {
 namespace marker = geometry::marker;
 using geometry::Pose;
 
-bool wants_help(const Argv& argv, const char* help) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(help, stdout);
-      return true;
-    }
-  return false;
-}
 
 nlohmann::json matrix_mm(const Pose& T) {
   nlohmann::json rows = nlohmann::json::array();

@@ -322,11 +322,7 @@ int cmd_eval(const Argv& argv) {
     return argv.empty() ? kExitUsage : kExitOk;
   }
   const Argv rest(argv.begin() + 1, argv.end());
-  for (const auto& a : rest)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(rest, kHelp)) return kExitOk;
   if (argv[0] == "localize") return eval_localize(rest);
   if (argv[0] == "handeye") return eval_handeye(rest);
   if (argv[0] == "markers") return cmd_eval_markers(rest);

@@ -179,11 +179,7 @@ int cmd_experiment(const Argv& argv) {
     return argv.empty() ? kExitUsage : kExitOk;
   }
   const Argv rest(argv.begin() + 1, argv.end());
-  for (const auto& a : rest)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(rest, kHelp)) return kExitOk;
   if (argv[0] == "mockup") return experiment_mockup(rest);
   if (argv[0] == "instruments") return experiment_instruments(rest);
   throw UsageError("unknown experiment '" + argv[0] + "' (available: mockup, instruments)");

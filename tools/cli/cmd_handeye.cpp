@@ -41,11 +41,7 @@ nlohmann::json pose_mm_deg(const Pose& T) {
 }  // namespace
 
 int cmd_calibrate_handeye(const Argv& argv) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--poses", "--seed", "--write"});
   const config::RobotConfig cfg =
       args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();

@@ -54,11 +54,7 @@ class RepeatingTouch final : public rt::CycleParticipant {
 }  // namespace
 
 int cmd_latency(const Argv& argv) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--seconds", "--period-us", "--rt-policy", "--priority", "--cpu"});
   config::RobotConfig cfg =
       args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();

@@ -90,11 +90,7 @@ nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 }  // namespace
 
 int cmd_localize(const Argv& argv) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--study", "--enforce-level"}, {"--contacts", "--outlier-mm", "--max-tilt-deg"});
   const bool json = args.flag("--json");
   auto report_error = [&](const std::string& code, const std::string& message, int exit_code) {

@@ -32,11 +32,7 @@ const Face kFaces[] = {
 }  // namespace
 
 int cmd_probe(const Argv& argv) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--trials", "--seed", "--speed"});
   const config::RobotConfig cfg =
       args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();

@@ -32,11 +32,7 @@ fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
 }
 
 int cmd_run(const Argv& argv) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy"});
   const config::RobotConfig robot =
       args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();

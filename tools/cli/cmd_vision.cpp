@@ -194,11 +194,7 @@ constexpr const char* kEvalMarkersHelp =
 }  // namespace
 
 int cmd_eval_markers(const Argv& argv) {
-  for (const auto& a : argv)
-    if (a == "--help" || a == "-h") {
-      std::fputs(kEvalMarkersHelp, stdout);
-      return kExitOk;
-    }
+  if (wants_help(argv, kEvalMarkersHelp)) return kExitOk;
   return eval_markers(argv);
 }
 
