@@ -367,9 +367,8 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
     R.col(2) = t.outward_normal_ref;
     R.col(0) = t.outward_normal_ref.unitOrthogonal();
     R.col(1) = R.col(2).cross(R.col(0));
-    const Pose T_world_inst = T_world_map_true() * T_map_inst_.at(inst.name);
-    const Eigen::Vector3d face_point = T_world_inst * (T_world_inst.inverse() * t.point_ref);
-    double depth = 0.0;  // distance from the planned point to the true face, along the normal
+    const Eigen::Vector3d face_point = t.point_ref;
+    double depth = 0.0;  // how far the planned point lies inside the real instrument
     for (std::size_t i = 0; i < session_->cell().box_count(); ++i)
       depth = std::max(depth, -drivers::sim::signed_distance_to_box(session_->cell().box(i), face_point));
     debris.T_world_box = geometry::make_pose(R, face_point + t.outward_normal_ref * (0.0035 - depth));
@@ -454,9 +453,8 @@ fsm::StationEvent LabSession::job_place(Visit& v, StepRecord& rec) {
   const Pose T_R2_0_world = robot_.sim.r2.T_world_base.inverse();
   geometry::HandoverPoses poses;
   geometry::plan_handover(T_R2_0_world * v.T_world_handover, v.inst->approach, poses);
-  const Pose T_plate_tcp_nominal = Pose(down()).inverse();  // plate centre -> TCP, as the robot believes
+  // TCP target: the plate centre above the seat, gripper pointing down (the grip the robot believes).
   auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, kPlateHalfHeight) * Pose(down()); };
-  (void)T_plate_tcp_nominal;
   if (!move_arm(*r2_mover_, tcp_for(poses.T_R2_0_approach), 0.001) || !move_arm(*r2_mover_, tcp_for(poses.T_R2_0_insertion))) {
     v.error = "R2 could not reach the handover pose";
     return fsm::StationEvent::kStepFailed;
@@ -635,9 +633,7 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
                                       !v.retouch_faces[2]
                                   ? run_job(job, v, rec)
                                   : (memory.state == fsm::StationState::kTouch ? job_touch(v, true) : run_job(job, v, rec));
-    if (!v.error.empty() && event == fsm::StationEvent::kStepDone && (state == fsm::StationState::kPlacePlate)) {
-      // A failed placement still retracts; the step's outcome records the failure.
-    }
+    // A failed placement still returns step_done so R2 retracts; v.error marks the step failed.
     rec.phases.push_back({fsm::to_string(state), sim_time_s() - t0});
     log(std::string(fsm::to_string(state)) + " -> " + fsm::to_string(event));
     auto [next, o] = fsm::station_step(memory, event);
