@@ -49,19 +49,28 @@ double signed_distance_to_box(const OrientedBox& box, const Eigen::Vector3d& p_w
   return outside + inside;
 }
 
-double box_box_penetration(const OrientedBox& a, const OrientedBox& b) noexcept {
+namespace {
+// MPR penetration of obj2 into obj1; false when apart.
+bool mpr_penetration(const void* obj1, ccd_support_fn support1, ccd_center_fn centre1, const void* obj2,
+                     ccd_support_fn support2, ccd_center_fn centre2, ccd_real_t& depth, ccd_vec3_t& dir,
+                     ccd_vec3_t& pos) noexcept {
   ccd_t ccd;
   CCD_INIT(&ccd);
-  ccd.support1 = box_support;
-  ccd.support2 = box_support;
-  ccd.center1 = box_centre;
-  ccd.center2 = box_centre;
+  ccd.support1 = support1;
+  ccd.support2 = support2;
+  ccd.center1 = centre1;
+  ccd.center2 = centre2;
   ccd.max_iterations = 200;
-  ccd.mpr_tolerance = 1e-10;
-  ccd_real_t depth = 0;
+  ccd.mpr_tolerance = 1e-10;  // metres: the default 1e-4 would be 0.1 mm
+  depth = 0;
+  return ccdMPRPenetration(obj1, obj2, &ccd, &depth, &dir, &pos) == 0;
+}
+}  // namespace
+
+double box_box_penetration(const OrientedBox& a, const OrientedBox& b) noexcept {
+  ccd_real_t depth;
   ccd_vec3_t dir, pos;
-  if (ccdMPRPenetration(&a, &b, &ccd, &depth, &dir, &pos) != 0) return 0.0;
-  return depth;
+  return mpr_penetration(&a, box_support, box_centre, &b, box_support, box_centre, depth, dir, pos) ? depth : 0.0;
 }
 
 SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
@@ -69,17 +78,10 @@ SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& 
   SphereContact contact;
   if (signed_distance_to_box(box, centre_world) >= radius_m) return contact;
   const CcdSphere sphere{centre_world, radius_m};
-  ccd_t ccd;
-  CCD_INIT(&ccd);
-  ccd.support1 = box_support;
-  ccd.support2 = sphere_support;
-  ccd.center1 = box_centre;
-  ccd.center2 = sphere_centre;
-  ccd.max_iterations = 200;
-  ccd.mpr_tolerance = 1e-10;  // metres: the default 1e-4 would be 0.1 mm
-  ccd_real_t depth = 0;
+  ccd_real_t depth;
   ccd_vec3_t dir, pos;
-  if (ccdMPRPenetration(&box, &sphere, &ccd, &depth, &dir, &pos) != 0) return contact;
+  if (!mpr_penetration(&box, box_support, box_centre, &sphere, sphere_support, sphere_centre, depth, dir, pos))
+    return contact;
   contact.in_contact = depth > 0.0;
   contact.depth_m = depth;
   // libccd's dir moves obj2 (the sphere) out of obj1 (the box): the outward normal.

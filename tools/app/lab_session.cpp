@@ -347,6 +347,7 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
   o.standoff_m = robot_.touch.standoff_m;
   o.approach_speed_mps = robot_.touch.approach_speed_mps;
   o.max_retouch_rounds = 0;  // the station machine drives re-touches
+  o.solve = false;           // the solve runs below, as a non-RT job
   o.teleport_between_touches = false;
   TouchLocalizer localizer(session_ref(), o);
   localizer.transfer = [this](const Pose& T_world_tcp) { move_r1_safely(T_world_tcp); };
@@ -386,11 +387,17 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
     localizer.retouch(v.touch, v.retouch_faces);
   }
   session_->cell().clear_transient_obstacle();
-  auto job = jobs_.submit([&] { return v.touch.result; });  // the solve already ran; hand it over as a job
-  job.wait();
-  advance_virtual(kSolveJobS);
-  const geometry::LocalizationResult r = job.get();
   v.retouch_faces = {};
+  if (v.touch.touch_failure == fsm::TouchFailure::kNone) {
+    auto job = jobs_.submit([contacts = v.touch.contacts, solver = o.solver] {
+      return geometry::solve_touch_localization(contacts, solver);
+    });
+    job.wait();
+    advance_virtual(kSolveJobS);
+    v.touch.result = job.get();
+    v.touch.ok = v.touch.result.ok();
+  }
+  const geometry::LocalizationResult& r = v.touch.result;
   if (v.touch.touch_failure != fsm::TouchFailure::kNone) {
     log(std::string("touch failed: ") + fsm::to_string(v.touch.touch_failure) + " on face " + std::to_string(v.touch.failed_face));
     v.retouch_faces[static_cast<std::size_t>(std::max(1, v.touch.failed_face) - 1)] = true;
@@ -578,7 +585,8 @@ fsm::StationEvent LabSession::run_job(fsm::StationJob job, Visit& v, StepRecord&
     case fsm::StationJob::kDockVl: return job_dock(v);
     case fsm::StationJob::kLocalizeMarker: return job_localize_marker(v, false);
     case fsm::StationJob::kMarkerSearch: return job_localize_marker(v, true);
-    case fsm::StationJob::kTouch: return job_touch(v, false);
+    case fsm::StationJob::kTouch:  // a re-touch when the last touch job named faces
+      return job_touch(v, v.retouch_faces[0] || v.retouch_faces[1] || v.retouch_faces[2]);
     case fsm::StationJob::kSolvePose: return job_solve(v);
     case fsm::StationJob::kPlacePlate: return job_place(v, rec);
     case fsm::StationJob::kPickPlate: return job_pick(v, rec);
@@ -629,10 +637,7 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
     report(fsm::to_string(memory.state));
     const double t0 = sim_time_s();
     const fsm::StationState state = memory.state;
-    fsm::StationEvent event = memory.state == fsm::StationState::kTouch && !v.retouch_faces[0] && !v.retouch_faces[1] &&
-                                      !v.retouch_faces[2]
-                                  ? run_job(job, v, rec)
-                                  : (memory.state == fsm::StationState::kTouch ? job_touch(v, true) : run_job(job, v, rec));
+    const fsm::StationEvent event = run_job(job, v, rec);
     // A failed placement still returns step_done so R2 retracts; v.error marks the step failed.
     rec.phases.push_back({fsm::to_string(state), sim_time_s() - t0});
     log(std::string(fsm::to_string(state)) + " -> " + fsm::to_string(event));

@@ -47,8 +47,10 @@ void TouchLocalizer::retouch(TouchLocalizeOutcome& out, const std::array<bool, 3
       return;
     }
   }
-  out.result = geometry::solve_touch_localization(out.contacts, options_.solver);
-  out.ok = out.result.ok();
+  if (options_.solve) {
+    out.result = geometry::solve_touch_localization(out.contacts, options_.solver);
+    out.ok = out.result.ok();
+  }
   out.sim_duration_s += session_.sim_time_s() - t0;
 }
 
@@ -68,9 +70,10 @@ TouchLocalizeOutcome TouchLocalizer::localize(const geometry::Pose& T_world_corn
       return out;
     }
   out.contacts.count = plan_.count;
+  out.sim_duration_s = session_.sim_time_s() - t0;
+  if (!options_.solve) return out;
   out.result = geometry::solve_touch_localization(out.contacts, options_.solver);
   out.ok = out.result.ok();
-  out.sim_duration_s = session_.sim_time_s() - t0;
   for (int round = 0; round < options_.max_retouch_rounds; ++round) {
     // Outliers name their faces; a failed geometric check names the face it concerns.
     auto faces = out.result.retouch_face;

@@ -18,6 +18,8 @@ struct TouchLocalizerOptions {
   int max_retouch_rounds = 3;
   // How R1 gets near each touch: teleport (evals of the touch itself) or `transfer`.
   bool teleport_between_touches = true;
+  // Off: leave the solve to the caller (the lab runs it as a non-RT job).
+  bool solve = true;
 };
 
 struct TouchLocalizeOutcome {

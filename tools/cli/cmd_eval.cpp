@@ -178,10 +178,7 @@ int eval_localize(const Argv& argv) {
     pos_err_mm.push_back(pe);
     rot_err_deg.push_back(re);
     // Outlier bookkeeping by face.
-    geometry::TouchPlan p;
-    geometry::TouchPlanSpec spec = options.plan;
-    spec.face3_sign = face3_sign;
-    geometry::plan_corner_touches(T_world_corner_prior, spec, p);
+    const geometry::TouchPlan& p = out.plan;
     std::array<bool, 3> face_had_outlier{};
     for (int i = 0; i < p.count; ++i)
       if (injected_here[static_cast<std::size_t>(i)]) {
