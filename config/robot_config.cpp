@@ -176,12 +176,25 @@ RobotConfig parse(const YamlReader& root) {
   c.rt.lock_memory = rt.boolean_or("lock_memory", true);
 
   const YamlReader drivers = root.child_or_empty("drivers");
-  drivers.only_keys({"arm", "gripper", "camera"});
-  c.drivers.arm = drivers.text_or("arm", "sim");
-  c.drivers.gripper = drivers.text_or("gripper", "sim");
-  if (c.drivers.arm != "sim") drivers.fail("arm", "unknown driver '" + c.drivers.arm + "' (available: sim)");
-  if (c.drivers.gripper != "sim")
-    drivers.fail("gripper", "unknown driver '" + c.drivers.gripper + "' (available: sim)");
+  drivers.only_keys({"r1", "r1_ft", "r2", "r2_gripper"});
+  DeviceDriverConfig* devices[] = {&c.drivers.r1, &c.drivers.r1_ft, &c.drivers.r2, &c.drivers.r2_gripper};
+  for (std::size_t i = 0; i < std::size(kDriverDevices); ++i) {
+    DeviceDriverConfig& d = *devices[i];
+    d.file = drivers.file();
+    d.path = drivers.key_path(kDriverDevices[i]);
+    d.params = YAML::Node(YAML::NodeType::Map);
+    if (!drivers.has(kDriverDevices[i])) continue;
+    const YamlReader device = drivers.child(kDriverDevices[i]);
+    device.only_keys({"type", "peer", "params"});
+    d.type = device.text_or("type", "sim");
+    d.peer = device.text_or("peer", "sim");
+    if (d.peer != "sim" && d.peer != "external") device.fail("peer", "must be sim or external, got '" + d.peer + "'");
+    if (device.has("params")) {
+      const YamlReader params = device.child("params");
+      if (!params.node().IsMap()) device.fail("params", "expected a map of the driver's parameters");
+      d.params = params.node();
+    }
+  }
 
   read_sim(root.child_or_empty("sim"), c.sim);
   read_touch(root.child_or_empty("touch"), c.touch);

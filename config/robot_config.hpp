@@ -20,10 +20,28 @@ struct LoopConfig {
   std::int64_t stale_after_ns = 3'000'000;
 };
 
-struct DriverConfig {
-  std::string arm = "sim";
-  std::string gripper = "sim";
+// One device's driver: `drivers.<device>: {type: T, peer: sim|external, params: {...}}`.
+// The config layer checks the shape; the composition root (tools/app/driver_registry)
+// knows the types and has each driver parse and validate its own params.
+struct DeviceDriverConfig {
+  std::string type = "sim";
+  // For a bus driver: `sim` = the simulated world answers on that bus from this
+  // process (in-process peer); `external` = a real device or another process does.
+  std::string peer = "sim";
+  YAML::Node params;     // empty map when absent
+  std::string file;      // where it came from, for error messages
+  std::string path;      // "drivers.r1_ft"
+  YamlReader params_reader() const { return YamlReader(params, file, path + ".params"); }
 };
+
+// The devices a driver can be chosen for today.
+struct DriverConfig {
+  DeviceDriverConfig r1;          // arm R1
+  DeviceDriverConfig r1_ft;       // R1's wrist force/torque sensor (touch probing)
+  DeviceDriverConfig r2;          // arm R2
+  DeviceDriverConfig r2_gripper;  // R2's plate gripper
+};
+inline constexpr const char* kDriverDevices[] = {"r1", "r1_ft", "r2", "r2_gripper"};
 
 struct TouchConfig {
   fsm::TouchParams params;

@@ -21,11 +21,11 @@ void ContactDetector::start(const Eigen::Vector3d& start_position, const Eigen::
   direction_ = direction.normalized();
 }
 
-DetectorEvent ContactDetector::update(const hal::ArmState& sample) noexcept {
+DetectorEvent ContactDetector::update(const hal::ArmState& sample, const hal::Vector6d& wrench_base) noexcept {
   if (outcome_ != DetectorEvent::kNone) return outcome_;
   const Eigen::Vector3d p = sample.T_base_tcp.translation();
   const double v_along = sample.tcp_twist.head<3>().dot(direction_);
-  const double reaction_n = -sample.tcp_wrench.head<3>().dot(direction_);
+  const double reaction_n = -wrench_base.head<3>().dot(direction_);
   travel_m_ = (p - start_).dot(direction_);
   peak_speed_ = std::max(peak_speed_, v_along);
 

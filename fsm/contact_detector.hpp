@@ -29,8 +29,9 @@ class ContactDetector {
   // RT. Begin watching an approach from `start_position` along unit `direction`.
   void start(const Eigen::Vector3d& start_position, const Eigen::Vector3d& direction,
              const ContactDetectorParams& params) noexcept;
-  // RT. Feed one fresh sample; returns kContact or kMiss once, then keeps returning it.
-  DetectorEvent update(const hal::ArmState& sample) noexcept;
+  // RT. Feed one fresh sample and the wrench measured with it (base frame); returns
+  // kContact or kMiss once, then keeps returning it.
+  DetectorEvent update(const hal::ArmState& sample, const hal::Vector6d& wrench_base) noexcept;
 
   bool armed() const noexcept { return armed_; }
   DetectorEvent outcome() const noexcept { return outcome_; }

@@ -113,7 +113,7 @@ TouchEvent classify(TouchMemory& m, const TouchInputs& in) noexcept {
   if (m.state == S::kIdle || m.state == S::kDone || m.state == S::kFailed) return E::kTick;
   if (in.freshness == hal::SampleFreshness::kStale || in.freshness == hal::SampleFreshness::kNeverReceived)
     return E::kStaleStream;
-  const double force_n = in.arm.tcp_wrench.head<3>().norm();
+  const double force_n = in.wrench_base.head<3>().norm();
   m.result.peak_force_n = std::max(m.result.peak_force_n, force_n);
   const double elapsed = seconds_since(in.now_ns, m.phase_start_ns);
   switch (m.state) {
@@ -127,7 +127,7 @@ TouchEvent classify(TouchMemory& m, const TouchInputs& in) noexcept {
       break;
     case S::kApproach: {
       if (in.freshness != hal::SampleFreshness::kFresh) break;  // only fresh samples feed the detector
-      const DetectorEvent d = m.detector.update(in.arm);
+      const DetectorEvent d = m.detector.update(in.arm, in.wrench_base);
       if (d == DetectorEvent::kContact) return E::kContact;
       if (d == DetectorEvent::kMiss) return E::kMiss;
       if (force_n > m.params.abort_force_n) return E::kForceLimit;

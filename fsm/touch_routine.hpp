@@ -84,7 +84,8 @@ struct TouchMemory {
 struct TouchInputs {
   std::int64_t now_ns = 0;
   hal::ArmState arm;
-  hal::SampleFreshness freshness = hal::SampleFreshness::kFresh;
+  hal::Vector6d wrench_base = hal::Vector6d::Zero();  // measured external wrench on the TCP, arm base frame
+  hal::SampleFreshness freshness = hal::SampleFreshness::kFresh;  // the worse of the arm and F/T streams
   bool start = false;          // with `request` below, from kIdle/kDone/kFailed
   TouchRequest request;
   bool abort = false;

@@ -1,5 +1,6 @@
 #pragma once
-// Cartesian arm stream: state in, command out, once per RT cycle.
+// Cartesian arm stream: state in, command out, once per RT cycle. The measured wrench
+// is not part of it: it has its own stream (hal/force_torque.hpp), as on the real robot.
 #include <cstdint>
 
 #include "hal/lifecycle.hpp"
@@ -14,7 +15,6 @@ struct ArmState {
   StreamHeader header;
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();  // metres
   Vector6d tcp_twist = Vector6d::Zero();    // [v (m/s); w (rad/s)] in the base frame
-  Vector6d tcp_wrench = Vector6d::Zero();   // measured external [f (N); tau (N m)] on the TCP, base frame
   ArmMode active_mode = ArmMode::kIdle;
 };
 
@@ -42,9 +42,9 @@ class ArmInterface : public LifecycleComponent {
  public:
   // RT: latest streamed state. A driver whose stream has not delivered a new sample
   // returns the previous one unchanged (same sequence), so staleness is visible.
-  virtual ReturnType read(ArmState& state) noexcept = 0;
+  [[nodiscard]] virtual ReturnType read(ArmState& state) noexcept = 0;
   // RT: validated command for this cycle (see command_check.hpp).
-  virtual ReturnType write(const ArmCommand& command) noexcept = 0;
+  [[nodiscard]] virtual ReturnType write(const ArmCommand& command) noexcept = 0;
 };
 
 }  // namespace platehand::hal

@@ -13,18 +13,32 @@ struct GripperCommand {
   double speed_mps = 0.05;
 };
 
+// Why a gripper reports a fault; kNone while it is healthy.
+enum class GripperFault : std::uint8_t {
+  kNone,
+  kDeviceFault,         // the device is in its fault state (device_error_code says which)
+  kHeartbeatLost,       // no heartbeat within the consumer timeout
+  kUnexpectedNmtState,  // the device left operational by itself (reset, stop)
+  kBusOff,              // the bus under it is off
+  kSafety,              // a safety input or limit tripped
+};
+const char* to_string(GripperFault fault) noexcept;
+
 struct GripperState {
   StreamHeader header;
   double width_m = 0.0;
+  double force_n = 0.0;            // measured grip force where the device reports it
   bool grip_detected = false;
   bool busy = false;
   bool fault = false;
+  GripperFault fault_cause = GripperFault::kNone;
+  std::uint16_t device_error_code = 0;  // e.g. the CiA 301 EMCY / 0x603F code
 };
 
 class GripperInterface : public LifecycleComponent {
  public:
-  virtual ReturnType read(GripperState& state) noexcept = 0;          // RT
-  virtual ReturnType write(const GripperCommand& command) noexcept = 0;  // RT
+  [[nodiscard]] virtual ReturnType read(GripperState& state) noexcept = 0;          // RT
+  [[nodiscard]] virtual ReturnType write(const GripperCommand& command) noexcept = 0;  // RT
 };
 
 }  // namespace platehand::hal

@@ -48,3 +48,21 @@ SampleFreshness StreamMonitor::check(const StreamHeader& header, std::int64_t no
 }
 
 }  // namespace platehand::hal
+
+#include "hal/gripper.hpp"
+
+namespace platehand::hal {
+
+const char* to_string(GripperFault fault) noexcept {
+  switch (fault) {
+    case GripperFault::kNone: return "none";
+    case GripperFault::kDeviceFault: return "device_fault";
+    case GripperFault::kHeartbeatLost: return "heartbeat_lost";
+    case GripperFault::kUnexpectedNmtState: return "unexpected_nmt_state";
+    case GripperFault::kBusOff: return "bus_off";
+    case GripperFault::kSafety: return "safety";
+  }
+  return "?";
+}
+
+}  // namespace platehand::hal

@@ -4,10 +4,11 @@ add_library(platehand_app STATIC
   app/touch_localizer.cpp
   app/job_runner.cpp
   app/lab_session.cpp
+  app/driver_registry.cpp
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_rt
+target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
                                            platehand_vision platehand_drivers_sim_camera nlohmann_json::nlohmann_json)
 
 add_executable(platehand

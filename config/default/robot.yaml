@@ -12,9 +12,17 @@ rt:
   cpu: -1                 # pin the RT thread to this CPU; -1 leaves affinity alone
   prefault_stack_kb: 256
 
+# One driver per device: {type: T, peer: sim|external, params: {...}} (README: Drivers).
+#   r1, r2:      sim
+#   r1_ft:       sim | robotous_rft (Robotous RFT over CAN)
+#   r2_gripper:  sim | canopen_402 (a CiA 402 gripper drive over CANopen)
+# A bus driver's `peer: sim` lets the simulated world answer on that bus from this
+# process; `external` expects a real device (or another process) there.
 drivers:
-  arm: sim                # sim (the only arm driver so far)
-  gripper: sim
+  r1: {type: sim}
+  r1_ft: {type: sim}
+  r2: {type: sim}
+  r2_gripper: {type: sim}
 
 sim:
   seed: 1

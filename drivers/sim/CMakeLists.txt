@@ -7,3 +7,7 @@ add_library(platehand_drivers_sim STATIC
 )
 target_include_directories(platehand_drivers_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_drivers_sim PUBLIC platehand_hal platehand_rt PkgConfig::CCD)
+
+# Device sides of the CAN devices, answering from the simulated world.
+target_sources(platehand_drivers_sim PRIVATE rft_device.cpp cia402_drive.cpp)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_robotous_rft platehand_drivers_canopen_gripper)

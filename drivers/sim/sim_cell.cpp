@@ -49,6 +49,7 @@ SimCell::SimCell(const SimCellParams& params) : params_(params) {
   for (std::size_t i = 0; i < arms_.size(); ++i) {
     // Independent, seeded streams per arm so one arm's activity never shifts the other's noise.
     arms_[i].rng.seed(params_.seed * 0x9E3779B97F4A7C15ULL + i + 1);
+    arms_[i].ft_rng.seed(params_.seed * 0xD1B54A32D192ED03ULL + i + 11);
     arms_[i].truth.position_base_m = arms_[i].params.workspace_centre_base_m + Eigen::Vector3d(0.3, 0, 0);
     arms_[i].truth.R_base_tcp = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
     arms_[i].command.mode = hal::ArmMode::kIdle;
@@ -222,10 +223,26 @@ void SimCell::sample_arm(ArmId id, hal::ArmState& out) noexcept {
   s.T_base_tcp.translation() = a.truth.position_base_m + noise3(n.position_sigma_m);
   s.tcp_twist.head<3>() = a.truth.velocity_base_mps + noise3(n.velocity_sigma_mps);
   s.tcp_twist.tail<3>().setZero();
-  s.tcp_wrench.head<3>() = a.truth.contact_force_base_n + noise3(n.force_sigma_n);
-  s.tcp_wrench.tail<3>().setZero();
   s.active_mode = a.command.mode;
   a.last_sample = s;
+  out = s;
+}
+
+void SimCell::sample_force_torque(ArmId id, hal::ForceTorqueState& out) noexcept {
+  ArmSim& a = arm(id);
+  if (a.faults.freeze_stream && a.ft_sequence > 0) {
+    out = a.last_ft_sample;
+    return;
+  }
+  std::normal_distribution<double> unit(0.0, 1.0);
+  const double sigma = a.params.noise.force_sigma_n;
+  const Eigen::Vector3d noise(unit(a.ft_rng) * sigma, unit(a.ft_rng) * sigma, unit(a.ft_rng) * sigma);
+  hal::ForceTorqueState s;
+  s.header.sequence = ++a.ft_sequence;
+  s.header.stamp_ns = a.time_ns;
+  s.wrench_sensor.head<3>() = a.truth.R_base_tcp.transpose() * (a.truth.contact_force_base_n + noise);
+  s.wrench_sensor.tail<3>().setZero();
+  a.last_ft_sample = s;
   out = s;
 }
 

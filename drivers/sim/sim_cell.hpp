@@ -10,6 +10,7 @@
 #include "drivers/sim/box_contact.hpp"
 #include "drivers/sim/sim_params.hpp"
 #include "hal/arm.hpp"
+#include "hal/force_torque.hpp"
 #include "hal/gripper.hpp"
 
 namespace platehand::drivers::sim {
@@ -44,6 +45,9 @@ class SimCell {
   void latch_arm_command(ArmId id, const hal::ArmCommand& command) noexcept;
   // RT. Noisy measured sample of the arm at its current time.
   void sample_arm(ArmId id, hal::ArmState& out) noexcept;
+  // RT. Noisy wrench at R-arm's wrist sensor, in the sensor frame (= the TCP frame), at
+  // the arm's current time. The probe's contact is a point force through the TCP.
+  void sample_force_torque(ArmId id, hal::ForceTorqueState& out) noexcept;
 
   void advance_gripper(std::int64_t t_ns) noexcept;
   void latch_gripper_command(const hal::GripperCommand& command) noexcept;
@@ -84,7 +88,10 @@ class SimCell {
     bool time_initialised = false;
     std::uint64_t sequence = 0;
     hal::ArmState last_sample;
+    hal::ForceTorqueState last_ft_sample;
+    std::uint64_t ft_sequence = 0;
     std::mt19937_64 rng;
+    std::mt19937_64 ft_rng;
     std::uint64_t workspace_violations = 0;
     double peak_contact_force_n = 0.0;
     std::int64_t first_contact_ns = -1;

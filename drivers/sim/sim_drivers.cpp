@@ -35,6 +35,13 @@ hal::ReturnType SimArmDriver::write(const hal::ArmCommand& command) noexcept {
   return hal::ReturnType::kOk;
 }
 
+hal::ReturnType SimForceTorqueDriver::read(hal::ForceTorqueState& state) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  // The arm driver's read() has advanced the world to this cycle's time.
+  cell_.sample_force_torque(id_, state);
+  return hal::ReturnType::kOk;
+}
+
 hal::ReturnType SimGripperDriver::read(hal::GripperState& state) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
   cell_.advance_gripper(clock_.now_ns());

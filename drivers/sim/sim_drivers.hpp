@@ -6,6 +6,7 @@
 #include "drivers/sim/sim_cell.hpp"
 #include "hal/arm.hpp"
 #include "hal/command_check.hpp"
+#include "hal/force_torque.hpp"
 #include "hal/gripper.hpp"
 #include "rt/clock.hpp"
 
@@ -34,6 +35,17 @@ class SimArmDriver final : public hal::ArmInterface {
   std::int64_t last_write_ns_ = 0;
   std::uint64_t rejected_commands_ = 0;
   hal::CommandCheck last_rejection_ = hal::CommandCheck::kOk;
+};
+
+// The wrist force/torque sensor read straight from the world (no bus): type `sim`.
+class SimForceTorqueDriver final : public hal::ForceTorqueInterface {
+ public:
+  SimForceTorqueDriver(SimCell& cell, ArmId id) noexcept : cell_(cell), id_(id) {}
+  [[nodiscard]] hal::ReturnType read(hal::ForceTorqueState& state) noexcept override;  // RT
+
+ private:
+  SimCell& cell_;
+  ArmId id_;
 };
 
 class SimGripperDriver final : public hal::GripperInterface {

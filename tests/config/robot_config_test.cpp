@@ -38,7 +38,8 @@ TEST(RobotConfig, EmptyFileMeansDefaults) {
 TEST(RobotConfig, NegativePeriodNamesTheKey) { expect_error("loop: {period_ms: -1}", "loop.period_ms", "positive"); }
 
 TEST(RobotConfig, UnknownDriverNamesTheKey) {
-  expect_error("drivers: {arm: ur5_rtde}", "drivers.arm", "unknown driver 'ur5_rtde'");
+  expect_error("drivers: {arm: ur5_rtde}", "drivers.arm", "unknown key");
+  expect_error("drivers: {r1_ft: {type: sim, peer: nearby}}", "drivers.r1_ft.peer", "must be sim or external");
 }
 
 TEST(RobotConfig, ZeroSizeBoxNamesTheKey) {

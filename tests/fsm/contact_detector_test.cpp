@@ -57,7 +57,7 @@ RunResult run(const Profile& p, std::mt19937_64* rng = nullptr, double pos_sigma
   r.detector.start(Eigen::Vector3d(0, 0, p.start_z), -Eigen::Vector3d::UnitZ(), params);
   for (int i = 0; i < 5000; ++i) {
     const double t = i * 1e-3;
-    r.event = r.detector.update(sample_at(p, t, i + 1, rng, pos_sigma, vel_sigma));
+    r.event = r.detector.update(sample_at(p, t, i + 1, rng, pos_sigma, vel_sigma), hal::Vector6d::Zero());
     if (r.event != DetectorEvent::kNone) {
       r.t_detect = t;
       break;
@@ -105,7 +105,7 @@ TEST(ContactDetector, NeverArmsWhenTooSlowSoNoiseCannotTrigger) {
   d.start(Eigen::Vector3d(0, 0, p.start_z), -Eigen::Vector3d::UnitZ(), params);
   for (int i = 0; i < 4000; ++i) {
     hal::ArmState s = sample_at(p, i * 1e-3, i + 1, nullptr, 0, 0);
-    EXPECT_NE(d.update(s), DetectorEvent::kContact);
+    EXPECT_NE(d.update(s, hal::Vector6d::Zero()), DetectorEvent::kContact);
   }
   EXPECT_FALSE(d.armed());
 }
@@ -117,10 +117,11 @@ TEST(ContactDetector, ForceBackstopFiresWhenVelocityNeverDropsToZero) {
   hal::ArmState s;
   s.tcp_twist(2) = -0.01;
   s.header.sequence = 1;
-  EXPECT_EQ(d.update(s), DetectorEvent::kNone);
-  s.tcp_wrench(2) = 9.0;  // reaction pushes back along +z, against the approach
+  hal::Vector6d wrench = hal::Vector6d::Zero();
+  EXPECT_EQ(d.update(s, wrench), DetectorEvent::kNone);
+  wrench(2) = 9.0;  // reaction pushes back along +z, against the approach
   s.header.sequence = 2;
-  EXPECT_EQ(d.update(s), DetectorEvent::kContact);
+  EXPECT_EQ(d.update(s, wrench), DetectorEvent::kContact);
   EXPECT_EQ(d.via(), ContactVia::kForceBackstop);
 }
 
@@ -134,7 +135,7 @@ TEST(ContactDetector, SingleNoisyDipIsDebounced) {
     s.header.sequence = static_cast<std::uint64_t>(i + 1);
     s.tcp_twist(2) = i == 5 ? 0.0 : -0.01;  // one dropout sample
     s.T_base_tcp.translation().z() = -0.00001 * i;
-    EXPECT_EQ(d.update(s), DetectorEvent::kNone) << i;
+    EXPECT_EQ(d.update(s, hal::Vector6d::Zero()), DetectorEvent::kNone) << i;
   }
 }
 

@@ -21,7 +21,6 @@ struct TraceHash {
     add(&s.header.sequence, sizeof s.header.sequence);
     add(s.T_base_tcp.matrix().data(), sizeof(double) * 16);
     add(s.tcp_twist.data(), sizeof(double) * 6);
-    add(s.tcp_wrench.data(), sizeof(double) * 6);
     add(&s.active_mode, sizeof s.active_mode);
   }
 };
@@ -30,7 +29,11 @@ std::uint64_t trace_of(std::uint64_t seed) {
   const config::RobotConfig cfg = config::default_robot_config();
   app::SimTouchSession session(cfg, seed);
   TraceHash hash;
-  session.on_cycle = [&](const hal::ArmState& s) { hash.add(s); };
+  session.on_cycle = [&](const hal::ArmState& s) {
+    hash.add(s);
+    const auto& ft = session.touch_cycle().last_force_torque();
+    hash.add(ft.wrench_sensor.data(), sizeof(double) * 6);
+  };
   const auto& box = session.cell().box(0);
   for (int i = 0; i < 4; ++i) {
     const Eigen::Vector3d n = i % 2 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitZ();

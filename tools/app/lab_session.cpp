@@ -1,5 +1,7 @@
 #include "tools/app/lab_session.hpp"
 
+#include "tools/app/driver_registry.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -33,14 +35,19 @@ std::string fmt(double v, int digits = 1) {
 }  // namespace
 
 // Both arms and the gripper stream every cycle: `a` follows its request, `b` holds.
+// The gripper's command is written every cycle (a bus driver runs its handshakes and
+// refreshes there) and its state read every cycle.
 struct BothArms final : rt::CycleParticipant {
   fsm::ArmMoveCycle& a;
   fsm::ArmMoveCycle& b;
-  drivers::sim::SimGripperDriver& g;
-  hal::GripperState gs;
-  BothArms(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, drivers::sim::SimGripperDriver& z) : a(x), b(y), g(z) {}
+  hal::GripperInterface& g;
+  const hal::GripperCommand& command;
+  hal::GripperState& gs;
+  BothArms(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, hal::GripperInterface& z, const hal::GripperCommand& c,
+           hal::GripperState& s)
+      : a(x), b(y), g(z), command(c), gs(s) {}
   hal::ReturnType read(const rt::CycleTime& t) noexcept override {
-    g.read(gs);
+    (void)g.read(gs);  // a fault shows in gs.fault and its cause
     b.read(t);
     return a.read(t);
   }
@@ -49,6 +56,7 @@ struct BothArms final : rt::CycleParticipant {
     return a.update(t);
   }
   hal::ReturnType write(const rt::CycleTime& t) noexcept override {
+    (void)g.write(command);  // a rejected command is counted by the driver
     b.write(t);
     return a.write(t);
   }
@@ -75,10 +83,9 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   cfg.sim.boxes.clear();
   session_ = std::make_unique<SimTouchSession>(cfg, seed);
   r2_ = std::make_unique<drivers::sim::SimArmDriver>(session_->cell(), ArmId::kR2, session_->clock());
-  gripper_ = std::make_unique<drivers::sim::SimGripperDriver>(session_->cell(), session_->clock());
-  if (r2_->configure() != hal::CallbackReturn::kSuccess || r2_->activate() != hal::CallbackReturn::kSuccess ||
-      gripper_->configure() != hal::CallbackReturn::kSuccess || gripper_->activate() != hal::CallbackReturn::kSuccess)
-    throw std::runtime_error("sim R2 or its gripper failed to activate");
+  if (r2_->configure() != hal::CallbackReturn::kSuccess || r2_->activate() != hal::CallbackReturn::kSuccess)
+    throw std::runtime_error("sim R2 failed to activate");
+  gripper_ = make_r2_gripper(robot_, session_->cell(), session_->clock());
   r1_mover_ = std::make_unique<fsm::ArmMoveCycle>(session_->arm(), robot_.touch.params.transfer_limits, robot_.loop.stale_after_ns);
   geometry::MotionLimits plate_limits = robot_.touch.params.transfer_limits;
   plate_limits.max_speed_mps = 0.10;  // carrying a plate: gentle
@@ -101,7 +108,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   session_->cell().set_arm_pose(ArmId::kR2, geometry::make_pose(down(), Eigen::Vector3d(0.30, 0.0, 0.45)), 0);
   hal::GripperCommand open;
   open.width_m = 0.105;
-  gripper_->write(open);
+  gripper_command_ = open;
   if (!lab_.stations.empty()) T_map_base_true_ = T_map_base_believed_ = lab_.stations.front().T_map_waypoint;
   for (const auto& i : lab_.instruments)
     if (i.kind == config::InstrumentKind::kStorage) {
@@ -170,7 +177,7 @@ bool LabSession::move_arm(fsm::ArmMoveCycle& mover, const Pose& goal, double tol
   mover.request_move(goal, tolerance_m);
   // Both arms stream every cycle: the one moving follows its segment, the other holds.
   fsm::ArmMoveCycle& other = &mover == r1_mover_.get() ? *r2_mover_ : *r1_mover_;
-  BothArms both(mover, other, *gripper_);
+  BothArms both(mover, other, *gripper_, gripper_command_, gripper_state_);
   for (int i = 0; i < 60000; ++i) {
     session_->loop().run_one_cycle(both);
     if (mover.status() != fsm::MoveStatus::kMoving && i > 0) break;
@@ -204,7 +211,7 @@ void LabSession::move_r1_safely(const Pose& T_world_tcp) {
 }
 
 void LabSession::idle_cycles(double seconds) {
-  BothArms hold(*r1_mover_, *r2_mover_, *gripper_);
+  BothArms hold(*r1_mover_, *r2_mover_, *gripper_, gripper_command_, gripper_state_);
   const auto cycles = static_cast<long>(seconds * 1e9 / static_cast<double>(session_->loop().period_ns()));
   for (long i = 0; i < std::max(1L, cycles); ++i) session_->loop().run_one_cycle(hold);
 }
@@ -468,7 +475,7 @@ fsm::StationEvent LabSession::job_place(Visit& v, StepRecord& rec) {
   }
   hal::GripperCommand open;
   open.width_m = 0.105;
-  gripper_->write(open);
+  gripper_command_ = open;
   session_->cell().set_object_between_fingers(0.0);
   idle_cycles(0.4);
   // The cell judges where the plate really is: the arm's true pose and the real grip.
@@ -520,7 +527,7 @@ fsm::StationEvent LabSession::job_pick(Visit& v, StepRecord& rec) {
   auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, kPlateHalfHeight) * Pose(down()); };
   hal::GripperCommand open;
   open.width_m = 0.105;
-  gripper_->write(open);
+  gripper_command_ = open;
   if (!move_arm(*r2_mover_, tcp_for(poses.T_R2_0_approach), 0.001) || !move_arm(*r2_mover_, tcp_for(poses.T_R2_0_handover))) {
     v.error = "R2 could not reach the plate";
     return fsm::StationEvent::kStepFailed;
@@ -537,10 +544,13 @@ fsm::StationEvent LabSession::job_pick(Visit& v, StepRecord& rec) {
   hal::GripperCommand close;
   close.width_m = 0.075;
   close.force_n = 20;
-  gripper_->write(close);
+  gripper_command_ = close;
   idle_cycles(0.6);
-  hal::GripperState gs;
-  gripper_->read(gs);
+  const hal::GripperState gs = gripper_state_;
+  if (gs.fault) {
+    v.error = std::string("R2's gripper is faulted (") + hal::to_string(gs.fault_cause) + ")";
+    return fsm::StationEvent::kStepFailed;
+  }
   if (!gs.grip_detected) {
     v.error = "grip not detected on the plate in " + v.inst->name;
     return fsm::StationEvent::kStepFailed;

@@ -114,7 +114,9 @@ class LabSession {
   std::mt19937_64 rng_;
   std::unique_ptr<SimTouchSession> session_;  // R1, the cell, the virtual clock, the loop
   std::unique_ptr<drivers::sim::SimArmDriver> r2_;
-  std::unique_ptr<drivers::sim::SimGripperDriver> gripper_;
+  std::unique_ptr<hal::GripperInterface> gripper_;  // chosen by drivers.r2_gripper
+  hal::GripperCommand gripper_command_;             // written every cycle
+  hal::GripperState gripper_state_;                 // read every cycle
   std::unique_ptr<fsm::ArmMoveCycle> r1_mover_, r2_mover_;
   std::unique_ptr<drivers::sim_camera::SimCameraRenderer> renderer_;
   std::unique_ptr<geometry::marker::MarkerDetector> detector_;

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "tools/app/driver_registry.hpp"
+
 namespace platehand::app {
 
 Eigen::Matrix3d SimTouchSession::probe_orientation_world() {
@@ -16,7 +18,9 @@ SimTouchSession::SimTouchSession(const config::RobotConfig& config, std::uint64_
   arm_ = std::make_unique<drivers::sim::SimArmDriver>(*cell_, drivers::sim::ArmId::kR1, clock_);
   if (arm_->configure() != hal::CallbackReturn::kSuccess || arm_->activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("sim arm R1 failed to activate");
-  touch_cycle_ = std::make_unique<fsm::TouchCycle>(*arm_, config_.touch.params, config_.loop.stale_after_ns);
+  force_torque_ = make_r1_force_torque(config_, *cell_, clock_);
+  touch_cycle_ = std::make_unique<fsm::TouchCycle>(*arm_, *force_torque_, config_.touch.params, config_.loop.stale_after_ns,
+                                                   force_torque_stale_after_ns(config_));
   loop_ = std::make_unique<rt::FixedRateLoop>(clock_, config_.loop.period_ns);
 }
 

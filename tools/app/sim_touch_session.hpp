@@ -1,6 +1,7 @@
 #pragma once
 // A touch-probing session in the simulated cell: the real RT pieces (fixed-rate loop on
-// the virtual clock, sim arm driver, stream monitor, touch routine, contact detector)
+// the virtual clock, sim arm driver, the configured wrist F/T driver, stream monitors,
+// touch routine, contact detector)
 // driven to touch a given face point. Used by `platehand probe`, the localisation eval
 // and the tests. Non-RT set-up; the cycles it runs are the RT path.
 #include <cstdint>
@@ -39,6 +40,7 @@ class SimTouchSession {
   rt::FixedRateLoop& loop() noexcept { return *loop_; }
   fsm::TouchCycle& touch_cycle() noexcept { return *touch_cycle_; }
   drivers::sim::SimArmDriver& arm() noexcept { return *arm_; }
+  hal::ForceTorqueInterface& force_torque() noexcept { return *force_torque_; }
   const config::RobotConfig& config() const noexcept { return config_; }
   rt::VirtualClock& clock() noexcept { return clock_; }
   double sim_time_s() const noexcept { return static_cast<double>(clock_.now_ns()) * 1e-9; }
@@ -52,6 +54,7 @@ class SimTouchSession {
   rt::VirtualClock clock_;
   std::unique_ptr<drivers::sim::SimCell> cell_;
   std::unique_ptr<drivers::sim::SimArmDriver> arm_;
+  std::unique_ptr<hal::ForceTorqueInterface> force_torque_;  // chosen by drivers.r1_ft
   std::unique_ptr<fsm::TouchCycle> touch_cycle_;
   std::unique_ptr<rt::FixedRateLoop> loop_;
 };

@@ -10,6 +10,7 @@
 #include "config/robot_config.hpp"
 #include "geometry/hand_eye.hpp"
 #include "tools/app/touch_localizer.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/opencv_handeye.hpp"
@@ -73,7 +74,7 @@ int eval_localize(const Argv& argv) {
                   {"--config", "--trials", "--seed", "--outlier-rate", "--plan", "--prior-error-mm", "--prior-error-deg",
                    "--tilt-deg"});
   const config::RobotConfig cfg =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   if (cfg.sim.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "eval localize needs a box");
   const long trials = args.integer("--trials", 1000, 1, 1'000'000);
   const std::uint64_t seed = args.seed("--seed", 1);

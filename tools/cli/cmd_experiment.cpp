@@ -15,6 +15,7 @@
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/lab_session.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/stats.hpp"
@@ -107,7 +108,7 @@ int experiment_mockup(const Argv& argv) {
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::filesystem::path out = args.text("--out", "out/experiment-mockup");
   const config::RobotConfig robot =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig lab = config::load_lab_config_text(config::mockup_lab_yaml(), "<built-in mockup_lab.yaml>");
   const auto& inst = lab.instruments.front();
   const auto wall_start = std::chrono::steady_clock::now();
@@ -143,7 +144,7 @@ int experiment_instruments(const Argv& argv) {
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::filesystem::path out = args.text("--out", "out/experiment-instruments");
   const config::RobotConfig robot =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig base_lab =
       args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const auto wall_start = std::chrono::steady_clock::now();

@@ -16,6 +16,7 @@
 #include "geometry/marker/marker_detector.hpp"
 #include "rt/clock.hpp"
 #include "rt/loop.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -44,7 +45,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--poses", "--seed", "--write"});
   const config::RobotConfig cfg =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   const long poses = args.integer("--poses", 15, 4, 200);
   const std::uint64_t seed = args.seed("--seed", cfg.sim.seed);
 

@@ -15,6 +15,7 @@
 #include "rt/loop.hpp"
 #include "rt/rt_log.hpp"
 #include "rt/rt_setup.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/app/sim_touch_session.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
@@ -57,7 +58,7 @@ int cmd_latency(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--seconds", "--period-us", "--rt-policy", "--priority", "--cpu"});
   config::RobotConfig cfg =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   const double seconds = args.number("--seconds", 5.0, 0.01, 3600.0);
   cfg.loop.period_ns = static_cast<std::int64_t>(args.number("--period-us", cfg.loop.period_ns / 1e3, 50, 1e6) * 1e3);
   if (args.has("--rt-policy")) {
@@ -74,9 +75,11 @@ int cmd_latency(const Argv& argv) {
   rt::MonotonicClock clock;
   drivers::sim::SimCell cell(cfg.sim);
   drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock);
-  arm.configure();
-  arm.activate();
-  fsm::TouchCycle touch(arm, cfg.touch.params, cfg.loop.stale_after_ns);
+  if (arm.configure() != hal::CallbackReturn::kSuccess || arm.activate() != hal::CallbackReturn::kSuccess)
+    throw std::runtime_error("the simulated arm R1 did not activate");
+  // The configured wrist sensor: a bus driver's frames then cross the real transport per cycle.
+  const std::unique_ptr<hal::ForceTorqueInterface> ft = app::make_r1_force_torque(cfg, cell, clock);
+  fsm::TouchCycle touch(arm, *ft, cfg.touch.params, cfg.loop.stale_after_ns, app::force_torque_stale_after_ns(cfg));
   const auto& box = cell.box(0);
   const Eigen::Isometry3d T_base_world = cell.arm_params(drivers::sim::ArmId::kR1).T_world_base.inverse();
   fsm::TouchRequest request;

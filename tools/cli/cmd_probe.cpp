@@ -8,6 +8,7 @@
 
 #include "config/robot_config.hpp"
 #include "tools/app/sim_touch_session.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/stats.hpp"
@@ -35,7 +36,7 @@ int cmd_probe(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--trials", "--seed", "--speed"});
   const config::RobotConfig cfg =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   const long trials = args.integer("--trials", 200, 1, 1'000'000);
   const std::uint64_t seed = args.seed("--seed", cfg.sim.seed);
   const double speed_mps = args.number("--speed", cfg.touch.approach_speed_mps * 1e3, 0.5, 100.0) * 1e-3;

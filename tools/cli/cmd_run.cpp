@@ -9,6 +9,7 @@
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/lab_session.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
@@ -35,7 +36,7 @@ int cmd_run(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy"});
   const config::RobotConfig robot =
-      args.has("--config") ? config::load_robot_config(args.text("--config", "")) : config::default_robot_config();
+      app::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const long runs = args.integer("--runs", 1, 1, 1000);
   const std::uint64_t seed = args.seed("--seed", robot.sim.seed);

@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "config/yaml_reader.hpp"
+#include "drivers/can/can_bus.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -54,6 +56,12 @@ int main(int argc, char** argv) {
       return platehand::tools::kExitUsage;
     } catch (const platehand::config::ConfigError& e) {
       std::fprintf(stderr, "platehand %s: config error: %s\n", c.name, e.what());
+      return platehand::tools::kExitConfig;
+    } catch (const platehand::app::DeviceBringUpError& e) {
+      std::fprintf(stderr, "platehand %s: device error: %s\n", c.name, e.what());
+      return platehand::tools::kExitConfig;
+    } catch (const platehand::drivers::can::BusError& e) {
+      std::fprintf(stderr, "platehand %s: bus error: %s\n", c.name, e.what());
       return platehand::tools::kExitConfig;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "platehand %s: error: %s\n", c.name, e.what());

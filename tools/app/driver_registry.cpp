@@ -1,0 +1,181 @@
+#include "tools/app/driver_registry.hpp"
+
+#include "drivers/can/can_bus.hpp"
+#include "drivers/canopen_gripper/gripper_driver.hpp"
+#include "drivers/robotous_rft/rft_driver.hpp"
+#include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/rft_device.hpp"
+#include "drivers/sim/sim_drivers.hpp"
+
+namespace platehand::app {
+
+namespace {
+
+using config::DeviceDriverConfig;
+using config::RobotConfig;
+
+[[noreturn]] void unknown_type(const DeviceDriverConfig& d, const std::string& device) {
+  throw config::ConfigError(d.file, d.path + ".type",
+                            "unknown driver type '" + d.type + "' (available: " + driver_types_for(device) + ")");
+}
+
+void require_no_params(const DeviceDriverConfig& d) {
+  if (d.params.size() > 0) d.params_reader().only_keys({});
+  if (d.peer != "sim") throw config::ConfigError(d.file, d.path + ".peer", "a sim driver has no external peer");
+}
+
+// Configure and activate; `why` says what went wrong when a step fails.
+template <typename Why>
+void bring_up(hal::LifecycleComponent& c, const std::string& label, Why why) {
+  if (c.configure() != hal::CallbackReturn::kSuccess) throw DeviceBringUpError(label + ": configure failed: " + why());
+  if (c.activate() != hal::CallbackReturn::kSuccess) throw DeviceBringUpError(label + ": activate failed: " + why());
+}
+
+// The RFT driver with the world's RFT answering on the same bus, polled just before
+// each read: from the controller's side it is one ForceTorqueInterface.
+class RftWithSimPeer final : public hal::ForceTorqueInterface {
+ public:
+  RftWithSimPeer(std::unique_ptr<drivers::robotous_rft::RftDriver> driver,
+                 std::unique_ptr<drivers::sim::SimRftDevice> device, const rt::Clock& clock)
+      : driver_(std::move(driver)), device_(std::move(device)), clock_(clock) {
+    driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
+  }
+  hal::ReturnType read(hal::ForceTorqueState& state) noexcept override {
+    device_->poll(clock_.now_ns());
+    return driver_->read(state);
+  }
+  drivers::robotous_rft::RftDriver& driver() noexcept { return *driver_; }
+
+ private:
+  hal::CallbackReturn on_configure() override { return driver_->configure(); }
+  hal::CallbackReturn on_activate() override { return driver_->activate(); }
+  hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
+  hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
+  std::unique_ptr<drivers::robotous_rft::RftDriver> driver_;
+  std::unique_ptr<drivers::sim::SimRftDevice> device_;
+  const rt::Clock& clock_;
+};
+
+class GripperWithSimPeer final : public hal::GripperInterface {
+ public:
+  GripperWithSimPeer(std::unique_ptr<drivers::canopen::GripperDriver> driver,
+                     std::unique_ptr<drivers::sim::SimCia402Drive> device, const rt::Clock& clock)
+      : driver_(std::move(driver)), device_(std::move(device)), clock_(clock) {
+    driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
+  }
+  hal::ReturnType read(hal::GripperState& state) noexcept override {
+    device_->poll(clock_.now_ns());
+    return driver_->read(state);
+  }
+  hal::ReturnType write(const hal::GripperCommand& command) noexcept override { return driver_->write(command); }
+  drivers::canopen::GripperDriver& driver() noexcept { return *driver_; }
+
+ private:
+  hal::CallbackReturn on_configure() override { return driver_->configure(); }
+  hal::CallbackReturn on_activate() override { return driver_->activate(); }
+  hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
+  hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
+  std::unique_ptr<drivers::canopen::GripperDriver> driver_;
+  std::unique_ptr<drivers::sim::SimCia402Drive> device_;
+  const rt::Clock& clock_;
+};
+
+std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d, const std::string& spec) {
+  try {
+    return drivers::can::open_can_bus(spec);
+  } catch (const drivers::can::BusError& e) {
+    throw DeviceBringUpError(d.path + ": the simulated peer could not open its bus: " + e.what());
+  }
+}
+
+}  // namespace
+
+std::string driver_types_for(const std::string& device) {
+  if (device == "r1_ft") return "sim, robotous_rft";
+  if (device == "r2_gripper") return "sim, canopen_402";
+  return "sim";
+}
+
+void check_driver_config(const RobotConfig& c) {
+  const std::pair<const DeviceDriverConfig*, const char*> devices[] = {
+      {&c.drivers.r1, "r1"}, {&c.drivers.r1_ft, "r1_ft"}, {&c.drivers.r2, "r2"}, {&c.drivers.r2_gripper, "r2_gripper"}};
+  for (const auto& [d, name] : devices) {
+    const std::string device = name;
+    if (d->type == "sim") {
+      require_no_params(*d);
+    } else if (device == "r1_ft" && d->type == "robotous_rft") {
+      (void)drivers::robotous_rft::parse_rft_params(d->params_reader());
+    } else if (device == "r2_gripper" && d->type == "canopen_402") {
+      (void)drivers::canopen::parse_gripper_params(d->params_reader());
+    } else {
+      unknown_type(*d, device);
+    }
+  }
+}
+
+config::RobotConfig load_robot_config_checked(const std::string& path) {
+  config::RobotConfig c = path.empty() ? config::default_robot_config() : config::load_robot_config(path);
+  check_driver_config(c);
+  return c;
+}
+
+std::int64_t force_torque_stale_after_ns(const RobotConfig& c) {
+  if (c.drivers.r1_ft.type == "robotous_rft")
+    return static_cast<std::int64_t>(drivers::robotous_rft::parse_rft_params(c.drivers.r1_ft.params_reader()).stale_after_ms * 1e6);
+  return c.loop.stale_after_ns;
+}
+
+std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfig& config, drivers::sim::SimCell& cell,
+                                                                const rt::Clock& clock) {
+  const DeviceDriverConfig& d = config.drivers.r1_ft;
+  if (d.type == "sim") {
+    auto ft = std::make_unique<drivers::sim::SimForceTorqueDriver>(cell, drivers::sim::ArmId::kR1);
+    bring_up(*ft, "r1_ft (sim)", [] { return std::string("the simulated sensor refused"); });
+    return ft;
+  }
+  if (d.type != "robotous_rft") unknown_type(d, "r1_ft");
+  const auto params = drivers::robotous_rft::parse_rft_params(d.params_reader());
+  auto driver = std::make_unique<drivers::robotous_rft::RftDriver>(params, clock);
+  std::unique_ptr<hal::ForceTorqueInterface> out;
+  drivers::robotous_rft::RftDriver* raw = driver.get();
+  if (d.peer == "sim") {
+    drivers::sim::SimRftDeviceParams device;
+    device.ids = params.ids;
+    device.scale = params.scale;
+    auto peer = std::make_unique<drivers::sim::SimRftDevice>(cell, drivers::sim::ArmId::kR1, open_peer_bus(d, params.bus), device);
+    out = std::make_unique<RftWithSimPeer>(std::move(driver), std::move(peer), clock);
+  } else {
+    out = std::move(driver);
+  }
+  bring_up(*out, "r1_ft (robotous_rft on " + params.bus + ")", [raw] { return raw->last_error(); });
+  return out;
+}
+
+std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,
+                                                       const rt::Clock& clock) {
+  const DeviceDriverConfig& d = config.drivers.r2_gripper;
+  if (d.type == "sim") {
+    auto g = std::make_unique<drivers::sim::SimGripperDriver>(cell, clock);
+    bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
+    return g;
+  }
+  if (d.type != "canopen_402") unknown_type(d, "r2_gripper");
+  const auto params = drivers::canopen::parse_gripper_params(d.params_reader());
+  auto driver = std::make_unique<drivers::canopen::GripperDriver>(params, clock);
+  drivers::canopen::GripperDriver* raw = driver.get();
+  std::unique_ptr<hal::GripperInterface> out;
+  if (d.peer == "sim") {
+    drivers::sim::SimCia402Params device;
+    device.node = params.node;
+    device.counts_per_mm = params.counts_per_mm;
+    device.rated_force_n = params.rated_force_n;
+    auto peer = std::make_unique<drivers::sim::SimCia402Drive>(cell, open_peer_bus(d, params.bus), device);
+    out = std::make_unique<GripperWithSimPeer>(std::move(driver), std::move(peer), clock);
+  } else {
+    out = std::move(driver);
+  }
+  bring_up(*out, "r2_gripper (canopen_402 on " + params.bus + ")", [raw] { return raw->last_error(); });
+  return out;
+}
+
+}  // namespace platehand::app

@@ -1,0 +1,44 @@
+#pragma once
+// The composition root for devices: the only code that knows every driver type. It maps
+// `drivers.<device>.type` to a driver, has that driver parse its own params, and, for a
+// bus driver whose `peer` is `sim`, attaches the simulated world's device side to the
+// same bus so the world answers over the real protocol. Non-RT.
+#include <memory>
+#include <string>
+
+#include "config/robot_config.hpp"
+#include "drivers/sim/sim_cell.hpp"
+#include "hal/force_torque.hpp"
+#include "hal/gripper.hpp"
+#include "rt/clock.hpp"
+
+namespace platehand::app {
+
+// Types accepted per device, for messages and docs.
+std::string driver_types_for(const std::string& device);
+
+// Parses every device's params without opening anything; a ConfigError names the key.
+void check_driver_config(const config::RobotConfig& config);
+
+// Loads robot.yaml (or the built-in one for an empty path) and checks its drivers.
+config::RobotConfig load_robot_config_checked(const std::string& path);
+
+// Thrown when a driver cannot be brought up (bus missing, device silent): the message
+// names the device and the cause. The CLI maps it to exit code 3.
+class DeviceBringUpError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// How old an F/T sample may be before the stream counts as stale: a bus sensor's own
+// `stale_after_ms`, else the loop's.
+std::int64_t force_torque_stale_after_ns(const config::RobotConfig& config);
+
+// R1's wrist force/torque sensor, configured and activated.
+std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,
+                                                                drivers::sim::SimCell& cell, const rt::Clock& clock);
+// R2's plate gripper, configured and activated.
+std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
+                                                       const rt::Clock& clock);
+
+}  // namespace platehand::app
