@@ -23,6 +23,11 @@ add_executable(platehand
   cli/cmd_handeye.cpp
   cli/cmd_run.cpp
   cli/cmd_experiment.cpp
+  cli/can_common.cpp
+  cli/cmd_can.cpp
+  cli/cmd_ft.cpp
+  cli/cmd_gripper.cpp
+  cli/cmd_sim_can_device.cpp
 )
 target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_vision platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)

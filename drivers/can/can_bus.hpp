@@ -81,7 +81,8 @@ inline std::unique_ptr<CanBus> open_can_bus(const std::string& spec) { return op
 
 // The spec grammar, for --help texts.
 inline constexpr const char* kBusSpecHelp =
-    "socketcan:IFACE (raw PF_CAN socket), udp:GROUP:PORT[@IFACE] or udp:[V6GROUP]:PORT (python-can udp_multicast),\n"
+    "socketcan:IFACE (raw PF_CAN socket), udp:GROUP:PORT[@IFACE] or udp:[V6GROUP]:PORT[@IFACE] (python-can\n"
+    "udp_multicast; on lo unless @IFACE says otherwise), "
     "log:FILE[:fast] (replay a candump -l log at its recorded pace, or as fast as read), mem:NAME (in-process cable)";
 
 }  // namespace platehand::drivers::can

@@ -75,11 +75,8 @@ UdpBusAddress parse_udp_bus_address(const std::string& text_in, const std::strin
 UdpMulticastBus::UdpMulticastBus(const UdpBusAddress& address, const std::string& spec, int receive_buffer_bytes)
     : address_(address), spec_(spec), channel_(spec) {
   const int family = address.ipv6 ? AF_INET6 : AF_INET;
-  unsigned if_index = 0;
-  if (!address.interface_name.empty()) {
-    if_index = if_nametoindex(address.interface_name.c_str());
-    if (if_index == 0) throw BusError(spec + ": no network interface '" + address.interface_name + "'");
-  }
+  const unsigned if_index = if_nametoindex(address.interface_name.c_str());
+  if (if_index == 0) throw BusError(spec + ": no network interface '" + address.interface_name + "'");
   auto fail = [&](const std::string& what) {
     const std::string reason = errno_text();
     if (receive_fd_ >= 0) ::close(receive_fd_);

@@ -16,11 +16,13 @@ namespace platehand::drivers::can {
 struct UdpBusAddress {
   std::string group = udp_wire::kDefaultGroupIpv4;
   std::uint16_t port = udp_wire::kDefaultPort;
-  std::string interface_name;  // empty: the kernel's default multicast route, as python-can
+  // The interface the group is joined and sent on. `lo` by default, so a udp: bus stays
+  // on this host unless told otherwise (`@eth0`); python-can uses the default route's.
+  std::string interface_name = "lo";
   bool ipv6 = false;
 };
 
-// Non-RT. "239.74.163.2:43113", "[ff15::1]:43113", "239.1.2.3:5000@lo", "" (defaults).
+// Non-RT. "239.74.163.2:43113", "[ff15::1]:43113", "239.1.2.3:5000@eth0", "" (defaults).
 UdpBusAddress parse_udp_bus_address(const std::string& text, const std::string& spec);
 
 class UdpMulticastBus final : public CanBus {

@@ -17,10 +17,10 @@ SimCia402Drive::SimCia402Drive(SimCell& cell, std::unique_ptr<can::CanBus> bus, 
 void SimCia402Drive::reset_communication() noexcept {
   const std::uint8_t n = params_.node;
   // The predefined connection set, with a plain default mapping.
-  rpdo_[0] = Pdo{kRpdo1Base + n, 255, 0, {}, 0};
-  rpdo_[1] = Pdo{kRpdo2Base + n, 255, 0, {}, 0};
-  tpdo_[0] = Pdo{kTpdo1Base + n, 255, 10, {}, 0};
-  tpdo_[1] = Pdo{kTpdo2Base + n, 255, 10, {}, 0};
+  rpdo_[0] = Pdo{kRpdo1Base + n, 255, 0, {}, 0, {}, false};
+  rpdo_[1] = Pdo{kRpdo2Base + n, 255, 0, {}, 0, {}, false};
+  tpdo_[0] = Pdo{kTpdo1Base + n, 255, 10, {}, 0, {}, false};
+  tpdo_[1] = Pdo{kTpdo2Base + n, 255, 10, {}, 0, {}, false};
   rpdo_[0].mapping.objects[0] = {kControlword, 0, 16};
   rpdo_[0].mapping.count = 1;
   tpdo_[0].mapping.objects[0] = {kStatusword, 0, 16};
@@ -276,15 +276,26 @@ void SimCia402Drive::handle_sdo(const SdoRequest& r) noexcept {
   (void)bus_->send(encode_sdo_response(params_.node, resp));
 }
 
-void SimCia402Drive::send_tpdo(Pdo& p, std::int64_t now_ns) noexcept {
+void SimCia402Drive::send_tpdo(Pdo& p, std::int64_t now_ns, bool only_if_changed) noexcept {
   if ((p.cob_id & 0x80000000u) || p.mapping.count == 0) return;
   std::array<std::int64_t, 8> values{};
   for (std::uint8_t i = 0; i < p.mapping.count; ++i) values[i] = object_value(p.mapping.objects[i].index);
   can::CanFrame f;
   f.id = p.cob_id & 0x7FF;
   pack_pdo(p.mapping, values, f);
+  if (only_if_changed && p.sent_once && f.id == p.last_sent.id && f.dlc == p.last_sent.dlc && f.data == p.last_sent.data)
+    return;
   if (bus_->send(f) == can::SendStatus::kOk) ++counters_.tpdos_sent;
+  p.last_sent = f;
+  p.sent_once = true;
   p.last_sent_ns = now_ns;
+}
+
+void SimCia402Drive::set_nmt(NmtState state) noexcept {
+  const bool changed = state != nmt_;
+  nmt_ = state;
+  if (changed && heartbeat_ms_ > 0 && bus_->send(encode_heartbeat(params_.node, nmt_)) == can::SendStatus::kOk)
+    ++counters_.heartbeats_sent;
 }
 
 void SimCia402Drive::handle(const can::CanFrame& f, std::int64_t now_ns) noexcept {
@@ -294,9 +305,9 @@ void SimCia402Drive::handle(const can::CanFrame& f, std::int64_t now_ns) noexcep
     if (nmt.node != 0 && nmt.node != n) return;
     ++counters_.nmt;
     switch (nmt.command) {
-      case NmtCommand::kStart: nmt_ = NmtState::kOperational; break;
-      case NmtCommand::kStop: nmt_ = NmtState::kStopped; break;
-      case NmtCommand::kEnterPreOperational: nmt_ = NmtState::kPreOperational; break;
+      case NmtCommand::kStart: set_nmt(NmtState::kOperational); break;
+      case NmtCommand::kStop: set_nmt(NmtState::kStopped); break;
+      case NmtCommand::kEnterPreOperational: set_nmt(NmtState::kPreOperational); break;
       case NmtCommand::kResetNode:
       case NmtCommand::kResetCommunication:
         reset_communication();
@@ -308,7 +319,7 @@ void SimCia402Drive::handle(const can::CanFrame& f, std::int64_t now_ns) noexcep
   if (f.id == kSyncId) {
     if (nmt_ == NmtState::kOperational)
       for (Pdo& p : tpdo_)
-        if (p.transmission_type >= 1 && p.transmission_type <= 240) send_tpdo(p, now_ns);
+        if (p.transmission_type >= 1 && p.transmission_type <= 240) send_tpdo(p, now_ns, false);
     return;
   }
   SdoRequest sdo;
@@ -354,7 +365,7 @@ void SimCia402Drive::update_fingers(std::int64_t now_ns) noexcept {
   hal::GripperState g;
   cell_.sample_gripper(g);
   const std::int32_t previous = position_;
-  position_ = static_cast<std::int32_t>(std::lround(g.width_m * 1e3 * params_.counts_per_mm));
+  position_ = static_cast<std::int32_t>(std::lround(cell_.gripper_true_width_m() * 1e3 * params_.counts_per_mm));
   if (last_update_ns_ >= 0 && now_ns > last_update_ns_) {
     const double dt = static_cast<double>(now_ns - last_update_ns_) * 1e-9;
     velocity_ = static_cast<std::int32_t>(std::lround((position_ - previous) / dt));
@@ -392,10 +403,12 @@ void SimCia402Drive::poll(std::int64_t now_ns) noexcept {
     last_heartbeat_ns_ = now_ns;
   }
   if (nmt_ != NmtState::kOperational) return;
-  for (Pdo& p : tpdo_)
-    if (p.transmission_type >= 254 && p.event_timer_ms > 0 &&
-        now_ns - p.last_sent_ns >= static_cast<std::int64_t>(p.event_timer_ms) * 1'000'000)
-      send_tpdo(p, now_ns);
+  for (Pdo& p : tpdo_) {
+    if (p.transmission_type < 254) continue;
+    const bool timer_due = p.event_timer_ms > 0 &&
+                           now_ns - p.last_sent_ns >= static_cast<std::int64_t>(p.event_timer_ms) * 1'000'000;
+    send_tpdo(p, now_ns, !timer_due);
+  }
 }
 
 }  // namespace platehand::drivers::sim

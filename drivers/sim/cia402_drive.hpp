@@ -4,6 +4,9 @@
 // NMT, the heartbeat producer, an expedited SDO server over its object dictionary, PDO
 // mapping, the CiA 402 state machine and profile position mode with the new-set-point
 // handshake. Protocol: drivers/canopen_gripper/canopen_protocol.hpp. poll() is RT-safe.
+// Event-driven TPDOs (type 254/255) go out on their event timer and whenever their
+// values change, and a heartbeat goes out at once on an NMT state change, as many
+// drives do; so the drive answers bring-up promptly even while simulated time stands.
 #include <memory>
 
 #include "drivers/can/can_bus.hpp"
@@ -44,6 +47,8 @@ class SimCia402Drive {
     std::uint16_t event_timer_ms = 0;
     canopen::PdoMapping mapping;
     std::int64_t last_sent_ns = 0;
+    can::CanFrame last_sent;  // event-driven TPDOs also go out when their values change
+    bool sent_once = false;
   };
   void reset_communication() noexcept;
   void handle(const can::CanFrame& f, std::int64_t now_ns) noexcept;
@@ -53,7 +58,8 @@ class SimCia402Drive {
   void apply_controlword(std::uint16_t cw) noexcept;
   std::int64_t object_value(std::uint16_t index) const noexcept;
   void set_object(std::uint16_t index, std::int64_t value) noexcept;
-  void send_tpdo(Pdo& p, std::int64_t now_ns) noexcept;
+  void send_tpdo(Pdo& p, std::int64_t now_ns, bool only_if_changed) noexcept;
+  void set_nmt(canopen::NmtState state) noexcept;
   void update_fingers(std::int64_t now_ns) noexcept;
   std::uint16_t statusword() const noexcept;
 

@@ -52,6 +52,8 @@ class SimCell {
   void advance_gripper(std::int64_t t_ns) noexcept;
   void latch_gripper_command(const hal::GripperCommand& command) noexcept;
   void sample_gripper(hal::GripperState& out) noexcept;
+  // The fingers' true opening: what a drive's encoder measures (to its resolution).
+  double gripper_true_width_m() const noexcept { return gripper_width_m_; }
 
   // Non-RT scene edits and queries.
   void set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::int64_t t_ns);

@@ -187,10 +187,11 @@ int cmd_calibrate(const Argv& argv) {
 }
 
 int cmd_sim(const Argv& argv) {
-  const std::string usage = "usage: platehand sim render-board [options]   (--help for them)";
+  const std::string usage = "usage: platehand sim render-board|can-device [options]   (--help for them)";
   if (argv.empty()) throw UsageError(usage);
   const Argv rest(argv.begin() + 1, argv.end());
   if (argv[0] == "render-board") return cmd_sim_render_board(rest);
+  if (argv[0] == "can-device") return cmd_sim_can_device(rest);
   if (argv[0] == "--help" || argv[0] == "-h") {
     std::puts(usage.c_str());
     return kExitOk;

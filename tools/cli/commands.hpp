@@ -21,6 +21,10 @@ int cmd_calibrate(const Argv& args);
 int cmd_sim(const Argv& args);
 int cmd_run(const Argv& args);
 int cmd_experiment(const Argv& args);
+int cmd_can(const Argv& args);
+int cmd_ft(const Argv& args);
+int cmd_gripper(const Argv& args);
+int cmd_sim_can_device(const Argv& args);
 
 // Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

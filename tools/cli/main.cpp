@@ -28,7 +28,10 @@ const Command kCommands[] = {
     {"eval", "accuracy evaluations: localize, handeye", platehand::tools::cmd_eval},
     {"detect", "detect markers and their poses on recorded or live frames", platehand::tools::cmd_detect},
     {"calibrate", "calibrate camera (ChArUco images) or handeye (in the simulated cell)", platehand::tools::cmd_calibrate},
-    {"sim", "simulated-cell utilities: render-board", platehand::tools::cmd_sim},
+    {"sim", "simulated-cell utilities: render-board, can-device", platehand::tools::cmd_sim},
+    {"can", "CAN bus tools: dump (candump with our devices' frames decoded)", platehand::tools::cmd_can},
+    {"ft", "bring up a Robotous RFT force/torque sensor on a CAN bus and show its wrench", platehand::tools::cmd_ft},
+    {"gripper", "bring up a CiA 402 gripper drive on CANopen and move it", platehand::tools::cmd_gripper},
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},
 };
 
