@@ -23,6 +23,11 @@ platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp 
   LIBS platehand_geometry LABELS unit)
 platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_test.cpp drivers/sim/lab_sim_test.cpp
   LIBS platehand_drivers_sim LABELS unit)
+platehand_test(can_test drivers/can/candump_log_test.cpp drivers/can/udp_wire_test.cpp
+  drivers/can/memory_and_log_bus_test.cpp drivers/robotous_rft/rft_test.cpp drivers/canopen_gripper/canopen_test.cpp
+  LIBS platehand_drivers_sim platehand_drivers_can LABELS unit)
+target_include_directories(can_test SYSTEM PRIVATE ${MSGPACK_CXX_INCLUDE_DIR})
+target_compile_definitions(can_test PRIVATE MSGPACK_NO_BOOST MSGPACK_DEFAULT_API_VERSION=3)
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp
