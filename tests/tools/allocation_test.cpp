@@ -1,5 +1,7 @@
 // Proves that a steady-state RT cycle (sim arm read/write, stream monitor, touch routine,
-// contact detector, trajectories, libccd contact) makes zero heap allocations.
+// contact detector, trajectories, libccd contact) makes zero heap allocations, and so does
+// a cycle of each CAN driver with its device side: bus send/receive, frame encode/decode,
+// RFT reply assembly, CANopen PDO/heartbeat handling and the set-point handshake.
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -7,6 +9,11 @@
 #include <gtest/gtest.h>
 
 #include "config/robot_config.hpp"
+#include "drivers/can/candump_log.hpp"
+#include "drivers/can/udp_multicast_protocol.hpp"
+#include "drivers/canopen_gripper/gripper_driver.hpp"
+#include "drivers/sim/cia402_drive.hpp"
+#include "tools/app/driver_registry.hpp"
 #include "tools/app/sim_touch_session.hpp"
 
 namespace {
@@ -42,8 +49,7 @@ TEST(Allocation, CounterSeesAllocations) {
   EXPECT_EQ(g_allocations.load(), 1u);
 }
 
-TEST(Allocation, RtCycleAllocatesNothingInSteadyState) {
-  const config::RobotConfig cfg = config::default_robot_config();
+void touch_cycles_allocate_nothing(const config::RobotConfig& cfg) {
   app::SimTouchSession session(cfg, 5);
   const auto& box = session.cell().box(0);
   const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
@@ -71,6 +77,68 @@ TEST(Allocation, RtCycleAllocatesNothingInSteadyState) {
   EXPECT_EQ(session.touch_cycle().routine().result().failure, fsm::TouchFailure::kNone);
   EXPECT_GT(cycles, 100u);
   EXPECT_EQ(g_allocations.load(), 0u) << "over " << cycles << " cycles";
+}
+
+TEST(Allocation, RtCycleAllocatesNothingInSteadyState) { touch_cycles_allocate_nothing(config::default_robot_config()); }
+
+TEST(Allocation, TouchOverTheRftCanDriverAllocatesNothing) {
+  const config::RobotConfig cfg = config::load_robot_config_text(
+      "drivers: {r1_ft: {type: robotous_rft, params: {bus: 'mem:alloc-rft'}}}", "alloc.yaml");
+  touch_cycles_allocate_nothing(cfg);
+}
+
+TEST(Allocation, WireCodecsAllocateNothing) {
+  namespace can = drivers::can;
+  can::udp_wire::Decoder decoder;  // reserves its parse stack here
+  const can::CanFrame frame = can::make_frame(0x181, {1, 2, 3, 4, 5, 6});
+  char datagram[can::udp_wire::kMaxDatagramBytes];
+  char line[can::candump::kMaxLineBytes];
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 0; i < 100; ++i) {
+    const std::size_t n = can::udp_wire::encode(frame, 1.0 * i, datagram);
+    can::CanFrame out;
+    double t = 0;
+    (void)decoder.decode(std::span<const char>(datagram, n), out, t);
+    const std::size_t m = can::candump::format_line(out, "vcan0", i, line);
+    can::candump::LogLine parsed;
+    (void)can::candump::parse_line(std::string_view(line, m), parsed);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0u);
+}
+
+TEST(Allocation, CanopenGripperCycleAllocatesNothing) {
+  rt::VirtualClock clock;
+  drivers::sim::SimCell cell(drivers::sim::default_cell_params());
+  drivers::canopen::GripperParams p = drivers::canopen::default_gripper_params();
+  p.bus = "mem:alloc-grip";
+  drivers::sim::SimCia402Drive drive(cell, drivers::can::open_can_bus(p.bus), drivers::sim::SimCia402Params{});
+  drivers::canopen::GripperDriver driver(p, clock);
+  driver.set_bring_up_pump([&] { drive.poll(clock.now_ns()); });
+  ASSERT_EQ(driver.configure(), hal::CallbackReturn::kSuccess) << driver.last_error();
+  ASSERT_EQ(driver.activate(), hal::CallbackReturn::kSuccess) << driver.last_error();
+  cell.set_object_between_fingers(0.08548);
+  hal::GripperCommand command;
+  hal::GripperState state;
+  auto cycle = [&] {
+    clock.advance(1'000'000);
+    drive.poll(clock.now_ns());
+    (void)driver.read(state);
+    (void)driver.write(command);
+  };
+  command.width_m = 0.105;
+  for (int i = 0; i < 300; ++i) cycle();  // warm-up
+  g_allocations = 0;
+  command.width_m = 0.075;
+  command.force_n = 20;
+  for (int i = 0; i < 1000; ++i) {
+    g_counting = true;
+    cycle();
+    g_counting = false;
+  }
+  EXPECT_TRUE(state.grip_detected);
+  EXPECT_EQ(g_allocations.load(), 0u);
 }
 
 }  // namespace
