@@ -14,6 +14,8 @@ set(PLATEHAND_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' or 'threa
 option(PLATEHAND_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PLATEHAND_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(PLATEHAND_BUILD_VISION "Build the OpenCV-linked vision target and its commands" ON)
+# Fuzz build (clang): only the wire codecs and their libFuzzer targets.
+option(PLATEHAND_FUZZ "Build only the CAN codecs and their libFuzzer targets (clang)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 add_compile_options(-Wall -Wextra -Werror)
@@ -40,8 +42,22 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
-if(PLATEHAND_BUILD_VISION)
+if(PLATEHAND_BUILD_VISION AND NOT PLATEHAND_FUZZ)
   find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d aruco)
+endif()
+
+if(PLATEHAND_FUZZ)
+  # Coverage instrumentation on the codec libraries too, not only on the fuzz drivers.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  add_subdirectory(hal)
+  add_subdirectory(rt)
+  add_subdirectory(config)
+  add_subdirectory(drivers/can)
+  add_subdirectory(drivers/robotous_rft)
+  add_subdirectory(drivers/canopen_gripper)
+  add_subdirectory(tests/fuzz)
+  return()
 endif()
 
 # Layers, bottom up. hal and geometry sit at the bottom; nothing RT links OpenCV.

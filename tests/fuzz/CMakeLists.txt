@@ -1,0 +1,11 @@
+# libFuzzer targets for every wire decoder (clang only: tools/build fuzz; tools/fuzz runs them).
+foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line)
+  add_executable(${target} ${target}.cpp)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+endforeach()
+target_link_libraries(fuzz_rft_reply PRIVATE platehand_drivers_robotous_rft)
+target_link_libraries(fuzz_canopen PRIVATE platehand_drivers_canopen_gripper)
+target_link_libraries(fuzz_udp_datagram PRIVATE platehand_drivers_can)
+target_link_libraries(fuzz_candump_line PRIVATE platehand_drivers_can)
