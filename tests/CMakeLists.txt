@@ -28,6 +28,18 @@ platehand_test(can_test drivers/can/candump_log_test.cpp drivers/can/udp_wire_te
   LIBS platehand_drivers_sim platehand_drivers_can LABELS unit)
 target_include_directories(can_test SYSTEM PRIVATE ${MSGPACK_CXX_INCLUDE_DIR})
 target_compile_definitions(can_test PRIVATE MSGPACK_NO_BOOST MSGPACK_DEFAULT_API_VERSION=3)
+# Needs a kernel with PF_CAN and a vcan: built here, run in the qemu guest by tools/vcan-guest.
+add_executable(socketcan_guest_test drivers/can/socketcan_guest_test.cpp)
+target_link_libraries(socketcan_guest_test PRIVATE platehand_drivers_can GTest::gtest GTest::gtest_main)
+target_include_directories(socketcan_guest_test PRIVATE ${PROJECT_SOURCE_DIR})
+set_target_properties(socketcan_guest_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
+# python-can 4.1 as the peer, in an isolated network namespace (loopback only).
+add_test(NAME interop.python_can
+  COMMAND unshare -n ${CMAKE_CURRENT_SOURCE_DIR}/tools/in_netns.sh /usr/bin/python3
+          ${CMAKE_CURRENT_SOURCE_DIR}/drivers/can/python_can_interop.py --platehand $<TARGET_FILE:platehand>)
+set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
+
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp

@@ -47,6 +47,7 @@ int cmd_can(const Argv& argv) {
   const bool json = args.flag("--json");
   auto bus = drivers::can::open_can_bus(drivers::can::BusOptions{spec, args.text("--record", ""), 1 << 20});
   bus->set_receive_filter({});
+  std::fprintf(stderr, "can dump: listening on %s\n", spec.c_str());  // scripts wait for this line
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const auto start = std::chrono::steady_clock::now();
