@@ -28,6 +28,7 @@ add_executable(platehand
   cli/cmd_ft.cpp
   cli/cmd_gripper.cpp
   cli/cmd_sim_can_device.cpp
+  cli/cmd_eval_can_stream.cpp
 )
 target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_vision platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)

@@ -17,6 +17,7 @@ struct CanFrame {
   bool error = false;           // a controller error frame, never sent by a driver
   std::array<std::uint8_t, 8> data{};
   std::int64_t stamp_ns = 0;    // receive time, CLOCK_REALTIME ns (kernel stamp where the transport has one)
+  std::int64_t source_stamp_ns = 0;  // the sender's send time where the wire carries it (udp:), else 0
 };
 
 // True when the id fits its format and the dlc is 0..8.

@@ -140,6 +140,7 @@ SendStatus MemoryBus::send(const CanFrame& frame) noexcept {
   }
   CanFrame f = frame;
   f.stamp_ns = clock_ns(CLOCK_REALTIME);
+  f.source_stamp_ns = f.stamp_ns;  // in-process: sent and received on one clock
   if (!cable_->to_end[1 - end_].try_push(f)) {
     ++counters_.tx_queue_full;
     return SendStatus::kQueueFull;

@@ -232,6 +232,7 @@ std::size_t UdpMulticastBus::receive(std::span<CanFrame> out) noexcept {
         f.stamp_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
       }
     if (f.stamp_ns == 0) f.stamp_ns = realtime_now_ns();
+    f.source_stamp_ns = static_cast<std::int64_t>(sender_stamp * 1e9);
     if (f.error) ++counters_.error_frames;
     ++counters_.rx_frames;
     out[count++] = f;

@@ -1,6 +1,7 @@
 #include "drivers/robotous_rft/rft_driver.hpp"
 
 #include <chrono>
+#include <ctime>
 
 namespace platehand::drivers::robotous_rft {
 
@@ -111,6 +112,9 @@ hal::CallbackReturn RftDriver::on_cleanup() {
 hal::ReturnType RftDriver::read(hal::ForceTorqueState& state) noexcept {
   if (!is_active() || !bus_) return hal::ReturnType::kError;
   can::CanFrame frames[32];
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  const std::int64_t now_realtime_ns = static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
   // Drain: a late cycle may find several samples waiting; the newest whole one wins.
   for (;;) {
     const std::size_t n = bus_->receive(frames);
@@ -130,6 +134,7 @@ hal::ReturnType RftDriver::read(hal::ForceTorqueState& state) noexcept {
           latest_.header.stamp_ns = clock_.now_ns();
           ++latest_.header.sequence;
           ++counters_.samples;
+          if (frames[i].source_stamp_ns > 0) latency_.record(now_realtime_ns - frames[i].source_stamp_ns);
           break;
         }
         case AssembleResult::kBadDlc:

@@ -13,6 +13,7 @@
 #include "drivers/robotous_rft/rft_params.hpp"
 #include "hal/force_torque.hpp"
 #include "rt/clock.hpp"
+#include "rt/cycle_stats.hpp"
 
 namespace platehand::drivers::robotous_rft {
 
@@ -39,6 +40,9 @@ class RftDriver final : public hal::ForceTorqueInterface {
   const std::string& serial_number() const noexcept { return serial_number_; }
   const std::string& firmware_version() const noexcept { return firmware_version_; }
   const RftCounters& counters() const noexcept { return counters_; }
+  // Send-to-read latency of each sample whose transport carries the sender's stamp
+  // (udp:): CLOCK_REALTIME at the read() that delivered it minus the second frame's stamp.
+  const rt::LatencyHistogram& sample_latency() const noexcept { return latency_; }
   const can::CanBus* bus() const noexcept { return bus_.get(); }
   const std::string& last_error() const noexcept { return last_error_; }  // why a transition failed
   const RftParams& params() const noexcept { return params_; }
@@ -60,6 +64,7 @@ class RftDriver final : public hal::ForceTorqueInterface {
   ReplyAssembler assembler_;
   hal::ForceTorqueState latest_;
   RftCounters counters_;
+  rt::LatencyHistogram latency_;
   std::function<void()> pump_;
   std::string product_name_, serial_number_, firmware_version_, last_error_;
 };

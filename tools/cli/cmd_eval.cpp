@@ -32,7 +32,9 @@ constexpr const char* kHelp =
     "  handeye [--poses N] [--datasets D] [--seed S] [--noise-mm M] [--noise-deg G]\n"
     "      N simulated R1 poses per dataset, D datasets; ours against OpenCV's methods.\n"
     "  markers [--frames N] [--seed S] [--resolution WxH] [--noise SIGMA] ...   (platehand eval markers --help)\n"
-    "      Rendered 40 mm AprilTag from random viewpoints: detection rate, pose and corner errors, flips, fps.\n";
+    "      Rendered 40 mm AprilTag from random viewpoints: detection rate, pose and corner errors, flips, fps.\n"
+    "  can-stream [--seconds S] [--bus SPEC] [--rate HZ]   (platehand eval can-stream --help)\n"
+    "      A 1 kHz RFT stream from a separate process into the driver: frames lost, send-to-loop latency.\n";
 
 std::array<int, 3> parse_plan(const std::string& text) {
   std::array<int, 3> plan{};
@@ -324,7 +326,8 @@ int cmd_eval(const Argv& argv) {
   if (argv[0] == "localize") return eval_localize(rest);
   if (argv[0] == "handeye") return eval_handeye(rest);
   if (argv[0] == "markers") return cmd_eval_markers(rest);
-  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers)");
+  if (argv[0] == "can-stream") return cmd_eval_can_stream(rest);
+  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers, can-stream)");
 }
 
 }  // namespace platehand::tools

@@ -25,6 +25,7 @@ int cmd_can(const Argv& args);
 int cmd_ft(const Argv& args);
 int cmd_gripper(const Argv& args);
 int cmd_sim_can_device(const Argv& args);
+int cmd_eval_can_stream(const Argv& args);
 
 // Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

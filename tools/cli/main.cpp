@@ -25,7 +25,7 @@ const Command kCommands[] = {
     {"probe", "touch-probe instrument faces in the simulated cell and report contact statistics",
      platehand::tools::cmd_probe},
     {"localize", "instrument pose from measured touch contacts (JSON file)", platehand::tools::cmd_localize},
-    {"eval", "accuracy evaluations: localize, handeye", platehand::tools::cmd_eval},
+    {"eval", "evaluations: localize, handeye, markers, can-stream", platehand::tools::cmd_eval},
     {"detect", "detect markers and their poses on recorded or live frames", platehand::tools::cmd_detect},
     {"calibrate", "calibrate camera (ChArUco images) or handeye (in the simulated cell)", platehand::tools::cmd_calibrate},
     {"sim", "simulated-cell utilities: render-board, can-device", platehand::tools::cmd_sim},
