@@ -25,7 +25,7 @@ platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_te
   LIBS platehand_drivers_sim LABELS unit)
 platehand_test(can_test drivers/can/candump_log_test.cpp drivers/can/udp_wire_test.cpp
   drivers/can/memory_and_log_bus_test.cpp drivers/robotous_rft/rft_test.cpp drivers/canopen_gripper/canopen_test.cpp
-  LIBS platehand_drivers_sim platehand_drivers_can LABELS unit)
+  LIBS platehand_drivers_sim platehand_drivers_can platehand_fsm LABELS unit)
 target_include_directories(can_test SYSTEM PRIVATE ${MSGPACK_CXX_INCLUDE_DIR})
 target_compile_definitions(can_test PRIVATE MSGPACK_NO_BOOST MSGPACK_DEFAULT_API_VERSION=3)
 # Needs a kernel with PF_CAN and a vcan: built here, run in the qemu guest by tools/vcan-guest.
@@ -64,12 +64,12 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-foreach(check localize evals run vision)
+foreach(check localize evals run vision can)
   add_test(NAME cli.${check}
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
 endforeach()
-set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.vision PROPERTIES LABELS "cli")
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.vision cli.can PROPERTIES LABELS "cli")
 
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)

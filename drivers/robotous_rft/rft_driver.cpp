@@ -36,11 +36,13 @@ bool RftDriver::await_reply(Command command, std::array<std::uint8_t, kReplyByte
     }
     if (n == 0) bus_->wait_readable(1'000'000);
   }
-  char hex[8];
-  std::snprintf(hex, sizeof(hex), "0x%02X", static_cast<unsigned>(command));
-  last_error_ = bus_->spec() + ": no reply to RFT command " + hex + " within " +
-                std::to_string(static_cast<int>(params_.reply_timeout_ms)) + " ms (is the sensor powered, on this bus, " +
-                "with command id " + std::to_string(params_.ids.command) + "?)";
+  char text[160];
+  std::snprintf(text, sizeof(text),
+                ": no reply to RFT command 0x%02X within %d ms (is the sensor powered, on this bus, with command id 0x%02X "
+                "and response ids 0x%02X, 0x%02X?)",
+                static_cast<unsigned>(command), static_cast<int>(params_.reply_timeout_ms), params_.ids.command,
+                params_.ids.response1, params_.ids.response2);
+  last_error_ = bus_->spec() + text;
   return false;
 }
 

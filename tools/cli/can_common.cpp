@@ -59,8 +59,14 @@ std::string describe_frame(const can::CanFrame& f, const rft::RftIds& ids) {
   }
   if (f.extended) return "";
   if (f.id == ids.command && f.dlc >= 1) {
-    std::snprintf(buf, sizeof(buf), "RFT command 0x%02X%s", f.data[0],
-                  rft::is_known_command(f.data[0]) ? "" : " (unknown)");
+    static const std::pair<std::uint8_t, const char*> kNames[] = {
+        {0x01, "product name"}, {0x02, "serial number"}, {0x03, "firmware version"}, {0x08, "set filter"},
+        {0x0A, "one sample"},   {0x0B, "start streaming"}, {0x0C, "stop streaming"}, {0x0F, "set output rate"},
+        {0x11, "set bias"},     {0x12, "overload count"}};
+    const char* name = "unknown";
+    for (const auto& [code, text] : kNames)
+      if (code == f.data[0]) name = text;
+    std::snprintf(buf, sizeof(buf), "RFT command 0x%02X %s", f.data[0], name);
     return buf;
   }
   if (f.id == ids.response1) return "RFT reply, first half";

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "drivers/can/can_bus.hpp"
+#include "drivers/can/other_buses.hpp"
 #include "drivers/canopen_gripper/canopen_codec.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
@@ -176,6 +177,19 @@ TEST(GripperDriver, MissedHeartbeatIsAFault) {
   EXPECT_TRUE(s.fault);
   EXPECT_EQ(s.fault_cause, hal::GripperFault::kHeartbeatLost);
   EXPECT_EQ(rig.driver->counters().heartbeat_timeouts, 1u);
+}
+
+TEST(GripperDriver, BusOffIsAFaultNamedAsSuch) {
+  GripperRig rig("grip-busoff");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  hal::GripperCommand hold;
+  hold.width_m = 0.11;
+  ASSERT_FALSE(rig.cycle(hold).fault);
+  dynamic_cast<can::MemoryBus&>(rig.drive->bus()).inject_bus_state(can::BusState::kBusOff);
+  const auto s = rig.cycle(hold);
+  EXPECT_TRUE(s.fault);
+  EXPECT_EQ(s.fault_cause, hal::GripperFault::kBusOff);
 }
 
 TEST(GripperDriver, DriveFaultReportsTheEmcyCode) {

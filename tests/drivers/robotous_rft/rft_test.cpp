@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
 
 #include "drivers/can/can_bus.hpp"
+#include "drivers/can/other_buses.hpp"
+#include "fsm/touch_cycle.hpp"
+#include "drivers/sim/sim_drivers.hpp"
+#include "rt/loop.hpp"
 #include "drivers/robotous_rft/rft_codec.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
 #include "drivers/sim/rft_device.hpp"
@@ -136,6 +140,52 @@ TEST(RftDriver, SilentSensorFailsConfigureWithTheReason) {
   rig.device->set_silent(true);
   EXPECT_EQ(rig.driver->configure(), hal::CallbackReturn::kFailure);
   EXPECT_NE(rig.driver->last_error().find("no reply to RFT command 0x01"), std::string::npos) << rig.driver->last_error();
+}
+
+TEST(RftDriver, BusOffIsAFaultOfTheStream) {
+  RftRig rig("rft-busoff");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  EXPECT_FALSE(rig.cycle().status.bus_fault);
+  dynamic_cast<can::MemoryBus&>(rig.device->bus()).inject_bus_state(can::BusState::kBusOff);
+  rig.clock.advance(1'000'000);
+  hal::ForceTorqueState s;
+  EXPECT_EQ(rig.driver->read(s), hal::ReturnType::kError);
+  EXPECT_TRUE(s.status.bus_fault);
+}
+
+// A sensor that falls silent mid-approach: the touch aborts on the stale stream.
+TEST(RftDriver, ATouchAbortsWhenTheSensorStopsStreaming) {
+  RftRig rig("rft-touch");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  sim::SimArmDriver arm(rig.cell, sim::ArmId::kR1, rig.clock);
+  ASSERT_EQ(arm.configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(arm.activate(), hal::CallbackReturn::kSuccess);
+  // The device answers inside the cycle, after the arm has advanced the world.
+  struct Pumped final : hal::ForceTorqueInterface {
+    RftRig& rig;
+    explicit Pumped(RftRig& r) : rig(r) {}
+    hal::ReturnType read(hal::ForceTorqueState& s) noexcept override {
+      rig.device->poll(rig.clock.now_ns());
+      return rig.driver->read(s);
+    }
+  } ft(rig);
+  ASSERT_EQ(ft.configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(ft.activate(), hal::CallbackReturn::kSuccess);
+  fsm::TouchCycle cycle(arm, ft, fsm::TouchParams{}, 3'000'000, 5'000'000);
+  rt::FixedRateLoop loop(rig.clock, 1'000'000);
+  fsm::TouchRequest request;
+  request.T_base_standoff.translation() = Eigen::Vector3d(0.4, 0.0, 0.3);
+  request.T_base_standoff.linear() = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  rig.cell.set_arm_pose(sim::ArmId::kR1, request.T_base_standoff, rig.clock.now_ns());
+  cycle.request_touch(request);
+  for (int i = 0; i < 400 && cycle.routine().state() != fsm::TouchState::kApproach; ++i) loop.run_one_cycle(cycle);
+  ASSERT_EQ(cycle.routine().state(), fsm::TouchState::kApproach);
+  rig.device->set_silent(true);
+  for (int i = 0; i < 100 && !cycle.last_outputs().finished; ++i) loop.run_one_cycle(cycle);
+  EXPECT_EQ(cycle.routine().state(), fsm::TouchState::kFailed);
+  EXPECT_EQ(cycle.routine().result().failure, fsm::TouchFailure::kStaleStream);
 }
 
 TEST(RftDriver, AMissingBusIsAnErrorNamingIt) {
