@@ -20,7 +20,14 @@ bool GripperDriver::send(const can::CanFrame& f) noexcept {
 
 bool GripperDriver::await(const std::function<bool()>& done, double timeout_ms) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<long>(timeout_ms * 1e3));
+  auto next_sync = std::chrono::steady_clock::now();
+  const auto sync_period = std::chrono::microseconds(static_cast<long>(params_.sync_period_ms * 1e3));
   while (std::chrono::steady_clock::now() < deadline) {
+    // With synchronous TPDOs the drive only reports on SYNC: keep producing it here too.
+    if (params_.sync_period_ms > 0.0 && std::chrono::steady_clock::now() >= next_sync) {
+      (void)send(encode_sync());
+      next_sync += sync_period;
+    }
     if (pump_) pump_();
     drain();
     if (done()) return true;
@@ -121,6 +128,16 @@ hal::CallbackReturn GripperDriver::on_configure() {
   bus_->set_receive_filter(ids);
   nmt_state_ = 0xFF;
   have_status_ = false;
+  // Reset communication: the node comes back with its boot-up message, default PDOs and
+  // in pre-operational, whatever an earlier session left it in.
+  if (!send(encode_nmt(NmtCommand::kResetCommunication, n))) {
+    last_error_ = bus_->spec() + ": could not send NMT";
+    return hal::CallbackReturn::kFailure;
+  }
+  if (!await([&] { return nmt_state_ == static_cast<std::uint8_t>(NmtState::kBootUp); }, params_.state_timeout_ms)) {
+    last_error_ = bus_->spec() + ": node " + std::to_string(n) + " sent no boot-up message after NMT reset communication";
+    return hal::CallbackReturn::kFailure;
+  }
   if (!send(encode_nmt(NmtCommand::kEnterPreOperational, n))) {
     last_error_ = bus_->spec() + ": could not send NMT";
     return hal::CallbackReturn::kFailure;

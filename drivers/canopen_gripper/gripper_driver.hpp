@@ -1,6 +1,7 @@
 #pragma once
 // hal::GripperInterface over a CiA 402 drive (profile position mode) on CANopen.
-//   configure (non-RT): open the bus, NMT pre-operational, check the 402 profile (0x1000),
+//   configure (non-RT): open the bus, NMT reset communication (wait for the boot-up
+//                       message), pre-operational, check the 402 profile (0x1000),
 //                       set the heartbeat (0x1017), write the PDO mappings, select profile
 //                       position mode (0x6060) and check its display (0x6061).
 //   activate  (non-RT): NMT start, then shutdown -> switch on -> enable operation through

@@ -35,6 +35,11 @@ class SimCia402Drive {
   // Fault scripting: raise a drive fault with this EMCY/0x603F code; stop all traffic.
   void inject_fault(std::uint16_t error_code) noexcept;
   void set_silent(bool silent) noexcept { silent_ = silent; }
+  // A drive that resets itself (brown-out, watchdog): boot-up again, default PDOs.
+  void inject_reset() noexcept {
+    reset_communication();
+    state_ = canopen::DriveState::kSwitchOnDisabled;
+  }
   canopen::DriveState drive_state() const noexcept { return state_; }
   std::uint8_t nmt_state() const noexcept { return static_cast<std::uint8_t>(nmt_); }
   const SimCia402Counters& counters() const noexcept { return counters_; }

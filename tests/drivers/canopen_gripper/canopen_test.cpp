@@ -192,6 +192,49 @@ TEST(GripperDriver, BusOffIsAFaultNamedAsSuch) {
   EXPECT_EQ(s.fault_cause, hal::GripperFault::kBusOff);
 }
 
+TEST(GripperDriver, ADriveThatResetsItselfIsAnUnexpectedNmtState) {
+  GripperRig rig("grip-reset");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  hal::GripperCommand hold;
+  hold.width_m = 0.11;
+  ASSERT_FALSE(rig.cycle(hold).fault);
+  rig.drive->inject_reset();
+  hal::GripperState s;
+  for (int i = 0; i < 5; ++i) s = rig.cycle(hold);
+  EXPECT_TRUE(s.fault);
+  EXPECT_EQ(s.fault_cause, hal::GripperFault::kUnexpectedNmtState);
+}
+
+TEST(GripperDriver, WithSyncTheTpdosFollowTheSyncProducer) {
+  GripperParams p = default_gripper_params();
+  p.sync_period_ms = 2.0;
+  GripperRig rig("grip-sync", p);
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess) << rig.driver->last_error();
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess) << rig.driver->last_error();
+  rig.cell.set_object_between_fingers(0.08548);
+  hal::GripperCommand close;
+  close.width_m = 0.075;
+  close.force_n = 20;
+  const std::uint64_t before = rig.drive->counters().tpdos_sent;
+  hal::GripperState s;
+  for (int i = 0; i < 800; ++i) s = rig.cycle(close);
+  // Two TPDOs per SYNC, one SYNC every 2 ms: about 800 in 800 ms, none in between.
+  const std::uint64_t sent = rig.drive->counters().tpdos_sent - before;
+  EXPECT_GE(sent, 780u);
+  EXPECT_LE(sent, 820u);
+  EXPECT_TRUE(s.grip_detected);
+}
+
+TEST(GripperDriver, ActivationResetsAFaultedDrive) {
+  GripperRig rig("grip-reset-fault");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  rig.drive->inject_fault(0x5530);
+  ASSERT_EQ(rig.drive->drive_state(), DriveState::kFault);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess) << rig.driver->last_error();
+  EXPECT_EQ(rig.drive->drive_state(), DriveState::kOperationEnabled);
+}
+
 TEST(GripperDriver, DriveFaultReportsTheEmcyCode) {
   GripperRig rig("grip-fault");
   ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
@@ -214,13 +257,14 @@ TEST(GripperDriver, ANonDriveNodeAndABadModeAreRefusedWithTheReason) {
   EXPECT_NE(rig.driver->last_error().find("not a CiA 402 drive"), std::string::npos) << rig.driver->last_error();
 }
 
-TEST(GripperDriver, SilentNodeTimesOutNamingTheObject) {
+TEST(GripperDriver, SilentNodeFailsConfigureSayingWhatItWaitedFor) {
   GripperParams p = default_gripper_params();
-  p.sdo_timeout_ms = 20;
+  p.state_timeout_ms = 20;
   GripperRig rig("grip-silent", p);
   rig.drive->set_silent(true);
   EXPECT_EQ(rig.driver->configure(), hal::CallbackReturn::kFailure);
-  EXPECT_NE(rig.driver->last_error().find("did not answer the SDO read of 0x1000:00"), std::string::npos)
+  EXPECT_NE(rig.driver->last_error().find("node 7 sent no boot-up message after NMT reset communication"),
+            std::string::npos)
       << rig.driver->last_error();
 }
 
