@@ -29,6 +29,35 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
     out.wall_penetration_m = std::max(out.wall_penetration_m, box_box_penetration(plate, wall));
   }
   const Eigen::Isometry3d seated_world = nest.T_world_nest * seated;
+  // Released over the pocket? The footprint's corners against the opening.
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(out.dyaw_rad).toRotationMatrix();
+  for (const double sx : {-1.0, 1.0})
+    for (const double sy : {-1.0, 1.0}) {
+      const Eigen::Vector2d c = Eigen::Vector2d(out.dx_m, out.dy_m) + R * Eigen::Vector2d(sx * 0.5 * kPlateLengthM, sy * 0.5 * kPlateWidthM);
+      out.footprint_excursion_m = std::max({out.footprint_excursion_m, std::abs(c.x()) - hx, std::abs(c.y()) - hy});
+    }
+  out.release_height_m = T_nest_plate.translation().z() - 0.5 * kPlateHeightM;
+  const bool off_the_pocket = out.footprint_excursion_m > nest.chamfer_m + nest.minor_tolerance_m;
+  const bool released_high = out.release_height_m > nest.release_height_tolerance_m;
+  const bool below_the_seat = out.release_height_m < -nest.release_height_tolerance_m;  // it would have collided
+  const bool turned = std::abs(out.dyaw_rad) > nest.max_yaw_rad;
+  if (off_the_pocket || released_high || below_the_seat || turned) {
+    out.score = 0.0;
+    out.reason = turned ? "turned further than the chamfer corrects" : off_the_pocket ? "released beside the pocket"
+                 : released_high                                      ? "released too high above the seat"
+                                                                      : "pushed below the seat";
+    // Over the nest it comes to rest on the lip; far off it stays where it was let go.
+    const bool over_the_nest = out.footprint_excursion_m < 0.5 * kPlateWidthM && !released_high;
+    out.T_world_plate_final = over_the_nest ? seated_world * Eigen::Translation3d(0, 0, nest.lip_m) : T_world_plate;
+    return out;
+  }
+  if (out.footprint_excursion_m > nest.chamfer_m) {
+    out.score = 0.5;
+    out.reason = "caught on the chamfer edge";
+    out.T_world_plate_final = seated_world * Eigen::Translation3d(0, 0, nest.lip_m * 0.5) *
+                              Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX());
+    return out;
+  }
   if (out.wall_penetration_m <= 1e-9) {
     out.score = 1.0;
     out.T_world_plate_final = seated_world;
@@ -40,10 +69,12 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
     out.T_world_plate_final = nest.T_world_nest * centred;
   } else if (out.wall_penetration_m <= nest.chamfer_m + nest.minor_tolerance_m) {
     out.score = 0.5;  // caught on the chamfer edge, tilted: a nudge would seat it
+    out.reason = "caught on the chamfer edge";
     out.T_world_plate_final = seated_world * Eigen::Translation3d(0, 0, nest.lip_m * 0.5) *
                               Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX());
   } else {
     out.score = 0.0;  // rests on the lip, where the physics put it
+    out.reason = "rests on the lip";
     out.T_world_plate_final = seated_world * Eigen::Translation3d(0, 0, nest.lip_m);
   }
   return out;

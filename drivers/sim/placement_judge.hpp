@@ -2,7 +2,11 @@
 // Judges a plate placement the way the study scores it (section 4.1): the plate's pose
 // relative to the nest pocket, collision with the pocket walls and lip by libccd, and
 // the chamfer's lead-in. 1 = seated, 0.5 = minor misalignment (would seat with a nudge),
-// 0 = failure. Pure algorithm (own unit test); the sim cell uses it, never the controller.
+// 0 = failure. A plate only counts as seated when it was released over the pocket (its
+// footprint within the opening plus the chamfer), near the seat's height, and turned no
+// further than the chamfer can correct; far beside the nest, dropped from high up, or
+// turned round it scores 0. Pure algorithm (own unit test); the sim cell uses it, never
+// the controller.
 #include <Eigen/Geometry>
 
 namespace platehand::drivers::sim {
@@ -17,17 +21,25 @@ struct NestPocket {
   double chamfer_m = 0.002;
   double lip_m = 0.003;
   double minor_tolerance_m = 0.0015;  // beyond the chamfer by this much: a nudge would seat it
+  // Release height of the plate's bottom above the seat that still seats it; from higher
+  // up a plate lands tilted or bounces off the chamfer (assumed: about one chamfer depth
+  // plus the lip).
+  double release_height_tolerance_m = 0.005;
+  double max_yaw_rad = 0.1745;  // 10 deg: beyond, the chamfer cannot square it up
 };
 
 struct PlacementOutcome {
   double score = 0.0;
   double wall_penetration_m = 0.0;  // deepest overlap of the seated plate with a wall (libccd)
+  double footprint_excursion_m = 0.0;  // furthest a footprint corner reaches past the pocket edge
+  double release_height_m = 0.0;    // plate bottom above the seat at release
+  const char* reason = "";          // why it is not seated, or 
   double dx_m = 0.0, dy_m = 0.0, dyaw_rad = 0.0;  // plate relative to the pocket centre
   Eigen::Isometry3d T_world_plate_final = Eigen::Isometry3d::Identity();
   const char* label() const noexcept { return score >= 1.0 ? "success" : score > 0.0 ? "minor_misalignment" : "failure"; }
 };
 
-// `T_world_plate_released`: the plate centre (bottom face centre) where the gripper let go.
+// `T_world_plate_released`: the plate's centre (mid-height) where the gripper let go.
 PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate_released) noexcept;
 
 }  // namespace platehand::drivers::sim

@@ -500,7 +500,8 @@ fsm::StationEvent LabSession::job_place(Visit& v, StepRecord& rec) {
   move_arm(*r2_mover_, tcp_for(poses.T_R2_0_retreat), 0.002);
   if (outcome.score <= 0.0) {
     device.command(drivers::sim::InstrumentCommand::kReportFault, sim_time_s());
-    v.error = "plate not seated in " + v.inst->name + " (rests on the lip, " + fmt(outcome.wall_penetration_m * 1e3, 2) + " mm into the wall)";
+    v.error = "plate not seated in " + v.inst->name + " (" + outcome.reason + "; " + fmt(outcome.wall_penetration_m * 1e3, 2) +
+              " mm into the wall, " + fmt(outcome.release_height_m * 1e3, 1) + " mm above the seat)";
     return fsm::StationEvent::kStepDone;  // the retract still happens; the step is marked failed
   }
   device.command(drivers::sim::InstrumentCommand::kLabwareDelivered, sim_time_s());

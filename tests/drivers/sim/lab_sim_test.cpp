@@ -79,5 +79,23 @@ TEST(PlacementJudge, ScoresLikeTheStudy) {
   EXPECT_NEAR(judge_placement(n, plate_at(n, 0.0004, 0.0002, 0)).dx_m, 0.0004, 1e-9);
 }
 
+// Placements that touch no wall but are not seated either.
+TEST(PlacementJudge, ScoresZeroWhenNotReallySeated) {
+  const NestPocket n = nest();
+  const PlacementOutcome beside = judge_placement(n, plate_at(n, 0.150, 0, 0));
+  EXPECT_EQ(beside.score, 0.0);
+  EXPECT_STREQ(beside.reason, "released beside the pocket");
+  EXPECT_EQ(judge_placement(n, plate_at(n, 0, -0.150, 0)).score, 0.0);
+  const PlacementOutcome high = judge_placement(n, n.T_world_nest * Eigen::Translation3d(0, 0, 0.5 * kPlateHeightM + 0.200));
+  EXPECT_EQ(high.score, 0.0);
+  EXPECT_STREQ(high.reason, "released too high above the seat");
+  EXPECT_NEAR(high.release_height_m, 0.200, 1e-9);
+  const PlacementOutcome quarter = judge_placement(n, plate_at(n, 0, 0, 1.5707963));
+  EXPECT_EQ(quarter.score, 0.0);
+  EXPECT_STREQ(quarter.reason, "turned further than the chamfer corrects");
+  EXPECT_EQ(judge_placement(n, plate_at(n, 0, 0, 3.14159265)).score, 0.0);  // A1 in the wrong corner
+  EXPECT_EQ(judge_placement(n, plate_at(n, 0, 0, 0)).score, 1.0);  // 1 mm above the seat still seats
+}
+
 }  // namespace
 }  // namespace platehand::drivers::sim
