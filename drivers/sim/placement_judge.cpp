@@ -43,7 +43,7 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
   const bool turned = std::abs(out.dyaw_rad) > nest.max_yaw_rad;
   if (off_the_pocket || released_high || below_the_seat || turned) {
     out.score = 0.0;
-    out.reason = turned ? "turned further than the chamfer corrects" : off_the_pocket ? "released beside the pocket"
+    out.reason = turned ? "turned further than the chamfer corrects" : off_the_pocket ? "footprint past the pocket edge and its chamfer"
                  : released_high                                      ? "released too high above the seat"
                                                                       : "pushed below the seat";
     // Over the nest it comes to rest on the lip; far off it stays where it was let go.

@@ -500,8 +500,9 @@ fsm::StationEvent LabSession::job_place(Visit& v, StepRecord& rec) {
   move_arm(*r2_mover_, tcp_for(poses.T_R2_0_retreat), 0.002);
   if (outcome.score <= 0.0) {
     device.command(drivers::sim::InstrumentCommand::kReportFault, sim_time_s());
-    v.error = "plate not seated in " + v.inst->name + " (" + outcome.reason + "; " + fmt(outcome.wall_penetration_m * 1e3, 2) +
-              " mm into the wall, " + fmt(outcome.release_height_m * 1e3, 1) + " mm above the seat)";
+    v.error = "plate not seated in " + v.inst->name + " (" + outcome.reason + ": " +
+              fmt(outcome.footprint_excursion_m * 1e3, 2) + " mm past the edge, " +
+              fmt(outcome.release_height_m * 1e3, 1) + " mm above the seat)";
     return fsm::StationEvent::kStepDone;  // the retract still happens; the step is marked failed
   }
   device.command(drivers::sim::InstrumentCommand::kLabwareDelivered, sim_time_s());
@@ -664,7 +665,10 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
       v.error = std::string("unrecoverable in ") + fsm::to_string(memory.safe_stop_state) + ": " +
                 fsm::to_string(memory.safe_stop_cause);
   } else {
-    rec.ok = v.error.empty() && (step.action != config::StepAction::kPlace || rec.score > 0.0);
+    // A minor misalignment (0.5) is a defect a lab would notice: only a seated plate (1) is done.
+    if (v.error.empty() && step.action == config::StepAction::kPlace && rec.score < 1.0)
+      v.error = "plate not fully seated in " + rec.instrument + " (" + rec.outcome + ", score " + fmt(rec.score, 1) + ")";
+    rec.ok = v.error.empty();
   }
   rec.error = v.error;
   rec.duration_s = sim_time_s() - rec.start_s;

@@ -21,7 +21,8 @@ constexpr const char* kHelp =
     "usage: platehand run [--lab FILE] [--config FILE] [--runs N] [--seed S] [--strategy VL|CV|CV+TF] [--json] [--quiet]\n"
     "  Runs the lab's protocol (built-in: the CMC protocol storage -> pipetting station (Run) ->\n"
     "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab.\n"
-    "  Live progress goes to stderr; the summary (or --json) to stdout. Exit 0 when every run completed.\n";
+    "  Live progress goes to stderr; the summary (or --json) to stdout. A run completes only when every\n"
+    "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n";
 }  // namespace
 
 fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {

@@ -84,7 +84,7 @@ TEST(PlacementJudge, ScoresZeroWhenNotReallySeated) {
   const NestPocket n = nest();
   const PlacementOutcome beside = judge_placement(n, plate_at(n, 0.150, 0, 0));
   EXPECT_EQ(beside.score, 0.0);
-  EXPECT_STREQ(beside.reason, "released beside the pocket");
+  EXPECT_STREQ(beside.reason, "footprint past the pocket edge and its chamfer");
   EXPECT_EQ(judge_placement(n, plate_at(n, 0, -0.150, 0)).score, 0.0);
   const PlacementOutcome high = judge_placement(n, n.T_world_nest * Eigen::Translation3d(0, 0, 0.5 * kPlateHeightM + 0.200));
   EXPECT_EQ(high.score, 0.0);
