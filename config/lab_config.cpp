@@ -140,7 +140,7 @@ LabConfig parse_lab(const YamlReader& root) {
   LabConfig lab;
   lab.source = root.file();
   root.only_keys({"name", "base", "instruments", "stations", "protocol", "plate_grip_error_mm",
-                  "marker_moved_threshold_mm", "residual_threshold_mm"});
+                  "marker_moved_threshold_mm", "residual_threshold_mm", "cv_tf_docks"});
   const YamlReader b = root.child_or_empty("base");
   b.only_keys({"slam_error_mm", "slam_error_deg", "vl_error_mm", "vl_error_deg", "speed_mm_s", "dock_time_s"});
   lab.base.slam_error_m = b.non_negative_or("slam_error_mm", 50) * kMm;
@@ -152,6 +152,7 @@ LabConfig parse_lab(const YamlReader& root) {
   lab.plate_grip_error_m = root.non_negative_or("plate_grip_error_mm", 0.3) * kMm;
   lab.marker_moved_threshold_m = root.positive_or("marker_moved_threshold_mm", 15.0) * kMm;
   lab.residual_threshold_m = root.positive_or("residual_threshold_mm", 0.25) * kMm;
+  lab.cv_tf_docks = root.boolean_or("cv_tf_docks", true);
   std::set<std::string> names;
   for (const YamlReader& r : root.sequence("instruments")) {
     InstrumentConfig c = read_instrument(r);

@@ -71,6 +71,9 @@ struct LabConfig {
   double plate_grip_error_m = 0.0003;
   double marker_moved_threshold_m = 0.015;  // marker differs this much from memory: full relocalisation
   double residual_threshold_m = 0.25e-3;    // touch fit RMS beyond this: localise again
+  // CV+TF docks at the VL marker before the camera step, as the study does for the real
+  // instruments (section 4.2); its mockup test (section 4.1) navigated CV+TF by SLAM alone.
+  bool cv_tf_docks = true;
 
   const InstrumentConfig& instrument(const std::string& name) const;
   const StationConfig& station(const std::string& name) const;

@@ -128,10 +128,11 @@ Recovery recovery_for(S from, E e, S to) noexcept {
 }
 }  // namespace
 
-StationState station_successor(S s, Strategy strategy, StationAction action) noexcept {
+StationState station_successor(S s, Strategy strategy, StationAction action, bool cv_tf_docks) noexcept {
   const S handle = action == StationAction::kPlace ? S::kPlacePlate : S::kPickPlate;
+  const bool docks = strategy == Strategy::kVl || (strategy == Strategy::kCvTf && cv_tf_docks);
   switch (s) {
-    case S::kNavigate: return strategy == Strategy::kCv ? S::kLocalizeMarker : S::kDockVl;
+    case S::kNavigate: return docks ? S::kDockVl : S::kLocalizeMarker;
     case S::kDockVl: return strategy == Strategy::kVl ? S::kSolvePose : S::kLocalizeMarker;
     case S::kLocalizeMarker:
     case S::kMarkerSearch: return strategy == Strategy::kCvTf ? S::kTouch : S::kSolvePose;
@@ -146,10 +147,10 @@ StationState station_successor(S s, Strategy strategy, StationAction action) noe
   return S::kSafeStop;
 }
 
-StationState station_transition(S s, E e, Strategy strategy, StationAction action) noexcept {
+StationState station_transition(S s, E e, Strategy strategy, StationAction action, bool cv_tf_docks) noexcept {
   const Cell c = kTable[static_cast<std::size_t>(s)][static_cast<std::size_t>(e)];
   if (c.self) return s;
-  if (c.successor) return station_successor(s, strategy, action);
+  if (c.successor) return station_successor(s, strategy, action, cv_tf_docks);
   return c.next;
 }
 
@@ -171,9 +172,10 @@ StationJob job_for(S s) noexcept {
 }
 
 std::pair<StationMemory, StationOutputs> station_start(Strategy strategy, StationAction action,
-                                                       const StationLimits& limits) noexcept {
+                                                       const StationLimits& limits, bool cv_tf_docks) noexcept {
   StationMemory m;
   m.strategy = strategy;
+  m.cv_tf_docks = cv_tf_docks;
   m.action = action;
   m.limits = limits;
   m.state = S::kNavigate;
@@ -186,7 +188,7 @@ std::pair<StationMemory, StationOutputs> station_step(const StationMemory& memor
   StationMemory m = memory;
   StationOutputs o;
   const S from = m.state;
-  S to = station_transition(from, e, m.strategy, m.action);
+  S to = station_transition(from, e, m.strategy, m.action, m.cv_tf_docks);
   // Bounded recoveries: past its limit a recovery becomes the safe state.
   if (e == E::kTouchRetry && to == S::kTouch && ++m.retouches > m.limits.max_retouches) to = S::kSafeStop;
   if ((e == E::kResidualHigh || e == E::kInstrumentMoved) && to == S::kLocalizeMarker &&

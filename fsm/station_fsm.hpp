@@ -57,6 +57,9 @@ struct StationMemory {
   Strategy strategy = Strategy::kCvTf;
   StationAction action = StationAction::kPlace;
   StationLimits limits;
+  // CV+TF docks at the VL marker before the camera step (the study from section 4.2 on);
+  // the mockup test (section 4.1) navigated CV+TF by SLAM alone.
+  bool cv_tf_docks = true;
   int retouches = 0;
   int relocalizations = 0;
   int searches = 0;
@@ -71,14 +74,16 @@ struct StationOutputs {
 };
 
 // Where a successful step leads, for this strategy and action.
-StationState station_successor(StationState state, Strategy strategy, StationAction action) noexcept;
+StationState station_successor(StationState state, Strategy strategy, StationAction action,
+                                bool cv_tf_docks = true) noexcept;
 
 // The table: next state for (state, event), before limits are applied. Exposed for tests.
-StationState station_transition(StationState state, StationEvent event, Strategy strategy, StationAction action) noexcept;
+StationState station_transition(StationState state, StationEvent event, Strategy strategy, StationAction action,
+                                 bool cv_tf_docks = true) noexcept;
 
 // First state and its job for a new station visit.
 std::pair<StationMemory, StationOutputs> station_start(Strategy strategy, StationAction action,
-                                                       const StationLimits& limits = {}) noexcept;
+                                                       const StationLimits& limits = {}, bool cv_tf_docks = true) noexcept;
 std::pair<StationMemory, StationOutputs> station_step(const StationMemory& memory, StationEvent event) noexcept;
 
 StationJob job_for(StationState state) noexcept;

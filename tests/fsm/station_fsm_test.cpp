@@ -9,9 +9,12 @@ using S = StationState;
 using E = StationEvent;
 
 // The specification, written out independently of the table.
-S expected_successor(S s, Strategy st, StationAction a) {
+S expected_successor(S s, Strategy st, StationAction a, bool cv_tf_docks) {
   switch (s) {
-    case S::kNavigate: return st == Strategy::kCv ? S::kLocalizeMarker : S::kDockVl;
+    case S::kNavigate:
+      if (st == Strategy::kVl) return S::kDockVl;
+      if (st == Strategy::kCvTf && cv_tf_docks) return S::kDockVl;
+      return S::kLocalizeMarker;
     case S::kDockVl: return st == Strategy::kVl ? S::kSolvePose : S::kLocalizeMarker;
     case S::kLocalizeMarker:
     case S::kMarkerSearch: return st == Strategy::kCvTf ? S::kTouch : S::kSolvePose;
@@ -24,9 +27,9 @@ S expected_successor(S s, Strategy st, StationAction a) {
   }
 }
 
-S expected(S s, E e, Strategy st, StationAction a) {
+S expected(S s, E e, Strategy st, StationAction a, bool cv_tf_docks) {
   if (s == S::kDone || s == S::kSafeStop) return s;
-  if (e == E::kStepDone) return expected_successor(s, st, a);
+  if (e == E::kStepDone) return expected_successor(s, st, a, cv_tf_docks);
   if (e == E::kMarkerNotFound && s == S::kLocalizeMarker) return S::kMarkerSearch;
   if (e == E::kInstrumentMoved && (s == S::kLocalizeMarker || s == S::kMarkerSearch || s == S::kTouch)) return S::kLocalizeMarker;
   if (e == E::kTouchRetry && s == S::kTouch) return S::kTouch;
@@ -36,17 +39,18 @@ S expected(S s, E e, Strategy st, StationAction a) {
 
 TEST(StationFsm, EveryStateEventPairForEveryStrategyAndAction) {
   int checked = 0;
-  for (Strategy st : {Strategy::kVl, Strategy::kCv, Strategy::kCvTf})
-    for (StationAction a : {StationAction::kPlace, StationAction::kPick})
-      for (std::size_t si = 0; si < kStationStateCount; ++si)
-        for (std::size_t ei = 0; ei < kStationEventCount; ++ei) {
-          const auto s = static_cast<S>(si);
-          const auto e = static_cast<E>(ei);
-          EXPECT_EQ(station_transition(s, e, st, a), expected(s, e, st, a))
-              << to_string(st) << " " << to_string(s) << " + " << to_string(e);
-          ++checked;
-        }
-  EXPECT_EQ(checked, 3 * 2 * 11 * 8);
+  for (bool docks : {true, false})
+    for (Strategy st : {Strategy::kVl, Strategy::kCv, Strategy::kCvTf})
+      for (StationAction a : {StationAction::kPlace, StationAction::kPick})
+        for (std::size_t si = 0; si < kStationStateCount; ++si)
+          for (std::size_t ei = 0; ei < kStationEventCount; ++ei) {
+            const auto s = static_cast<S>(si);
+            const auto e = static_cast<E>(ei);
+            EXPECT_EQ(station_transition(s, e, st, a, docks), expected(s, e, st, a, docks))
+                << to_string(st) << (docks ? " docking " : " SLAM only ") << to_string(s) << " + " << to_string(e);
+            ++checked;
+          }
+  EXPECT_EQ(checked, 2 * 3 * 2 * 11 * 8);
 }
 
 std::vector<S> happy_path(Strategy st, StationAction a) {

@@ -130,6 +130,11 @@ void LabSession::set_instrument_pose(const std::string& name, const Pose& T_map_
 }
 const Pose& LabSession::instrument_pose(const std::string& name) const { return T_map_inst_.at(name); }
 
+void LabSession::teach_vl_handover(const std::string& name) {
+  if (!T_map_inst_.count(name)) throw std::invalid_argument("no instrument '" + name + "'");
+  T_map_inst_taught_[name] = T_map_inst_.at(name);
+}
+
 void LabSession::put_plate_in(const std::string& name) {
   const auto& inst = lab_.instrument(name);
   plate_held_ = false;
@@ -439,8 +444,11 @@ fsm::StationEvent LabSession::job_solve(Visit& v) {
   const auto& inst = *v.inst;
   auto job = jobs_.submit([&]() -> Pose {
     switch (strategy_) {
-      case fsm::Strategy::kVl:  // recorded at commissioning: perfect docking, instrument where it was
-        return T_world_map_believed() * inst.T_map_inst * inst.T_inst_handover;
+      case fsm::Strategy::kVl: {  // taught at commissioning: perfect docking, the instrument where it was then
+        const auto taught = T_map_inst_taught_.find(inst.name);
+        return T_world_map_believed() * (taught != T_map_inst_taught_.end() ? taught->second : inst.T_map_inst) *
+               inst.T_inst_handover;
+      }
       case fsm::Strategy::kCv:
         return robot_.sim.r1.T_world_base * *v.T_R1_0_marker * inst.T_inst_marker.inverse() * inst.T_inst_handover;
       case fsm::Strategy::kCvTf:
@@ -643,7 +651,7 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
     return rec;
   }
   v.action = step.action == config::StepAction::kPlace ? fsm::StationAction::kPlace : fsm::StationAction::kPick;
-  auto [memory, out] = fsm::station_start(strategy_, v.action);
+  auto [memory, out] = fsm::station_start(strategy_, v.action, fsm::StationLimits{}, lab_.cv_tf_docks);
   fsm::StationJob job = out.job;
   while (memory.state != fsm::StationState::kDone && memory.state != fsm::StationState::kSafeStop) {
     report(fsm::to_string(memory.state));

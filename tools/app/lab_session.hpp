@@ -72,6 +72,10 @@ class LabSession {
 
   // Experiments and tests.
   void set_instrument_pose(const std::string& instrument, const Eigen::Isometry3d& T_map_inst);
+  // The operator teaches VL's handover for the instrument as it stands now (the study
+  // hard-codes it before each test, section 2.5), so VL measures only its docking error.
+  // Without a teach, VL uses the lab file's instrument pose.
+  void teach_vl_handover(const std::string& instrument);
   const Eigen::Isometry3d& instrument_pose(const std::string& instrument) const;
   void put_plate_in(const std::string& instrument);  // a plate seated in that instrument's nest
   void give_plate_to_r2();                            // experiment fixture: R2 starts holding a plate
@@ -114,6 +118,7 @@ class LabSession {
   std::mt19937_64 rng_;
   std::unique_ptr<SimTouchSession> session_;  // R1, the cell, the virtual clock, the loop
   std::unique_ptr<drivers::sim::SimArmDriver> r2_;
+  std::map<std::string, Eigen::Isometry3d> T_map_inst_taught_;  // VL's taught instrument poses
   std::unique_ptr<hal::GripperInterface> gripper_;  // chosen by drivers.r2_gripper
   hal::GripperCommand gripper_command_;             // written every cycle
   hal::GripperState gripper_state_;                 // read every cycle

@@ -123,6 +123,7 @@ int experiment_mockup(const Argv& argv) {
                                      Eigen::AngleAxisd(geometry::deg_to_rad(deg), Eigen::Vector3d::UnitZ()) *
                                      Eigen::Translation3d(-centre_in_inst);
       session.set_instrument_pose(inst.name, inst.T_map_inst * turn);
+      session.teach_vl_handover(inst.name);  // the study hard-codes VL's handover before each test
       for (long r = 0; r < reps; ++r) {
         const Trial t = place_once(session, fsm::to_string(strategy), deg);
         trials.push_back(trial_json(t));
