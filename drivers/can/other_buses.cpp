@@ -19,10 +19,6 @@ std::int64_t clock_ns(clockid_t id) noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-bool passes(const std::vector<std::uint32_t>& filter, const CanFrame& f) noexcept {
-  return f.error || filter.empty() || std::binary_search(filter.begin(), filter.end(), f.id);
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------- log replay
@@ -48,8 +44,7 @@ LogReplayBus::LogReplayBus(const std::string& path, bool as_fast_as_read, const 
 }
 
 void LogReplayBus::set_receive_filter(std::span<const std::uint32_t> ids) {
-  filter_.assign(ids.begin(), ids.end());
-  std::sort(filter_.begin(), filter_.end());
+  filter_.assign(ids);
 }
 
 SendStatus LogReplayBus::send(const CanFrame& frame) noexcept {
@@ -69,7 +64,7 @@ std::size_t LogReplayBus::receive(std::span<CanFrame> out) noexcept {
   while (count < out.size() && next_ < frames_.size()) {
     if (!fast_ && due_offset_ns(next_) > elapsed) break;
     const CanFrame& f = frames_[next_++];
-    if (!passes(filter_, f)) continue;
+    if (!filter_.passes(f)) continue;
     out[count++] = f;
     ++counters_.rx_frames;
     if (f.error) ++counters_.error_frames;
@@ -121,8 +116,7 @@ MemoryBus::~MemoryBus() {
 }
 
 void MemoryBus::set_receive_filter(std::span<const std::uint32_t> ids) {
-  filter_.assign(ids.begin(), ids.end());
-  std::sort(filter_.begin(), filter_.end());
+  filter_.assign(ids);
 }
 
 BusState MemoryBus::state() const noexcept { return cable_->state.load(std::memory_order_acquire); }
@@ -153,7 +147,7 @@ std::size_t MemoryBus::receive(std::span<CanFrame> out) noexcept {
   std::size_t count = 0;
   CanFrame f;
   while (count < out.size() && cable_->to_end[end_].try_pop(f)) {
-    if (!passes(filter_, f)) continue;
+    if (!filter_.passes(f)) continue;
     out[count++] = f;
     ++counters_.rx_frames;
   }

@@ -10,6 +10,7 @@
 
 #include "drivers/can/can_bus.hpp"
 #include "drivers/can/candump_log.hpp"
+#include "drivers/can/id_filter.hpp"
 #include "rt/spsc_ring.hpp"
 
 namespace platehand::drivers::can {
@@ -37,7 +38,7 @@ class LogReplayBus final : public CanBus {
   std::string channel_;
   bool fast_;
   std::vector<CanFrame> frames_;
-  std::vector<std::uint32_t> filter_;
+  IdFilter filter_;
   std::size_t next_ = 0;
   std::int64_t start_monotonic_ns_ = -1;
   BusCounters counters_;
@@ -65,7 +66,7 @@ class MemoryBus final : public CanBus {
   std::shared_ptr<Cable> cable_;
   int end_;
   std::string spec_;
-  std::vector<std::uint32_t> filter_;
+  IdFilter filter_;
   BusCounters counters_;
 };
 std::unique_ptr<MemoryBus> open_memory_bus(const std::string& name, const std::string& spec);

@@ -1,5 +1,7 @@
 #include "drivers/can/socketcan_bus.hpp"
 
+#include "drivers/can/socket_control.hpp"
+
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
@@ -17,12 +19,6 @@ namespace platehand::drivers::can {
 namespace {
 
 std::string errno_text(int e) { return std::string(std::strerror(e)); }
-
-std::int64_t realtime_now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 }  // namespace
 
@@ -159,20 +155,9 @@ std::size_t SocketCanBus::receive(std::span<CanFrame> out) noexcept {
     }
     CanFrame& f = out[count];
     f = CanFrame{};
-    f.stamp_ns = 0;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level != SOL_SOCKET) continue;
-      if (c->cmsg_type == SO_TIMESTAMPNS) {
-        timespec ts{};
-        std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
-        f.stamp_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-      } else if (c->cmsg_type == SO_RXQ_OVFL) {
-        std::uint32_t dropped = 0;
-        std::memcpy(&dropped, CMSG_DATA(c), sizeof(dropped));
-        counters_.rx_kernel_drops = dropped;  // the kernel's running total for this socket
-      }
-    }
-    if (f.stamp_ns == 0) f.stamp_ns = realtime_now_ns();
+    const ReceiveControl control_data = read_receive_control(msg);
+    f.stamp_ns = control_data.stamp_ns;
+    if (control_data.has_drop_count) counters_.rx_kernel_drops = control_data.drop_count;
     f.error = (raw.can_id & CAN_ERR_FLAG) != 0;
     f.extended = !f.error && (raw.can_id & CAN_EFF_FLAG) != 0;
     f.remote = !f.error && (raw.can_id & CAN_RTR_FLAG) != 0;

@@ -1,5 +1,7 @@
 #include "drivers/can/udp_multicast_bus.hpp"
 
+#include "drivers/can/socket_control.hpp"
+
 #include <arpa/inet.h>
 #include <net/if.h>
 #include <poll.h>
@@ -16,12 +18,6 @@ namespace platehand::drivers::can {
 namespace {
 
 std::string errno_text() { return std::strerror(errno); }
-
-std::int64_t realtime_now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 std::uint16_t parse_port(const std::string& text, const std::string& spec) {
   if (text.empty() || text.size() > 5 || text.find_first_not_of("0123456789") != std::string::npos)
@@ -161,14 +157,7 @@ UdpMulticastBus::~UdpMulticastBus() {
   if (send_fd_ >= 0) ::close(send_fd_);
 }
 
-void UdpMulticastBus::set_receive_filter(std::span<const std::uint32_t> ids) {
-  filter_.assign(ids.begin(), ids.end());
-  std::sort(filter_.begin(), filter_.end());
-}
-
-bool UdpMulticastBus::accepts(std::uint32_t id) const noexcept {
-  return filter_.empty() || std::binary_search(filter_.begin(), filter_.end(), id);
-}
+void UdpMulticastBus::set_receive_filter(std::span<const std::uint32_t> ids) { filter_.assign(ids); }
 
 SendStatus UdpMulticastBus::send(const CanFrame& frame) noexcept {
   if (!is_valid(frame) || frame.error) return SendStatus::kInvalidFrame;
@@ -223,15 +212,8 @@ std::size_t UdpMulticastBus::receive(std::span<CanFrame> out) noexcept {
       ++counters_.rx_malformed;
       continue;
     }
-    if (!f.error && !accepts(f.id)) continue;
-    f.stamp_ns = 0;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c))
-      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
-        timespec ts{};
-        std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
-        f.stamp_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-      }
-    if (f.stamp_ns == 0) f.stamp_ns = realtime_now_ns();
+    if (!filter_.passes(f)) continue;
+    f.stamp_ns = read_receive_control(msg).stamp_ns;
     f.source_stamp_ns = static_cast<std::int64_t>(sender_stamp * 1e9);
     if (f.error) ++counters_.error_frames;
     ++counters_.rx_frames;

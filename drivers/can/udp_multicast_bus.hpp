@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "drivers/can/can_bus.hpp"
+#include "drivers/can/id_filter.hpp"
 #include "drivers/can/udp_multicast_protocol.hpp"
 
 namespace platehand::drivers::can {
@@ -42,7 +43,6 @@ class UdpMulticastBus final : public CanBus {
   const std::string& channel() const noexcept override { return channel_; }
 
  private:
-  bool accepts(std::uint32_t id) const noexcept;
   UdpBusAddress address_;
   std::string spec_;
   std::string channel_;
@@ -51,7 +51,7 @@ class UdpMulticastBus final : public CanBus {
   std::uint16_t own_send_port_ = 0;
   sockaddr_storage destination_{};
   socklen_t destination_length_ = 0;
-  std::vector<std::uint32_t> filter_;  // sorted; sized before activation, read on the RT path
+  IdFilter filter_;
   udp_wire::Decoder decoder_;
   BusCounters counters_;
 };

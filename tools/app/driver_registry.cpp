@@ -31,53 +31,49 @@ void bring_up(hal::LifecycleComponent& c, const std::string& label, Why why) {
   if (c.activate() != hal::CallbackReturn::kSuccess) throw DeviceBringUpError(label + ": activate failed: " + why());
 }
 
-// The RFT driver with the world's RFT answering on the same bus, polled just before
-// each read: from the controller's side it is one ForceTorqueInterface.
-class RftWithSimPeer final : public hal::ForceTorqueInterface {
+// A bus driver with the world's device side answering on the same bus, polled just
+// before each read and, during bring-up, through the driver's pump: from the
+// controller's side it is one HAL component. `Interface` is the HAL interface.
+template <typename Interface, typename Driver, typename Device>
+class WithSimPeer : public Interface {
  public:
-  RftWithSimPeer(std::unique_ptr<drivers::robotous_rft::RftDriver> driver,
-                 std::unique_ptr<drivers::sim::SimRftDevice> device, const rt::Clock& clock)
+  WithSimPeer(std::unique_ptr<Driver> driver, std::unique_ptr<Device> device, const rt::Clock& clock)
       : driver_(std::move(driver)), device_(std::move(device)), clock_(clock) {
     driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
   }
-  hal::ReturnType read(hal::ForceTorqueState& state) noexcept override {
-    device_->poll(clock_.now_ns());
-    return driver_->read(state);
-  }
-  drivers::robotous_rft::RftDriver& driver() noexcept { return *driver_; }
+
+ protected:
+  void poll_peer() noexcept { device_->poll(clock_.now_ns()); }
+  std::unique_ptr<Driver> driver_;
 
  private:
   hal::CallbackReturn on_configure() override { return driver_->configure(); }
   hal::CallbackReturn on_activate() override { return driver_->activate(); }
   hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
   hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
-  std::unique_ptr<drivers::robotous_rft::RftDriver> driver_;
-  std::unique_ptr<drivers::sim::SimRftDevice> device_;
+  std::unique_ptr<Device> device_;
   const rt::Clock& clock_;
 };
 
-class GripperWithSimPeer final : public hal::GripperInterface {
+class RftWithSimPeer final
+    : public WithSimPeer<hal::ForceTorqueInterface, drivers::robotous_rft::RftDriver, drivers::sim::SimRftDevice> {
  public:
-  GripperWithSimPeer(std::unique_ptr<drivers::canopen::GripperDriver> driver,
-                     std::unique_ptr<drivers::sim::SimCia402Drive> device, const rt::Clock& clock)
-      : driver_(std::move(driver)), device_(std::move(device)), clock_(clock) {
-    driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
+  using WithSimPeer::WithSimPeer;
+  hal::ReturnType read(hal::ForceTorqueState& state) noexcept override {
+    poll_peer();
+    return driver_->read(state);
   }
+};
+
+class GripperWithSimPeer final
+    : public WithSimPeer<hal::GripperInterface, drivers::canopen::GripperDriver, drivers::sim::SimCia402Drive> {
+ public:
+  using WithSimPeer::WithSimPeer;
   hal::ReturnType read(hal::GripperState& state) noexcept override {
-    device_->poll(clock_.now_ns());
+    poll_peer();
     return driver_->read(state);
   }
   hal::ReturnType write(const hal::GripperCommand& command) noexcept override { return driver_->write(command); }
-  drivers::canopen::GripperDriver& driver() noexcept { return *driver_; }
-
- private:
-  hal::CallbackReturn on_configure() override { return driver_->configure(); }
-  hal::CallbackReturn on_activate() override { return driver_->activate(); }
-  hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
-  hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
-  std::unique_ptr<drivers::canopen::GripperDriver> driver_;
-  std::unique_ptr<drivers::sim::SimCia402Drive> device_;
-  const rt::Clock& clock_;
 };
 
 std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d, const std::string& spec) {
