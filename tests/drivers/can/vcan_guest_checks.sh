@@ -1,6 +1,7 @@
 #!/bin/bash
 # Runs inside the qemu guest that tools/vcan-guest boots, chrooted into the host's
-# filesystem (read-only over 9p; /tmp is the guest's own). The guest kernel has PF_CAN
+# filesystem (read-only over 9p; scratch files go to $PLATEHAND_GUEST_SCRATCH, a tmpfs
+# of the guest's own). The guest kernel has PF_CAN
 # and vcan0. Every check prints "CHECK <name>: ok" or "CHECK <name>: FAIL ..."; the last
 # line is the verdict tools/vcan-guest looks for.
 #   usage: vcan_guest_checks.sh BUILD_DIR
@@ -16,7 +17,7 @@ wait_for() {  # wait_for FILE TEXT: a started process is ready (TCG makes start-
 check() {  # check NAME CONDITION_STATUS [DETAIL]
   if [ "$2" -eq 0 ]; then echo "CHECK $1: ok"; else echo "CHECK $1: FAIL ${3:-}"; failures=$((failures + 1)); fi
 }
-t=/tmp/guest
+t="${PLATEHAND_GUEST_SCRATCH:-/tmp/guest}"
 mkdir -p "$t"
 
 # 1. SocketCanBus unit tests against the kernel's CAN stack.
