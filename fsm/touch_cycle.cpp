@@ -48,6 +48,7 @@ hal::ReturnType TouchCycle::update(const rt::CycleTime&) noexcept {
 
 hal::ReturnType TouchCycle::write(const rt::CycleTime&) noexcept {
   if (arm_.write(outputs_.command) != hal::ReturnType::kOk) ++write_errors_;
+  if (outputs_.zero_force_torque && force_torque_.request_bias() != hal::ReturnType::kOk) ++write_errors_;
   return hal::ReturnType::kOk;
 }
 

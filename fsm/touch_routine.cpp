@@ -178,6 +178,7 @@ std::pair<TouchMemory, TouchOutputs> touch_step(const TouchMemory& memory, const
           break;
         }
         begin_phase(m, in.now_ns, m.segment.duration());
+        out.zero_force_torque = true;
         break;
       case S::kSettle:
         m.hold_pose = m.request.T_base_standoff;

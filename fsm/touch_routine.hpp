@@ -93,6 +93,9 @@ struct TouchInputs {
 
 struct TouchOutputs {
   hal::ArmCommand command;
+  // Set on the cycle a touch starts, with the probe in free air: zero the wrist sensor
+  // then, so its drift since the last touch never reads as contact force.
+  bool zero_force_torque = false;
   TouchEvent event = TouchEvent::kTick;
   bool finished = false;       // entered kDone or kFailed this cycle
 };

@@ -111,6 +111,11 @@ hal::CallbackReturn RftDriver::on_cleanup() {
   return hal::CallbackReturn::kSuccess;
 }
 
+hal::ReturnType RftDriver::request_bias() noexcept {
+  if (!is_active() || !bus_) return hal::ReturnType::kError;
+  return send_command(Command::kSetBias, 1) ? hal::ReturnType::kOk : hal::ReturnType::kError;
+}
+
 hal::ReturnType RftDriver::read(hal::ForceTorqueState& state) noexcept {
   if (!is_active() || !bus_) return hal::ReturnType::kError;
   can::CanFrame frames[32];

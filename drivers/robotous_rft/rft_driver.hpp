@@ -32,6 +32,8 @@ class RftDriver final : public hal::ForceTorqueInterface {
   ~RftDriver() override;
 
   [[nodiscard]] hal::ReturnType read(hal::ForceTorqueState& state) noexcept override;  // RT
+  // RT: sends set-bias (0x11, on); the sensor zeroes its current load.
+  [[nodiscard]] hal::ReturnType request_bias() noexcept override;
 
   // Non-RT: called while bring-up waits for a reply, so an in-process device side can answer.
   void set_bring_up_pump(std::function<void()> pump) { pump_ = std::move(pump); }

@@ -24,7 +24,9 @@ struct SimRftDeviceParams {
   // A mounted sensor reads its tool's weight and preload before any contact (assumed
   // figures of a 30 mm probe on a 2FG7; the bias command removes them).
   Eigen::Vector3d preload_n = Eigen::Vector3d(0.6, -0.4, 1.1);
-  double drift_n_per_s = 0.002;          // thermal drift of that offset, per axis
+  // Thermal drift of that offset, per axis: 0.72 N an hour (assumed, about 0.5 % of a
+  // 150 N range); the touch routine re-biases before every touch.
+  double drift_n_per_s = 0.0002;
   std::array<double, 6> range = {150, 150, 200, 5, 5, 5};  // N and N m: beyond is an overload
 };
 

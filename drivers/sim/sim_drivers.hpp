@@ -42,6 +42,8 @@ class SimForceTorqueDriver final : public hal::ForceTorqueInterface {
  public:
   SimForceTorqueDriver(SimCell& cell, ArmId id) noexcept : cell_(cell), id_(id) {}
   [[nodiscard]] hal::ReturnType read(hal::ForceTorqueState& state) noexcept override;  // RT
+  // The world's wrench has no offset to remove.
+  [[nodiscard]] hal::ReturnType request_bias() noexcept override { return hal::ReturnType::kOk; }
 
  private:
   SimCell& cell_;

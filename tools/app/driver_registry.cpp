@@ -63,6 +63,7 @@ class RftWithSimPeer final
     poll_peer();
     return driver_->read(state);
   }
+  hal::ReturnType request_bias() noexcept override { return driver_->request_bias(); }
 };
 
 class GripperWithSimPeer final

@@ -170,6 +170,7 @@ TEST(RftDriver, ATouchAbortsWhenTheSensorStopsStreaming) {
       rig.device->poll(rig.clock.now_ns());
       return rig.driver->read(s);
     }
+    hal::ReturnType request_bias() noexcept override { return rig.driver->request_bias(); }
   } ft(rig);
   ASSERT_EQ(ft.configure(), hal::CallbackReturn::kSuccess);
   ASSERT_EQ(ft.activate(), hal::CallbackReturn::kSuccess);
@@ -186,6 +187,22 @@ TEST(RftDriver, ATouchAbortsWhenTheSensorStopsStreaming) {
   for (int i = 0; i < 100 && !cycle.last_outputs().finished; ++i) loop.run_one_cycle(cycle);
   EXPECT_EQ(cycle.routine().state(), fsm::TouchState::kFailed);
   EXPECT_EQ(cycle.routine().result().failure, fsm::TouchFailure::kStaleStream);
+}
+
+TEST(RftDriver, RequestBiasZeroesTheCurrentLoad) {
+  RftParams p;
+  p.bias_on_activate = false;
+  RftRig rig("rft-rebias", p);
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  hal::ForceTorqueState s;
+  for (int i = 0; i < 5; ++i) s = rig.cycle();
+  EXPECT_NEAR(s.wrench_sensor(2), 1.1, 0.6);  // the preload, unbiased
+  ASSERT_EQ(rig.driver->request_bias(), hal::ReturnType::kOk);
+  hal::Vector6d sum = hal::Vector6d::Zero();
+  for (int i = 0; i < 5; ++i) rig.cycle();
+  for (int i = 0; i < 200; ++i) sum += rig.cycle().wrench_sensor;
+  EXPECT_LT((sum / 200.0).head<3>().norm(), 0.6);
 }
 
 TEST(RftDriver, AMissingBusIsAnErrorNamingIt) {
