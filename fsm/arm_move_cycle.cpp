@@ -52,7 +52,7 @@ hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
 }
 
 hal::ReturnType ArmMoveCycle::write(const rt::CycleTime&) noexcept {
-  arm_.write(command_);
+  if (arm_.write(command_) != hal::ReturnType::kOk) ++write_errors_;
   return hal::ReturnType::kOk;
 }
 

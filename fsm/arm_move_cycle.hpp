@@ -27,6 +27,8 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   hal::ReturnType write(const rt::CycleTime& time) noexcept override;   // RT
 
   MoveStatus status() const noexcept { return status_; }
+  // Commands the driver refused (its checks keep the last safe one latched): counted.
+  std::uint64_t write_errors() const noexcept { return write_errors_; }
   const hal::ArmState& last_state() const noexcept { return state_; }
   void set_limits(const geometry::MotionLimits& limits) noexcept { limits_ = limits; }
 
@@ -42,6 +44,7 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   double tolerance_m_ = 0.0005;
   bool pending_ = false;
   bool have_hold_ = false;
+  std::uint64_t write_errors_ = 0;
   std::int64_t start_ns_ = 0;
   MoveStatus status_ = MoveStatus::kIdle;
 };

@@ -20,6 +20,8 @@ enum class StationState : std::uint8_t {
   kSafeStop,
 };
 inline constexpr std::size_t kStationStateCount = 11;
+// The table is sized by these counts: a new enumerator must change them too.
+static_assert(static_cast<std::size_t>(StationState::kSafeStop) + 1 == kStationStateCount, "kStationStateCount is stale");
 
 enum class StationEvent : std::uint8_t {
   kStepDone,          // the current state's job succeeded
@@ -32,6 +34,7 @@ enum class StationEvent : std::uint8_t {
   kAbort,
 };
 inline constexpr std::size_t kStationEventCount = 8;
+static_assert(static_cast<std::size_t>(StationEvent::kAbort) + 1 == kStationEventCount, "kStationEventCount is stale");
 
 // The job the executor should run on entering the new state.
 enum class StationJob : std::uint8_t {

@@ -16,6 +16,8 @@ namespace platehand::fsm {
 
 enum class TouchState : std::uint8_t { kIdle, kMoveToStandoff, kSettle, kApproach, kRetract, kDone, kFailed };
 inline constexpr std::size_t kTouchStateCount = 7;
+// The tables are sized by these counts: a new enumerator must change them too.
+static_assert(static_cast<std::size_t>(TouchState::kFailed) + 1 == kTouchStateCount, "kTouchStateCount is stale");
 
 // What happened this cycle, classified from the inputs before the table is consulted.
 enum class TouchEvent : std::uint8_t {
@@ -30,6 +32,7 @@ enum class TouchEvent : std::uint8_t {
   kTimeout,
 };
 inline constexpr std::size_t kTouchEventCount = 9;
+static_assert(static_cast<std::size_t>(TouchEvent::kTimeout) + 1 == kTouchEventCount, "kTouchEventCount is stale");
 
 enum class TouchFailure : std::uint8_t { kNone, kMiss, kTimeout, kForceLimit, kStaleStream, kAborted, kBadRequest };
 

@@ -6,7 +6,7 @@
 namespace platehand::hal {
 
 enum class LifecycleState : std::uint8_t { kUnconfigured, kInactive, kActive, kFinalized };
-enum class CallbackReturn : std::uint8_t { kSuccess, kFailure, kError };
+enum class [[nodiscard]] CallbackReturn : std::uint8_t { kSuccess, kFailure, kError };
 
 const char* to_string(LifecycleState state) noexcept;
 

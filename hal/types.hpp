@@ -10,7 +10,7 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 // Result of a read()/write() call, as in ros2_control's hardware_interface::return_type,
 // plus DEACTIVATE so a component can ask the loop to take it down cleanly.
-enum class ReturnType : std::uint8_t { kOk, kError, kDeactivate };
+enum class [[nodiscard]] ReturnType : std::uint8_t { kOk, kError, kDeactivate };
 
 // Every sample on every stream carries these two, so that a driver on a real bus
 // (CAN, UDP) fits the same interface and a stale or missing sample is visible.

@@ -26,7 +26,7 @@ void run_cycles(benchmark::State& state, bool in_contact) {
   auto& cycle = session.touch_cycle();
   cycle.request_touch(request);
   for (auto _ : state) {
-    session.loop().run_one_cycle(cycle);
+    benchmark::DoNotOptimize(session.loop().run_one_cycle(cycle));
     if (cycle.last_outputs().finished) cycle.request_touch(request);
   }
   state.counters["in_contact"] = session.cell().arm_truth(drivers::sim::ArmId::kR1).in_contact;

@@ -68,8 +68,9 @@ void touch_cycles_allocate_nothing(const config::RobotConfig& cfg) {
   g_allocations = 0;
   for (; cycles < 20000; ++cycles) {
     g_counting = true;
-    session.loop().run_one_cycle(session.touch_cycle());
+    const hal::ReturnType r = session.loop().run_one_cycle(session.touch_cycle());
     g_counting = false;
+    ASSERT_EQ(r, hal::ReturnType::kOk);
     contact_phase_seen |= session.cell().arm_truth(drivers::sim::ArmId::kR1).in_contact;
     if (session.touch_cycle().last_outputs().finished) break;
   }

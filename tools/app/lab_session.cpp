@@ -46,19 +46,18 @@ struct BothArms final : rt::CycleParticipant {
   BothArms(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, hal::GripperInterface& z, const hal::GripperCommand& c,
            hal::GripperState& s)
       : a(x), b(y), g(z), command(c), gs(s) {}
+  // The worse of two results: DEACTIVATE over ERROR over OK.
+  static hal::ReturnType worse(hal::ReturnType x, hal::ReturnType y) noexcept {
+    return static_cast<std::uint8_t>(x) >= static_cast<std::uint8_t>(y) ? x : y;
+  }
   hal::ReturnType read(const rt::CycleTime& t) noexcept override {
-    (void)g.read(gs);  // a fault shows in gs.fault and its cause
-    b.read(t);
-    return a.read(t);
+    (void)g.read(gs);  // a gripper fault shows in gs.fault and its cause, and the steps check it
+    return worse(b.read(t), a.read(t));
   }
-  hal::ReturnType update(const rt::CycleTime& t) noexcept override {
-    b.update(t);
-    return a.update(t);
-  }
+  hal::ReturnType update(const rt::CycleTime& t) noexcept override { return worse(b.update(t), a.update(t)); }
   hal::ReturnType write(const rt::CycleTime& t) noexcept override {
     (void)g.write(command);  // a rejected command is counted by the driver
-    b.write(t);
-    return a.write(t);
+    return worse(b.write(t), a.write(t));
   }
 };
 
@@ -184,7 +183,7 @@ bool LabSession::move_arm(fsm::ArmMoveCycle& mover, const Pose& goal, double tol
   fsm::ArmMoveCycle& other = &mover == r1_mover_.get() ? *r2_mover_ : *r1_mover_;
   BothArms both(mover, other, *gripper_, gripper_command_, gripper_state_);
   for (int i = 0; i < 60000; ++i) {
-    session_->loop().run_one_cycle(both);
+    if (session_->loop().run_one_cycle(both) != hal::ReturnType::kOk) return false;  // a cycle failed: the move did too
     if (mover.status() != fsm::MoveStatus::kMoving && i > 0) break;
   }
   return mover.status() == fsm::MoveStatus::kArrived;
@@ -218,7 +217,8 @@ void LabSession::move_r1_safely(const Pose& T_world_tcp) {
 void LabSession::idle_cycles(double seconds) {
   BothArms hold(*r1_mover_, *r2_mover_, *gripper_, gripper_command_, gripper_state_);
   const auto cycles = static_cast<long>(seconds * 1e9 / static_cast<double>(session_->loop().period_ns()));
-  for (long i = 0; i < std::max(1L, cycles); ++i) session_->loop().run_one_cycle(hold);
+  for (long i = 0; i < std::max(1L, cycles); ++i)
+    if (session_->loop().run_one_cycle(hold) != hal::ReturnType::kOk) ++failed_cycles_;
 }
 
 void LabSession::advance_virtual(double seconds) {

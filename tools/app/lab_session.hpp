@@ -84,6 +84,7 @@ class LabSession {
   void forget_marker_memory() { marker_memory_.clear(); }
   double sim_time_s() const noexcept { return session_->sim_time_s(); }
   const std::vector<std::string>& trace() const noexcept { return trace_; }
+  std::uint64_t failed_cycles() const noexcept { return failed_cycles_; }
   fsm::Strategy strategy() const noexcept { return strategy_; }
   void set_strategy(fsm::Strategy s) noexcept { strategy_ = s; }
   bool plate_in_gripper() const noexcept { return plate_held_; }
@@ -122,6 +123,7 @@ class LabSession {
   std::unique_ptr<hal::GripperInterface> gripper_;  // chosen by drivers.r2_gripper
   hal::GripperCommand gripper_command_;             // written every cycle
   hal::GripperState gripper_state_;                 // read every cycle
+  std::uint64_t failed_cycles_ = 0;                 // idle cycles a participant reported an error in
   std::unique_ptr<fsm::ArmMoveCycle> r1_mover_, r2_mover_;
   std::unique_ptr<drivers::sim_camera::SimCameraRenderer> renderer_;
   std::unique_ptr<geometry::marker::MarkerDetector> detector_;

@@ -55,8 +55,9 @@ SimTouchOutcome SimTouchSession::touch(const Eigen::Vector3d& face_point_world, 
   const std::uint64_t max_cycles =
       static_cast<std::uint64_t>(60.0 / (static_cast<double>(config_.loop.period_ns) * 1e-9));
   for (std::uint64_t i = 0; i < max_cycles; ++i) {
-    loop_->run_one_cycle(*touch_cycle_);
+    const hal::ReturnType r = loop_->run_one_cycle(*touch_cycle_);
     ++out.cycles;
+    if (r != hal::ReturnType::kOk) break;  // the routine's own result says what failed
     if (on_cycle) on_cycle(touch_cycle_->last_state());
     if (touch_cycle_->last_outputs().finished) break;
   }

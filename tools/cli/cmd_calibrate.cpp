@@ -109,7 +109,7 @@ int cmd_detect(const Argv& argv) {
     throw std::runtime_error(folder ? folder->error() : video ? video->error() : "cannot open the source");
   }
   source->set_intrinsics(camera.to_intrinsics());
-  source->activate();
+  if (source->activate() != hal::CallbackReturn::kSuccess) throw std::runtime_error("the frame source did not start");
   const marker::MarkerDetector detector(options);
   std::map<int, double> sizes;
   for (int id = 0; id < 1000; ++id) sizes[id] = size;  // every id at the given size
@@ -209,8 +209,8 @@ int cmd_calibrate_camera(const Argv& argv) {
   const BoardSpec spec = parse_board(args.required_text("--board"));
   const std::string out = args.text("--out", (std::filesystem::path(dir) / "camera.yaml").string());
   drivers::opencv_camera::ImageFolderCamera source(dir);
-  if (source.configure() != hal::CallbackReturn::kSuccess) throw std::runtime_error(source.error());
-  source.activate();
+  if (source.configure() != hal::CallbackReturn::kSuccess || source.activate() != hal::CallbackReturn::kSuccess)
+    throw std::runtime_error(source.error());
   const auto board = make_board(spec);
   const auto dictionary = marker::dictionary_by_name(spec.dictionary);
   auto parameters = cv::aruco::DetectorParameters::create();

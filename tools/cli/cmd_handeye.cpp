@@ -54,8 +54,8 @@ int cmd_calibrate_handeye(const Argv& argv) {
   cell_params.seed = seed;
   drivers::sim::SimCell cell(cell_params);
   drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock);
-  arm.configure();
-  arm.activate();
+  if (arm.configure() != hal::CallbackReturn::kSuccess || arm.activate() != hal::CallbackReturn::kSuccess)
+    throw std::runtime_error("the simulated arm R1 did not activate");
   fsm::ArmMoveCycle mover(arm, cfg.touch.params.transfer_limits, cfg.loop.stale_after_ns);
   rt::FixedRateLoop loop(clock, cfg.loop.period_ns);
 
@@ -97,15 +97,18 @@ int cmd_calibrate_handeye(const Argv& argv) {
       continue;
     }
     mover.request_move(goal);
-    for (int c = 0; c < 20000; ++c) {
-      loop.run_one_cycle(mover);
+    bool cycles_ok = true;
+    for (int c = 0; c < 20000 && cycles_ok; ++c) {
+      cycles_ok = loop.run_one_cycle(mover) == hal::ReturnType::kOk;
       if (mover.status() != fsm::MoveStatus::kMoving) break;
     }
+    if (!cycles_ok) throw std::runtime_error("a cycle of the simulated arm failed during calibration");
     if (mover.status() != fsm::MoveStatus::kArrived) {
       ++unreachable;
       continue;
     }
-    for (int settle = 0; settle < 200; ++settle) loop.run_one_cycle(mover);
+    for (int settle = 0; settle < 200; ++settle)
+      if (loop.run_one_cycle(mover) != hal::ReturnType::kOk) throw std::runtime_error("a cycle of the simulated arm failed");
     // What the robot reports, and what the camera really sees from where the arm really is.
     const Pose A = mover.last_state().T_base_tcp;
     const auto& truth = cell.arm_truth(drivers::sim::ArmId::kR1);

@@ -181,10 +181,12 @@ TEST(RftDriver, ATouchAbortsWhenTheSensorStopsStreaming) {
   request.T_base_standoff.linear() = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
   rig.cell.set_arm_pose(sim::ArmId::kR1, request.T_base_standoff, rig.clock.now_ns());
   cycle.request_touch(request);
-  for (int i = 0; i < 400 && cycle.routine().state() != fsm::TouchState::kApproach; ++i) loop.run_one_cycle(cycle);
+  for (int i = 0; i < 400 && cycle.routine().state() != fsm::TouchState::kApproach; ++i)
+    ASSERT_EQ(loop.run_one_cycle(cycle), hal::ReturnType::kOk);
   ASSERT_EQ(cycle.routine().state(), fsm::TouchState::kApproach);
   rig.device->set_silent(true);
-  for (int i = 0; i < 100 && !cycle.last_outputs().finished; ++i) loop.run_one_cycle(cycle);
+  for (int i = 0; i < 100 && !cycle.last_outputs().finished; ++i)
+    ASSERT_EQ(loop.run_one_cycle(cycle), hal::ReturnType::kOk);  // the stale stream is the routine's event
   EXPECT_EQ(cycle.routine().state(), fsm::TouchState::kFailed);
   EXPECT_EQ(cycle.routine().result().failure, fsm::TouchFailure::kStaleStream);
 }

@@ -108,8 +108,8 @@ TEST(SimGripper, ClosesOnAPlateAndDetectsTheGrip) {
   rt::VirtualClock clock;
   SimCell cell(quiet_params());
   SimGripperDriver gripper(cell, clock);
-  gripper.configure();
-  gripper.activate();
+  ASSERT_EQ(gripper.configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(gripper.activate(), hal::CallbackReturn::kSuccess);
   cell.set_object_between_fingers(0.08548);
   hal::GripperCommand close;
   close.width_m = 0.07;
@@ -120,7 +120,7 @@ TEST(SimGripper, ClosesOnAPlateAndDetectsTheGrip) {
   ASSERT_EQ(gripper.write(close), hal::ReturnType::kOk);
   for (int i = 0; i < 2000; ++i) {
     clock.advance(1'000'000);
-    gripper.read(s);
+    ASSERT_EQ(gripper.read(s), hal::ReturnType::kOk);
   }
   EXPECT_TRUE(s.grip_detected);
   EXPECT_FALSE(s.busy);
@@ -136,8 +136,8 @@ TEST(SimArmDriver, RejectsNonFiniteCommandAndKeepsSafeOne) {
   SimArmDriver arm(cell, ArmId::kR2, clock);
   hal::ArmState s;
   EXPECT_EQ(arm.read(s), hal::ReturnType::kError);  // not active yet
-  arm.configure();
-  arm.activate();
+  ASSERT_EQ(arm.configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(arm.activate(), hal::CallbackReturn::kSuccess);
   ASSERT_EQ(arm.read(s), hal::ReturnType::kOk);
   hal::ArmCommand cmd;
   cmd.mode = hal::ArmMode::kPosition;
