@@ -49,10 +49,13 @@ const char* to_string(StationEvent e) noexcept;
 const char* to_string(StationJob j) noexcept;
 const char* to_string(Recovery r) noexcept;
 
+// Every retry bound of a station visit, in one place (docs/architecture.md lists them).
 struct StationLimits {
-  int max_retouches = 4;
-  int max_relocalizations = 2;
-  int max_searches = 1;
+  int max_retouches = 4;        // touch_retry recoveries (touch a face again) per visit
+  int max_relocalizations = 2;  // residual_high / instrument_moved recoveries (localise again) per visit
+  int max_searches = 1;         // marker-search rounds per visit
+  int touch_attempts = 2;       // tries of one touch (miss, force limit, timeout) before it counts as failed
+  int solve_face_retries = 1;   // a solve error blamed on a face re-touches it this often before localising again
 };
 
 struct StationMemory {

@@ -359,6 +359,7 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
   o.standoff_m = robot_.touch.standoff_m;
   o.approach_speed_mps = robot_.touch.approach_speed_mps;
   o.max_retouch_rounds = 0;  // the station machine drives re-touches
+  o.touch_attempts = limits_.touch_attempts;
   o.solve = false;           // the solve runs below, as a non-RT job
   o.teleport_between_touches = false;
   TouchLocalizer localizer(session_ref(), o);
@@ -424,7 +425,7 @@ fsm::StationEvent LabSession::job_touch(Visit& v, bool retry) {
   if (!r.ok()) {
     const int face = r.error_face;
     log(std::string("touch solve: ") + geometry::error_code(r.error));
-    if (face >= 1 && face <= 3 && v.face_retries[static_cast<std::size_t>(face - 1)]++ < 1) {
+    if (face >= 1 && face <= 3 && v.face_retries[static_cast<std::size_t>(face - 1)]++ < limits_.solve_face_retries) {
       v.retouch_faces[static_cast<std::size_t>(face - 1)] = true;
       return fsm::StationEvent::kTouchRetry;
     }
@@ -651,7 +652,7 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
     return rec;
   }
   v.action = step.action == config::StepAction::kPlace ? fsm::StationAction::kPlace : fsm::StationAction::kPick;
-  auto [memory, out] = fsm::station_start(strategy_, v.action, fsm::StationLimits{}, lab_.cv_tf_docks);
+  auto [memory, out] = fsm::station_start(strategy_, v.action, limits_, lab_.cv_tf_docks);
   fsm::StationJob job = out.job;
   while (memory.state != fsm::StationState::kDone && memory.state != fsm::StationState::kSafeStop) {
     report(fsm::to_string(memory.state));

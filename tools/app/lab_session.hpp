@@ -123,7 +123,8 @@ class LabSession {
   std::unique_ptr<hal::GripperInterface> gripper_;  // chosen by drivers.r2_gripper
   hal::GripperCommand gripper_command_;             // written every cycle
   hal::GripperState gripper_state_;                 // read every cycle
-  std::uint64_t failed_cycles_ = 0;                 // idle cycles a participant reported an error in
+  std::uint64_t failed_cycles_ = 0;
+  fsm::StationLimits limits_;  // every retry bound of a visit                 // idle cycles a participant reported an error in
   std::unique_ptr<fsm::ArmMoveCycle> r1_mover_, r2_mover_;
   std::unique_ptr<drivers::sim_camera::SimCameraRenderer> renderer_;
   std::unique_ptr<geometry::marker::MarkerDetector> detector_;

@@ -1,12 +1,14 @@
 #include "tools/app/touch_localizer.hpp"
 
+#include <algorithm>
+
 namespace platehand::app {
 
 bool TouchLocalizer::touch_one(int i, bool retouch, TouchLocalizeOutcome& out) {
   const geometry::PlannedTouch& t = plan_.touches[static_cast<std::size_t>(i)];
   SimTouchOutcome o;
-  // A failed touch (miss, force limit, timeout) is tried once more before giving up.
-  for (int attempt = 0; attempt < 2; ++attempt) {
+  // A failed touch (miss, force limit, timeout) is tried again up to the limit.
+  for (int attempt = 0; attempt < std::max(1, options_.touch_attempts); ++attempt) {
     if (before_touch) before_touch(i, t, retouch || attempt > 0);
     const bool teleport = options_.teleport_between_touches || !transfer;
     if (!teleport) {

@@ -4,6 +4,7 @@
 // faces the solver names as holding outliers. Non-RT orchestration.
 #include <functional>
 
+#include "fsm/station_fsm.hpp"
 #include "geometry/touch_localization.hpp"
 #include "geometry/touch_plan.hpp"
 #include "tools/app/sim_touch_session.hpp"
@@ -16,6 +17,7 @@ struct TouchLocalizerOptions {
   double standoff_m = 0.008;
   double approach_speed_mps = 0.010;
   int max_retouch_rounds = 3;
+  int touch_attempts = fsm::StationLimits{}.touch_attempts;  // tries of one touch before it counts as failed
   // How R1 gets near each touch: teleport (evals of the touch itself) or `transfer`.
   bool teleport_between_touches = true;
   // Off: leave the solve to the caller (the lab runs it as a non-RT job).
