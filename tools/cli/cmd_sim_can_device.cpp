@@ -2,7 +2,10 @@
 // real clock, for bring-up tests of `ft`, `gripper` and `can dump` without hardware.
 #include <csignal>
 #include <cstdio>
+#include <iostream>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "drivers/can/can_bus.hpp"
 #include "drivers/sim/cia402_drive.hpp"
@@ -17,12 +20,13 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand sim can-device --bus SPEC [--device rft|gripper|both] [--rft-ids CMD,R1,R2] [--node N]\n"
-    "                                [--preload-n FX,FY,FZ] [--object-mm W] [--silent-after S] [--seconds S]\n"
+    "                                [--preload-n FX,FY,FZ] [--object-mm W] [--silent-after S] [--seconds S] [--json]\n"
     "  Serves the simulated Robotous RFT (default ids 0x64,0x01,0x02; the probe in free air, reading\n"
     "  --preload-n, default 0.6,-0.4,1.1 N, plus noise until biased) and/or the simulated CiA 402\n"
     "  gripper drive (node --node, default 1; --object-mm puts an object of that width between the\n"
     "  fingers) on SPEC at 1 kHz on the real clock, until --seconds (default: until SIGINT/SIGTERM).\n"
-    "  --silent-after S stops all its traffic after S seconds (a device that dies).\n";
+    "  --silent-after S stops all its traffic after S seconds (a device that dies). At the end it prints\n"
+    "  what it served (commands, samples, SDOs, PDOs); --json prints that as one object on stdout.\n";
 
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
@@ -46,7 +50,7 @@ Eigen::Vector3d parse_vector3(const std::string& text, const std::string& flag) 
 
 int cmd_sim_can_device(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {}, {"--bus", "--device", "--rft-ids", "--node", "--preload-n", "--object-mm", "--silent-after",
+  const Args args(argv, {"--json"}, {"--bus", "--device", "--rft-ids", "--node", "--preload-n", "--object-mm", "--silent-after",
                              "--seconds"});
   const std::string spec = args.required_text("--bus");
   const std::string which = args.text("--device", "both");
@@ -89,6 +93,15 @@ int cmd_sim_can_device(const Argv& argv) {
     }
     deadline += 1'000'000;
     clock.sleep_until(deadline);
+  }
+  if (args.flag("--json")) {
+    nlohmann::json j = {{"bus", spec}};
+    if (rft) j["rft"] = {{"commands", rft->counters().commands}, {"bad_commands", rft->counters().bad_commands},
+                         {"samples_sent", rft->counters().samples_sent}};
+    if (drive) j["drive"] = {{"sdo_requests", drive->counters().sdo_requests}, {"sdo_aborts", drive->counters().sdo_aborts},
+                             {"rpdos", drive->counters().rpdos}, {"tpdos_sent", drive->counters().tpdos_sent},
+                             {"heartbeats_sent", drive->counters().heartbeats_sent}};
+    std::cout << j.dump(2) << std::endl;
   }
   if (rft)
     std::fprintf(stderr, "sim can-device: rft answered %llu commands, sent %llu samples\n",
