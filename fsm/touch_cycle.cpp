@@ -34,8 +34,9 @@ hal::ReturnType TouchCycle::read(const rt::CycleTime& time) noexcept {
   // slower than the loop) is fine, a stale or faulted one is not.
   const bool ft_usable = ft_fresh == hal::SampleFreshness::kFresh || ft_fresh == hal::SampleFreshness::kRepeated;
   inputs_.freshness = ft_usable ? arm_fresh : worse(arm_fresh, ft_fresh);
-  inputs_.wrench_base.head<3>() = inputs_.arm.T_base_tcp.linear() * (R_tcp_sensor_ * ft_.wrench_sensor.head<3>());
-  inputs_.wrench_base.tail<3>() = inputs_.arm.T_base_tcp.linear() * (R_tcp_sensor_ * ft_.wrench_sensor.tail<3>());
+  const Eigen::Matrix3d R_base_sensor = inputs_.arm.T_base_tcp.linear() * R_tcp_sensor_;
+  inputs_.wrench_base.head<3>() = R_base_sensor * ft_.wrench_sensor.head<3>();
+  inputs_.wrench_base.tail<3>() = R_base_sensor * ft_.wrench_sensor.tail<3>();
   return hal::ReturnType::kOk;  // a bad read shows up as a stale stream to the routine
 }
 

@@ -21,4 +21,9 @@ struct StreamHeader {
 
 const char* to_string(ReturnType value) noexcept;
 
+// The worse of two results, as a cycle combines its stages: kOk < kError < kDeactivate.
+constexpr ReturnType worst(ReturnType a, ReturnType b) noexcept {
+  return static_cast<int>(a) > static_cast<int>(b) ? a : b;
+}
+
 }  // namespace platehand::hal

@@ -20,11 +20,7 @@ FixedRateLoop::FixedRateLoop(Clock& clock, std::int64_t period_ns) : clock_(cloc
     throw std::invalid_argument("loop period must be positive, got " + std::to_string(period_ns) + " ns");
 }
 
-namespace {
-hal::ReturnType worst(hal::ReturnType a, hal::ReturnType b) noexcept {
-  return static_cast<int>(a) > static_cast<int>(b) ? a : b;  // kOk < kError < kDeactivate
-}
-}  // namespace
+using hal::worst;
 
 hal::ReturnType FixedRateLoop::run_one_cycle(CycleParticipant& participant) noexcept {
   if (!started_) {

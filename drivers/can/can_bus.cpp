@@ -12,6 +12,12 @@ const char* to_string(BusState state) noexcept {
   return "?";
 }
 
+std::string udp_peer_hint(const std::string& spec) {
+  if (spec.rfind("udp:", 0) != 0 || spec.find('@') != std::string::npos) return {};
+  return "; this udp: bus is on lo, while a python-can peer joins on the default route's interface: name it with "
+         "@IFACE, e.g. " + spec + "@eth0";
+}
+
 const char* to_string(SendStatus status) noexcept {
   switch (status) {
     case SendStatus::kOk: return "ok";

@@ -79,6 +79,10 @@ struct BusOptions {
 std::unique_ptr<CanBus> open_can_bus(const BusOptions& options);
 inline std::unique_ptr<CanBus> open_can_bus(const std::string& spec) { return open_can_bus(BusOptions{spec, {}, 1 << 20}); }
 
+// For a bring-up error on a udp: bus left on lo: how to reach a python-can peer, which
+// joins the group on the default route's interface. Empty for every other spec.
+std::string udp_peer_hint(const std::string& spec);
+
 // The spec grammar, for --help texts.
 inline constexpr const char* kBusSpecHelp =
     "socketcan:IFACE (raw PF_CAN socket), udp:GROUP:PORT[@IFACE] or udp:[V6GROUP]:PORT[@IFACE] (python-can\n"

@@ -135,10 +135,8 @@ hal::CallbackReturn GripperDriver::on_configure() {
     return hal::CallbackReturn::kFailure;
   }
   if (!await([&] { return nmt_state_ == static_cast<std::uint8_t>(NmtState::kBootUp); }, params_.state_timeout_ms)) {
-    last_error_ = bus_->spec() + ": node " + std::to_string(n) + " sent no boot-up message after NMT reset communication";
-    if (params_.bus.rfind("udp:", 0) == 0 && params_.bus.find('@') == std::string::npos)
-      last_error_ += "; this udp: bus is on lo, while a python-can peer joins on the default route's interface: "
-                     "name it with @IFACE, e.g. " + params_.bus + "@eth0";
+    last_error_ = bus_->spec() + ": node " + std::to_string(n) +
+                  " sent no boot-up message after NMT reset communication" + can::udp_peer_hint(params_.bus);
     return hal::CallbackReturn::kFailure;
   }
   if (!send(encode_nmt(NmtCommand::kEnterPreOperational, n))) {

@@ -42,10 +42,7 @@ bool RftDriver::await_reply(Command command, std::array<std::uint8_t, kReplyByte
                 "and response ids 0x%02X, 0x%02X?)",
                 static_cast<unsigned>(command), static_cast<int>(params_.reply_timeout_ms), params_.ids.command,
                 params_.ids.response1, params_.ids.response2);
-  last_error_ = bus_->spec() + text;
-  if (params_.bus.rfind("udp:", 0) == 0 && params_.bus.find('@') == std::string::npos)
-    last_error_ += "; this udp: bus is on lo, while a python-can peer joins on the default route's interface: "
-                   "name it with @IFACE, e.g. " + params_.bus + "@eth0";
+  last_error_ = bus_->spec() + text + can::udp_peer_hint(params_.bus);
   return false;
 }
 

@@ -46,18 +46,14 @@ struct BothArms final : rt::CycleParticipant {
   BothArms(fsm::ArmMoveCycle& x, fsm::ArmMoveCycle& y, hal::GripperInterface& z, const hal::GripperCommand& c,
            hal::GripperState& s)
       : a(x), b(y), g(z), command(c), gs(s) {}
-  // The worse of two results: DEACTIVATE over ERROR over OK.
-  static hal::ReturnType worse(hal::ReturnType x, hal::ReturnType y) noexcept {
-    return static_cast<std::uint8_t>(x) >= static_cast<std::uint8_t>(y) ? x : y;
-  }
   hal::ReturnType read(const rt::CycleTime& t) noexcept override {
     (void)g.read(gs);  // a gripper fault shows in gs.fault and its cause, and the steps check it
-    return worse(b.read(t), a.read(t));
+    return hal::worst(b.read(t), a.read(t));
   }
-  hal::ReturnType update(const rt::CycleTime& t) noexcept override { return worse(b.update(t), a.update(t)); }
+  hal::ReturnType update(const rt::CycleTime& t) noexcept override { return hal::worst(b.update(t), a.update(t)); }
   hal::ReturnType write(const rt::CycleTime& t) noexcept override {
     (void)g.write(command);  // a rejected command is counted by the driver
-    return worse(b.write(t), a.write(t));
+    return hal::worst(b.write(t), a.write(t));
   }
 };
 
