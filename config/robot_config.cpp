@@ -9,67 +9,17 @@ namespace platehand::config {
 namespace {
 constexpr double kMm = 1e-3;
 
-void read_arm(const YamlReader& node, drivers::sim::SimArmParams& arm, bool is_probe_arm) {
-  node.only_keys({"pose_in_world", "workspace_radius_mm", "workspace_centre_mm", "apparent_mass_kg", "max_speed_mm_s",
-                  "max_accel_mm_s2", "probe", "noise"});
-  if (node.has("pose_in_world")) arm.T_world_base = read_pose(node, "pose_in_world");
-  arm.workspace_radius_m = node.positive_or("workspace_radius_mm", arm.workspace_radius_m / kMm) * kMm;
-  if (node.has("workspace_centre_mm")) {
-    const auto c = node.numbers<3>("workspace_centre_mm");
-    arm.workspace_centre_base_m = Eigen::Vector3d(c[0], c[1], c[2]) * kMm;
-  }
-  arm.apparent_mass_kg = node.positive_or("apparent_mass_kg", arm.apparent_mass_kg);
-  arm.max_speed_mps = node.positive_or("max_speed_mm_s", arm.max_speed_mps / kMm) * kMm;
-  arm.max_accel_mps2 = node.positive_or("max_accel_mm_s2", arm.max_accel_mps2 / kMm) * kMm;
-  arm.has_probe = is_probe_arm;
-  if (node.has("probe")) {
-    if (!is_probe_arm) node.fail("probe", "only R1 carries the touch probe");
-    const YamlReader probe = node.child("probe");
-    probe.only_keys({"sphere_diameter_mm", "stem_length_mm"});
-    arm.probe_sphere_radius_m = 0.5 * probe.positive_or("sphere_diameter_mm", 2.0 * arm.probe_sphere_radius_m / kMm) * kMm;
-    arm.probe_stem_length_m = probe.positive_or("stem_length_mm", arm.probe_stem_length_m / kMm) * kMm;
-  }
-  const YamlReader noise = node.child_or_empty("noise");
-  noise.only_keys({"position_sigma_mm", "velocity_sigma_mm_s", "force_sigma_n", "stamp_jitter_us"});
-  arm.noise.position_sigma_m = noise.non_negative_or("position_sigma_mm", arm.noise.position_sigma_m / kMm) * kMm;
-  arm.noise.velocity_sigma_mps = noise.non_negative_or("velocity_sigma_mm_s", arm.noise.velocity_sigma_mps / kMm) * kMm;
-  arm.noise.force_sigma_n = noise.non_negative_or("force_sigma_n", arm.noise.force_sigma_n);
-  arm.noise.stamp_jitter_sigma_ns = noise.non_negative_or("stamp_jitter_us", arm.noise.stamp_jitter_sigma_ns / 1e3) * 1e3;
-}
-
-void read_sim(const YamlReader& sim, drivers::sim::SimCellParams& p) {
-  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes", "camera_mount_error", "camera"});
-  const long seed = sim.integer_or("seed", static_cast<long>(p.seed));
-  if (seed < 0) sim.fail("seed", "must not be negative");
-  p.seed = static_cast<std::uint64_t>(seed);
-  const YamlReader contact = sim.child_or_empty("contact");
-  contact.only_keys({"stiffness_n_per_mm", "hunt_crossley_alpha_s_per_m", "substep_us"});
-  p.contact.stiffness_npm = contact.positive_or("stiffness_n_per_mm", p.contact.stiffness_npm * kMm) / kMm;
-  p.contact.hunt_crossley_alpha_spm = contact.non_negative_or("hunt_crossley_alpha_s_per_m", p.contact.hunt_crossley_alpha_spm);
-  p.contact.substep_s = contact.positive_or("substep_us", p.contact.substep_s * 1e6) * 1e-6;
-  const YamlReader arms = sim.child_or_empty("arms");
-  arms.only_keys({"R1", "R2"});
-  if (arms.has("R1")) read_arm(arms.child("R1"), p.r1, true);
-  if (arms.has("R2")) read_arm(arms.child("R2"), p.r2, false);
-  const YamlReader gripper = sim.child_or_empty("gripper");
-  gripper.only_keys({"max_width_mm", "max_speed_mm_s"});
-  p.gripper.max_width_m = gripper.positive_or("max_width_mm", p.gripper.max_width_m / kMm) * kMm;
-  p.gripper.max_speed_mps = gripper.positive_or("max_speed_mm_s", p.gripper.max_speed_mps / kMm) * kMm;
-  if (sim.has("boxes")) {
-    p.boxes.clear();
-    for (const YamlReader& b : sim.sequence("boxes")) {
-      b.only_keys({"name", "size_mm", "pose_in_world"});
-      drivers::sim::SimBox box;
-      box.name = b.text("name");
-      const auto size = b.numbers<3>("size_mm");
-      for (int i = 0; i < 3; ++i)
-        if (!(size[static_cast<std::size_t>(i)] > 0.0))
-          b.fail("size_mm", "every side must be positive, got " + std::to_string(size[static_cast<std::size_t>(i)]));
-      box.size_m = Eigen::Vector3d(size[0], size[1], size[2]) * kMm;
-      box.T_world_box = read_pose(b, "pose_in_world");
-      p.boxes.push_back(box);
-    }
-  }
+void read_robot(const YamlReader& r, RobotBeliefs& b) {
+  r.only_keys({"r1_base", "r2_base", "probe_sphere_diameter_mm", "camera_mount", "plate"});
+  if (r.has("r1_base")) b.T_world_R1base = read_pose(r, "r1_base");
+  if (r.has("r2_base")) b.T_world_R2base = read_pose(r, "r2_base");
+  b.probe_radius_m = 0.5 * r.positive_or("probe_sphere_diameter_mm", 2.0 * b.probe_radius_m / kMm) * kMm;
+  if (r.has("camera_mount")) b.T_R1tool_cam = read_pose(r, "camera_mount");
+  const YamlReader plate = r.child_or_empty("plate");
+  plate.only_keys({"length_mm", "width_mm", "height_mm"});
+  b.plate_length_m = plate.positive_or("length_mm", b.plate_length_m / kMm) * kMm;
+  b.plate_width_m = plate.positive_or("width_mm", b.plate_width_m / kMm) * kMm;
+  b.plate_height_m = plate.positive_or("height_mm", b.plate_height_m / kMm) * kMm;
 }
 
 void read_touch(const YamlReader& t, TouchConfig& c) {
@@ -101,8 +51,8 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
 }
 
 void read_vision(const YamlReader& v, VisionConfig& c) {
-  v.only_keys({"dictionary", "refinement", "camera", "calibration_file", "camera_mount", "frames_per_estimate",
-               "standoff_mm", "search_offsets_mm"});
+  v.only_keys({"dictionary", "refinement", "camera", "calibration_file", "frames_per_estimate", "standoff_mm",
+               "search_offsets_mm"});
   c.dictionary = v.text_or("dictionary", c.dictionary);
   static const char* kDictionaries[] = {"apriltag_36h11", "apriltag_36h10", "apriltag_25h9", "apriltag_16h5",
                                         "aruco_4x4_50", "aruco_5x5_100", "aruco_6x6_250", "aruco_original"};
@@ -126,7 +76,6 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
     for (std::size_t i = 0; i < 5; ++i) c.camera.distortion[i] = d[i];
   }
   c.calibration_file = v.text_or("calibration_file", "");
-  if (v.has("camera_mount")) c.T_R1tool_cam = read_pose(v, "camera_mount");
   const long frames = v.integer_or("frames_per_estimate", c.frames_per_estimate);
   if (frames < 1 || frames > 60) v.fail("frames_per_estimate", "must be in 1..60");
   c.frames_per_estimate = static_cast<int>(frames);
@@ -147,8 +96,11 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
 RobotConfig parse(const YamlReader& root) {
   RobotConfig c;
   c.source = root.file();
-  c.sim = drivers::sim::default_cell_params();
-  root.only_keys({"loop", "rt", "drivers", "sim", "touch", "vision", "lab"});
+  root.only_keys({"loop", "rt", "drivers", "robot", "sim", "touch", "vision", "jobs"});
+  const YamlReader jobs = root.child_or_empty("jobs");
+  jobs.only_keys({"detect_per_frame_ms", "solve_ms"});
+  c.jobs.detect_per_frame_s = jobs.non_negative_or("detect_per_frame_ms", c.jobs.detect_per_frame_s * 1e3) * 1e-3;
+  c.jobs.solve_s = jobs.non_negative_or("solve_ms", c.jobs.solve_s * 1e3) * 1e-3;
   const YamlReader loop = root.child_or_empty("loop");
   loop.only_keys({"period_ms", "clock", "stale_after_ms"});
   c.loop.period_ns = static_cast<std::int64_t>(loop.positive_or("period_ms", 1.0) * 1e6);
@@ -176,8 +128,9 @@ RobotConfig parse(const YamlReader& root) {
   c.rt.lock_memory = rt.boolean_or("lock_memory", true);
 
   const YamlReader drivers = root.child_or_empty("drivers");
-  drivers.only_keys({"r1", "r1_ft", "r2", "r2_gripper"});
-  DeviceDriverConfig* devices[] = {&c.drivers.r1, &c.drivers.r1_ft, &c.drivers.r2, &c.drivers.r2_gripper};
+  drivers.only_keys({"r1", "r1_ft", "r2", "r2_gripper", "camera", "base", "instruments"});
+  DeviceDriverConfig* devices[] = {&c.drivers.r1,         &c.drivers.r1_ft,  &c.drivers.r2,         &c.drivers.r2_gripper,
+                                   &c.drivers.camera,     &c.drivers.base,   &c.drivers.instruments};
   for (std::size_t i = 0; i < std::size(kDriverDevices); ++i) {
     DeviceDriverConfig& d = *devices[i];
     d.file = drivers.file();
@@ -196,11 +149,15 @@ RobotConfig parse(const YamlReader& root) {
     }
   }
 
-  read_sim(root.child_or_empty("sim"), c.sim);
+  read_robot(root.child_or_empty("robot"), c.robot);
   read_touch(root.child_or_empty("touch"), c.touch);
   read_vision(root.child_or_empty("vision"), c.vision);
-  const YamlReader sim = root.child_or_empty("sim");
-  if (sim.has("camera_mount_error")) c.sim_camera_mount_error = read_pose(sim, "camera_mount_error");
+  // The world's truth belongs to the simulated world's drivers, which parse and check it
+  // (drivers/sim/sim_params.cpp); the composition root runs that check at load.
+  c.sim.file = root.file();
+  c.sim.path = root.key_path("sim");
+  c.sim.node = root.has("sim") ? root.node()["sim"] : YAML::Node(YAML::NodeType::Map);
+  if (!c.sim.node.IsMap()) root.fail("sim", "expected a map");
   return c;
 }
 }  // namespace

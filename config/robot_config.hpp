@@ -6,7 +6,6 @@
 
 #include "config/yaml_reader.hpp"
 #include "hal/camera.hpp"
-#include "drivers/sim/sim_params.hpp"
 #include "fsm/touch_routine.hpp"
 #include "rt/rt_setup.hpp"
 
@@ -40,8 +39,11 @@ struct DriverConfig {
   DeviceDriverConfig r1_ft;       // R1's wrist force/torque sensor (touch probing)
   DeviceDriverConfig r2;          // arm R2
   DeviceDriverConfig r2_gripper;  // R2's plate gripper
+  DeviceDriverConfig camera;      // R1's wrist camera
+  DeviceDriverConfig base;        // the mobile base
+  DeviceDriverConfig instruments; // the lab's instruments (one driver type for all today)
 };
-inline constexpr const char* kDriverDevices[] = {"r1", "r1_ft", "r2", "r2_gripper"};
+inline constexpr const char* kDriverDevices[] = {"r1", "r1_ft", "r2", "r2_gripper", "camera", "base", "instruments"};
 
 struct TouchConfig {
   fsm::TouchParams params;
@@ -56,10 +58,34 @@ struct VisionConfig {
   std::string refinement = "edge_fit";
   hal::CameraIntrinsics camera;                    // 640x480, f 600 px by default
   std::string calibration_file;                    // OpenCV YAML; overrides `camera` when set
-  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // what the controller believes
   int frames_per_estimate = 5;                     // marker poses averaged by the pose filter
   double standoff_m = 0.30;                        // camera distance to the marker when looking
   std::vector<Eigen::Vector3d> search_offsets_m;   // marker search pattern (camera moves, R1_0 frame)
+};
+
+// What the controller believes about its own body (robot: in robot.yaml). The world may
+// differ: in simulation the sim: block holds the truth.
+struct RobotBeliefs {
+  // The arms' bases in the mobile base's frame ("world", study Assumption I).
+  Eigen::Isometry3d T_world_R1base = Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.2, 0.0));
+  Eigen::Isometry3d T_world_R2base = Eigen::Isometry3d(Eigen::Translation3d(0.0, -0.2, 0.0));
+  double probe_radius_m = 0.005;                                   // study 3.1: a 10 mm sphere
+  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // written by `calibrate handeye`
+  // The labware: an ANSI/SLAS 1-2004 microplate.
+  double plate_length_m = 0.12776, plate_width_m = 0.08548, plate_height_m = 0.01435;
+};
+
+// The raw sim: block; the simulated world's drivers parse it.
+struct SimBlock {
+  YAML::Node node;
+  std::string file, path;
+};
+
+// Loop-time budgets of the non-RT jobs: under the virtual clock a job's result reaches
+// the loop this long after its hand-off (robot.yaml jobs:).
+struct JobBudgets {
+  double detect_per_frame_s = 0.015;  // marker detection and pose, per frame
+  double solve_s = 0.005;             // touch solve, handover pose
 };
 
 struct RobotConfig {
@@ -67,11 +93,11 @@ struct RobotConfig {
   LoopConfig loop;
   rt::RtSetupOptions rt;
   DriverConfig drivers;
-  drivers::sim::SimCellParams sim;
+  RobotBeliefs robot;
+  SimBlock sim;
   TouchConfig touch;
   VisionConfig vision;
-  // Sim only: the true camera mount is T_R1tool_cam * this (what hand-eye calibration finds).
-  Eigen::Isometry3d sim_camera_mount_error = Eigen::Isometry3d::Identity();
+  JobBudgets jobs;
 };
 
 RobotConfig load_robot_config(const std::string& path);

@@ -1,26 +1,42 @@
 #pragma once
-// Mobile base: non-RT, coarse motions that take seconds.
+// The mobile base: non-RT and asynchronous. A motion request starts a drive (SLAM
+// navigation to a named waypoint, or docking at a VL marker) and returns at once;
+// motion() reports progress until it ends. The base's pose estimate carries its own
+// error bound (SLAM about +-50 mm, docked at a VL marker about +-10 mm, study 2.1).
 #include <cstdint>
 #include <string_view>
+
+#include <Eigen/Geometry>
 
 #include "hal/lifecycle.hpp"
 #include "hal/types.hpp"
 
 namespace platehand::hal {
 
-enum class BaseStatus : std::uint8_t { kOk, kUnknownWaypoint, kUnknownMarker, kFailed };
+enum class BaseMotionState : std::uint8_t { kIdle, kMoving, kArrived, kFailed };
+enum class BaseRequestStatus : std::uint8_t { kAccepted, kUnknownWaypoint, kUnknownMarker, kBusy, kFailed };
+const char* to_string(BaseMotionState state) noexcept;
+const char* to_string(BaseRequestStatus status) noexcept;
+
+struct BaseMotion {
+  BaseMotionState state = BaseMotionState::kIdle;
+  std::uint64_t request = 0;            // counts requests; motion() is about the newest
+  std::int64_t expected_end_ns = 0;     // the base's estimate of its arrival (0: unknown)
+};
 
 struct BasePoseEstimate {
   StreamHeader header;
   Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();
-  double position_sigma_m = 0.05;  // the base's own estimate of its uncertainty
+  double position_error_bound_m = 0.05;  // the base's own bound on its position error
+  bool docked = false;                   // at a VL marker
 };
 
 class MobileBaseInterface : public LifecycleComponent {
  public:
-  virtual BaseStatus go_to_waypoint(std::string_view waypoint_name) = 0;  // non-RT, blocking
-  virtual BaseStatus dock_at_vl_marker(std::string_view marker_name) = 0;  // non-RT, blocking
-  virtual BasePoseEstimate pose_estimate() const = 0;                    // non-RT
+  virtual BaseRequestStatus navigate_to(std::string_view waypoint_name) = 0;  // non-RT
+  virtual BaseRequestStatus dock_at(std::string_view vl_marker_name) = 0;     // non-RT
+  virtual BaseMotion motion() = 0;                                           // non-RT
+  virtual BasePoseEstimate pose_estimate() = 0;                              // non-RT
 };
 
 }  // namespace platehand::hal

@@ -2,6 +2,7 @@ add_library(platehand_rt STATIC
   clock.cpp
   cycle_stats.cpp
   loop.cpp
+  loop_thread.cpp
   rt_log.cpp
   rt_setup.cpp
 )

@@ -56,6 +56,7 @@ CycleStatsSummary CycleStats::summary() const noexcept {
   s.exec_p99_us = us(execution_.quantile_ns(0.99));
   s.exec_p999_us = us(execution_.quantile_ns(0.999));
   s.exec_max_us = us(execution_.max_ns());
+  s.longest_gap_us = us(longest_gap_ns_);
   return s;
 }
 

@@ -34,6 +34,7 @@ struct CycleStatsSummary {
   std::uint64_t missed_cycles = 0;   // whole periods skipped because of overruns
   double wakeup_p50_us = 0, wakeup_p99_us = 0, wakeup_p999_us = 0, wakeup_max_us = 0;
   double exec_p50_us = 0, exec_p99_us = 0, exec_p999_us = 0, exec_max_us = 0;
+  double longest_gap_us = 0;         // longest time between two consecutive wake-ups
 };
 
 class CycleStats {
@@ -42,6 +43,9 @@ class CycleStats {
     wakeup_.record(wakeup_latency_ns);
     execution_.record(execution_ns);
     ++cycles_;
+  }
+  void record_gap(std::int64_t gap_ns) noexcept {  // RT
+    if (gap_ns > longest_gap_ns_) longest_gap_ns_ = gap_ns;
   }
   void record_overrun(std::uint64_t missed_cycles) noexcept {  // RT
     ++overruns_;
@@ -58,6 +62,7 @@ class CycleStats {
   std::uint64_t cycles_ = 0;
   std::uint64_t overruns_ = 0;
   std::uint64_t missed_cycles_ = 0;
+  std::int64_t longest_gap_ns_ = 0;
 };
 
 }  // namespace platehand::rt

@@ -23,6 +23,7 @@ FixedRateLoop::FixedRateLoop(Clock& clock, std::int64_t period_ns) : clock_(cloc
 using hal::worst;
 
 hal::ReturnType FixedRateLoop::run_one_cycle(CycleParticipant& participant) noexcept {
+  const bool first = !started_;
   if (!started_) {
     next_deadline_ns_ = clock_.now_ns() + period_ns_;
     last_wake_ns_ = next_deadline_ns_ - period_ns_;
@@ -30,6 +31,7 @@ hal::ReturnType FixedRateLoop::run_one_cycle(CycleParticipant& participant) noex
   }
   clock_.sleep_until(next_deadline_ns_);
   const std::int64_t wake_ns = clock_.now_ns();
+  if (!first) stats_.record_gap(wake_ns - last_wake_ns_);
   CycleTime time;
   time.cycle = cycle_;
   time.deadline_ns = next_deadline_ns_;

@@ -45,6 +45,8 @@ class FixedRateLoop {
   void restart_deadlines() noexcept { started_ = false; }  // next cycle re-anchors to now
 
   std::int64_t period_ns() const noexcept { return period_ns_; }
+  // The deadline the next cycle will wake at (now + period before the first cycle).
+  std::int64_t next_deadline_ns() const noexcept { return started_ ? next_deadline_ns_ : clock_.now_ns() + period_ns_; }
   const CycleStats& stats() const noexcept { return stats_; }
   CycleStats& stats() noexcept { return stats_; }
   std::uint64_t cycles() const noexcept { return cycle_; }

@@ -15,7 +15,9 @@ inline constexpr std::size_t kCacheLine = 64;
 template <typename T, std::size_t Capacity>
 class SpscRing {
   static_assert(Capacity >= 2 && (Capacity & (Capacity - 1)) == 0, "Capacity must be a power of two");
-  static_assert(std::is_nothrow_copy_assignable_v<T>, "T must be nothrow copy-assignable");
+  // Copying must not throw or allocate; Eigen's fixed-size types qualify though their
+  // assignment is not declared noexcept, so only copy-assignability is checked here.
+  static_assert(std::is_copy_assignable_v<T>, "T must be copy-assignable");
 
  public:
   // Producer side (RT-safe). False when full: the caller counts the drop.

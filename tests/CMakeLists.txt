@@ -43,7 +43,7 @@ set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp
-  LIBS platehand_config LABELS unit)
+  LIBS platehand_config platehand_drivers_sim LABELS unit)
 platehand_test(cycle_test tools/determinism_test.cpp
   LIBS platehand_app LABELS unit)
 

@@ -1,15 +1,14 @@
 # Composition of the layers for the binary and the tests (not RT-critical glue).
 add_library(platehand_app STATIC
   app/sim_touch_session.cpp
-  app/touch_localizer.cpp
-  app/job_runner.cpp
   app/lab_session.cpp
   app/driver_registry.cpp
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
-                                           platehand_vision platehand_drivers_sim_camera nlohmann_json::nlohmann_json)
+                                           platehand_vision platehand_drivers_sim_camera platehand_drivers_opencv_camera
+                                           platehand_executor nlohmann_json::nlohmann_json)
 
 add_executable(platehand
   cli/main.cpp

@@ -18,11 +18,31 @@ rt:
 #   r2_gripper:  sim | canopen_402 (a CiA 402 gripper drive over CANopen)
 # A bus driver's `peer: sim` lets the simulated world answer on that bus from this
 # process; `external` expects a real device (or another process) there.
+#   camera:      sim | v4l2 (params: device, width, height, fps) | images (params: folder, ...)
+#   base, instruments: sim
 drivers:
   r1: {type: sim}
   r1_ft: {type: sim}
   r2: {type: sim}
   r2_gripper: {type: sim}
+  camera: {type: sim}
+  base: {type: sim}
+  instruments: {type: sim}
+
+# What the controller believes about its own body. The sim: block below says how the
+# simulated world really is; where it leaves a key out, the world matches the belief.
+robot:
+  r1_base: {xyz_mm: [0, 200, 0], rpy_deg: [0, 0, 0]}    # T_world_R1base (world = mobile base frame, study Assumption I)
+  r2_base: {xyz_mm: [0, -200, 0], rpy_deg: [0, 0, 0]}   # T_world_R2base
+  probe_sphere_diameter_mm: 10.0                         # study 3.1
+  camera_mount: {xyz_mm: [0, 60, -40], rpy_deg: [0, 0, 0]}   # T_R1tool_cam from the CAD; `platehand calibrate handeye --write` replaces it
+  plate: {length_mm: 127.76, width_mm: 85.48, height_mm: 14.35}  # ANSI/SLAS 1-2004 microplate
+
+# Loop-time budgets of the non-RT jobs: under the virtual clock a result reaches the loop
+# this long after its hand-off (real time: whenever it is ready).
+jobs:
+  detect_per_frame_ms: 15
+  solve_ms: 5
 
 sim:
   seed: 1
@@ -31,20 +51,23 @@ sim:
     hunt_crossley_alpha_s_per_m: 80.0   # contact damping F = k d (1 + 1.5 alpha d')
     substep_us: 25.0
   arms:
+    # The true bases differ from robot: by a commissioning error (assumed: both arms
+    # touched off one fixture, about 0.1 mm and 0.01 deg apart).
     R1:
-      pose_in_world: {xyz_mm: [0, 200, 0], rpy_deg: [0, 0, 0]}
+      pose_in_world: {xyz_mm: [0.08, 200.05, 0.0], rpy_deg: [0, 0, 0.01]}
       workspace_radius_mm: 950
       apparent_mass_kg: 0.5
-      probe: {sphere_diameter_mm: 10.0, stem_length_mm: 30.0}
+      probe: {sphere_diameter_mm: 10.02, stem_length_mm: 30.0}   # a printed sphere, 0.02 mm over size (assumed)
       noise: {position_sigma_mm: 0.0167, velocity_sigma_mm_s: 0.2, force_sigma_n: 0.15, stamp_jitter_us: 20}
     R2:
-      pose_in_world: {xyz_mm: [0, -200, 0], rpy_deg: [0, 0, 0]}
+      pose_in_world: {xyz_mm: [-0.05, -200.06, 0.0], rpy_deg: [0, 0, -0.01]}
       workspace_radius_mm: 950
       apparent_mass_kg: 0.5
       noise: {position_sigma_mm: 0.0167, velocity_sigma_mm_s: 0.2, force_sigma_n: 0.15, stamp_jitter_us: 20}
   gripper: {max_width_mm: 110, max_speed_mm_s: 100}
-  # The real camera mount differs from vision.camera_mount by this (hand-eye calibration finds it).
-  camera_mount_error: {xyz_mm: [1.2, -0.8, 1.5], rpy_deg: [0.4, -0.3, 0.6]}
+  # The real camera mount: the CAD mount (robot.camera_mount) off by a few mm and tenths
+  # of a degree, as a printed bracket is (assumed); hand-eye calibration finds it.
+  camera_mount: {xyz_mm: [1.2, 59.2, -38.5], rpy_deg: [0.4, -0.3, 0.6]}
   boxes:
     # The study's mockup1 cube (section 3.3), 87 x 95 x 42 mm, on a bench 200 mm above the arms' bases.
     - name: mockup
@@ -72,7 +95,6 @@ vision:
   refinement: edge_fit         # none | subpixel | contour | apriltag | edge_fit (aruco subpixel + border line fit)
   camera: {width: 640, height: 480, fx: 600, fy: 600, cx: 319.5, cy: 239.5, distortion: [-0.08, 0.05, 0.0005, -0.0004, 0.0]}
   # calibration_file: camera.yaml    # OpenCV FileStorage from `platehand calibrate camera`; overrides camera
-  camera_mount: {xyz_mm: [0, 60, -40], rpy_deg: [0, 0, 0]}   # T_R1tool_cam; `platehand calibrate handeye` writes it
   frames_per_estimate: 5
   standoff_mm: 300
   # Marker search pattern: camera offsets (R1 base frame) tried when the marker is not in view.

@@ -3,10 +3,13 @@ add_library(platehand_drivers_sim STATIC
   sim_cell.cpp
   sim_drivers.cpp
   sim_instrument.cpp
+  sim_params.cpp
+  sim_world.cpp
+  sim_lab_drivers.cpp
   placement_judge.cpp
 )
 target_include_directories(platehand_drivers_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_drivers_sim PUBLIC platehand_hal platehand_rt PkgConfig::CCD)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_hal platehand_rt platehand_config platehand_geometry PkgConfig::CCD)
 
 # Device sides of the CAN devices, answering from the simulated world.
 target_sources(platehand_drivers_sim PRIVATE rft_device.cpp cia402_drive.cpp)

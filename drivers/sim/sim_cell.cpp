@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "drivers/sim/placement_judge.hpp"
+
 namespace platehand::drivers::sim {
 
 SimCellParams default_cell_params() {
@@ -57,7 +59,7 @@ SimCell::SimCell(const SimCellParams& params) : params_(params) {
   gripper_rng_.seed(params_.seed * 0x9E3779B97F4A7C15ULL + 7);
   gripper_width_m_ = params_.gripper.max_width_m;
   gripper_command_.width_m = gripper_width_m_;
-  boxes_.reserve(params_.boxes.size());
+  boxes_.reserve(std::max(params_.boxes.size(), kMaxSceneBoxes));  // edits never reallocate on the RT side
   for (const SimBox& b : params_.boxes) {
     if (!(b.size_m.array() > 0.0).all() || !b.size_m.allFinite())
       throw std::invalid_argument("sim box '" + b.name + "': size must be positive in x, y and z");
@@ -82,6 +84,7 @@ void SimCell::set_box_pose(std::size_t i, const Eigen::Isometry3d& T_world_box) 
 }
 
 void SimCell::set_boxes(const std::vector<SimBox>& boxes) {
+  if (boxes.size() > kMaxSceneBoxes) throw std::invalid_argument("sim scene: more than 16 boxes");
   params_.boxes = boxes;
   boxes_.clear();
   for (const SimBox& b : boxes) {
@@ -194,7 +197,104 @@ void SimCell::integrate(ArmSim& a, double dt_s) noexcept {
   }
 }
 
+void SimCell::apply_edits() noexcept {
+  SceneEdit e;
+  while (edits_.pop_from_rt(e)) {
+    switch (e.kind) {
+      case SceneEdit::Kind::kBoxes:
+        boxes_.clear();
+        for (std::size_t i = 0; i < e.box_count && i < kMaxSceneBoxes; ++i) boxes_.push_back(e.boxes[i]);
+        break;
+      case SceneEdit::Kind::kObstacle:
+        transient_obstacle_ = e.obstacle;
+        has_transient_obstacle_ = true;
+        break;
+      case SceneEdit::Kind::kClearObstacle: has_transient_obstacle_ = false; break;
+      case SceneEdit::Kind::kPlateAt:
+        plate_state_ = PlateState::kFree;
+        T_world_plate_ = e.T_world_plate;
+        object_width_m_ = 0.0;
+        break;
+      case SceneEdit::Kind::kPlateGone:
+        plate_state_ = PlateState::kAbsent;
+        object_width_m_ = 0.0;
+        break;
+      case SceneEdit::Kind::kPlateIntoR2: {  // a fixture: the plate already between closed fingers
+        std::normal_distribution<double> n(0.0, 1.0);
+        T_tcp_plate_ = Eigen::Isometry3d::Identity();
+        T_tcp_plate_.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
+                                 Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(gripper_rng_),
+                                                   Eigen::Vector3d::UnitZ())).toRotationMatrix();
+        T_tcp_plate_.translation() = Eigen::Vector3d(plate_grip_error_m_ * n(gripper_rng_), plate_grip_error_m_ * n(gripper_rng_), 0.0);
+        plate_state_ = PlateState::kGripped;
+        object_width_m_ = kPlateWidthM;
+        gripper_width_m_ = std::min(gripper_width_m_, kPlateWidthM);
+        break;
+      }
+    }
+  }
+}
+
+Eigen::Isometry3d SimCell::T_world_tcp_true(ArmId id) const noexcept {
+  const ArmSim& a = arm(id);
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
+  T_base_tcp.linear() = a.truth.R_base_tcp;
+  T_base_tcp.translation() = a.truth.position_base_m;
+  return a.params.T_world_base * T_base_tcp;
+}
+
+void SimCell::publish_truth() noexcept {
+  CellTruth t;
+  t.t_ns = std::max(arms_[0].time_ns, arms_[1].time_ns);
+  t.arms = {arms_[0].truth, arms_[1].truth};
+  truth_out_.write_from_rt(t);
+}
+
+void SimCell::update_plate() noexcept {
+  // Capture: the closing fingers reach a free plate that lies square between them.
+  constexpr double kReach = 0.0003;  // more than one cycle's finger travel
+  if (plate_state_ == PlateState::kFree && object_width_m_ == 0.0 && gripper_command_.width_m < kPlateWidthM &&
+      gripper_width_m_ <= kPlateWidthM + kReach && gripper_width_m_ >= kPlateWidthM - kReach) {
+    const Eigen::Isometry3d T_tcp_plate = T_world_tcp_true(ArmId::kR2).inverse() * T_world_plate_;
+    const Eigen::Vector3d d = T_tcp_plate.translation();
+    const double yaw = std::atan2(T_tcp_plate.linear()(1, 0), T_tcp_plate.linear()(0, 0));
+    const double yaw_err = std::remainder(yaw, 3.14159265358979323846);  // plate x vs TCP x, either way round
+    const bool capturable = std::abs(d.y()) < 0.008 && std::abs(d.x()) < 0.012 && std::abs(d.z()) < 0.010 &&
+                            std::abs(yaw_err) < 4.0 * 3.14159265358979323846 / 180.0;
+    if (capturable) {
+      // The fingers centre the plate across them and square it; along them it stays offset.
+      std::normal_distribution<double> n(0.0, 1.0);
+      T_tcp_plate_ = Eigen::Isometry3d::Identity();
+      T_tcp_plate_.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(gripper_rng_),
+                                                 Eigen::Vector3d::UnitZ())).toRotationMatrix();
+      T_tcp_plate_.translation() = Eigen::Vector3d(d.x() + plate_grip_error_m_ * n(gripper_rng_),
+                                                   plate_grip_error_m_ * n(gripper_rng_), d.z());
+      plate_state_ = PlateState::kGripped;
+      object_width_m_ = kPlateWidthM;
+      gripper_width_m_ = kPlateWidthM;  // the fingers stop on it
+      CellEvent ev;
+      ev.kind = CellEvent::Kind::kPlateCaptured;
+      ev.t_ns = gripper_time_ns_;
+      ev.T_world_plate = T_world_plate_;
+      (void)events_.push_from_rt(ev);  // a full ring is counted
+    }
+  }
+  // Release: the fingers open past the plate.
+  if (plate_state_ == PlateState::kGripped && gripper_width_m_ > kPlateWidthM + 0.001) {
+    T_world_plate_ = T_world_tcp_true(ArmId::kR2) * T_tcp_plate_;
+    plate_state_ = PlateState::kFree;
+    object_width_m_ = 0.0;
+    CellEvent ev;
+    ev.kind = CellEvent::Kind::kPlateReleased;
+    ev.t_ns = gripper_time_ns_;
+    ev.T_world_plate = T_world_plate_;
+    (void)events_.push_from_rt(ev);
+  }
+}
+
 void SimCell::advance_arm(ArmId id, std::int64_t t_ns) noexcept {
+  apply_edits();
   ArmSim& a = arm(id);
   if (!a.time_initialised) {
     a.time_ns = t_ns;
@@ -204,6 +304,7 @@ void SimCell::advance_arm(ArmId id, std::int64_t t_ns) noexcept {
   if (t_ns <= a.time_ns) return;
   integrate(a, static_cast<double>(t_ns - a.time_ns) * 1e-9);
   a.time_ns = t_ns;
+  publish_truth();
 }
 
 void SimCell::sample_arm(ArmId id, hal::ArmState& out) noexcept {
@@ -249,6 +350,8 @@ void SimCell::sample_force_torque(ArmId id, hal::ForceTorqueState& out) noexcept
 void SimCell::latch_gripper_command(const hal::GripperCommand& command) noexcept { gripper_command_ = command; }
 
 void SimCell::advance_gripper(std::int64_t t_ns) noexcept {
+  apply_edits();
+  update_plate();
   if (gripper_time_ns_ == 0 || t_ns <= gripper_time_ns_) {
     gripper_time_ns_ = std::max(gripper_time_ns_, t_ns);
     return;
@@ -262,6 +365,7 @@ void SimCell::advance_gripper(std::int64_t t_ns) noexcept {
   const double speed = std::min(std::max(gripper_command_.speed_mps, 0.0), g.max_speed_mps);
   const double step = std::clamp(target - gripper_width_m_, -speed * dt, speed * dt);
   gripper_width_m_ += step;
+  update_plate();
 }
 
 void SimCell::sample_gripper(hal::GripperState& out) noexcept {

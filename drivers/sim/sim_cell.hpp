@@ -12,6 +12,7 @@
 #include "hal/arm.hpp"
 #include "hal/force_torque.hpp"
 #include "hal/gripper.hpp"
+#include "rt/handoff.hpp"
 
 namespace platehand::drivers::sim {
 
@@ -26,6 +27,32 @@ struct ArmTruth {
   bool in_contact = false;
   double contact_depth_m = 0.0;
   int contact_box = -1;
+};
+
+// Scene changes made while the RT thread runs the cell go through a ring and are
+// applied at the start of the next advance (the RT side owns the cell then).
+inline constexpr std::size_t kMaxSceneBoxes = 16;
+struct SceneEdit {
+  enum class Kind : std::uint8_t { kBoxes, kObstacle, kClearObstacle, kPlateAt, kPlateGone, kPlateIntoR2 };
+  Kind kind = Kind::kBoxes;
+  std::array<OrientedBox, kMaxSceneBoxes> boxes{};
+  std::size_t box_count = 0;
+  OrientedBox obstacle;
+  Eigen::Isometry3d T_world_plate = Eigen::Isometry3d::Identity();  // kPlateAt
+};
+
+// What happened to the plate, RT -> the world's non-RT side.
+struct CellEvent {
+  enum class Kind : std::uint8_t { kPlateReleased, kPlateCaptured };
+  Kind kind = Kind::kPlateReleased;
+  std::int64_t t_ns = 0;
+  Eigen::Isometry3d T_world_plate = Eigen::Isometry3d::Identity();  // centre, where R2 let go
+};
+
+// Both arms' truth at one instant, RT -> non-RT (the camera renders from it).
+struct CellTruth {
+  std::int64_t t_ns = 0;
+  std::array<ArmTruth, 2> arms{};
 };
 
 struct ArmFaultInjection {
@@ -71,8 +98,23 @@ class SimCell {
     has_transient_obstacle_ = true;
   }
   void clear_transient_obstacle() noexcept { has_transient_obstacle_ = false; }
-  // Width of the object between R2's fingers (0 = nothing); set by the scene.
+  // Width of the object between R2's fingers (0 = nothing): a bench test of the gripper
+  // alone. In the lab the plate model sets it (capture and release below).
   void set_object_between_fingers(double width_m) noexcept { object_width_m_ = width_m; }
+
+  // The plate. Free, it lies where the world put it; R2's fingers capture it when they
+  // close across it within the capture window, and release it when they open past it.
+  enum class PlateState : std::uint8_t { kAbsent, kFree, kGripped };
+  PlateState plate_state() const noexcept { return plate_state_; }
+  // Grip model: across the fingers the plate is centred (within this sigma), along them
+  // it keeps the offset it had.
+  void set_plate_grip_error(double sigma_m) noexcept { plate_grip_error_m_ = sigma_m; }
+
+  // Edits and events while an RT thread runs the cell.
+  rt::EditsToRt<SceneEdit, 32>& edits() noexcept { return edits_; }
+  rt::EventsFromRt<CellEvent, 32>& events() noexcept { return events_; }
+  rt::StateBuffer<CellTruth>& truth_out() noexcept { return truth_out_; }
+  void apply_edits() noexcept;  // RT; also called by every advance
   std::uint64_t workspace_violations(ArmId id) const noexcept { return arm(id).workspace_violations; }
   double peak_contact_force_n(ArmId id) const noexcept { return arm(id).peak_contact_force_n; }
   void reset_peak_contact_force(ArmId id) noexcept { arm(id).peak_contact_force_n = 0.0; }
@@ -116,6 +158,17 @@ class SimCell {
   std::int64_t gripper_time_ns_ = 0;
   std::uint64_t gripper_sequence_ = 0;
   std::mt19937_64 gripper_rng_;
+  // Plate.
+  void update_plate() noexcept;
+  void publish_truth() noexcept;
+  Eigen::Isometry3d T_world_tcp_true(ArmId id) const noexcept;
+  PlateState plate_state_ = PlateState::kAbsent;
+  Eigen::Isometry3d T_world_plate_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_tcp_plate_ = Eigen::Isometry3d::Identity();
+  double plate_grip_error_m_ = 0.0003;
+  rt::EditsToRt<SceneEdit, 32> edits_;
+  rt::EventsFromRt<CellEvent, 32> events_;
+  rt::StateBuffer<CellTruth> truth_out_;
 };
 
 }  // namespace platehand::drivers::sim

@@ -2,17 +2,6 @@
 
 namespace platehand::drivers::sim {
 
-const char* to_string(InstrumentState s) noexcept {
-  switch (s) {
-    case InstrumentState::kIdle: return "idle";
-    case InstrumentState::kReadyForInput: return "ready_for_input";
-    case InstrumentState::kLoaded: return "loaded";
-    case InstrumentState::kRunning: return "running";
-    case InstrumentState::kReadyForOutput: return "ready_for_output";
-    case InstrumentState::kFault: return "fault";
-  }
-  return "?";
-}
 const char* to_string(InstrumentCommand c) noexcept {
   switch (c) {
     case InstrumentCommand::kPrepareForInput: return "PrepareForInput";

@@ -6,17 +6,18 @@
 #include <cstdint>
 #include <utility>
 
+#include "hal/instrument.hpp"
+
 namespace platehand::drivers::sim {
 
-enum class InstrumentState : std::uint8_t { kIdle, kReadyForInput, kLoaded, kRunning, kReadyForOutput, kFault };
+using InstrumentState = hal::InstrumentState;  // the HAL's states, so the driver maps nothing
 inline constexpr int kInstrumentStateCount = 6;
 enum class InstrumentCommand : std::uint8_t {
   kPrepareForInput, kLabwareDelivered, kStartRun, kRunFinished, kPrepareForOutput, kLabwareRemoved, kReportFault, kReset
 };
 inline constexpr int kInstrumentCommandCount = 8;
-enum class InstrumentError : std::uint8_t { kNone, kWrongState };
+using InstrumentError = hal::InstrumentError;
 
-const char* to_string(InstrumentState state) noexcept;
 const char* to_string(InstrumentCommand command) noexcept;
 
 struct InstrumentStepResult {

@@ -7,6 +7,9 @@
 
 #include <Eigen/Geometry>
 
+#include "config/robot_config.hpp"
+#include "hal/camera.hpp"
+
 namespace platehand::drivers::sim {
 
 struct ArmNoise {
@@ -66,5 +69,16 @@ struct SimCellParams {
 
 // The study's layout (section 2.4.1): world between and in front of the two arms.
 SimCellParams default_cell_params();
+
+// The simulated world's truth, from robot.yaml's sim: block. Every pose is absolute.
+// A key the block leaves out takes the controller's belief (robot:, vision:), so the
+// world then matches what the robot believes exactly.
+struct SimWorldParams {
+  SimCellParams cell;
+  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // the real camera mount
+  hal::CameraIntrinsics camera;                                     // the real lens
+};
+// Throws config::ConfigError naming the key.
+SimWorldParams parse_sim_params(const config::RobotConfig& config);
 
 }  // namespace platehand::drivers::sim

@@ -3,6 +3,7 @@
 // space (approach). Run: build/bin/bench_rt_cycle
 #include <benchmark/benchmark.h>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/sim_touch_session.hpp"
 
@@ -11,12 +12,13 @@ namespace {
 
 void run_cycles(benchmark::State& state, bool in_contact) {
   const config::RobotConfig cfg = config::default_robot_config();
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   app::SimTouchSession session(cfg, 1);
   const auto& box = session.cell().box(0);
   const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d p = box.T_world_box * Eigen::Vector3d(0, 0, box.half_extents_m.z());
   fsm::TouchRequest request;
-  const Eigen::Isometry3d T_base_world = cfg.sim.r1.T_world_base.inverse();
+  const Eigen::Isometry3d T_base_world = sim_world.cell.r1.T_world_base.inverse();
   request.T_base_standoff.linear() = T_base_world.linear() * app::SimTouchSession::probe_orientation_world();
   // In contact: a "touch" whose standoff sits 1 mm inside the face keeps the probe pressed.
   request.T_base_standoff.translation() = T_base_world * (p + n * (in_contact ? 0.004 : 0.5));

@@ -1,4 +1,5 @@
 #include "config/robot_config.hpp"
+#include "drivers/sim/sim_params.hpp"
 
 #include <fstream>
 
@@ -24,9 +25,11 @@ TEST(RobotConfig, BuiltInDefaultLoads) {
   EXPECT_EQ(c.loop.period_ns, 1'000'000);
   EXPECT_EQ(c.loop.clock, ClockKind::kVirtual);
   EXPECT_EQ(c.rt.policy, rt::RtPolicy::kBestEffort);
-  ASSERT_EQ(c.sim.boxes.size(), 1u);
-  EXPECT_NEAR(c.sim.boxes[0].size_m.x(), 0.087, 1e-12);
-  EXPECT_NEAR(c.sim.r1.probe_sphere_radius_m, 0.005, 1e-12);
+  const drivers::sim::SimWorldParams sim = drivers::sim::parse_sim_params(c);
+  ASSERT_EQ(sim.cell.boxes.size(), 1u);
+  EXPECT_NEAR(sim.cell.boxes[0].size_m.x(), 0.087, 1e-12);
+  EXPECT_NEAR(c.robot.probe_radius_m, 0.005, 1e-12);
+  EXPECT_NEAR(sim.cell.r1.probe_sphere_radius_m, 0.005, 1e-4);  // the real probe, near its belief
   EXPECT_NEAR(c.touch.approach_speed_mps, 0.010, 1e-12);
 }
 
@@ -85,7 +88,7 @@ TEST(RobotConfig, LoadsAFileAndOverrides) {
   const RobotConfig c = load_robot_config(path);
   EXPECT_EQ(c.source, path);
   EXPECT_EQ(c.loop.period_ns, 2'000'000);
-  EXPECT_EQ(c.sim.seed, 9u);
+  EXPECT_EQ(drivers::sim::parse_sim_params(c).cell.seed, 9u);
   EXPECT_NEAR(c.touch.approach_speed_mps, 0.005, 1e-12);
 }
 

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/can/candump_log.hpp"
 #include "drivers/can/udp_multicast_protocol.hpp"
@@ -51,6 +52,7 @@ TEST(Allocation, CounterSeesAllocations) {
 
 void touch_cycles_allocate_nothing(const config::RobotConfig& cfg) {
   app::SimTouchSession session(cfg, 5);
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const auto& box = session.cell().box(0);
   const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d p = box.T_world_box * Eigen::Vector3d(0, 0, box.half_extents_m.z());
@@ -58,7 +60,7 @@ void touch_cycles_allocate_nothing(const config::RobotConfig& cfg) {
 
   // Second touch, cycle by cycle, counting only inside the cycles.
   fsm::TouchRequest request;
-  const Eigen::Isometry3d T_base_world = cfg.sim.r1.T_world_base.inverse();
+  const Eigen::Isometry3d T_base_world = sim_world.cell.r1.T_world_base.inverse();
   request.T_base_standoff.linear() = T_base_world.linear() * app::SimTouchSession::probe_orientation_world();
   request.T_base_standoff.translation() = T_base_world * (p + n * 0.013);
   request.approach_direction_base = T_base_world.linear() * -n;

@@ -6,6 +6,7 @@
 #include "drivers/sim/cia402_drive.hpp"
 #include "drivers/sim/rft_device.hpp"
 #include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim/sim_params.hpp"
 
 namespace platehand::app {
 
@@ -90,12 +91,34 @@ std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d,
 std::string driver_types_for(const std::string& device) {
   if (device == "r1_ft") return "sim, robotous_rft";
   if (device == "r2_gripper") return "sim, canopen_402";
+  if (device == "camera") return "sim, v4l2, images";
   return "sim";
+}
+
+CameraParams parse_camera_params(const DeviceDriverConfig& d) {
+  if (d.peer != "sim" && d.peer != "external") throw config::ConfigError(d.file, d.path + ".peer", "must be sim or external");
+  const config::YamlReader p = d.params_reader();
+  CameraParams out;
+  if (d.type == "v4l2") {
+    p.only_keys({"device", "width", "height", "fps"});
+    out.spec = "v4l2:" + p.text_or("device", "/dev/video0");
+  } else {
+    p.only_keys({"folder", "width", "height", "fps"});
+    out.spec = "images:" + p.text("folder");
+  }
+  out.width = static_cast<int>(p.integer_or("width", 640));
+  out.height = static_cast<int>(p.integer_or("height", 480));
+  if (out.width < 16 || out.height < 16 || out.width > 8192 || out.height > 8192)
+    p.fail("width", "image size must be within 16..8192 px");
+  out.fps = p.positive_or("fps", 30.0);
+  return out;
 }
 
 void check_driver_config(const RobotConfig& c) {
   const std::pair<const DeviceDriverConfig*, const char*> devices[] = {
-      {&c.drivers.r1, "r1"}, {&c.drivers.r1_ft, "r1_ft"}, {&c.drivers.r2, "r2"}, {&c.drivers.r2_gripper, "r2_gripper"}};
+      {&c.drivers.r1, "r1"},         {&c.drivers.r1_ft, "r1_ft"}, {&c.drivers.r2, "r2"},
+      {&c.drivers.r2_gripper, "r2_gripper"}, {&c.drivers.camera, "camera"}, {&c.drivers.base, "base"},
+      {&c.drivers.instruments, "instruments"}};
   for (const auto& [d, name] : devices) {
     const std::string device = name;
     if (d->type == "sim") {
@@ -104,6 +127,8 @@ void check_driver_config(const RobotConfig& c) {
       (void)drivers::robotous_rft::parse_rft_params(d->params_reader());
     } else if (device == "r2_gripper" && d->type == "canopen_402") {
       (void)drivers::canopen::parse_gripper_params(d->params_reader());
+    } else if (device == "camera" && (d->type == "v4l2" || d->type == "images")) {
+      (void)parse_camera_params(*d);
     } else {
       unknown_type(*d, device);
     }
@@ -113,6 +138,7 @@ void check_driver_config(const RobotConfig& c) {
 config::RobotConfig load_robot_config_checked(const std::string& path) {
   config::RobotConfig c = path.empty() ? config::default_robot_config() : config::load_robot_config(path);
   check_driver_config(c);
+  (void)drivers::sim::parse_sim_params(c);  // the sim: block's keys, checked before anything runs
   return c;
 }
 

@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "drivers/sim/sim_params.hpp"
 #include "tools/app/driver_registry.hpp"
 
 namespace platehand::app {
@@ -12,7 +13,7 @@ Eigen::Matrix3d SimTouchSession::probe_orientation_world() {
 
 SimTouchSession::SimTouchSession(const config::RobotConfig& config, std::uint64_t seed)
     : config_(config), clock_(0) {
-  drivers::sim::SimCellParams params = config_.sim;
+  drivers::sim::SimCellParams params = drivers::sim::parse_sim_params(config_).cell;
   params.seed = seed;
   cell_ = std::make_unique<drivers::sim::SimCell>(params);
   arm_ = std::make_unique<drivers::sim::SimArmDriver>(*cell_, drivers::sim::ArmId::kR1, clock_);

@@ -7,9 +7,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "geometry/hand_eye.hpp"
-#include "tools/app/touch_localizer.hpp"
+#include "fsm/executor/touch_localizer.hpp"
+#include "tools/app/sim_touch_session.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
@@ -77,7 +79,8 @@ int eval_localize(const Argv& argv) {
                    "--tilt-deg"});
   const config::RobotConfig cfg =
       app::load_robot_config_checked(args.text("--config", ""));
-  if (cfg.sim.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "eval localize needs a box");
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
+  if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "eval localize needs a box");
   const long trials = args.integer("--trials", 1000, 1, 1'000'000);
   const std::uint64_t seed = args.seed("--seed", 1);
   const double outlier_rate = args.number("--outlier-rate", 0.0, 0.0, 0.5);
@@ -90,18 +93,25 @@ int eval_localize(const Argv& argv) {
   const auto wall_start = std::chrono::steady_clock::now();
 
   app::SimTouchSession session(cfg, seed);
-  app::TouchLocalizerOptions options;
+  fsm::executor::TouchLocalizerOptions options;
+  options.probe_radius_m = cfg.robot.probe_radius_m;
   options.plan.points_per_face = plan;
   options.standoff_m = cfg.touch.standoff_m;
   options.approach_speed_mps = cfg.touch.approach_speed_mps;
   options.solver.max_tilt_rad = tilt_rad + geometry::deg_to_rad(1.0);  // instruments stand level (Assumption II)
-  app::TouchLocalizer localizer(session, options);
+  app::SimTouchOutcome last_outcome;  // the eval judges each touch against the world's truth
+  fsm::executor::TouchLocalizer localizer(
+      [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, double standoff, double speed, bool pre_position) {
+        last_outcome = session.touch(p, n, standoff, speed, pre_position);
+        return last_outcome.result;
+      },
+      [&] { return session.sim_time_s(); }, options);
 
   std::mt19937_64 rng(seed * 7919 + 17);
   std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
-  const drivers::sim::SimBox nominal = cfg.sim.boxes[0];
-  const Eigen::Vector3d robot_world = cfg.sim.r1.T_world_base.translation();
-  const Pose T_base_world = cfg.sim.r1.T_world_base.inverse();
+  const drivers::sim::SimBox nominal = sim_world.cell.boxes[0];
+  const Eigen::Vector3d robot_world = sim_world.cell.r1.T_world_base.translation();
+  const Pose T_base_world = sim_world.cell.r1.T_world_base.inverse();
 
   std::vector<double> pos_err_mm, rot_err_deg;
   nlohmann::json failure_causes = nlohmann::json::object();
@@ -134,7 +144,8 @@ int eval_localize(const Argv& argv) {
     debris_armed = true;
   };
   // Count an injected outlier only when the debris really gave a contact before the face.
-  localizer.after_touch = [&](int index, const app::SimTouchOutcome& o) {
+  localizer.after_touch = [&](int index, const fsm::TouchResult&) {
+    const app::SimTouchOutcome& o = last_outcome;
     if (!debris_armed) return;
     debris_armed = false;
     if (!o.result.has_contact || o.result.failure != fsm::TouchFailure::kNone) return;  // retried, not used
@@ -165,7 +176,7 @@ int eval_localize(const Argv& argv) {
                             T_world_corner_true.translation() + e);
     localizer.options().plan.face3_sign = face3_sign;
     injected_here.fill(false);
-    const app::TouchLocalizeOutcome out = localizer.localize(T_world_corner_prior);
+    const fsm::executor::TouchLocalizeOutcome out = localizer.localize(T_world_corner_prior);
     session.cell().clear_transient_obstacle();
     if (!out.ok) {
       ++failed;

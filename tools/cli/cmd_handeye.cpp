@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "drivers/sim_camera/sim_camera.hpp"
@@ -28,7 +29,7 @@ constexpr const char* kHelp =
     "usage: platehand calibrate handeye [--config FILE] [--poses N] [--seed S] [--write FILE] [--json]\n"
     "  In the simulated cell: drives R1 through N generated poses looking at a calibration marker,\n"
     "  detects it in rendered images, solves for T_R1tool_cam and compares with the cell's truth.\n"
-    "  --write FILE stores vision.camera_mount into that robot config (created from the built-in if absent).\n";
+    "  --write FILE stores robot.camera_mount into that robot config (created from the built-in if absent).\n";
 
 nlohmann::json pose_mm_deg(const Pose& T) {
   const Eigen::Vector3d t = T.translation() * 1e3;
@@ -46,11 +47,12 @@ int cmd_calibrate_handeye(const Argv& argv) {
   const Args args(argv, {"--json"}, {"--config", "--poses", "--seed", "--write"});
   const config::RobotConfig cfg =
       app::load_robot_config_checked(args.text("--config", ""));
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long poses = args.integer("--poses", 15, 4, 200);
-  const std::uint64_t seed = args.seed("--seed", cfg.sim.seed);
+  const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
 
   rt::VirtualClock clock;
-  drivers::sim::SimCellParams cell_params = cfg.sim;
+  drivers::sim::SimCellParams cell_params = sim_world.cell;
   cell_params.seed = seed;
   drivers::sim::SimCell cell(cell_params);
   drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock);
@@ -71,8 +73,8 @@ int cmd_calibrate_handeye(const Argv& argv) {
   const double marker_size = 0.040;
   const Pose T_world_marker = geometry::make_pose_rpy(0.42, -0.05, 0.20, 0, 0, geometry::deg_to_rad(12));
   const auto plane = drivers::sim_camera::make_marker_plane(cfg.vision.dictionary, 7, marker_size, T_world_marker);
-  const Pose T_tool_cam_true = cfg.vision.T_R1tool_cam * cfg.sim_camera_mount_error;
-  const Pose T_R1_0_world = cfg.sim.r1.T_world_base.inverse();
+  const Pose T_tool_cam_true = sim_world.T_R1tool_cam;
+  const Pose T_R1_0_world = sim_world.cell.r1.T_world_base.inverse();
 
   std::mt19937_64 rng(seed * 977 + 1);
   std::uniform_real_distribution<double> u(-1, 1), u01(0, 1);
@@ -112,7 +114,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
     // What the robot reports, and what the camera really sees from where the arm really is.
     const Pose A = mover.last_state().T_base_tcp;
     const auto& truth = cell.arm_truth(drivers::sim::ArmId::kR1);
-    const Pose T_world_tool_true = cfg.sim.r1.T_world_base * geometry::make_pose(truth.R_base_tcp, truth.position_base_m);
+    const Pose T_world_tool_true = sim_world.cell.r1.T_world_base * geometry::make_pose(truth.R_base_tcp, truth.position_base_m);
     cv::Mat image;
     renderer.render(T_world_tool_true * T_tool_cam_true, {plane}, {}, image);
     const auto found = detector.detect(image, cam_params.camera, {{7, marker_size}});
@@ -129,7 +131,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
   if (!r.ok) throw std::runtime_error("hand-eye solve failed: " + r.error);
   const double err_mm = geometry::translation_error(r.T_R1tool_cam, T_tool_cam_true) * 1e3;
   const double err_deg = geometry::rad_to_deg(geometry::rotation_error_rad(r.T_R1tool_cam, T_tool_cam_true));
-  const double before_mm = geometry::translation_error(cfg.vision.T_R1tool_cam, T_tool_cam_true) * 1e3;
+  const double before_mm = geometry::translation_error(cfg.robot.T_R1tool_cam, T_tool_cam_true) * 1e3;
   nlohmann::json report = {
       {"views", obs.size()},
       {"unreachable", unreachable},
@@ -157,7 +159,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
     for (double v : mount["rpy_deg"]) m["rpy_deg"].push_back(v);
     m["xyz_mm"].SetStyle(YAML::EmitterStyle::Flow);
     m["rpy_deg"].SetStyle(YAML::EmitterStyle::Flow);
-    doc["vision"]["camera_mount"] = m;
+    doc["robot"]["camera_mount"] = m;
     std::ofstream(path) << doc << "\n";
     config::load_robot_config(path);  // what we wrote must load
     report["written_to"] = path;
@@ -171,7 +173,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
     std::printf("  against the simulated truth: %.3f mm, %.3f deg (configured mount was %.3f mm off)\n", err_mm, err_deg,
                 before_mm);
     if (r.poorly_conditioned) std::printf("  warning: %s\n", r.conditioning_warning.c_str());
-    if (args.has("--write")) std::printf("  written to %s (vision.camera_mount)\n", args.text("--write", "").c_str());
+    if (args.has("--write")) std::printf("  written to %s (robot.camera_mount)\n", args.text("--write", "").c_str());
   }
   return kExitOk;
 }

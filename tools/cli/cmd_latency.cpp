@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "fsm/touch_cycle.hpp"
@@ -59,6 +60,7 @@ int cmd_latency(const Argv& argv) {
   const Args args(argv, {"--json"}, {"--config", "--seconds", "--period-us", "--rt-policy", "--priority", "--cpu"});
   config::RobotConfig cfg =
       app::load_robot_config_checked(args.text("--config", ""));
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const double seconds = args.number("--seconds", 5.0, 0.01, 3600.0);
   cfg.loop.period_ns = static_cast<std::int64_t>(args.number("--period-us", cfg.loop.period_ns / 1e3, 50, 1e6) * 1e3);
   if (args.has("--rt-policy")) {
@@ -70,10 +72,10 @@ int cmd_latency(const Argv& argv) {
   }
   cfg.rt.fifo_priority = static_cast<int>(args.integer("--priority", cfg.rt.fifo_priority, 1, 99));
   cfg.rt.cpu = static_cast<int>(args.integer("--cpu", cfg.rt.cpu, -1, 1023));
-  if (cfg.sim.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "latency needs at least one box");
+  if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "latency needs at least one box");
 
   rt::MonotonicClock clock;
-  drivers::sim::SimCell cell(cfg.sim);
+  drivers::sim::SimCell cell(sim_world.cell);
   drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock);
   if (arm.configure() != hal::CallbackReturn::kSuccess || arm.activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("the simulated arm R1 did not activate");

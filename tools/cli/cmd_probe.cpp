@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/sim_touch_session.hpp"
 #include "tools/app/driver_registry.hpp"
@@ -37,11 +38,12 @@ int cmd_probe(const Argv& argv) {
   const Args args(argv, {"--json"}, {"--config", "--trials", "--seed", "--speed"});
   const config::RobotConfig cfg =
       app::load_robot_config_checked(args.text("--config", ""));
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long trials = args.integer("--trials", 200, 1, 1'000'000);
-  const std::uint64_t seed = args.seed("--seed", cfg.sim.seed);
+  const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
   const double speed_mps = args.number("--speed", cfg.touch.approach_speed_mps * 1e3, 0.5, 100.0) * 1e-3;
   const bool json = args.flag("--json");
-  if (cfg.sim.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "probe needs at least one box");
+  if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "probe needs at least one box");
 
   const auto wall_start = std::chrono::steady_clock::now();
   app::SimTouchSession session(cfg, seed);

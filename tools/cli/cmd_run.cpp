@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/sim/sim_params.hpp"
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/lab_session.hpp"
@@ -38,9 +39,10 @@ int cmd_run(const Argv& argv) {
   const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy"});
   const config::RobotConfig robot =
       app::load_robot_config_checked(args.text("--config", ""));
+  const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const long runs = args.integer("--runs", 1, 1, 1000);
-  const std::uint64_t seed = args.seed("--seed", robot.sim.seed);
+  const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
   const fsm::Strategy strategy = parse_strategy_arg(args, fsm::Strategy::kCvTf);
   const bool json = args.flag("--json"), quiet = args.flag("--quiet");
   const bool tty = isatty(STDERR_FILENO) != 0;

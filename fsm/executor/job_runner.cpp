@@ -1,6 +1,6 @@
-#include "tools/app/job_runner.hpp"
+#include "fsm/executor/job_runner.hpp"
 
-namespace platehand::app {
+namespace platehand::fsm::executor {
 
 JobRunner::JobRunner() {
   worker_ = std::thread([this] {
@@ -28,4 +28,4 @@ JobRunner::~JobRunner() {
   if (worker_.joinable()) worker_.join();
 }
 
-}  // namespace platehand::app
+}  // namespace platehand::fsm::executor

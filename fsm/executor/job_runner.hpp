@@ -1,15 +1,16 @@
 #pragma once
-// Non-RT jobs (vision, pose solving, planning) on a worker thread. Under the virtual clock
-// the caller waits for each job and then advances virtual time by the job's nominal
-// duration, so runs stay deterministic; under the real clock it polls ready().
+// Non-RT jobs (vision, pose solving, planning) on a worker thread, between non-RT
+// threads only (the RT thread never touches it). The executor hands a job over and keeps
+// the loop cycling until the result is ready (see ControllerLink::run_job).
 #include <condition_variable>
 #include <deque>
 #include <functional>
 #include <future>
+#include <atomic>
 #include <mutex>
 #include <thread>
 
-namespace platehand::app {
+namespace platehand::fsm::executor {
 
 class JobRunner {
  public:
@@ -34,15 +35,15 @@ class JobRunner {
   static bool ready(const std::future<T>& f) {
     return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
   }
-  std::uint64_t jobs_run() const noexcept { return jobs_run_; }
+  std::uint64_t jobs_run() const noexcept { return jobs_run_.load(); }
 
  private:
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<std::function<void()>> queue_;
   bool stopping_ = false;
-  std::uint64_t jobs_run_ = 0;
+  std::atomic<std::uint64_t> jobs_run_{0};
   std::thread worker_;
 };
 
-}  // namespace platehand::app
+}  // namespace platehand::fsm::executor

@@ -1,0 +1,101 @@
+#include "fsm/controller_cycle.hpp"
+
+namespace platehand::fsm {
+
+using hal::worst;
+
+ControllerCycle::ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::ArmInterface& r2,
+                                 hal::GripperInterface& r2_gripper, const TouchParams& touch_params,
+                                 const geometry::MotionLimits& r1_limits, const geometry::MotionLimits& r2_limits,
+                                 std::int64_t stale_after_ns, std::int64_t ft_stale_after_ns) noexcept
+    : r1_mover_(r1, r1_limits, stale_after_ns),
+      r1_touch_(r1, r1_ft, touch_params, stale_after_ns, ft_stale_after_ns),
+      r2_mover_(r2, r2_limits, stale_after_ns),
+      gripper_(r2_gripper) {}
+
+hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
+  events_ = 0;
+  ControllerCommand incoming;
+  if (commands_.read_from_rt(incoming)) {
+    if (incoming.r1_sequence != command_.r1_sequence) {
+      status_.r1_sequence = incoming.r1_sequence;
+      status_.r1_finished = false;
+      switch (incoming.r1_request) {
+        case R1Request::kMove:
+          r1_touching_ = false;
+          r1_mover_.request_move(incoming.r1_goal, incoming.r1_tolerance_m);
+          break;
+        case R1Request::kTouch:
+          r1_touching_ = true;
+          r1_touch_.request_touch(incoming.touch);
+          break;
+        case R1Request::kAbortTouch:
+          if (r1_touching_) r1_touch_.request_abort();
+          else status_.r1_finished = true;
+          break;
+      }
+    }
+    if (incoming.r2_sequence != command_.r2_sequence) {
+      status_.r2_sequence = incoming.r2_sequence;
+      status_.r2_finished = false;
+      r2_mover_.request_move(incoming.r2_goal, incoming.r2_tolerance_m);
+    }
+    command_ = incoming;
+  }
+  hal::ReturnType r = r1_touching_ ? r1_touch_.read(time) : r1_mover_.read(time);
+  r = worst(r, r2_mover_.read(time));
+  // A gripper fault shows in its state (fault and cause) and the executor checks it.
+  if (gripper_.read(status_.gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
+  cycle_status_ = r;
+  return hal::ReturnType::kOk;  // one device's bad read must not stop the others streaming
+}
+
+hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
+  const hal::ReturnType r1 = r1_touching_ ? r1_touch_.update(time) : r1_mover_.update(time);
+  const hal::ReturnType r2 = r2_mover_.update(time);
+  cycle_status_ = worst(cycle_status_, worst(r1, r2));
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType ControllerCycle::write(const rt::CycleTime& time) noexcept {
+  const hal::ReturnType r1 = r1_touching_ ? r1_touch_.write(time) : r1_mover_.write(time);
+  const hal::ReturnType r2 = r2_mover_.write(time);
+  const hal::ReturnType g = gripper_.write(command_.gripper);
+  cycle_status_ = worst(cycle_status_, worst(r1, worst(r2, g)));
+  if (g != hal::ReturnType::kOk) ++gripper_rejections_;
+
+  // Progress of the current requests.
+  if (!status_.r1_finished && status_.r1_sequence != 0) {
+    if (r1_touching_) {
+      if (r1_touch_.last_outputs().finished) {
+        status_.touch = r1_touch_.routine().result();
+        status_.r1_finished = true;
+      }
+    } else if (r1_mover_.status() != MoveStatus::kMoving && r1_mover_.status() != MoveStatus::kIdle) {
+      status_.r1_finished = true;
+    }
+    if (status_.r1_finished) events_ |= kEventR1Finished;
+  }
+  if (!status_.r2_finished && status_.r2_sequence != 0 && r2_mover_.status() != MoveStatus::kMoving &&
+      r2_mover_.status() != MoveStatus::kIdle) {
+    status_.r2_finished = true;
+    events_ |= kEventR2Finished;
+  }
+  status_.r1_move = r1_mover_.status();
+  status_.r2_move = r2_mover_.status();
+  status_.r1_state = r1_touching_ ? r1_touch_.last_state() : r1_mover_.last_state();
+  status_.r2_state = r2_mover_.last_state();
+  status_.gripper_sequence = command_.gripper_sequence;
+  status_.cycle = time.cycle;
+  status_.now_ns = time.now_ns;
+  status_.rejected_commands =
+      r1_mover_.write_errors() + r2_mover_.write_errors() + r1_touch_.write_errors() + gripper_rejections_;
+  if (cycle_status_ != hal::ReturnType::kOk) {
+    ++status_.failed_cycles;
+    events_ |= kEventCycleFailed;
+  }
+  status_out_.write_from_rt(status_);
+  return cycle_status_;
+}
+
+}  // namespace platehand::fsm

@@ -1,0 +1,92 @@
+#pragma once
+// The controller's one RT participant: both arms, R1's touch routine and R2's gripper,
+// streamed every cycle from activation to shutdown. The non-RT side (the station
+// executor) sends requests through a CommandBuffer and reads progress from a
+// StateBuffer; both are wait-free. Between requests every arm holds its last target:
+// position hold after a move, the touch routine's own hold after a touch.
+#include <cstdint>
+
+#include "fsm/arm_move_cycle.hpp"
+#include "fsm/touch_cycle.hpp"
+#include "hal/gripper.hpp"
+#include "rt/handoff.hpp"
+#include "rt/loop_thread.hpp"
+
+namespace platehand::fsm {
+
+enum class R1Request : std::uint8_t { kMove, kTouch, kAbortTouch };
+
+// What the non-RT side asks for. Each part carries its own sequence number; the RT side
+// starts a request when its number changes.
+struct ControllerCommand {
+  std::uint64_t r1_sequence = 0;
+  R1Request r1_request = R1Request::kMove;
+  Eigen::Isometry3d r1_goal = Eigen::Isometry3d::Identity();  // R1 base frame
+  double r1_tolerance_m = 0.0005;
+  TouchRequest touch;
+  std::uint64_t r2_sequence = 0;
+  Eigen::Isometry3d r2_goal = Eigen::Isometry3d::Identity();  // R2 base frame
+  double r2_tolerance_m = 0.0005;
+  std::uint64_t gripper_sequence = 0;
+  hal::GripperCommand gripper;
+};
+
+// What the RT side reports, every cycle.
+struct ControllerStatus {
+  std::uint64_t cycle = 0;
+  std::int64_t now_ns = 0;
+  std::uint64_t r1_sequence = 0;          // the R1 request this status is about
+  bool r1_finished = false;               // that request ended (arrived, failed or touched)
+  MoveStatus r1_move = MoveStatus::kIdle;
+  TouchResult touch;                      // the last finished touch
+  hal::ArmState r1_state;
+  std::uint64_t r2_sequence = 0;
+  bool r2_finished = false;
+  MoveStatus r2_move = MoveStatus::kIdle;
+  hal::ArmState r2_state;
+  std::uint64_t gripper_sequence = 0;     // the gripper command being written
+  hal::GripperState gripper;
+  std::uint64_t failed_cycles = 0;
+  std::uint64_t rejected_commands = 0;    // arm and gripper writes the drivers refused
+};
+
+enum ControllerEvent : std::uint32_t {
+  kEventR1Finished = 1u << 0,
+  kEventR2Finished = 1u << 1,
+  kEventCycleFailed = 1u << 2,
+};
+
+class ControllerCycle final : public rt::LockstepParticipant {
+ public:
+  // Non-RT construction. `r2_limits`: R2 carries plates, so its moves are gentler.
+  ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::ArmInterface& r2,
+                  hal::GripperInterface& r2_gripper, const TouchParams& touch_params,
+                  const geometry::MotionLimits& r1_limits, const geometry::MotionLimits& r2_limits,
+                  std::int64_t stale_after_ns, std::int64_t ft_stale_after_ns) noexcept;
+
+  hal::ReturnType read(const rt::CycleTime& time) noexcept override;    // RT
+  hal::ReturnType update(const rt::CycleTime& time) noexcept override;  // RT
+  hal::ReturnType write(const rt::CycleTime& time) noexcept override;   // RT
+  std::uint32_t last_cycle_events() const noexcept override { return events_; }  // RT
+
+  rt::CommandBuffer<ControllerCommand>& commands() noexcept { return commands_; }
+  rt::StateBuffer<ControllerStatus>& status() noexcept { return status_out_; }
+  // The gripper command written before the first request arrives.
+  void set_initial_gripper_command(const hal::GripperCommand& command) noexcept { command_.gripper = command; }
+
+ private:
+  ArmMoveCycle r1_mover_;
+  TouchCycle r1_touch_;
+  ArmMoveCycle r2_mover_;
+  hal::GripperInterface& gripper_;
+  rt::CommandBuffer<ControllerCommand> commands_;
+  rt::StateBuffer<ControllerStatus> status_out_;
+  ControllerCommand command_;   // RT-owned copy of the newest command
+  ControllerStatus status_;     // RT-owned
+  bool r1_touching_ = false;
+  std::uint64_t gripper_rejections_ = 0;
+  std::uint32_t events_ = 0;
+  hal::ReturnType cycle_status_ = hal::ReturnType::kOk;
+};
+
+}  // namespace platehand::fsm

@@ -1,0 +1,80 @@
+#pragma once
+// The non-RT end of the RT thread: the station executor's only way to move the arms,
+// touch and grip. Every call writes the controller's command buffer and then waits,
+// on the non-RT side, while the RT thread keeps cycling: under the virtual clock by
+// granting it loop time (lockstep, deterministic); under the real clock by polling the
+// status buffer. Nothing here is reachable from the RT thread.
+#include <chrono>
+#include <cstdint>
+#include <future>
+#include <thread>
+
+#include "fsm/controller_cycle.hpp"
+#include "fsm/executor/job_runner.hpp"
+#include "rt/loop_thread.hpp"
+
+namespace platehand::fsm::executor {
+
+class ControllerLink {
+ public:
+  ControllerLink(rt::RtLoopThread& loop, ControllerCycle& cycle) : loop_(loop), cycle_(cycle) {}
+
+  // Blocking until the request ends or `timeout_s` of loop time passes (then kTimeout).
+  MoveStatus move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m, double timeout_s = 60.0);
+  MoveStatus move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m, double timeout_s = 60.0);
+  TouchResult touch_r1(const TouchRequest& request, double timeout_s = 60.0);
+  // Takes effect at the next cycle; the gripper is written every cycle from then on.
+  void command_gripper(const hal::GripperCommand& command);
+  // Let `seconds` of loop time pass with every arm holding (at least one cycle).
+  void hold_for(double seconds);
+
+  // Runs `job` on the job thread while the loop keeps cycling. Under the virtual clock
+  // the result reaches the caller `budget_s` of loop time after the hand-off, however
+  // long the job really took, so runs stay deterministic.
+  template <typename F>
+  auto run_job(JobRunner& jobs, F&& job, double budget_s) -> decltype(job()) {
+    auto result = jobs.submit(std::forward<F>(job));
+    if (loop_.is_virtual()) {
+      advance_to(now_ns() + to_ns(budget_s), 0);
+      result.wait();
+    } else {
+      while (result.wait_for(std::chrono::milliseconds(1)) != std::future_status::ready) refresh();
+    }
+    refresh();
+    return result.get();
+  }
+
+  const ControllerStatus& status() {  // the newest the RT side published
+    refresh();
+    return status_;
+  }
+  std::int64_t now_ns() const noexcept { return loop_.clock().now_ns(); }
+  double now_s() const noexcept { return static_cast<double>(now_ns()) * 1e-9; }
+  rt::RtLoopThread& loop() noexcept { return loop_; }
+
+ private:
+  static std::int64_t to_ns(double s) { return static_cast<std::int64_t>(s * 1e9); }
+  void refresh() { (void)cycle_.status().read_from_non_rt(status_); }
+  void send() { cycle_.commands().write_from_non_rt(command_); }
+  void advance_to(std::int64_t until_ns, std::uint32_t stop_events);
+  // Waits until `done(status)` holds; false on timeout.
+  template <typename Done>
+  bool wait_for(Done done, double timeout_s, std::uint32_t stop_events) {
+    const std::int64_t deadline = now_ns() + to_ns(timeout_s);
+    for (;;) {
+      refresh();
+      if (done(status_)) return true;
+      if (now_ns() >= deadline) return false;
+      if (loop_.is_virtual()) advance_to(deadline, stop_events);
+      else std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  }
+
+  rt::RtLoopThread& loop_;
+  ControllerCycle& cycle_;
+  ControllerCommand command_;
+  ControllerStatus status_;
+  std::uint64_t sequence_ = 0;
+};
+
+}  // namespace platehand::fsm::executor

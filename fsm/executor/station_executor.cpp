@@ -1,0 +1,607 @@
+#include "fsm/executor/station_executor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <opencv2/core.hpp>
+
+#include "geometry/handover.hpp"
+#include "geometry/pose_filter.hpp"
+
+namespace platehand::fsm::executor {
+
+namespace {
+using geometry::Pose;
+constexpr double kFrameRateHz = 30.0;
+constexpr double kOpenWidthM = 0.105;
+constexpr double kCloseWidthM = 0.075;
+constexpr double kGripForceN = 20.0;
+const Eigen::Vector3d kHomeTcp(0.30, 0.0, 0.45);  // each arm's park position, in its base frame
+
+Eigen::Matrix3d down() { return Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
+std::string fmt(double v, int digits = 1) {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(digits);
+  o << v;
+  return o.str();
+}
+}  // namespace
+
+struct StationExecutor::Visit {
+  const config::StationConfig* station = nullptr;
+  const config::InstrumentConfig* inst = nullptr;
+  StationAction action = StationAction::kPlace;
+  std::optional<Pose> T_R1_0_marker;     // vision estimate
+  std::optional<Pose> T_R1_0_inst;       // touch estimate
+  Pose T_world_handover = Pose::Identity();
+  TouchLocalizeOutcome touch;
+  bool touched = false;
+  std::array<bool, 3> retouch_faces{};
+  std::array<int, 3> face_retries{};
+  std::string error;
+};
+
+StationExecutor::StationExecutor(const config::RobotConfig& robot, const config::LabConfig& lab,
+                                 const ExecutorDevices& devices, Strategy strategy)
+    : robot_(robot), lab_(lab), link_(*devices.link), camera_(*devices.camera), base_(*devices.base),
+      instruments_(devices.instruments), strategy_(strategy) {
+  for (const auto& i : lab_.instruments)
+    if (!instruments_.count(i.name) || !instruments_.at(i.name))
+      throw std::invalid_argument("station executor: no driver for instrument '" + i.name + "'");
+  geometry::marker::DetectorOptions det;
+  det.dictionary = robot_.vision.dictionary;
+  det.refinement = geometry::marker::parse_corner_refinement(robot_.vision.refinement);
+  detector_ = std::make_unique<geometry::marker::MarkerDetector>(det);
+  camera_model_ = geometry::marker::CameraModel::from_intrinsics(robot_.vision.camera);
+  hal::GripperCommand open;
+  open.width_m = kOpenWidthM;
+  link_.command_gripper(open);
+}
+
+StationExecutor::~StationExecutor() = default;
+
+void StationExecutor::log(const std::string& line) { trace_.push_back(fmt(now_s(), 3) + " " + line); }
+
+hal::InstrumentInterface& StationExecutor::instrument(const std::string& name) { return *instruments_.at(name); }
+
+void StationExecutor::teach_vl_handover(const std::string& name, const Pose& T_map_inst) {
+  (void)lab_.instrument(name);  // throws on an unknown name
+  T_map_inst_taught_[name] = T_map_inst;
+}
+
+void StationExecutor::assume_plate_in(const std::string& name) {
+  (void)lab_.instrument(name);
+  plate_held_ = false;
+  plate_location_ = name;
+}
+
+void StationExecutor::assume_no_plate() {
+  plate_held_ = false;
+  plate_location_.clear();
+}
+
+bool StationExecutor::assume_plate_in_gripper() {
+  hal::GripperCommand close;
+  close.width_m = kCloseWidthM;
+  close.force_n = kGripForceN;
+  link_.command_gripper(close);
+  link_.hold_for(0.6);
+  plate_held_ = link_.status().gripper.grip_detected;
+  plate_location_.clear();
+  return plate_held_;
+}
+
+Pose StationExecutor::T_world_map_believed() { return base_.pose_estimate().T_map_base.inverse(); }
+
+bool StationExecutor::move_r1(const Pose& goal, double tolerance_m) {
+  const MoveStatus s = link_.move_r1(goal, tolerance_m);
+  if (s != MoveStatus::kArrived) log(std::string("R1 move ended ") + to_string(s));
+  return s == MoveStatus::kArrived;
+}
+
+bool StationExecutor::move_r2(const Pose& goal, double tolerance_m) {
+  const MoveStatus s = link_.move_r2(goal, tolerance_m);
+  if (s != MoveStatus::kArrived) log(std::string("R2 move ended ") + to_string(s));
+  return s == MoveStatus::kArrived;
+}
+
+bool StationExecutor::move_r1_safely(const Pose& T_world_tcp) {
+  // Up to a transfer height above the instrument as the robot believes it, across, then
+  // down: never through it. The base moves in the plane, so heights are known well.
+  const Pose T_R1_0_world = robot_.robot.T_world_R1base.inverse();
+  const Pose goal = T_R1_0_world * T_world_tcp;
+  double top_z = -1e9;
+  if (!current_station_.empty()) {
+    const auto& inst = lab_.instrument(lab_.station(current_station_).instrument);
+    const Pose T_world_inst = T_world_map_believed() * inst.T_map_inst;
+    for (const auto& b : inst.boxes) {
+      const Pose T_world_box = T_world_inst * b.T_inst_box;
+      top_z = std::max(top_z, T_world_box.translation().z() + 0.5 * (T_world_box.linear().cwiseAbs() * b.size_m).z());
+    }
+  }
+  const double clear_z = (T_R1_0_world * Eigen::Vector3d(0, 0, top_z + 0.05)).z();
+  const Pose now = link_.status().r1_state.T_base_tcp;
+  bool ok = true;
+  if (now.translation().z() < clear_z || goal.translation().z() < clear_z) {
+    Pose up = now;
+    up.translation().z() = std::max(now.translation().z(), clear_z);
+    up.linear() = goal.linear();
+    ok = move_r1(up, 0.002);
+    Pose over = goal;
+    over.translation().z() = std::max(goal.translation().z(), clear_z);
+    ok = ok && move_r1(over, 0.002);
+  }
+  return ok && move_r1(goal, 0.0005);
+}
+
+bool StationExecutor::park_arms(bool keep_r2_high) {
+  bool ok = move_r1_safely(robot_.robot.T_world_R1base * geometry::make_pose(down(), kHomeTcp));
+  const Pose r2_now = link_.status().r2_state.T_base_tcp;
+  if (keep_r2_high) {
+    Pose up = r2_now;
+    up.translation().z() = std::max(up.translation().z(), 0.40);
+    return move_r2(up, 0.002) && ok;
+  }
+  const Pose home2 = geometry::make_pose(down(), kHomeTcp);
+  if ((r2_now.translation() - home2.translation()).norm() > 0.002) {
+    Pose up = r2_now;
+    up.translation().z() = kHomeTcp.z();
+    ok = move_r2(up, 0.002) && ok;
+    ok = move_r2(home2, 0.002) && ok;
+  }
+  return ok;
+}
+
+bool StationExecutor::wait_for_base(std::string& error) {
+  for (;;) {
+    const hal::BaseMotion m = base_.motion();
+    if (m.state == hal::BaseMotionState::kArrived) return true;
+    if (m.state != hal::BaseMotionState::kMoving) {
+      error = std::string("the base's motion ended ") + hal::to_string(m.state);
+      return false;
+    }
+    // The arms hold while it drives; look again when the base expects to be there.
+    const double left_s = static_cast<double>(m.expected_end_ns - link_.now_ns()) * 1e-9;
+    link_.hold_for(std::clamp(left_s, 0.0, 1.0));
+  }
+}
+
+StationEvent StationExecutor::job_navigate(Visit& v) {
+  if (!park_arms(false)) {
+    v.error = "the arms could not park before driving";
+    return StationEvent::kStepFailed;
+  }
+  const hal::BaseRequestStatus r = base_.navigate_to(v.station->name);
+  if (r != hal::BaseRequestStatus::kAccepted) {
+    v.error = "the base refused to drive to " + v.station->name + ": " + hal::to_string(r);
+    return StationEvent::kStepFailed;
+  }
+  if (!wait_for_base(v.error)) return StationEvent::kStepFailed;
+  current_station_ = v.station->name;
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_dock(Visit& v) {
+  const std::string marker = v.station->vl_marker.empty() ? v.station->name : v.station->vl_marker;
+  const hal::BaseRequestStatus r = base_.dock_at(marker);
+  if (r != hal::BaseRequestStatus::kAccepted) {
+    v.error = "the base refused to dock at " + marker + ": " + hal::to_string(r);
+    return StationEvent::kStepFailed;
+  }
+  if (!wait_for_base(v.error)) return StationEvent::kStepFailed;
+  current_station_ = v.station->name;
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
+  const auto& inst = *v.inst;
+  const Pose T_world_R1_0 = robot_.robot.T_world_R1base;
+  const Pose T_R1_0_world = T_world_R1_0.inverse();
+  const auto memory = marker_memory_.find(v.station->name);
+  const Pose T_map_marker_prior = memory != marker_memory_.end() ? memory->second : inst.T_map_inst * inst.T_inst_marker;
+  const Pose prior = T_R1_0_world * T_world_map_believed() * T_map_marker_prior;
+  const Eigen::Vector3d level_axis = T_R1_0_world.linear() * Eigen::Vector3d::UnitZ();
+  const Pose X = robot_.robot.T_R1tool_cam;
+
+  // One look from above `aim` (+ offset): capture n frames, detect and filter on the job thread.
+  auto look = [&](const Pose& aim, const Eigen::Vector3d& offset, int n) -> std::optional<Pose> {
+    Pose T_R1_0_cam = aim * geometry::make_pose(down(), Eigen::Vector3d(0, 0, robot_.vision.standoff_m));
+    T_R1_0_cam.translation() += offset;
+    if (!move_r1_safely(T_world_R1_0 * T_R1_0_cam * X.inverse())) return std::nullopt;
+    std::vector<cv::Mat> frames;
+    std::vector<Pose> tool_poses;
+    for (int k = 0; k < n; ++k) {
+      link_.hold_for(1.0 / kFrameRateHz);
+      hal::CameraFrame frame;
+      if (camera_.capture(frame, 200'000'000) != hal::ReturnType::kOk) continue;  // a lost frame: the filter copes
+      const cv::Mat view(frame.height_px, frame.width_px, CV_8UC1, const_cast<std::uint8_t*>(frame.pixels.data()),
+                         static_cast<std::size_t>(frame.stride_bytes));
+      frames.push_back(view.clone());
+      tool_poses.push_back(link_.status().r1_state.T_base_tcp);
+    }
+    return link_.run_job(
+        jobs_,
+        [&, X]() -> std::optional<Pose> {
+          geometry::PoseFilterOptions fo;
+          fo.level_z = true;
+          fo.level_axis = level_axis;
+          fo.min_inliers = std::max(1, n / 2 + 1);
+          geometry::PoseFilter filter(fo);
+          std::vector<geometry::marker::MarkerObservation> track;
+          const std::map<int, double> sizes{{inst.marker_id, inst.marker_size_m}};
+          for (std::size_t k = 0; k < frames.size(); ++k) {
+            const std::map<int, Pose> priors{{inst.marker_id, (tool_poses[k] * X).inverse() * prior}};
+            auto obs = track.empty() ? std::vector<geometry::marker::MarkerObservation>{}
+                                     : detector_->track(frames[k], camera_model_, sizes, track, priors);
+            if (obs.empty()) obs = detector_->detect(frames[k], camera_model_, sizes, cv::Rect(), priors);
+            for (const auto& o : obs)
+              if (o.id == inst.marker_id && o.has_pose) {
+                filter.add(tool_poses[k] * X * o.T_cam_marker);
+                track = {o};
+              }
+          }
+          const geometry::PoseFilterResult r = filter.estimate();
+          if (r.status != geometry::PoseFilterStatus::kOk) return std::nullopt;
+          return r.mean;
+        },
+        robot_.jobs.detect_per_frame_s * n);
+  };
+
+  std::optional<Pose> found;
+  if (!search) {
+    found = look(prior, Eigen::Vector3d::Zero(), robot_.vision.frames_per_estimate);
+    if (!found) {
+      log("marker " + std::to_string(inst.marker_id) + " not found");
+      return StationEvent::kMarkerNotFound;
+    }
+  } else {
+    for (std::size_t i = 0; i < robot_.vision.search_offsets_m.size() && !found; ++i) {
+      log("marker search view " + std::to_string(i + 1));
+      if (look(prior, robot_.vision.search_offsets_m[i], 1))
+        found = look(prior, robot_.vision.search_offsets_m[i], robot_.vision.frames_per_estimate);
+    }
+    if (!found) return StationEvent::kSearchExhausted;
+  }
+  v.T_R1_0_marker = found;
+  const Pose T_map_marker = T_world_map_believed().inverse() * T_world_R1_0 * *found;
+  const bool docked = strategy_ != Strategy::kCv;
+  const bool moved = docked && memory != marker_memory_.end() &&
+                     geometry::translation_error(T_map_marker, memory->second) > lab_.marker_moved_threshold_m;
+  marker_memory_[v.station->name] = T_map_marker;
+  if (moved) {
+    log("instrument moved: marker " + fmt(geometry::translation_error(T_map_marker, memory->second) * 1e3) +
+        " mm from memory");
+    return StationEvent::kInstrumentMoved;
+  }
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
+  const auto& inst = *v.inst;
+  const Pose T_R1_0_world = robot_.robot.T_world_R1base.inverse();
+  TouchLocalizerOptions o;
+  o.plan = inst.touch;
+  o.standoff_m = robot_.touch.standoff_m;
+  o.approach_speed_mps = robot_.touch.approach_speed_mps;
+  o.max_retouch_rounds = 0;  // the station machine drives re-touches
+  o.touch_attempts = limits_.touch_attempts;
+  o.solve = false;           // the solve runs below, as a non-RT job
+  o.probe_radius_m = robot_.robot.probe_radius_m;
+  // One touch through the RT thread: the plan is in the robot's world frame, the routine
+  // works in R1's base frame.
+  auto touch = [&](const Eigen::Vector3d& point_world, const Eigen::Vector3d& normal_world, double standoff_m,
+                   double speed_mps, bool) {
+    const Eigen::Vector3d n = normal_world.normalized();
+    Pose T_world_standoff = Pose::Identity();
+    T_world_standoff.linear() = down();
+    T_world_standoff.translation() = point_world + n * (robot_.robot.probe_radius_m + standoff_m);
+    TouchRequest request;
+    request.T_base_standoff = T_R1_0_world * T_world_standoff;
+    request.approach_direction_base = T_R1_0_world.linear() * (-n);
+    request.approach_speed_mps = speed_mps;
+    request.max_travel_m = robot_.touch.max_travel_m;
+    request.retract_distance_m = robot_.touch.retract_m;
+    return link_.touch_r1(request);
+  };
+  TouchLocalizer localizer(touch, [this] { return now_s(); }, o);
+  localizer.transfer = [this](const Pose& T_world_tcp) { (void)move_r1_safely(T_world_tcp); };
+  localizer.after_touch = [this](int index, const TouchResult& r) {
+    if (r.failure != TouchFailure::kNone)
+      log("touch " + std::to_string(index) + " failed: " + to_string(r.failure) + ", trying it again");
+  };
+  localizer.before_touch = [this](int, const geometry::PlannedTouch& t, bool) {
+    if (hooks_.before_touch) hooks_.before_touch(t);
+  };
+  if (!retry || !v.touched) {
+    const Pose T_world_corner_prior = robot_.robot.T_world_R1base * *v.T_R1_0_marker * inst.T_inst_marker.inverse();
+    v.touch = localizer.localize(T_world_corner_prior);
+    v.touched = true;
+    v.face_retries = {};
+  } else {
+    localizer.adopt_plan(v.touch);
+    localizer.retouch(v.touch, v.retouch_faces);
+  }
+  if (hooks_.after_touches) hooks_.after_touches();
+  v.retouch_faces = {};
+  if (v.touch.touch_failure == TouchFailure::kNone) {
+    v.touch.result = link_.run_job(
+        jobs_, [contacts = v.touch.contacts, solver = o.solver] { return geometry::solve_touch_localization(contacts, solver); },
+        robot_.jobs.solve_s);
+    v.touch.ok = v.touch.result.ok();
+  }
+  const geometry::LocalizationResult& r = v.touch.result;
+  if (v.touch.touch_failure != TouchFailure::kNone) {
+    log(std::string("touch failed: ") + to_string(v.touch.touch_failure) + " on face " + std::to_string(v.touch.failed_face));
+    v.retouch_faces[static_cast<std::size_t>(std::max(1, v.touch.failed_face) - 1)] = true;
+    v.touch.touch_failure = TouchFailure::kNone;
+    return StationEvent::kTouchRetry;
+  }
+  if (r.ok() && r.outlier_count > 0) {
+    v.retouch_faces = r.retouch_face;
+    log("touch outliers: " + std::to_string(r.outlier_count));
+    return StationEvent::kTouchRetry;
+  }
+  if (!r.ok()) {
+    const int face = r.error_face;
+    log(std::string("touch solve: ") + geometry::error_code(r.error));
+    if (face >= 1 && face <= 3 && v.face_retries[static_cast<std::size_t>(face - 1)]++ < limits_.solve_face_retries) {
+      v.retouch_faces[static_cast<std::size_t>(face - 1)] = true;
+      return StationEvent::kTouchRetry;
+    }
+    v.touched = false;
+    return StationEvent::kResidualHigh;
+  }
+  if (r.rms_residual_m > lab_.residual_threshold_m) {
+    log("touch residual " + fmt(r.rms_residual_m * 1e3, 3) + " mm too high");
+    v.touched = false;
+    return StationEvent::kResidualHigh;
+  }
+  v.T_R1_0_inst = r.T_ref_inst;
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_solve(Visit& v) {
+  const auto& inst = *v.inst;
+  const Pose T_world_map = T_world_map_believed();
+  const Pose T_world_R1_0 = robot_.robot.T_world_R1base;
+  v.T_world_handover = link_.run_job(
+      jobs_,
+      [&]() -> Pose {
+        switch (strategy_) {
+          case Strategy::kVl: {  // taught at commissioning: the instrument where it was then
+            const auto taught = T_map_inst_taught_.find(inst.name);
+            return T_world_map * (taught != T_map_inst_taught_.end() ? taught->second : inst.T_map_inst) *
+                   inst.T_inst_handover;
+          }
+          case Strategy::kCv: return T_world_R1_0 * *v.T_R1_0_marker * inst.T_inst_marker.inverse() * inst.T_inst_handover;
+          case Strategy::kCvTf: return T_world_R1_0 * *v.T_R1_0_inst * inst.T_inst_handover;
+        }
+        return Pose::Identity();
+      },
+      robot_.jobs.solve_s);
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
+  auto& device = instrument(v.inst->name);
+  if (!plate_held_) {
+    v.error = "no plate in the gripper to place";
+    return StationEvent::kStepFailed;
+  }
+  if (const auto e = device.prepare_for_input(); e != hal::InstrumentError::kNone) {
+    v.error = std::string("instrument ") + v.inst->name + " refused PrepareForInput (" + hal::to_string(e) + ") in state " +
+              hal::to_string(device.status().state);
+    return StationEvent::kStepFailed;
+  }
+  const double half_height = 0.5 * robot_.robot.plate_height_m;
+  const Pose T_R2_0_world = robot_.robot.T_world_R2base.inverse();
+  geometry::HandoverPoses poses;
+  geometry::plan_handover(T_R2_0_world * v.T_world_handover, v.inst->approach, poses);
+  // TCP target: the plate centre above the seat, gripper pointing down.
+  auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, half_height) * Pose(down()); };
+  if (!move_r2(tcp_for(poses.T_R2_0_approach), 0.001) || !move_r2(tcp_for(poses.T_R2_0_insertion), 0.0005)) {
+    v.error = "R2 could not reach the handover pose";
+    return StationEvent::kStepFailed;
+  }
+  hal::GripperCommand open;
+  open.width_m = kOpenWidthM;
+  link_.command_gripper(open);
+  link_.hold_for(0.4);
+  plate_held_ = false;
+  plate_location_ = v.inst->name;
+  rec.outcome = "placed";
+  (void)move_r2(tcp_for(poses.T_R2_0_retreat), 0.002);
+  // The instrument's own sensor says whether a plate sits in its nest.
+  const hal::InstrumentError delivered = device.labware_delivered();
+  if (delivered != hal::InstrumentError::kNone) {
+    (void)device.report_fault();
+    v.error = "instrument " + v.inst->name + " does not confirm the plate after the placement (" +
+              hal::to_string(delivered) + ")";
+    log("placed at " + v.inst->name + ": not confirmed");
+    return StationEvent::kStepDone;  // R2 has retracted; the step is marked failed
+  }
+  log("placed at " + v.inst->name);
+  if (v.inst->kind == config::InstrumentKind::kDiscard) plate_location_.clear();  // into the bin
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
+  auto& device = instrument(v.inst->name);
+  if (plate_held_ || plate_location_ != v.inst->name) {
+    v.error = "no plate in " + v.inst->name + " to pick";
+    return StationEvent::kStepFailed;
+  }
+  if (const auto e = device.prepare_for_output(); e != hal::InstrumentError::kNone) {
+    v.error = std::string("instrument ") + v.inst->name + " refused PrepareForOutput (" + hal::to_string(e) +
+              ") in state " + hal::to_string(device.status().state);
+    return StationEvent::kStepFailed;
+  }
+  const double half_height = 0.5 * robot_.robot.plate_height_m;
+  const Pose T_R2_0_world = robot_.robot.T_world_R2base.inverse();
+  geometry::HandoverPoses poses;
+  geometry::plan_handover(T_R2_0_world * v.T_world_handover, v.inst->approach, poses);
+  auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, half_height) * Pose(down()); };
+  hal::GripperCommand open;
+  open.width_m = kOpenWidthM;
+  link_.command_gripper(open);
+  if (!move_r2(tcp_for(poses.T_R2_0_approach), 0.001) || !move_r2(tcp_for(poses.T_R2_0_handover), 0.0005)) {
+    v.error = "R2 could not reach the plate";
+    return StationEvent::kStepFailed;
+  }
+  hal::GripperCommand close;
+  close.width_m = kCloseWidthM;
+  close.force_n = kGripForceN;
+  link_.command_gripper(close);
+  link_.hold_for(0.6);
+  const hal::GripperState gs = link_.status().gripper;
+  if (gs.fault) {
+    v.error = std::string("R2's gripper is faulted (") + hal::to_string(gs.fault_cause) + ")";
+    return StationEvent::kStepFailed;
+  }
+  if (!gs.grip_detected) {
+    v.error = "grip not detected on the plate in " + v.inst->name;
+    return StationEvent::kStepFailed;
+  }
+  plate_held_ = true;
+  plate_location_.clear();
+  rec.outcome = "picked";
+  (void)move_r2(tcp_for(poses.T_R2_0_retreat), 0.002);
+  if (const auto e = device.labware_removed(); e != hal::InstrumentError::kNone)
+    log(std::string("instrument ") + v.inst->name + " refused LabwareRemoved (" + hal::to_string(e) + ")");
+  log("picked from " + v.inst->name);
+  return StationEvent::kStepDone;
+}
+
+StationEvent StationExecutor::job_retract(Visit&) {
+  (void)park_arms(true);
+  return StationEvent::kStepDone;
+}
+
+void StationExecutor::job_safe_stop(Visit& v, StepRecord& rec) {
+  // R1 out of the way; R2 keeps the plate if it has one (held, parked above the base).
+  (void)park_arms(true);
+  rec.outcome = "safe_stop";
+  log("SAFE STOP at " + v.station->name + (plate_held_ ? " (plate held by R2)" : ""));
+}
+
+StationEvent StationExecutor::run_job(StationJob job, Visit& v, StepRecord& rec) {
+  switch (job) {
+    case StationJob::kNavigate: return job_navigate(v);
+    case StationJob::kDockVl: return job_dock(v);
+    case StationJob::kLocalizeMarker: return job_localize_marker(v, false);
+    case StationJob::kMarkerSearch: return job_localize_marker(v, true);
+    case StationJob::kTouch:  // a re-touch when the last touch job named faces
+      return job_touch(v, v.retouch_faces[0] || v.retouch_faces[1] || v.retouch_faces[2]);
+    case StationJob::kSolvePose: return job_solve(v);
+    case StationJob::kPlacePlate: return job_place(v, rec);
+    case StationJob::kPickPlate: return job_pick(v, rec);
+    case StationJob::kRetract: return job_retract(v);
+    case StationJob::kSafeStop:
+    case StationJob::kNone: break;
+  }
+  return StationEvent::kStepDone;
+}
+
+StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v, StepRecord rec) {
+  auto& device = instrument(v.inst->name);
+  if (const auto e = device.start_run(); e != hal::InstrumentError::kNone) {
+    rec.error = std::string("instrument ") + v.inst->name + " refused Run (" + hal::to_string(e) + ") in state " +
+                hal::to_string(device.status().state);
+    rec.duration_s = now_s() - rec.start_s;
+    return rec;
+  }
+  // The arms hold while it runs; look again when it expects to be done.
+  for (hal::InstrumentStatus s = device.status(); s.busy; s = device.status()) {
+    const double left_s = s.busy_until_ns > 0 ? static_cast<double>(s.busy_until_ns - link_.now_ns()) * 1e-9 : 1.0;
+    link_.hold_for(std::clamp(left_s, 0.0, 1.0));
+  }
+  rec.ok = device.status().state == hal::InstrumentState::kLoaded;
+  if (!rec.ok) rec.error = std::string("instrument ") + v.inst->name + " ended its run " + hal::to_string(device.status().state);
+  rec.outcome = "ran";
+  rec.phases.push_back({"Run", now_s() - rec.start_s});
+  rec.duration_s = now_s() - rec.start_s;
+  log("ran " + v.inst->name);
+  return rec;
+}
+
+StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress) {
+  StepRecord rec;
+  rec.run = run_index;
+  rec.station = step.station;
+  rec.action = config::to_string(step.action);
+  rec.strategy = to_string(strategy_);
+  rec.start_s = now_s();
+  const config::StationConfig& station = lab_.station(step.station);
+  rec.instrument = station.instrument;
+  Visit v;
+  v.station = &station;
+  v.inst = &lab_.instrument(station.instrument);
+  auto report = [&](const std::string& state) {
+    if (progress) progress("run " + std::to_string(run_index + 1) + "  " + step.station + "  " + rec.action + "  " + state +
+                           "  t=" + fmt(now_s()) + " s");
+  };
+  if (step.action == config::StepAction::kRun) {
+    report("Run");
+    return run_instrument(step, v, rec);
+  }
+  v.action = step.action == config::StepAction::kPlace ? StationAction::kPlace : StationAction::kPick;
+  auto [memory, out] = station_start(strategy_, v.action, limits_, lab_.cv_tf_docks);
+  StationJob job = out.job;
+  while (memory.state != StationState::kDone && memory.state != StationState::kSafeStop) {
+    report(to_string(memory.state));
+    const double t0 = now_s();
+    const StationState state = memory.state;
+    const StationEvent event = run_job(job, v, rec);
+    // A failed placement still returns step_done so R2 retracts; v.error marks the step failed.
+    rec.phases.push_back({to_string(state), now_s() - t0});
+    log(std::string(to_string(state)) + " -> " + to_string(event));
+    auto [next, o] = station_step(memory, event);
+    if (o.recovery != Recovery::kNone) rec.recoveries.push_back(to_string(o.recovery));
+    memory = next;
+    job = o.job;
+  }
+  if (memory.state == StationState::kSafeStop) {
+    job_safe_stop(v, rec);
+    rec.ok = false;
+    if (v.error.empty())
+      v.error = std::string("unrecoverable in ") + to_string(memory.safe_stop_state) + ": " + to_string(memory.safe_stop_cause);
+  } else {
+    rec.ok = v.error.empty();
+  }
+  rec.error = v.error;
+  rec.duration_s = now_s() - rec.start_s;
+  return rec;
+}
+
+RunRecord StationExecutor::run_protocol(int run_index, const ProgressFn& progress, const StepJudge& judge) {
+  RunRecord run;
+  run.index = run_index;
+  const double t0 = now_s();
+  if (!plate_held_ && plate_location_.empty()) {
+    for (const auto& i : lab_.instruments)
+      if (i.kind == config::InstrumentKind::kStorage) {
+        plate_location_ = i.name;  // a fresh plate waits in storage at the start of each run
+        break;
+      }
+  }
+  run.completed = true;
+  for (const auto& step : lab_.protocol) {
+    StepRecord rec = do_step(step, run_index, progress);
+    if (judge) judge(rec);
+    const bool ok = rec.ok;
+    run.steps.push_back(std::move(rec));
+    if (!ok) {
+      run.completed = false;
+      run.failure = run.steps.back().station + " " + run.steps.back().action + ": " +
+                    (run.steps.back().error.empty() ? run.steps.back().outcome : run.steps.back().error);
+      break;
+    }
+  }
+  run.sim_time_s = now_s() - t0;
+  return run;
+}
+
+}  // namespace platehand::fsm::executor

@@ -1,0 +1,120 @@
+#pragma once
+// The station executor: the controller's main job. The station state machine
+// (fsm/station_fsm.hpp) decides; this runs each job it asks for through the HAL only:
+// the mobile base, the instruments, the wrist camera, and both arms and the gripper
+// through the RT thread (ControllerLink). Vision and pose solving run on the job
+// thread. It knows what the robot believes (robot.yaml's robot: block, the lab file),
+// never the world's truth, and it cannot judge a placement: an instrument's plate
+// sensor or a referee does. Non-RT.
+#include <array>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config/lab_config.hpp"
+#include "config/robot_config.hpp"
+#include "fsm/executor/controller_link.hpp"
+#include "fsm/executor/job_runner.hpp"
+#include "fsm/executor/records.hpp"
+#include "fsm/executor/touch_localizer.hpp"
+#include "fsm/station_fsm.hpp"
+#include "geometry/marker/marker_detector.hpp"
+#include "hal/camera.hpp"
+#include "hal/instrument.hpp"
+#include "hal/mobile_base.hpp"
+
+namespace platehand::fsm::executor {
+
+struct ExecutorDevices {
+  ControllerLink* link = nullptr;
+  hal::CameraInterface* camera = nullptr;
+  hal::MobileBaseInterface* base = nullptr;
+  std::map<std::string, hal::InstrumentInterface*> instruments;  // by the lab's instrument name
+};
+
+// Observers of the executor's progress (tests and experiments script faults with them).
+struct ExecutorHooks {
+  // Before each touch, with the planned point and outward normal in the robot's world frame.
+  std::function<void(const geometry::PlannedTouch& touch)> before_touch;
+  std::function<void()> after_touches;  // a touch job ended
+};
+
+using ProgressFn = std::function<void(const std::string& line)>;
+// Called after each step with its record; it may mark the step failed (a referee's judgement).
+using StepJudge = std::function<void(StepRecord& record)>;
+
+class StationExecutor {
+ public:
+  StationExecutor(const config::RobotConfig& robot, const config::LabConfig& lab, const ExecutorDevices& devices,
+                  Strategy strategy);
+  ~StationExecutor();
+
+  RunRecord run_protocol(int run_index, const ProgressFn& progress = {}, const StepJudge& judge = {});
+  StepRecord do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress = {});
+
+  // Custody as the operator tells it: a plate in this instrument, or held by R2 (the
+  // gripper is closed on it and the grip checked).
+  void assume_plate_in(const std::string& instrument);
+  bool assume_plate_in_gripper();
+  void assume_no_plate();
+  // The operator teaches VL's handover for an instrument where it stands (the study
+  // hard-codes it before each test, section 2.5). Without a teach VL uses the lab file.
+  void teach_vl_handover(const std::string& instrument, const Eigen::Isometry3d& T_map_inst);
+  void forget_marker_memory() { marker_memory_.clear(); }
+
+  ExecutorHooks& hooks() noexcept { return hooks_; }
+  const std::vector<std::string>& trace() const noexcept { return trace_; }
+  Strategy strategy() const noexcept { return strategy_; }
+  void set_strategy(Strategy s) noexcept { strategy_ = s; }
+  bool plate_in_gripper() const noexcept { return plate_held_; }
+  const std::string& plate_location() const noexcept { return plate_location_; }
+  const config::LabConfig& lab() const noexcept { return lab_; }
+  double now_s() const noexcept { return link_.now_s(); }
+
+ private:
+  struct Visit;
+  StationEvent run_job(StationJob job, Visit& v, StepRecord& rec);
+  StationEvent job_navigate(Visit& v);
+  StationEvent job_dock(Visit& v);
+  StationEvent job_localize_marker(Visit& v, bool search);
+  StationEvent job_touch(Visit& v, bool retry);
+  StationEvent job_solve(Visit& v);
+  StationEvent job_place(Visit& v, StepRecord& rec);
+  StationEvent job_pick(Visit& v, StepRecord& rec);
+  StationEvent job_retract(Visit& v);
+  void job_safe_stop(Visit& v, StepRecord& rec);
+  StepRecord run_instrument(const config::ProtocolStep& step, Visit& v, StepRecord rec);
+
+  bool move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m);
+  bool move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m);
+  bool move_r1_safely(const Eigen::Isometry3d& T_world_tcp);
+  bool park_arms(bool keep_r2_high);
+  bool wait_for_base(std::string& error);
+  Eigen::Isometry3d T_world_map_believed();
+  hal::InstrumentInterface& instrument(const std::string& name);
+  void log(const std::string& line);
+
+  config::RobotConfig robot_;
+  config::LabConfig lab_;
+  ControllerLink& link_;
+  hal::CameraInterface& camera_;
+  hal::MobileBaseInterface& base_;
+  std::map<std::string, hal::InstrumentInterface*> instruments_;
+  Strategy strategy_;
+  StationLimits limits_;
+  ExecutorHooks hooks_;
+  JobRunner jobs_;
+  std::unique_ptr<geometry::marker::MarkerDetector> detector_;
+  geometry::marker::CameraModel camera_model_;
+  std::map<std::string, Eigen::Isometry3d> T_map_inst_taught_;
+  std::map<std::string, Eigen::Isometry3d> marker_memory_;  // last T_map_marker estimate per station
+  bool plate_held_ = false;
+  std::string plate_location_;
+  std::string current_station_;
+  std::vector<std::string> trace_;
+};
+
+}  // namespace platehand::fsm::executor

@@ -1,0 +1,42 @@
+#pragma once
+// A lab instrument's labware-transfer site, in the manner of SiLA 2's
+// LabwareTransferSiteController: PrepareForInput / LabwareDelivered (Receive Plate),
+// Run, PrepareForOutput / LabwareRemoved (Give Plate). Non-RT and asynchronous: a call
+// starts an operation and returns; status() says when it is done. A call in the wrong
+// state is refused with a typed error and changes nothing.
+#include <cstdint>
+
+#include "hal/lifecycle.hpp"
+
+namespace platehand::hal {
+
+enum class InstrumentState : std::uint8_t { kIdle, kReadyForInput, kLoaded, kRunning, kReadyForOutput, kFault };
+enum class InstrumentError : std::uint8_t {
+  kNone,
+  kWrongState,       // the call is not valid in the instrument's state
+  kNoLabware,        // LabwareDelivered, but the instrument's sensor sees no seated plate
+  kCommunication,    // the instrument did not answer
+};
+const char* to_string(InstrumentState state) noexcept;
+const char* to_string(InstrumentError error) noexcept;
+
+struct InstrumentStatus {
+  InstrumentState state = InstrumentState::kIdle;
+  bool busy = false;                    // an operation (a run) is in progress
+  std::int64_t busy_until_ns = 0;       // the instrument's own estimate of when it ends (0: unknown)
+  InstrumentError last_error = InstrumentError::kNone;
+};
+
+class InstrumentInterface : public LifecycleComponent {
+ public:
+  // All non-RT.
+  virtual InstrumentError prepare_for_input() = 0;
+  virtual InstrumentError labware_delivered() = 0;
+  virtual InstrumentError start_run() = 0;
+  virtual InstrumentError prepare_for_output() = 0;
+  virtual InstrumentError labware_removed() = 0;
+  virtual InstrumentError report_fault() = 0;  // the robot saw something wrong at the site
+  virtual InstrumentStatus status() = 0;
+};
+
+}  // namespace platehand::hal
