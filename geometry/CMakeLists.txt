@@ -13,13 +13,13 @@ target_link_libraries(platehand_geometry PUBLIC Eigen3::Eigen)
 
 # Marker detection and pose: its own OpenCV-linked target. Nothing RT links it.
 if(PLATEHAND_BUILD_VISION)
-  add_library(platehand_vision STATIC
+  add_library(platehand_geometry_marker STATIC
     marker/camera_model.cpp
     marker/edge_refine.cpp
     marker/marker_detector.cpp
   )
-  target_include_directories(platehand_vision PUBLIC ${PROJECT_SOURCE_DIR})
-  target_include_directories(platehand_vision SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-  target_link_libraries(platehand_vision PUBLIC platehand_geometry platehand_hal opencv_core opencv_imgproc
+  target_include_directories(platehand_geometry_marker PUBLIC ${PROJECT_SOURCE_DIR})
+  target_include_directories(platehand_geometry_marker SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(platehand_geometry_marker PUBLIC platehand_geometry platehand_hal opencv_core opencv_imgproc
                                                 opencv_calib3d opencv_aruco)
 endif()

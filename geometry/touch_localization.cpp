@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -453,8 +452,8 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   };
   // Smallest set of removed points (1, then 2, ...) whose fit passes `accept`; among equal-size
   // sets the one with the lowest RMS residual.
-  auto search = [&](const std::function<bool(const Mask&, const LocalizationResult&)>& accept, Mask& best_used,
-                    LocalizationResult& best_fit) {
+  // `accept` is any callable (a generic lambda, never std::function) so the search allocates nothing.
+  auto search = [&](const auto& accept, Mask& best_used, LocalizationResult& best_fit) {
     bool found = false;
     for (int k = 1; k <= o.max_outliers && !found; ++k) {
       std::array<int, 8> idx{};

@@ -17,7 +17,10 @@ platehand_test(rt_test rt/clock_test.cpp rt/loop_test.cpp rt/cycle_stats_test.cp
   LIBS platehand_rt LABELS unit)
 # Lock-free hand-off and the threaded log: the TSan build runs these.
 platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.cpp rt/rt_log_test.cpp
-  LIBS platehand_rt LABELS concurrency)
+  rt/loop_thread_test.cpp LIBS platehand_rt LABELS concurrency)
+# The RT thread under the executor's link (real and virtual clock); TSan runs these too.
+platehand_test(executor_test fsm/executor_test.cpp
+  LIBS platehand_executor platehand_drivers_sim LABELS concurrency)
 platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp geometry/touch_localization_test.cpp
   geometry/pose_filter_test.cpp geometry/hand_eye_test.cpp
   LIBS platehand_geometry LABELS unit)
@@ -74,3 +77,9 @@ set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)
 endif()
+
+# No drivers/ include outside drivers/ and tools/, no driver library linked below them.
+add_test(NAME layering.no_driver_below_tools
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DGRAPH=${CMAKE_BINARY_DIR}/platehand_link_graph.txt
+                 -P ${PROJECT_SOURCE_DIR}/tests/tools/layering_check.cmake)
+set_tests_properties(layering.no_driver_below_tools PROPERTIES LABELS unit)

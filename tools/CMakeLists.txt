@@ -7,7 +7,7 @@ add_library(platehand_app STATIC
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
-                                           platehand_vision platehand_drivers_sim_camera platehand_drivers_opencv_camera
+                                           platehand_geometry_marker platehand_drivers_sim_camera platehand_drivers_opencv_camera
                                            platehand_executor nlohmann_json::nlohmann_json)
 
 add_executable(platehand
@@ -17,8 +17,12 @@ add_executable(platehand
   cli/cmd_localize.cpp
   cli/cmd_eval.cpp
   cli/opencv_handeye.cpp
-  cli/cmd_vision.cpp
+  cli/cmd_eval_markers.cpp
+  cli/cmd_detect.cpp
+  cli/cmd_sim_render_board.cpp
+  cli/cmd_calibrate_camera.cpp
   cli/cmd_calibrate.cpp
+  cli/cmd_sim.cpp
   cli/cmd_handeye.cpp
   cli/cmd_run.cpp
   cli/cmd_experiment.cpp
@@ -29,7 +33,7 @@ add_executable(platehand
   cli/cmd_sim_can_device.cpp
   cli/cmd_eval_can_stream.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_vision platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(platehand PRIVATE PLATEHAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -68,6 +68,8 @@ sim:
   # The real camera mount: the CAD mount (robot.camera_mount) off by a few mm and tenths
   # of a degree, as a printed bracket is (assumed); hand-eye calibration finds it.
   camera_mount: {xyz_mm: [1.2, 59.2, -38.5], rpy_deg: [0.4, -0.3, 0.6]}
+  # The real lens (what `calibrate camera` measures); vision.camera is the belief.
+  camera: {width: 640, height: 480, fx: 600, fy: 600, cx: 319.5, cy: 239.5, distortion: [-0.08, 0.05, 0.0005, -0.0004, 0.0]}
   boxes:
     # The study's mockup1 cube (section 3.3), 87 x 95 x 42 mm, on a bench 200 mm above the arms' bases.
     - name: mockup

@@ -8,5 +8,5 @@ add_library(platehand_executor STATIC
 )
 target_include_directories(platehand_executor PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(platehand_executor SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(platehand_executor PUBLIC platehand_fsm platehand_hal platehand_rt platehand_geometry platehand_vision
+target_link_libraries(platehand_executor PUBLIC platehand_fsm platehand_hal platehand_rt platehand_geometry platehand_geometry_marker
                                                 platehand_config)

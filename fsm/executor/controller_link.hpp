@@ -17,7 +17,8 @@ namespace platehand::fsm::executor {
 
 class ControllerLink {
  public:
-  ControllerLink(rt::RtLoopThread& loop, ControllerCycle& cycle) : loop_(loop), cycle_(cycle) {}
+  ControllerLink(rt::RtLoopThread& loop, ControllerCycle& cycle)
+      : loop_(loop), cycle_(cycle), start_ns_(loop.clock().now_ns()) {}
 
   // Blocking until the request ends or `timeout_s` of loop time passes (then kTimeout).
   MoveStatus move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m, double timeout_s = 60.0);
@@ -49,7 +50,8 @@ class ControllerLink {
     return status_;
   }
   std::int64_t now_ns() const noexcept { return loop_.clock().now_ns(); }
-  double now_s() const noexcept { return static_cast<double>(now_ns()) * 1e-9; }
+  // Seconds of loop time since this link was made (the session's clock for records).
+  double now_s() const noexcept { return static_cast<double>(now_ns() - start_ns_) * 1e-9; }
   rt::RtLoopThread& loop() noexcept { return loop_; }
 
  private:
@@ -75,6 +77,7 @@ class ControllerLink {
   ControllerCommand command_;
   ControllerStatus status_;
   std::uint64_t sequence_ = 0;
+  std::int64_t start_ns_ = 0;
 };
 
 }  // namespace platehand::fsm::executor

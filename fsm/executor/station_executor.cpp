@@ -217,6 +217,12 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
       link_.hold_for(1.0 / kFrameRateHz);
       hal::CameraFrame frame;
       if (camera_.capture(frame, 200'000'000) != hal::ReturnType::kOk) continue;  // a lost frame: the filter copes
+      if (frame.width_px != camera_model_.size.width || frame.height_px != camera_model_.size.height) {
+        v.error = "camera frames are " + std::to_string(frame.width_px) + "x" + std::to_string(frame.height_px) +
+                  " px but vision.camera (or vision.calibration_file) is for " + std::to_string(camera_model_.size.width) +
+                  "x" + std::to_string(camera_model_.size.height);
+        return std::nullopt;
+      }
       const cv::Mat view(frame.height_px, frame.width_px, CV_8UC1, const_cast<std::uint8_t*>(frame.pixels.data()),
                          static_cast<std::size_t>(frame.stride_bytes));
       frames.push_back(view.clone());
@@ -253,6 +259,7 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
   std::optional<Pose> found;
   if (!search) {
     found = look(prior, Eigen::Vector3d::Zero(), robot_.vision.frames_per_estimate);
+    if (!v.error.empty()) return StationEvent::kStepFailed;
     if (!found) {
       log("marker " + std::to_string(inst.marker_id) + " not found");
       return StationEvent::kMarkerNotFound;

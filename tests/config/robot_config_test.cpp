@@ -11,7 +11,8 @@ namespace {
 // Expect a ConfigError whose message names the key and says why.
 void expect_error(const std::string& yaml, const std::string& key, const std::string& reason_part) {
   try {
-    load_robot_config_text(yaml, "test.yaml");
+    // The sim: block is the simulated world's to parse (drivers/sim); load checks it too.
+    (void)drivers::sim::parse_sim_params(load_robot_config_text(yaml, "test.yaml"));
     FAIL() << "expected a ConfigError for " << key;
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.file(), "test.yaml");

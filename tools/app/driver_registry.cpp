@@ -1,5 +1,7 @@
 #include "tools/app/driver_registry.hpp"
 
+#include <filesystem>
+
 #include "drivers/can/can_bus.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
@@ -7,6 +9,7 @@
 #include "drivers/sim/rft_device.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "drivers/sim/sim_params.hpp"
+#include "geometry/marker/camera_model.hpp"
 
 namespace platehand::app {
 
@@ -139,6 +142,16 @@ config::RobotConfig load_robot_config_checked(const std::string& path) {
   config::RobotConfig c = path.empty() ? config::default_robot_config() : config::load_robot_config(path);
   check_driver_config(c);
   (void)drivers::sim::parse_sim_params(c);  // the sim: block's keys, checked before anything runs
+  if (!c.vision.calibration_file.empty()) {
+    // `calibrate camera`'s output, relative to robot.yaml's folder; it replaces vision.camera.
+    std::filesystem::path file = c.vision.calibration_file;
+    if (file.is_relative() && !path.empty()) file = std::filesystem::path(path).parent_path() / file;
+    try {
+      c.vision.camera = geometry::marker::load_camera_model(file.string()).to_intrinsics();
+    } catch (const std::exception& e) {
+      throw config::ConfigError(c.source, "vision.calibration_file", e.what());
+    }
+  }
   return c;
 }
 

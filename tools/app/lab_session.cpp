@@ -4,6 +4,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <opencv2/core/utility.hpp>
+
 #include "drivers/opencv_camera/frame_source.hpp"
 #include "drivers/sim_camera/sim_camera_driver.hpp"
 #include "geometry/se3.hpp"
@@ -30,6 +32,9 @@ void bring_up_sim(Component& c, const std::string& label) {
 LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed,
                        fsm::Strategy strategy)
     : robot_(robot), lab_(lab) {
+  // Vision runs on the one job thread: OpenCV's own worker pool would compete with the RT
+  // thread for the onboard PC's cores (and is invisible to the thread sanitizer).
+  cv::setNumThreads(0);
   if (robot_.loop.clock == config::ClockKind::kReal) clock_ = std::make_unique<rt::MonotonicClock>();
   else clock_ = std::make_unique<rt::VirtualClock>(0);
   world_ = std::make_unique<drivers::sim::SimWorld>(drivers::sim::parse_sim_params(robot_), lab_, seed, *clock_);

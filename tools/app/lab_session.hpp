@@ -54,7 +54,7 @@ class LabSession {
   void remove_plate();
   FaultScript& faults() noexcept { return faults_; }
   void forget_marker_memory() { executor_->forget_marker_memory(); }
-  double sim_time_s() const noexcept { return static_cast<double>(clock_->now_ns()) * 1e-9; }
+  double sim_time_s() const noexcept { return link_->now_s(); }  // loop time since the session began
   const std::vector<std::string>& trace() const noexcept { return executor_->trace(); }
   std::uint64_t failed_cycles() const noexcept { return loop_->failed_cycles(); }
   fsm::Strategy strategy() const noexcept { return executor_->strategy(); }

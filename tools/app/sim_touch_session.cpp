@@ -12,17 +12,20 @@ Eigen::Matrix3d SimTouchSession::probe_orientation_world() {
 }
 
 SimTouchSession::SimTouchSession(const config::RobotConfig& config, std::uint64_t seed)
-    : config_(config), clock_(0) {
+    : config_(config) {
+  if (config_.loop.clock == config::ClockKind::kReal) clock_ = std::make_unique<rt::MonotonicClock>();
+  else clock_ = std::make_unique<rt::VirtualClock>(0);
+  start_ns_ = clock_->now_ns();
   drivers::sim::SimCellParams params = drivers::sim::parse_sim_params(config_).cell;
   params.seed = seed;
   cell_ = std::make_unique<drivers::sim::SimCell>(params);
-  arm_ = std::make_unique<drivers::sim::SimArmDriver>(*cell_, drivers::sim::ArmId::kR1, clock_);
+  arm_ = std::make_unique<drivers::sim::SimArmDriver>(*cell_, drivers::sim::ArmId::kR1, *clock_);
   if (arm_->configure() != hal::CallbackReturn::kSuccess || arm_->activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("sim arm R1 failed to activate");
-  force_torque_ = make_r1_force_torque(config_, *cell_, clock_);
+  force_torque_ = make_r1_force_torque(config_, *cell_, *clock_);
   touch_cycle_ = std::make_unique<fsm::TouchCycle>(*arm_, *force_torque_, config_.touch.params, config_.loop.stale_after_ns,
                                                    force_torque_stale_after_ns(config_));
-  loop_ = std::make_unique<rt::FixedRateLoop>(clock_, config_.loop.period_ns);
+  loop_ = std::make_unique<rt::FixedRateLoop>(*clock_, config_.loop.period_ns);
 }
 
 SimTouchOutcome SimTouchSession::touch(const Eigen::Vector3d& face_point_world, const Eigen::Vector3d& normal_world,
@@ -39,7 +42,7 @@ SimTouchOutcome SimTouchSession::touch(const Eigen::Vector3d& face_point_world, 
   if (pre_position) {
     Eigen::Isometry3d T_world_pre = T_world_standoff;
     T_world_pre.translation() += n * 0.010;
-    cell_->set_arm_pose(ArmId::kR1, T_base_world * T_world_pre, clock_.now_ns());
+    cell_->set_arm_pose(ArmId::kR1, T_base_world * T_world_pre, clock_->now_ns());
   }
   cell_->reset_first_contact(ArmId::kR1);
   cell_->reset_peak_contact_force(ArmId::kR1);

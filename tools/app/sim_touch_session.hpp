@@ -1,6 +1,6 @@
 #pragma once
 // A touch-probing session in the simulated cell: the real RT pieces (fixed-rate loop on
-// the virtual clock, sim arm driver, the configured wrist F/T driver, stream monitors,
+// robot.yaml's loop.clock, sim arm driver, the configured wrist F/T driver, stream monitors,
 // touch routine, contact detector)
 // driven to touch a given face point. Used by `platehand probe`, the localisation eval
 // and the tests. Non-RT set-up; the cycles it runs are the RT path.
@@ -42,8 +42,8 @@ class SimTouchSession {
   drivers::sim::SimArmDriver& arm() noexcept { return *arm_; }
   hal::ForceTorqueInterface& force_torque() noexcept { return *force_torque_; }
   const config::RobotConfig& config() const noexcept { return config_; }
-  rt::VirtualClock& clock() noexcept { return clock_; }
-  double sim_time_s() const noexcept { return static_cast<double>(clock_.now_ns()) * 1e-9; }
+  rt::Clock& clock() noexcept { return *clock_; }
+  double sim_time_s() const noexcept { return static_cast<double>(clock_->now_ns() - start_ns_) * 1e-9; }
   // The tool orientation used for every touch: probe pointing down (world -z).
   static Eigen::Matrix3d probe_orientation_world();
   // Optional observer of every streamed R1 state (tests hash these for determinism).
@@ -51,7 +51,8 @@ class SimTouchSession {
 
  private:
   config::RobotConfig config_;
-  rt::VirtualClock clock_;
+  std::unique_ptr<rt::Clock> clock_;  // loop.clock: virtual (default) or real
+  std::int64_t start_ns_ = 0;
   std::unique_ptr<drivers::sim::SimCell> cell_;
   std::unique_ptr<drivers::sim::SimArmDriver> arm_;
   std::unique_ptr<hal::ForceTorqueInterface> force_torque_;  // chosen by drivers.r1_ft

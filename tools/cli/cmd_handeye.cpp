@@ -62,8 +62,9 @@ int cmd_calibrate_handeye(const Argv& argv) {
   rt::FixedRateLoop loop(clock, cfg.loop.period_ns);
 
   drivers::sim_camera::SimCameraParams cam_params;
-  cam_params.camera = geometry::marker::CameraModel::from_intrinsics(cfg.vision.camera);
+  cam_params.camera = geometry::marker::CameraModel::from_intrinsics(sim_world.camera);  // the real lens renders
   drivers::sim_camera::SimCameraRenderer renderer(cam_params, seed);
+  const geometry::marker::CameraModel believed_lens = geometry::marker::CameraModel::from_intrinsics(cfg.vision.camera);
   geometry::marker::DetectorOptions det;
   det.dictionary = cfg.vision.dictionary;
   det.refinement = geometry::marker::parse_corner_refinement(cfg.vision.refinement);
@@ -117,7 +118,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
     const Pose T_world_tool_true = sim_world.cell.r1.T_world_base * geometry::make_pose(truth.R_base_tcp, truth.position_base_m);
     cv::Mat image;
     renderer.render(T_world_tool_true * T_tool_cam_true, {plane}, {}, image);
-    const auto found = detector.detect(image, cam_params.camera, {{7, marker_size}});
+    const auto found = detector.detect(image, believed_lens, {{7, marker_size}});
     if (found.empty() || !found[0].has_pose) {
       ++not_seen;
       continue;
@@ -176,32 +177,6 @@ int cmd_calibrate_handeye(const Argv& argv) {
     if (args.has("--write")) std::printf("  written to %s (robot.camera_mount)\n", args.text("--write", "").c_str());
   }
   return kExitOk;
-}
-
-int cmd_calibrate(const Argv& argv) {
-  const std::string usage = "usage: platehand calibrate camera|handeye [options]   (--help after either)";
-  if (argv.empty()) throw UsageError(usage);
-  const Argv rest(argv.begin() + 1, argv.end());
-  if (argv[0] == "camera") return cmd_calibrate_camera(rest);
-  if (argv[0] == "handeye") return cmd_calibrate_handeye(rest);
-  if (argv[0] == "--help" || argv[0] == "-h") {
-    std::puts(usage.c_str());
-    return kExitOk;
-  }
-  throw UsageError("unknown calibration '" + argv[0] + "'; " + usage);
-}
-
-int cmd_sim(const Argv& argv) {
-  const std::string usage = "usage: platehand sim render-board|can-device [options]   (--help for them)";
-  if (argv.empty()) throw UsageError(usage);
-  const Argv rest(argv.begin() + 1, argv.end());
-  if (argv[0] == "render-board") return cmd_sim_render_board(rest);
-  if (argv[0] == "can-device") return cmd_sim_can_device(rest);
-  if (argv[0] == "--help" || argv[0] == "-h") {
-    std::puts(usage.c_str());
-    return kExitOk;
-  }
-  throw UsageError("unknown sim utility '" + argv[0] + "'; " + usage);
 }
 
 }  // namespace platehand::tools

@@ -21,7 +21,9 @@ namespace {
 constexpr const char* kHelp =
     "usage: platehand run [--lab FILE] [--config FILE] [--runs N] [--seed S] [--strategy VL|CV|CV+TF] [--json] [--quiet]\n"
     "  Runs the lab's protocol (built-in: the CMC protocol storage -> pipetting station (Run) ->\n"
-    "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab.\n"
+    "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab. The RT loop runs\n"
+    "  on its own thread for the whole session, on robot.yaml's loop.clock (virtual: lockstep, faster than\n"
+    "  real time; real: the configured period with the rt: settings); the summary reports its statistics.\n"
     "  Live progress goes to stderr; the summary (or --json) to stdout. A run completes only when every\n"
     "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n";
 }  // namespace
@@ -67,11 +69,19 @@ int cmd_run(const Argv& argv) {
   }
   if (tty && !quiet) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
+  LoopReport loop;
+  loop.real_clock = session.real_clock();
+  loop.period_ms = static_cast<double>(robot.loop.period_ns) * 1e-6;
+  loop.stats = session.loop_stats();
+  loop.failed_cycles = session.failed_cycles();
+  loop.setup = session.rt_setup_report();
+  nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
+  report["loop"] = loop_json(loop);
   if (json) {
     std::cout << report.dump(2) << std::endl;
   } else {
     print_run_summary(records, completed, runs, session.sim_time_s(), wall_s);
+    print_loop_summary(loop);
   }
   if (completed != runs) {
     std::fprintf(stderr, "platehand run: %ld of %ld runs completed; stopped at %s\n", completed, runs,

@@ -25,6 +25,45 @@ inline nlohmann::json step_json(const app::StepRecord& s) {
   return j;
 }
 
+// The RT thread's statistics over the whole session.
+struct LoopReport {
+  bool real_clock = false;
+  double period_ms = 1.0;
+  rt::CycleStatsSummary stats;
+  std::uint64_t failed_cycles = 0;
+  rt::RtSetupReport setup;
+};
+
+inline nlohmann::json loop_json(const LoopReport& l) {
+  const auto& s = l.stats;
+  const double scheduled = static_cast<double>(s.cycles + s.missed_cycles);
+  nlohmann::json j = {{"clock", l.real_clock ? "real" : "virtual"},
+                      {"period_ms", l.period_ms},
+                      {"cycles", s.cycles},
+                      {"wakeup_latency_us", {{"p50", s.wakeup_p50_us}, {"p99", s.wakeup_p99_us}, {"max", s.wakeup_max_us}}},
+                      {"execution_us", {{"p50", s.exec_p50_us}, {"p99", s.exec_p99_us}, {"max", s.exec_max_us}}},
+                      {"overruns", s.overruns},
+                      {"missed_cycles", s.missed_cycles},
+                      {"missed_fraction", scheduled > 0 ? static_cast<double>(s.missed_cycles) / scheduled : 0.0},
+                      {"longest_gap_ms", s.longest_gap_us / 1e3},
+                      {"failed_cycles", l.failed_cycles}};
+  if (l.real_clock)
+    j["rt_setup"] = {{"memory_locked", l.setup.memory_locked}, {"sched_fifo", l.setup.fifo_set},
+                     {"priority", l.setup.fifo_priority}, {"cpu_pinned", l.setup.affinity_set},
+                     {"failures", l.setup.failures}};
+  return j;
+}
+
+inline void print_loop_summary(const LoopReport& l) {
+  const auto& s = l.stats;
+  std::printf("RT loop (%s clock, %.2f ms): %llu cycles, wake-up p50 %.0f / p99 %.0f / max %.0f us, %llu overruns, "
+              "%llu missed, longest gap %.2f ms, %llu failed cycles\n",
+              l.real_clock ? "real" : "virtual", l.period_ms, static_cast<unsigned long long>(s.cycles), s.wakeup_p50_us,
+              s.wakeup_p99_us, s.wakeup_max_us, static_cast<unsigned long long>(s.overruns),
+              static_cast<unsigned long long>(s.missed_cycles), s.longest_gap_us / 1e3,
+              static_cast<unsigned long long>(l.failed_cycles));
+}
+
 inline nlohmann::json run_report_json(const std::vector<app::RunRecord>& runs, long completed, double sim_s, double wall_s,
                                       fsm::Strategy strategy, std::uint64_t seed) {
   nlohmann::json list = nlohmann::json::array();

@@ -1,4 +1,4 @@
-// Vision commands: eval markers, detect, calibrate camera, sim render-board.
+// platehand eval markers: marker corner and pose accuracy on rendered frames.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>

@@ -1,0 +1,73 @@
+#include "rt/loop_thread.hpp"
+
+#include <chrono>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+namespace platehand::rt {
+namespace {
+
+// Counts cycles; raises event 1 on cycle `event_at`.
+class Counter final : public LockstepParticipant {
+ public:
+  std::uint64_t event_at = 0;
+  std::atomic<std::uint64_t> cycles{0};
+  hal::ReturnType read(const CycleTime&) noexcept override { return hal::ReturnType::kOk; }
+  hal::ReturnType update(const CycleTime& t) noexcept override {
+    events_ = (event_at != 0 && t.cycle + 1 == event_at) ? 1u : 0u;
+    cycles.fetch_add(1);
+    return hal::ReturnType::kOk;
+  }
+  hal::ReturnType write(const CycleTime&) noexcept override { return hal::ReturnType::kOk; }
+  std::uint32_t last_cycle_events() const noexcept override { return events_; }
+
+ private:
+  std::uint32_t events_ = 0;
+};
+
+TEST(RtLoopThread, VirtualClockRunsExactlyTheGrantedCycles) {
+  VirtualClock clock(0);
+  Counter c;
+  RtLoopThread loop(clock, 1'000'000, c, RtSetupOptions{});
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(c.cycles.load(), 0u);  // parked until time is granted: virtual time stands still
+  (void)loop.advance_virtual(10'000'000, 0);
+  EXPECT_EQ(c.cycles.load(), 10u);
+  EXPECT_EQ(clock.now_ns(), 10'000'000);
+  (void)loop.advance_virtual(10'500'000, 0);  // less than a period: no cycle is due
+  EXPECT_EQ(c.cycles.load(), 10u);
+  loop.stop();
+  EXPECT_EQ(loop.stats_summary().cycles, 10u);
+}
+
+TEST(RtLoopThread, AGrantEndsAtTheCycleThatRaisesAWantedEvent) {
+  VirtualClock clock(0);
+  Counter c;
+  c.event_at = 7;
+  RtLoopThread loop(clock, 1'000'000, c, RtSetupOptions{});
+  loop.start();
+  const std::uint32_t events = loop.advance_virtual(1'000'000'000, 1u);
+  EXPECT_EQ(events, 1u);
+  EXPECT_EQ(c.cycles.load(), 7u);
+  EXPECT_EQ(clock.now_ns(), 7'000'000);
+  loop.stop();
+}
+
+TEST(RtLoopThread, RealClockCyclesWithoutAnyGrant) {
+  MonotonicClock clock;
+  Counter c;
+  RtSetupOptions rt;
+  rt.policy = RtPolicy::kOff;
+  RtLoopThread loop(clock, 1'000'000, c, rt);
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  loop.stop();
+  EXPECT_GT(c.cycles.load(), 100u);  // about 200; a loaded machine may lose some
+  EXPECT_EQ(loop.heartbeat(), c.cycles.load());
+  EXPECT_GT(loop.stats_summary().longest_gap_us, 0.0);
+}
+
+}  // namespace
+}  // namespace platehand::rt

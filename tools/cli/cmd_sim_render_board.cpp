@@ -1,0 +1,78 @@
+// platehand sim render-board: rendered ChArUco views with their true intrinsics.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/aruco/charuco.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "drivers/opencv_camera/frame_source.hpp"
+#include "drivers/sim_camera/sim_camera.hpp"
+#include "geometry/marker/marker_detector.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+
+#include "tools/cli/charuco_board.hpp"
+
+namespace platehand::tools {
+
+namespace {
+namespace marker = geometry::marker;
+using geometry::Pose;
+
+constexpr const char* kRenderBoardHelp =
+    "usage: platehand sim render-board --out DIR [--board charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT] [--views N] [--seed S]\n"
+    "  Renders N views of a ChArUco board with the simulated camera (PNG) and writes the true\n"
+    "  intrinsics to DIR/truth.yaml, so camera calibration can be tested end to end.\n";
+}  // namespace
+
+int cmd_sim_render_board(const Argv& argv) {
+  if (wants_help(argv, kRenderBoardHelp)) return kExitOk;
+  const Args args(argv, {}, {"--out", "--board", "--views", "--seed"});
+  const std::string out = args.required_text("--out");
+  const BoardSpec spec = parse_board(args.text("--board", "charuco:7x5:30:22:apriltag_36h11"));
+  const long views = args.integer("--views", 20, 1, 500);
+  const std::uint64_t seed = args.seed("--seed", 1);
+  std::filesystem::create_directories(out);
+  drivers::sim_camera::SimCameraParams params;
+  drivers::sim_camera::SimCameraRenderer renderer(params, seed);
+  // Board texture at 64 texels per square, with half a square of white margin.
+  const int ppsq = 64;
+  cv::Mat board_img;
+  make_board(spec)->draw(cv::Size(spec.cols * ppsq, spec.rows * ppsq), board_img, 0, 1);
+  cv::Mat texture(board_img.rows + ppsq, board_img.cols + ppsq, CV_8U, cv::Scalar(255));
+  board_img.copyTo(texture(cv::Rect(ppsq / 2, ppsq / 2, board_img.cols, board_img.rows)));
+  texture.setTo(30, texture < 128);
+  texture.setTo(235, texture >= 128);
+  drivers::sim_camera::TexturedPlane plane;
+  plane.texture = texture;
+  plane.size_m = cv::Size2d((spec.cols + 1) * spec.square_m, (spec.rows + 1) * spec.square_m);
+  std::mt19937_64 rng(seed * 13 + 5);
+  std::uniform_real_distribution<double> u(-1, 1), u01(0, 1);
+  const double extent = std::max(spec.cols, spec.rows) * spec.square_m;
+  for (long v = 0; v < views; ++v) {
+    const double dist = extent * (1.6 + 0.8 * u01(rng));
+    const double tilt = geometry::deg_to_rad(10 + 35 * u01(rng)), az = geometry::kPi * u(rng);
+    const Eigen::Vector3d eye = dist * Eigen::Vector3d(std::sin(tilt) * std::cos(az), std::sin(tilt) * std::sin(az), std::cos(tilt));
+    Eigen::Matrix3d R;
+    R.col(2) = (Eigen::Vector3d(u(rng), u(rng), 0) * 0.1 * extent - eye).normalized();
+    R.col(0) = R.col(2).unitOrthogonal();
+    R.col(1) = R.col(2).cross(R.col(0));
+    R = R * Eigen::AngleAxisd(geometry::kPi * u(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    cv::Mat img;
+    renderer.render(geometry::make_pose(R, eye), {plane}, {}, img);
+    char name[64];
+    std::snprintf(name, sizeof name, "board_%03ld.png", v);
+    cv::imwrite((std::filesystem::path(out) / name).string(), img);
+  }
+  marker::save_camera_model((std::filesystem::path(out) / "truth.yaml").string(), params.camera);
+  std::printf("rendered %ld board views into %s (true intrinsics in truth.yaml)\n", views, out.c_str());
+  return kExitOk;
+}
+
+}  // namespace platehand::tools
