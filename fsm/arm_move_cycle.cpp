@@ -15,7 +15,7 @@ const char* to_string(MoveStatus s) noexcept {
 }
 
 hal::ReturnType ArmMoveCycle::read(const rt::CycleTime& time) noexcept {
-  const hal::ReturnType r = arm_.read(state_);
+  const hal::ReturnType r = arm_.read(time.info(), state_);
   freshness_ = r == hal::ReturnType::kOk ? monitor_.check(state_.header, time.now_ns) : hal::SampleFreshness::kStale;
   return hal::ReturnType::kOk;
 }
@@ -51,8 +51,8 @@ hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
   return hal::ReturnType::kOk;
 }
 
-hal::ReturnType ArmMoveCycle::write(const rt::CycleTime&) noexcept {
-  if (arm_.write(command_) != hal::ReturnType::kOk) ++write_errors_;
+hal::ReturnType ArmMoveCycle::write(const rt::CycleTime& time) noexcept {
+  if (arm_.write(time.info(), command_) != hal::ReturnType::kOk) ++write_errors_;
   return hal::ReturnType::kOk;
 }
 

@@ -45,7 +45,7 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
   hal::ReturnType r = r1_touching_ ? r1_touch_.read(time) : r1_mover_.read(time);
   r = worst(r, r2_mover_.read(time));
   // A gripper fault shows in its state (fault and cause) and the executor checks it.
-  if (gripper_.read(status_.gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
+  if (gripper_.read(time.info(), status_.gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
   cycle_status_ = r;
   return hal::ReturnType::kOk;  // one device's bad read must not stop the others streaming
 }
@@ -60,7 +60,7 @@ hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
 hal::ReturnType ControllerCycle::write(const rt::CycleTime& time) noexcept {
   const hal::ReturnType r1 = r1_touching_ ? r1_touch_.write(time) : r1_mover_.write(time);
   const hal::ReturnType r2 = r2_mover_.write(time);
-  const hal::ReturnType g = gripper_.write(command_.gripper);
+  const hal::ReturnType g = gripper_.write(time.info(), command_.gripper);
   cycle_status_ = worst(cycle_status_, worst(r1, worst(r2, g)));
   if (g != hal::ReturnType::kOk) ++gripper_rejections_;
 

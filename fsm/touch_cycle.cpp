@@ -21,8 +21,8 @@ hal::SampleFreshness worse(hal::SampleFreshness a, hal::SampleFreshness b) noexc
 
 hal::ReturnType TouchCycle::read(const rt::CycleTime& time) noexcept {
   // Arm first: in the simulated world its read() advances the world to this cycle.
-  const hal::ReturnType arm_read = arm_.read(inputs_.arm);
-  const hal::ReturnType ft_read = force_torque_.read(ft_);
+  const hal::ReturnType arm_read = arm_.read(time.info(), inputs_.arm);
+  const hal::ReturnType ft_read = force_torque_.read(time.info(), ft_);
   inputs_.now_ns = time.now_ns;
   const hal::SampleFreshness arm_fresh =
       arm_read == hal::ReturnType::kOk ? monitor_.check(inputs_.arm.header, time.now_ns) : hal::SampleFreshness::kStale;
@@ -47,8 +47,8 @@ hal::ReturnType TouchCycle::update(const rt::CycleTime&) noexcept {
   return hal::ReturnType::kOk;
 }
 
-hal::ReturnType TouchCycle::write(const rt::CycleTime&) noexcept {
-  if (arm_.write(outputs_.command) != hal::ReturnType::kOk) ++write_errors_;
+hal::ReturnType TouchCycle::write(const rt::CycleTime& time) noexcept {
+  if (arm_.write(time.info(), outputs_.command) != hal::ReturnType::kOk) ++write_errors_;
   if (outputs_.zero_force_torque && force_torque_.request_bias() != hal::ReturnType::kOk) ++write_errors_;
   return hal::ReturnType::kOk;
 }

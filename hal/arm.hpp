@@ -42,9 +42,9 @@ class ArmInterface : public LifecycleComponent {
  public:
   // RT: latest streamed state. A driver whose stream has not delivered a new sample
   // returns the previous one unchanged (same sequence), so staleness is visible.
-  [[nodiscard]] virtual ReturnType read(ArmState& state) noexcept = 0;
+  [[nodiscard]] virtual ReturnType read(const CycleInfo& cycle, ArmState& state) noexcept = 0;
   // RT: validated command for this cycle (see command_check.hpp).
-  [[nodiscard]] virtual ReturnType write(const ArmCommand& command) noexcept = 0;
+  [[nodiscard]] virtual ReturnType write(const CycleInfo& cycle, const ArmCommand& command) noexcept = 0;
 };
 
 }  // namespace platehand::hal

@@ -27,7 +27,7 @@ class ForceTorqueInterface : public LifecycleComponent {
  public:
   // RT. The newest complete sample; the previous one (same sequence) when nothing new
   // arrived, so a stream that stops shows up as stale in the StreamMonitor.
-  [[nodiscard]] virtual ReturnType read(ForceTorqueState& state) noexcept = 0;
+  [[nodiscard]] virtual ReturnType read(const CycleInfo& cycle, ForceTorqueState& state) noexcept = 0;
   // RT, non-blocking: zero the reading now (the load at this moment becomes the offset).
   // Takes effect within a few samples; kError when the request could not be sent.
   [[nodiscard]] virtual ReturnType request_bias() noexcept = 0;

@@ -37,8 +37,8 @@ struct GripperState {
 
 class GripperInterface : public LifecycleComponent {
  public:
-  [[nodiscard]] virtual ReturnType read(GripperState& state) noexcept = 0;          // RT
-  [[nodiscard]] virtual ReturnType write(const GripperCommand& command) noexcept = 0;  // RT
+  [[nodiscard]] virtual ReturnType read(const CycleInfo& cycle, GripperState& state) noexcept = 0;          // RT
+  [[nodiscard]] virtual ReturnType write(const CycleInfo& cycle, const GripperCommand& command) noexcept = 0;  // RT
 };
 
 }  // namespace platehand::hal

@@ -19,6 +19,14 @@ struct StreamHeader {
   std::uint64_t sequence = 0;   // strictly increasing per stream; 0 = never received
 };
 
+// The loop's time of this cycle (its wake-up) and its period, passed to every read() and
+// write(): a driver times its commands, its rate checks and its bus traffic by the
+// loop's clock, never by reading one of its own.
+struct CycleInfo {
+  std::int64_t now_ns = 0;
+  std::int64_t period_ns = 0;
+};
+
 const char* to_string(ReturnType value) noexcept;
 
 // The worse of two results, as a cycle combines its stages: kOk < kError < kDeactivate.

@@ -37,6 +37,7 @@ hal::ReturnType FixedRateLoop::run_one_cycle(CycleParticipant& participant) noex
   time.deadline_ns = next_deadline_ns_;
   time.now_ns = wake_ns;
   time.dt_s = static_cast<double>(wake_ns - last_wake_ns_) * 1e-9;
+  time.period_ns = period_ns_;
   last_wake_ns_ = wake_ns;
 
   hal::ReturnType status = participant.read(time);

@@ -16,6 +16,8 @@ struct CycleTime {
   std::int64_t deadline_ns = 0;    // the nominal wake-up time of this cycle
   std::int64_t now_ns = 0;         // the measured wake-up time
   double dt_s = 0.0;               // measured time since the previous wake-up (period on the first)
+  std::int64_t period_ns = 0;      // the loop's period
+  hal::CycleInfo info() const noexcept { return hal::CycleInfo{now_ns, period_ns}; }  // what drivers get
 };
 
 // Whatever the loop drives. All three are RT.

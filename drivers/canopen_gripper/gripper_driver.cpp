@@ -297,7 +297,7 @@ void GripperDriver::drain() noexcept {
   }
 }
 
-hal::ReturnType GripperDriver::read(hal::GripperState& out) noexcept {
+hal::ReturnType GripperDriver::read(const hal::CycleInfo&, hal::GripperState& out) noexcept {
   if (!is_active() || !bus_) return hal::ReturnType::kError;
   drain();
   const std::int64_t now = clock_.now_ns();
@@ -336,7 +336,7 @@ hal::ReturnType GripperDriver::read(hal::GripperState& out) noexcept {
   return state_.fault ? hal::ReturnType::kError : hal::ReturnType::kOk;
 }
 
-hal::ReturnType GripperDriver::write(const hal::GripperCommand& c) noexcept {
+hal::ReturnType GripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& c) noexcept {
   if (!is_active() || !bus_) return hal::ReturnType::kError;
   if (!std::isfinite(c.width_m) || !std::isfinite(c.force_n) || !std::isfinite(c.speed_mps) || c.width_m < 0.0 ||
       c.width_m * 1e3 > params_.max_width_mm + 1e-9 || c.force_n < 0.0 || c.force_n > params_.rated_force_n ||

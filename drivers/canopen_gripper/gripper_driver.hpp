@@ -38,8 +38,8 @@ class GripperDriver final : public hal::GripperInterface {
   GripperDriver(const GripperParams& params, const rt::Clock& clock);
   ~GripperDriver() override;
 
-  [[nodiscard]] hal::ReturnType read(hal::GripperState& state) noexcept override;
-  [[nodiscard]] hal::ReturnType write(const hal::GripperCommand& command) noexcept override;
+  [[nodiscard]] hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override;
+  [[nodiscard]] hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
 
   void set_bring_up_pump(std::function<void()> pump) { pump_ = std::move(pump); }
   const std::string& last_error() const noexcept { return last_error_; }

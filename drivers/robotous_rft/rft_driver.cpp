@@ -116,7 +116,7 @@ hal::ReturnType RftDriver::request_bias() noexcept {
   return send_command(Command::kSetBias, 1) ? hal::ReturnType::kOk : hal::ReturnType::kError;
 }
 
-hal::ReturnType RftDriver::read(hal::ForceTorqueState& state) noexcept {
+hal::ReturnType RftDriver::read(const hal::CycleInfo&, hal::ForceTorqueState& state) noexcept {
   if (!is_active() || !bus_) return hal::ReturnType::kError;
   can::CanFrame frames[32];
   timespec now{};

@@ -31,7 +31,7 @@ class RftDriver final : public hal::ForceTorqueInterface {
   RftDriver(const RftParams& params, const rt::Clock& clock);
   ~RftDriver() override;
 
-  [[nodiscard]] hal::ReturnType read(hal::ForceTorqueState& state) noexcept override;  // RT
+  [[nodiscard]] hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& state) noexcept override;  // RT
   // RT: sends set-bias (0x11, on); the sensor zeroes its current load.
   [[nodiscard]] hal::ReturnType request_bias() noexcept override;
 

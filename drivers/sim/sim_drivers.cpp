@@ -10,16 +10,16 @@ hal::CallbackReturn SimArmDriver::on_activate() {
   return hal::CallbackReturn::kSuccess;
 }
 
-hal::ReturnType SimArmDriver::read(hal::ArmState& state) noexcept {
+hal::ReturnType SimArmDriver::read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
-  cell_.advance_arm(id_, clock_.now_ns());
+  cell_.advance_arm(id_, cycle.now_ns);
   cell_.sample_arm(id_, state);
   return hal::ReturnType::kOk;
 }
 
-hal::ReturnType SimArmDriver::write(const hal::ArmCommand& command) noexcept {
+hal::ReturnType SimArmDriver::write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
-  const std::int64_t now = clock_.now_ns();
+  const std::int64_t now = cycle.now_ns;
   const double dt = have_last_ ? static_cast<double>(now - last_write_ns_) * 1e-9 : 0.0;
   const hal::CommandCheck check = hal::check_arm_command(command, have_last_ ? &last_accepted_ : nullptr, dt, limits_);
   if (check != hal::CommandCheck::kOk) {
@@ -35,21 +35,21 @@ hal::ReturnType SimArmDriver::write(const hal::ArmCommand& command) noexcept {
   return hal::ReturnType::kOk;
 }
 
-hal::ReturnType SimForceTorqueDriver::read(hal::ForceTorqueState& state) noexcept {
+hal::ReturnType SimForceTorqueDriver::read(const hal::CycleInfo&, hal::ForceTorqueState& state) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
   // The arm driver's read() has advanced the world to this cycle's time.
   cell_.sample_force_torque(id_, state);
   return hal::ReturnType::kOk;
 }
 
-hal::ReturnType SimGripperDriver::read(hal::GripperState& state) noexcept {
+hal::ReturnType SimGripperDriver::read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
-  cell_.advance_gripper(clock_.now_ns());
+  cell_.advance_gripper(cycle.now_ns);
   cell_.sample_gripper(state);
   return hal::ReturnType::kOk;
 }
 
-hal::ReturnType SimGripperDriver::write(const hal::GripperCommand& command) noexcept {
+hal::ReturnType SimGripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& command) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
   if (!std::isfinite(command.width_m) || !std::isfinite(command.force_n) || !std::isfinite(command.speed_mps) ||
       command.width_m < 0.0 || command.force_n < 0.0 || command.speed_mps <= 0.0) {

@@ -17,8 +17,8 @@ class SimArmDriver final : public hal::ArmInterface {
   SimArmDriver(SimCell& cell, ArmId id, const rt::Clock& clock, hal::CommandLimits limits = {}) noexcept
       : cell_(cell), id_(id), clock_(clock), limits_(limits) {}
 
-  hal::ReturnType read(hal::ArmState& state) noexcept override;         // RT
-  hal::ReturnType write(const hal::ArmCommand& command) noexcept override;  // RT
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept override;         // RT
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept override;  // RT
 
   // Faults are counted, not thrown.
   std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
@@ -41,7 +41,7 @@ class SimArmDriver final : public hal::ArmInterface {
 class SimForceTorqueDriver final : public hal::ForceTorqueInterface {
  public:
   SimForceTorqueDriver(SimCell& cell, ArmId id) noexcept : cell_(cell), id_(id) {}
-  [[nodiscard]] hal::ReturnType read(hal::ForceTorqueState& state) noexcept override;  // RT
+  [[nodiscard]] hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& state) noexcept override;  // RT
   // The world's wrench has no offset to remove.
   [[nodiscard]] hal::ReturnType request_bias() noexcept override { return hal::ReturnType::kOk; }
 
@@ -53,8 +53,8 @@ class SimForceTorqueDriver final : public hal::ForceTorqueInterface {
 class SimGripperDriver final : public hal::GripperInterface {
  public:
   SimGripperDriver(SimCell& cell, const rt::Clock& clock) noexcept : cell_(cell), clock_(clock) {}
-  hal::ReturnType read(hal::GripperState& state) noexcept override;
-  hal::ReturnType write(const hal::GripperCommand& command) noexcept override;
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override;
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
   std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
 
  private:

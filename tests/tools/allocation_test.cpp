@@ -127,8 +127,8 @@ TEST(Allocation, CanopenGripperCycleAllocatesNothing) {
   auto cycle = [&] {
     clock.advance(1'000'000);
     drive.poll(clock.now_ns());
-    (void)driver.read(state);
-    (void)driver.write(command);
+    (void)driver.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, state);
+    (void)driver.write(hal::CycleInfo{clock.now_ns(), 1'000'000}, command);
   };
   command.width_m = 0.105;
   for (int i = 0; i < 300; ++i) cycle();  // warm-up

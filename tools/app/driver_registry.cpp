@@ -63,9 +63,9 @@ class RftWithSimPeer final
     : public WithSimPeer<hal::ForceTorqueInterface, drivers::robotous_rft::RftDriver, drivers::sim::SimRftDevice> {
  public:
   using WithSimPeer::WithSimPeer;
-  hal::ReturnType read(hal::ForceTorqueState& state) noexcept override {
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& state) noexcept override {
     poll_peer();
-    return driver_->read(state);
+    return driver_->read(cycle, state);
   }
   hal::ReturnType request_bias() noexcept override { return driver_->request_bias(); }
 };
@@ -74,11 +74,13 @@ class GripperWithSimPeer final
     : public WithSimPeer<hal::GripperInterface, drivers::canopen::GripperDriver, drivers::sim::SimCia402Drive> {
  public:
   using WithSimPeer::WithSimPeer;
-  hal::ReturnType read(hal::GripperState& state) noexcept override {
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
     poll_peer();
-    return driver_->read(state);
+    return driver_->read(cycle, state);
   }
-  hal::ReturnType write(const hal::GripperCommand& command) noexcept override { return driver_->write(command); }
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
+    return driver_->write(cycle, command);
+  }
 };
 
 std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d, const std::string& spec) {

@@ -110,7 +110,7 @@ int cmd_eval_can_stream(const Argv& argv) {
        deadline += 1'000'000) {
     clock.sleep_until(deadline);
     wakeup.record(clock.now_ns() - deadline);
-    (void)driver.read(s);
+    (void)driver.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
   }
   // Stop the stream from a second handle on the bus while the driver keeps reading, so
   // the samples still in flight are counted too.
@@ -119,7 +119,7 @@ int cmd_eval_can_stream(const Argv& argv) {
     (void)control->send(drivers::robotous_rft::encode_command(p.ids, drivers::robotous_rft::Command::kStopStreaming));
     for (std::int64_t deadline = clock.now_ns(), end = deadline + 200'000'000; deadline < end; deadline += 1'000'000) {
       clock.sleep_until(deadline);
-      (void)driver.read(s);
+      (void)driver.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
     }
   }
   (void)driver.deactivate();

@@ -74,7 +74,7 @@ int cmd_ft(const Argv& argv) {
   for (std::int64_t deadline = start; !g_stop && clock.now_ns() - start < static_cast<std::int64_t>(seconds * 1e9);) {
     deadline += 1'000'000;  // 1 kHz, as the RT loop reads it
     clock.sleep_until(deadline);
-    (void)driver.read(s);
+    (void)driver.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
     if (s.header.sequence != last_sequence) {
       last_sequence = s.header.sequence;
       sum += s.wrench_sensor;

@@ -64,8 +64,8 @@ int cmd_gripper(const Argv& argv) {
   while (clock.now_ns() - start < static_cast<std::int64_t>(timeout_s * 1e9)) {
     deadline += 1'000'000;
     clock.sleep_until(deadline);
-    (void)driver.write(command);
-    (void)driver.read(s);
+    (void)driver.write(hal::CycleInfo{clock.now_ns(), 1'000'000}, command);
+    (void)driver.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
     if (s.fault) break;
     // Wait a few cycles after the set-point so `busy` reflects the new target.
     if (++settle > 20 && (s.grip_detected || !s.busy)) {

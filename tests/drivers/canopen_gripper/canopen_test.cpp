@@ -120,8 +120,8 @@ struct GripperRig {
     clock.advance(1'000'000);
     drive->poll(clock.now_ns());
     hal::GripperState s;
-    (void)driver->read(s);
-    (void)driver->write(c);
+    (void)driver->read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
+    (void)driver->write(hal::CycleInfo{clock.now_ns(), 1'000'000}, c);
     return s;
   }
 };
@@ -274,12 +274,12 @@ TEST(GripperDriver, UnsafeCommandsAreRejectedAndCounted) {
   ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
   hal::GripperCommand c;
   c.width_m = std::nan("");
-  EXPECT_EQ(rig.driver->write(c), hal::ReturnType::kError);
+  EXPECT_EQ(rig.driver->write(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, c), hal::ReturnType::kError);
   c.width_m = 0.5;  // wider than the 110 mm fingers
-  EXPECT_EQ(rig.driver->write(c), hal::ReturnType::kError);
+  EXPECT_EQ(rig.driver->write(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, c), hal::ReturnType::kError);
   c.width_m = 0.05;
   c.force_n = 1000;  // beyond the rated force
-  EXPECT_EQ(rig.driver->write(c), hal::ReturnType::kError);
+  EXPECT_EQ(rig.driver->write(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, c), hal::ReturnType::kError);
   EXPECT_EQ(rig.driver->counters().rejected_commands, 3u);
 }
 

@@ -92,7 +92,7 @@ struct RftRig {
     clock.advance(1'000'000);
     device->poll(clock.now_ns());
     hal::ForceTorqueState s;
-    (void)driver->read(s);
+    (void)driver->read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
     return s;
   }
 };
@@ -150,7 +150,7 @@ TEST(RftDriver, BusOffIsAFaultOfTheStream) {
   dynamic_cast<can::MemoryBus&>(rig.device->bus()).inject_bus_state(can::BusState::kBusOff);
   rig.clock.advance(1'000'000);
   hal::ForceTorqueState s;
-  EXPECT_EQ(rig.driver->read(s), hal::ReturnType::kError);
+  EXPECT_EQ(rig.driver->read(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, s), hal::ReturnType::kError);
   EXPECT_TRUE(s.status.bus_fault);
 }
 
@@ -166,9 +166,9 @@ TEST(RftDriver, ATouchAbortsWhenTheSensorStopsStreaming) {
   struct Pumped final : hal::ForceTorqueInterface {
     RftRig& rig;
     explicit Pumped(RftRig& r) : rig(r) {}
-    hal::ReturnType read(hal::ForceTorqueState& s) noexcept override {
+    hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& s) noexcept override {
       rig.device->poll(rig.clock.now_ns());
-      return rig.driver->read(s);
+      return rig.driver->read(cycle, s);
     }
     hal::ReturnType request_bias() noexcept override { return rig.driver->request_bias(); }
   } ft(rig);

@@ -116,17 +116,17 @@ TEST(SimGripper, ClosesOnAPlateAndDetectsTheGrip) {
   close.force_n = 20;
   close.speed_mps = 0.05;
   hal::GripperState s;
-  ASSERT_EQ(gripper.read(s), hal::ReturnType::kOk);
-  ASSERT_EQ(gripper.write(close), hal::ReturnType::kOk);
+  ASSERT_EQ(gripper.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s), hal::ReturnType::kOk);
+  ASSERT_EQ(gripper.write(hal::CycleInfo{clock.now_ns(), 1'000'000}, close), hal::ReturnType::kOk);
   for (int i = 0; i < 2000; ++i) {
     clock.advance(1'000'000);
-    ASSERT_EQ(gripper.read(s), hal::ReturnType::kOk);
+    ASSERT_EQ(gripper.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s), hal::ReturnType::kOk);
   }
   EXPECT_TRUE(s.grip_detected);
   EXPECT_FALSE(s.busy);
   EXPECT_NEAR(s.width_m, 0.08548, 3e-4);
   close.width_m = -1;  // garbage never reaches the fingers
-  EXPECT_EQ(gripper.write(close), hal::ReturnType::kError);
+  EXPECT_EQ(gripper.write(hal::CycleInfo{clock.now_ns(), 1'000'000}, close), hal::ReturnType::kError);
   EXPECT_EQ(gripper.rejected_commands(), 1u);
 }
 
@@ -135,16 +135,16 @@ TEST(SimArmDriver, RejectsNonFiniteCommandAndKeepsSafeOne) {
   SimCell cell(quiet_params());
   SimArmDriver arm(cell, ArmId::kR2, clock);
   hal::ArmState s;
-  EXPECT_EQ(arm.read(s), hal::ReturnType::kError);  // not active yet
+  EXPECT_EQ(arm.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s), hal::ReturnType::kError);  // not active yet
   ASSERT_EQ(arm.configure(), hal::CallbackReturn::kSuccess);
   ASSERT_EQ(arm.activate(), hal::CallbackReturn::kSuccess);
-  ASSERT_EQ(arm.read(s), hal::ReturnType::kOk);
+  ASSERT_EQ(arm.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s), hal::ReturnType::kOk);
   hal::ArmCommand cmd;
   cmd.mode = hal::ArmMode::kPosition;
   cmd.position.T_base_tcp = s.T_base_tcp;
-  EXPECT_EQ(arm.write(cmd), hal::ReturnType::kOk);
+  EXPECT_EQ(arm.write(hal::CycleInfo{clock.now_ns(), 1'000'000}, cmd), hal::ReturnType::kOk);
   cmd.position.T_base_tcp.translation().x() = std::nan("");
-  EXPECT_EQ(arm.write(cmd), hal::ReturnType::kError);
+  EXPECT_EQ(arm.write(hal::CycleInfo{clock.now_ns(), 1'000'000}, cmd), hal::ReturnType::kError);
   EXPECT_EQ(arm.last_rejection(), hal::CommandCheck::kNonFinite);
   EXPECT_EQ(arm.rejected_commands(), 1u);
 }
