@@ -141,6 +141,7 @@ RobotConfig parse(const YamlReader& root) {
     device.only_keys({"type", "peer", "params"});
     d.type = device.text_or("type", "sim");
     d.peer = device.text_or("peer", "sim");
+    d.peer_given = device.has("peer");
     if (d.peer != "sim" && d.peer != "external") device.fail("peer", "must be sim or external, got '" + d.peer + "'");
     if (device.has("params")) {
       const YamlReader params = device.child("params");

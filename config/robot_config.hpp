@@ -27,6 +27,7 @@ struct DeviceDriverConfig {
   // For a bus driver: `sim` = the simulated world answers on that bus from this
   // process (in-process peer); `external` = a real device or another process does.
   std::string peer = "sim";
+  bool peer_given = false;  // the file names a peer (only bus drivers have one)
   YAML::Node params;     // empty map when absent
   std::string file;      // where it came from, for error messages
   std::string path;      // "drivers.r1_ft"

@@ -67,12 +67,12 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-foreach(check localize evals run vision can)
+foreach(check localize evals run run_real_clock vision can)
   add_test(NAME cli.${check}
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
 endforeach()
-set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.vision cli.can PROPERTIES LABELS "cli")
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can PROPERTIES LABELS "cli")
 
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)

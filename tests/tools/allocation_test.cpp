@@ -14,6 +14,9 @@
 #include "drivers/can/udp_multicast_protocol.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/sim_drivers.hpp"
+#include "fsm/controller_cycle.hpp"
+#include "geometry/se3.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/app/sim_touch_session.hpp"
 
@@ -142,6 +145,78 @@ TEST(Allocation, CanopenGripperCycleAllocatesNothing) {
   }
   EXPECT_TRUE(state.grip_detected);
   EXPECT_EQ(g_allocations.load(), 0u);
+}
+
+}  // namespace
+}  // namespace platehand
+
+namespace platehand {
+namespace {
+
+// The controller's whole cycle (both arms, R1's touch routine, R2's gripper, the command
+// and status hand-offs) and the cell's edit/event rings: a grasp, a release and a scene
+// change all happen inside the counted window.
+TEST(Allocation, ControllerCycleWithSceneEditsAllocatesNothing) {
+  rt::VirtualClock clock;
+  drivers::sim::SimCellParams params = drivers::sim::default_cell_params();
+  drivers::sim::SimCell cell(params);
+  drivers::sim::SimArmDriver r1(cell, drivers::sim::ArmId::kR1, clock), r2(cell, drivers::sim::ArmId::kR2, clock);
+  drivers::sim::SimForceTorqueDriver ft(cell, drivers::sim::ArmId::kR1);
+  drivers::sim::SimGripperDriver gripper(cell, clock);
+  for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&r1, &r2, &ft, &gripper}) {
+    ASSERT_EQ(c->configure(), hal::CallbackReturn::kSuccess);
+    ASSERT_EQ(c->activate(), hal::CallbackReturn::kSuccess);
+  }
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Isometry3d home = geometry::make_pose(down, Eigen::Vector3d(0.3, 0, 0.45));
+  cell.set_arm_pose(drivers::sim::ArmId::kR1, home, 0);
+  cell.set_arm_pose(drivers::sim::ArmId::kR2, home, 0);
+  fsm::ControllerCycle cycle(r1, ft, r2, gripper, fsm::TouchParams{}, geometry::MotionLimits{0.15, 0.6, 6.0, 1.0, 4.0},
+                             geometry::MotionLimits{0.10, 0.6, 6.0, 1.0, 4.0}, 3'000'000, 5'000'000);
+  rt::FixedRateLoop loop(clock, 1'000'000);
+  fsm::ControllerCommand command;
+  hal::GripperCommand open;
+  open.width_m = 0.105;
+  command.gripper = open;
+  cycle.commands().write_from_non_rt(command);
+  // The plate square under R2's TCP (R2 in the world at params.r2.T_world_base).
+  drivers::sim::SceneEdit plate;
+  plate.kind = drivers::sim::SceneEdit::Kind::kPlateAt;
+  plate.T_world_plate = params.r2.T_world_base * home * Eigen::Isometry3d(down.transpose());
+  drivers::sim::SceneEdit boxes;
+  boxes.kind = drivers::sim::SceneEdit::Kind::kBoxes;
+  boxes.box_count = 2;
+  auto run = [&](int n) {
+    for (int i = 0; i < n; ++i) (void)loop.run_one_cycle(cycle);
+  };
+  run(50);  // warm-up
+  ASSERT_TRUE(cell.edits().push_from_non_rt(plate));
+  g_allocations = 0;
+  g_counting = true;
+  command.r1_sequence = 1;
+  command.r1_goal = geometry::make_pose(down, Eigen::Vector3d(0.35, 0.05, 0.40));
+  command.gripper_sequence = 2;
+  command.gripper.width_m = 0.075;
+  command.gripper.force_n = 20;
+  cycle.commands().write_from_non_rt(command);
+  run(1500);  // R1 moves, the fingers close on the plate
+  const bool captured = cell.plate_state() == drivers::sim::SimCell::PlateState::kGripped;
+  command.r2_sequence = 3;
+  command.r2_goal = geometry::make_pose(down, Eigen::Vector3d(0.32, 0.0, 0.40));
+  command.gripper_sequence = 4;
+  command.gripper = open;
+  cycle.commands().write_from_non_rt(command);
+  (void)cell.edits().push_from_non_rt(boxes);
+  run(1500);  // R2 moves, the fingers open: a release event
+  g_counting = false;
+  EXPECT_TRUE(captured);
+  drivers::sim::CellEvent ev;
+  int releases = 0;
+  while (cell.events().pop_from_non_rt(ev))
+    if (ev.kind == drivers::sim::CellEvent::Kind::kPlateReleased) ++releases;
+  EXPECT_EQ(releases, 1);
+  EXPECT_EQ(cell.box_count(), 2u);
+  EXPECT_EQ(g_allocations.load(), 0u) << "over 3000 controller cycles";
 }
 
 }  // namespace

@@ -101,7 +101,8 @@ std::string driver_types_for(const std::string& device) {
 }
 
 CameraParams parse_camera_params(const DeviceDriverConfig& d) {
-  if (d.peer != "sim" && d.peer != "external") throw config::ConfigError(d.file, d.path + ".peer", "must be sim or external");
+  if (d.peer_given)
+    throw config::ConfigError(d.file, d.path + ".peer", "a " + d.type + " camera is the device itself; it has no peer");
   const config::YamlReader p = d.params_reader();
   CameraParams out;
   if (d.type == "v4l2") {

@@ -58,9 +58,15 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     const CameraParams p = parse_camera_params(cam);
     auto source = drivers::opencv_camera::make_frame_source(p.spec, p.width, p.height, p.fps);
     source->set_intrinsics(robot_.vision.camera);
+    if (source->configure() != hal::CallbackReturn::kSuccess || source->activate() != hal::CallbackReturn::kSuccess) {
+      std::string why = "could not open it";
+      if (auto* v = dynamic_cast<drivers::opencv_camera::VideoCaptureCamera*>(source.get())) why = v->error();
+      if (auto* f = dynamic_cast<drivers::opencv_camera::ImageFolderCamera*>(source.get())) why = f->error();
+      throw DeviceBringUpError("camera (" + cam.type + " " + p.spec + "): " + why);
+    }
     camera_ = std::move(source);
   }
-  bring_up_sim(*camera_, "camera (" + cam.type + ")");
+  if (!camera_->is_active()) bring_up_sim(*camera_, "camera (sim)");
   base_ = std::make_unique<drivers::sim::SimMobileBase>(*world_);
   bring_up_sim(*base_, "base (sim)");
   fsm::executor::ExecutorDevices devices;
