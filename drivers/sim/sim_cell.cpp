@@ -215,6 +215,21 @@ void SimCell::apply_edits() noexcept {
         T_world_plate_ = e.T_world_plate;
         object_width_m_ = 0.0;
         break;
+      case SceneEdit::Kind::kBoxPose:
+        if (e.index < boxes_.size()) boxes_[e.index].T_world_box = e.boxes[0].T_world_box;
+        break;
+      case SceneEdit::Kind::kArmPose: {
+        ArmSim& a = arms_[e.index & 1];
+        a.truth.position_base_m = e.T_base_tcp.translation();
+        a.truth.R_base_tcp = e.T_base_tcp.linear();
+        a.truth.velocity_base_mps.setZero();
+        a.command.mode = hal::ArmMode::kIdle;
+        break;
+      }
+      case SceneEdit::Kind::kResetContactStats:
+        arms_[e.index & 1].first_contact_ns = -1;
+        arms_[e.index & 1].peak_contact_force_n = 0.0;
+        break;
       case SceneEdit::Kind::kPlateGone:
         plate_state_ = PlateState::kAbsent;
         object_width_m_ = 0.0;
@@ -247,6 +262,8 @@ void SimCell::publish_truth() noexcept {
   CellTruth t;
   t.t_ns = std::max(arms_[0].time_ns, arms_[1].time_ns);
   t.arms = {arms_[0].truth, arms_[1].truth};
+  t.first_contact_ns = {arms_[0].first_contact_ns, arms_[1].first_contact_ns};
+  t.peak_contact_force_n = {arms_[0].peak_contact_force_n, arms_[1].peak_contact_force_n};
   truth_out_.write_from_rt(t);
 }
 

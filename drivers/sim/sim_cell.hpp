@@ -33,8 +33,15 @@ struct ArmTruth {
 // applied at the start of the next advance (the RT side owns the cell then).
 inline constexpr std::size_t kMaxSceneBoxes = 16;
 struct SceneEdit {
-  enum class Kind : std::uint8_t { kBoxes, kObstacle, kClearObstacle, kPlateAt, kPlateGone, kPlateIntoR2 };
+  enum class Kind : std::uint8_t {
+    kBoxes, kObstacle, kClearObstacle, kPlateAt, kPlateGone, kPlateIntoR2,
+    kBoxPose,            // boxes[0] becomes box `index`
+    kArmPose,            // arm `index` placed at T_base_tcp, at rest (an eval's harness move)
+    kResetContactStats,  // arm `index`: first contact and peak force start again
+  };
   Kind kind = Kind::kBoxes;
+  std::size_t index = 0;
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
   std::array<OrientedBox, kMaxSceneBoxes> boxes{};
   std::size_t box_count = 0;
   OrientedBox obstacle;
@@ -53,6 +60,8 @@ struct CellEvent {
 struct CellTruth {
   std::int64_t t_ns = 0;
   std::array<ArmTruth, 2> arms{};
+  std::array<std::int64_t, 2> first_contact_ns{-1, -1};
+  std::array<double, 2> peak_contact_force_n{0.0, 0.0};
 };
 
 struct ArmFaultInjection {

@@ -13,8 +13,9 @@ namespace {
 void run_cycles(benchmark::State& state, bool in_contact) {
   const config::RobotConfig cfg = config::default_robot_config();
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
-  app::SimTouchSession session(cfg, 1);
-  const auto& box = session.cell().box(0);
+  rt::VirtualClock clock(0);
+  app::TouchRig rig(cfg, 1, clock);  // this thread steps the loop: one cycle per iteration
+  const auto& box = rig.cell->box(0);
   const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d p = box.T_world_box * Eigen::Vector3d(0, 0, box.half_extents_m.z());
   fsm::TouchRequest request;
@@ -24,14 +25,14 @@ void run_cycles(benchmark::State& state, bool in_contact) {
   request.T_base_standoff.translation() = T_base_world * (p + n * (in_contact ? 0.004 : 0.5));
   request.approach_direction_base = T_base_world.linear() * -n;
   request.max_travel_m = 1e6;  // never a miss
-  session.cell().set_arm_pose(drivers::sim::ArmId::kR1, request.T_base_standoff, 0);
-  auto& cycle = session.touch_cycle();
+  rig.cell->set_arm_pose(drivers::sim::ArmId::kR1, request.T_base_standoff, 0);
+  auto& cycle = *rig.touch_cycle;
   cycle.request_touch(request);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(session.loop().run_one_cycle(cycle));
+    benchmark::DoNotOptimize(rig.loop->run_one_cycle(cycle));
     if (cycle.last_outputs().finished) cycle.request_touch(request);
   }
-  state.counters["in_contact"] = session.cell().arm_truth(drivers::sim::ArmId::kR1).in_contact;
+  state.counters["in_contact"] = rig.cell->arm_truth(drivers::sim::ArmId::kR1).in_contact;
 }
 
 void BM_RtCycleFreeSpace(benchmark::State& state) { run_cycles(state, false); }

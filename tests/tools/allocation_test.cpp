@@ -54,33 +54,41 @@ TEST(Allocation, CounterSeesAllocations) {
 }
 
 void touch_cycles_allocate_nothing(const config::RobotConfig& cfg) {
-  app::SimTouchSession session(cfg, 5);
+  // The synchronous rig: this thread is the RT thread, so only the cycles are counted.
+  rt::VirtualClock clock(0);
+  app::TouchRig rig(cfg, 5, clock);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
-  const auto& box = session.cell().box(0);
+  const auto box = rig.cell->box(0);
   const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d p = box.T_world_box * Eigen::Vector3d(0, 0, box.half_extents_m.z());
-  session.touch(p, n, 0.008, 0.010);  // warm-up: everything sized and touched once
-
-  // Second touch, cycle by cycle, counting only inside the cycles.
   fsm::TouchRequest request;
   const Eigen::Isometry3d T_base_world = sim_world.cell.r1.T_world_base.inverse();
   request.T_base_standoff.linear() = T_base_world.linear() * app::SimTouchSession::probe_orientation_world();
   request.T_base_standoff.translation() = T_base_world * (p + n * 0.013);
   request.approach_direction_base = T_base_world.linear() * -n;
-  session.touch_cycle().request_touch(request);
+  auto touch_once = [&] {
+    rig.touch_cycle->request_touch(request);
+    for (int i = 0; i < 20000; ++i) {
+      (void)rig.loop->run_one_cycle(*rig.touch_cycle);
+      if (rig.touch_cycle->last_outputs().finished) break;
+    }
+  };
+  touch_once();  // warm-up: everything sized and touched once
+  // Second touch, cycle by cycle, counting only inside the cycles.
+  rig.touch_cycle->request_touch(request);
   std::size_t cycles = 0;
   bool contact_phase_seen = false;
   g_allocations = 0;
   for (; cycles < 20000; ++cycles) {
     g_counting = true;
-    const hal::ReturnType r = session.loop().run_one_cycle(session.touch_cycle());
+    const hal::ReturnType r = rig.loop->run_one_cycle(*rig.touch_cycle);
     g_counting = false;
     ASSERT_EQ(r, hal::ReturnType::kOk);
-    contact_phase_seen |= session.cell().arm_truth(drivers::sim::ArmId::kR1).in_contact;
-    if (session.touch_cycle().last_outputs().finished) break;
+    contact_phase_seen |= rig.cell->arm_truth(drivers::sim::ArmId::kR1).in_contact;
+    if (rig.touch_cycle->last_outputs().finished) break;
   }
   EXPECT_TRUE(contact_phase_seen);
-  EXPECT_EQ(session.touch_cycle().routine().result().failure, fsm::TouchFailure::kNone);
+  EXPECT_EQ(rig.touch_cycle->routine().result().failure, fsm::TouchFailure::kNone);
   EXPECT_GT(cycles, 100u);
   EXPECT_EQ(g_allocations.load(), 0u) << "over " << cycles << " cycles";
 }

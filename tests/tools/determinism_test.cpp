@@ -29,12 +29,11 @@ std::uint64_t trace_of(std::uint64_t seed) {
   const config::RobotConfig cfg = config::default_robot_config();
   app::SimTouchSession session(cfg, seed);
   TraceHash hash;
-  session.on_cycle = [&](const hal::ArmState& s) {
+  session.on_cycle = [&](const hal::ArmState& s, const hal::ForceTorqueState& ft) {
     hash.add(s);
-    const auto& ft = session.touch_cycle().last_force_torque();
     hash.add(ft.wrench_sensor.data(), sizeof(double) * 6);
   };
-  const auto& box = session.cell().box(0);
+  const auto& box = session.box(0);
   for (int i = 0; i < 4; ++i) {
     const Eigen::Vector3d n = i % 2 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d p = box.T_world_box * n.cwiseProduct(box.half_extents_m);

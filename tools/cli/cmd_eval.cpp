@@ -121,13 +121,13 @@ int eval_localize(const Argv& argv) {
   Pose T_world_corner_true = Pose::Identity();
   bool debris_armed = false;
   localizer.before_touch = [&](int, const geometry::PlannedTouch& t, bool retouch) {
-    session.cell().clear_transient_obstacle();
+    session.clear_obstacle();
     if (retouch || outlier_rate <= 0.0 || u01(rng) >= outlier_rate) return;
     // Debris a few mm in front of the true face, where this touch will arrive.
     const Eigen::Vector3d n = t.outward_normal_ref;
-    const double to_face = n.dot(t.point_ref - session.cell().box(0).T_world_box.translation());
+    const double to_face = n.dot(t.point_ref - session.box(0).T_world_box.translation());
     const double true_half = [&] {
-      const drivers::sim::OrientedBox& b = session.cell().box(0);
+      const drivers::sim::OrientedBox& b = session.box(0);
       const Eigen::Vector3d n_box = b.T_world_box.linear().transpose() * n;
       return std::abs(n_box.x()) * b.half_extents_m.x() + std::abs(n_box.y()) * b.half_extents_m.y() +
              std::abs(n_box.z()) * b.half_extents_m.z();
@@ -140,7 +140,7 @@ int eval_localize(const Argv& argv) {
     R.col(0) = n.unitOrthogonal();
     R.col(1) = n.cross(R.col(0));
     debris.T_world_box = geometry::make_pose(R, t.point_ref + n * (true_half - to_face + gap + 0.0005));
-    session.cell().set_transient_obstacle(debris);
+    session.set_obstacle(debris);
     debris_armed = true;
   };
   // Count an injected outlier only when the debris really gave a contact before the face.
@@ -149,9 +149,9 @@ int eval_localize(const Argv& argv) {
     if (!debris_armed) return;
     debris_armed = false;
     if (!o.result.has_contact || o.result.failure != fsm::TouchFailure::kNone) return;  // retried, not used
-    const drivers::sim::OrientedBox& b = session.cell().box(0);
+    const drivers::sim::OrientedBox& b = session.box(0);
     const double clearance = drivers::sim::signed_distance_to_box(b, o.contact_centre_world) -
-                             session.cell().arm_params(drivers::sim::ArmId::kR1).probe_sphere_radius_m;
+                             session.probe_radius_m();
     if (clearance > 0.001) injected_here[static_cast<std::size_t>(index)] = true;
   };
 
@@ -164,9 +164,9 @@ int eval_localize(const Argv& argv) {
                             Eigen::AngleAxisd(tilt_rad * u(rng), Eigen::Vector3d::UnitY()))
                                .toRotationMatrix() *
                            nominal.T_world_box.linear();
-    session.cell().set_box_pose(0, T_world_box);
+    session.set_box_pose(0, T_world_box);
     double face3_sign = 1.0;
-    T_world_corner_true = corner_facing(session.cell().box(0), robot_world, face3_sign);
+    T_world_corner_true = corner_facing(session.box(0), robot_world, face3_sign);
     // Prior (the marker's estimate): a few mm and about a degree off.
     Eigen::Vector3d e(u(rng), u(rng), u(rng));
     e = e.normalized() * prior_error_m * u01(rng);
@@ -177,7 +177,7 @@ int eval_localize(const Argv& argv) {
     localizer.options().plan.face3_sign = face3_sign;
     injected_here.fill(false);
     const fsm::executor::TouchLocalizeOutcome out = localizer.localize(T_world_corner_prior);
-    session.cell().clear_transient_obstacle();
+    session.clear_obstacle();
     if (!out.ok) {
       ++failed;
       const std::string why = out.touch_failure != fsm::TouchFailure::kNone

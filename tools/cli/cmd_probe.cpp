@@ -55,11 +55,11 @@ int cmd_probe(const Argv& argv) {
   double peak_force_max = 0.0;
   long misses = 0;
   nlohmann::json failures = nlohmann::json::object();
-  const double radius = session.cell().arm_params(drivers::sim::ArmId::kR1).probe_sphere_radius_m;
+  const double radius = session.probe_radius_m();
   for (long t = 0; t < trials; ++t) {
-    const std::size_t box_index = static_cast<std::size_t>(t) % session.cell().box_count();
-    const drivers::sim::OrientedBox& box = session.cell().box(box_index);
-    const Face& face = kFaces[static_cast<std::size_t>(t / static_cast<long>(session.cell().box_count())) % 5];
+    const std::size_t box_index = static_cast<std::size_t>(t) % session.box_count();
+    const drivers::sim::OrientedBox& box = session.box(box_index);
+    const Face& face = kFaces[static_cast<std::size_t>(t / static_cast<long>(session.box_count())) % 5];
     // Random point on the face, 8 mm clear of its edges, side faces in their upper part.
     Eigen::Vector3d p_box = Eigen::Vector3d::Zero();
     p_box[face.n_axis] = box.half_extents_m[face.n_axis] * face.normal_box[face.n_axis];
