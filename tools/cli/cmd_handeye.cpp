@@ -12,11 +12,13 @@
 #include "config/robot_config.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "drivers/sim_camera/sim_camera.hpp"
-#include "fsm/arm_move_cycle.hpp"
+#include "fsm/controller_cycle.hpp"
+#include "fsm/executor/controller_link.hpp"
 #include "geometry/hand_eye.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "rt/clock.hpp"
 #include "rt/loop.hpp"
+#include "rt/loop_thread.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
@@ -55,11 +57,18 @@ int cmd_calibrate_handeye(const Argv& argv) {
   drivers::sim::SimCellParams cell_params = sim_world.cell;
   cell_params.seed = seed;
   drivers::sim::SimCell cell(cell_params);
-  drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock);
-  if (arm.configure() != hal::CallbackReturn::kSuccess || arm.activate() != hal::CallbackReturn::kSuccess)
-    throw std::runtime_error("the simulated arm R1 did not activate");
-  fsm::ArmMoveCycle mover(arm, cfg.touch.params.transfer_limits, cfg.loop.stale_after_ns);
-  rt::FixedRateLoop loop(clock, cfg.loop.period_ns);
+  // The controller cycle on the RT thread, as in `run`; R1 moves through its link.
+  drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock), arm2(cell, drivers::sim::ArmId::kR2, clock);
+  drivers::sim::SimForceTorqueDriver ft(cell, drivers::sim::ArmId::kR1);
+  drivers::sim::SimGripperDriver gripper(cell, clock);
+  for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&arm, &arm2, &ft, &gripper})
+    if (c->configure() != hal::CallbackReturn::kSuccess || c->activate() != hal::CallbackReturn::kSuccess)
+      throw std::runtime_error("a simulated device did not activate");
+  fsm::ControllerCycle controller(arm, ft, arm2, gripper, cfg.touch.params, cfg.touch.params.transfer_limits,
+                                  cfg.touch.params.transfer_limits, cfg.loop.stale_after_ns, cfg.loop.stale_after_ns);
+  rt::RtLoopThread loop(clock, cfg.loop.period_ns, controller, cfg.rt);
+  loop.start();
+  fsm::executor::ControllerLink link(loop, controller);
 
   drivers::sim_camera::SimCameraParams cam_params;
   cam_params.camera = geometry::marker::CameraModel::from_intrinsics(sim_world.camera);  // the real lens renders
@@ -99,21 +108,15 @@ int cmd_calibrate_handeye(const Argv& argv) {
       ++unreachable;
       continue;
     }
-    mover.request_move(goal);
-    bool cycles_ok = true;
-    for (int c = 0; c < 20000 && cycles_ok; ++c) {
-      cycles_ok = loop.run_one_cycle(mover) == hal::ReturnType::kOk;
-      if (mover.status() != fsm::MoveStatus::kMoving) break;
-    }
-    if (!cycles_ok) throw std::runtime_error("a cycle of the simulated arm failed during calibration");
-    if (mover.status() != fsm::MoveStatus::kArrived) {
+    if (link.move_r1(goal, 0.0005) != fsm::MoveStatus::kArrived) {
       ++unreachable;
       continue;
     }
-    for (int settle = 0; settle < 200; ++settle)
-      if (loop.run_one_cycle(mover) != hal::ReturnType::kOk) throw std::runtime_error("a cycle of the simulated arm failed");
-    // What the robot reports, and what the camera really sees from where the arm really is.
-    const Pose A = mover.last_state().T_base_tcp;
+    link.hold_for(0.2);  // settle
+    if (loop.failed_cycles() > 0) throw std::runtime_error("a cycle of the simulated arm failed during calibration");
+    // What the robot reports, and what the camera really sees from where the arm really is
+    // (the virtual-clock loop is parked between grants, so the truth can be read here).
+    const Pose A = link.status().r1_state.T_base_tcp;
     const auto& truth = cell.arm_truth(drivers::sim::ArmId::kR1);
     const Pose T_world_tool_true = sim_world.cell.r1.T_world_base * geometry::make_pose(truth.R_base_tcp, truth.position_base_m);
     cv::Mat image;
