@@ -4,6 +4,7 @@
 
 #include "drivers/can/can_bus.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
+#include "drivers/opencv_camera/camera_params.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
 #include "drivers/sim/rft_device.hpp"
@@ -100,26 +101,6 @@ std::string driver_types_for(const std::string& device) {
   return "sim";
 }
 
-CameraParams parse_camera_params(const DeviceDriverConfig& d) {
-  if (d.peer_given)
-    throw config::ConfigError(d.file, d.path + ".peer", "a " + d.type + " camera is the device itself; it has no peer");
-  const config::YamlReader p = d.params_reader();
-  CameraParams out;
-  if (d.type == "v4l2") {
-    p.only_keys({"device", "width", "height", "fps"});
-    out.spec = "v4l2:" + p.text_or("device", "/dev/video0");
-  } else {
-    p.only_keys({"folder", "width", "height", "fps"});
-    out.spec = "images:" + p.text("folder");
-  }
-  out.width = static_cast<int>(p.integer_or("width", 640));
-  out.height = static_cast<int>(p.integer_or("height", 480));
-  if (out.width < 16 || out.height < 16 || out.width > 8192 || out.height > 8192)
-    p.fail("width", "image size must be within 16..8192 px");
-  out.fps = p.positive_or("fps", 30.0);
-  return out;
-}
-
 void check_driver_config(const RobotConfig& c) {
   const std::pair<const DeviceDriverConfig*, const char*> devices[] = {
       {&c.drivers.r1, "r1"},         {&c.drivers.r1_ft, "r1_ft"}, {&c.drivers.r2, "r2"},
@@ -134,7 +115,7 @@ void check_driver_config(const RobotConfig& c) {
     } else if (device == "r2_gripper" && d->type == "canopen_402") {
       (void)drivers::canopen::parse_gripper_params(d->params_reader());
     } else if (device == "camera" && (d->type == "v4l2" || d->type == "images")) {
-      (void)parse_camera_params(*d);
+      (void)drivers::opencv_camera::parse_camera_params(d->type, d->peer_given, d->params_reader());
     } else {
       unknown_type(*d, device);
     }

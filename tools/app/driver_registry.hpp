@@ -17,14 +17,6 @@ namespace platehand::app {
 // Types accepted per device, for messages and docs.
 std::string driver_types_for(const std::string& device);
 
-// A camera driver's params (type v4l2 or images).
-struct CameraParams {
-  std::string spec;  // for drivers::opencv_camera::make_frame_source
-  int width = 640, height = 480;
-  double fps = 30.0;
-};
-CameraParams parse_camera_params(const config::DeviceDriverConfig& d);
-
 // Parses every device's params without opening anything; a ConfigError names the key.
 void check_driver_config(const config::RobotConfig& config);
 

@@ -6,6 +6,7 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "drivers/opencv_camera/camera_params.hpp"
 #include "drivers/opencv_camera/frame_source.hpp"
 #include "drivers/sim_camera/sim_camera_driver.hpp"
 #include "geometry/se3.hpp"
@@ -55,7 +56,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   if (cam.type == "sim") {
     camera_ = std::make_unique<drivers::sim_camera::SimCameraDriver>(*world_, robot_.vision.dictionary, seed);
   } else {
-    const CameraParams p = parse_camera_params(cam);
+    const auto p = drivers::opencv_camera::parse_camera_params(cam.type, cam.peer_given, cam.params_reader());
     auto source = drivers::opencv_camera::make_frame_source(p.spec, p.width, p.height, p.fps);
     source->set_intrinsics(robot_.vision.camera);
     if (source->configure() != hal::CallbackReturn::kSuccess || source->activate() != hal::CallbackReturn::kSuccess) {
