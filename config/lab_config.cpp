@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "config/robot_config.hpp"
@@ -154,9 +155,12 @@ LabConfig parse_lab(const YamlReader& root) {
   lab.residual_threshold_m = root.positive_or("residual_threshold_mm", 0.25) * kMm;
   lab.cv_tf_docks = root.boolean_or("cv_tf_docks", true);
   std::set<std::string> names;
+  std::map<int, std::string> marker_owner;  // the camera tells instruments apart by marker id
   for (const YamlReader& r : root.sequence("instruments")) {
     InstrumentConfig c = read_instrument(r);
     if (!names.insert(c.name).second) r.fail("name", "duplicate instrument name '" + c.name + "'");
+    if (const auto [it, fresh] = marker_owner.emplace(c.marker_id, c.name); !fresh)
+      r.fail("marker.id", "marker id " + std::to_string(c.marker_id) + " is already " + it->second + "'s");
     lab.instruments.push_back(c);
   }
   std::set<std::string> station_names;
@@ -191,9 +195,14 @@ LabConfig parse_lab(const YamlReader& root) {
   return lab;
 }
 
-LabConfig load_lab_config(const std::string& path) { return parse_lab(YamlReader::from_file(path)); }
+// A user lab file changes exactly the keys it names of the built-in lab (lists such as
+// instruments, stations and protocol replace the built-in ones whole).
+LabConfig load_lab_config(const std::string& path) {
+  return parse_lab(YamlReader::overlay(YamlReader::from_text(default_lab_yaml(), "<built-in lab.yaml>"),
+                                       YamlReader::from_file(path)));
+}
 LabConfig load_lab_config_text(const std::string& text, const std::string& label) {
-  return parse_lab(YamlReader::from_text(text, label));
+  return parse_lab(YamlReader::from_text(text, label));  // a whole lab (the built-in ones)
 }
 LabConfig default_lab_config() { return load_lab_config_text(default_lab_yaml(), "<built-in lab.yaml>"); }
 

@@ -172,12 +172,17 @@ Eigen::Isometry3d read_pose(const YamlReader& node, const std::string& key) {
                                  geometry::deg_to_rad(rpy[1]), geometry::deg_to_rad(rpy[2]));
 }
 
-RobotConfig load_robot_config(const std::string& path) { return parse(YamlReader::from_file(path)); }
-
-RobotConfig load_robot_config_text(const std::string& text, const std::string& label) {
-  return parse(YamlReader::from_text(text, label));
+// One source of defaults, the built-in file: a user file changes exactly the keys it names.
+RobotConfig load_robot_config(const std::string& path) {
+  return parse(YamlReader::overlay(YamlReader::from_text(default_robot_yaml(), "<built-in robot.yaml>"),
+                                   YamlReader::from_file(path)));
 }
 
-RobotConfig default_robot_config() { return load_robot_config_text(default_robot_yaml(), "<built-in robot.yaml>"); }
+RobotConfig load_robot_config_text(const std::string& text, const std::string& label) {
+  return parse(YamlReader::overlay(YamlReader::from_text(default_robot_yaml(), "<built-in robot.yaml>"),
+                                   YamlReader::from_text(text, label)));
+}
+
+RobotConfig default_robot_config() { return parse(YamlReader::from_text(default_robot_yaml(), "<built-in robot.yaml>")); }
 
 }  // namespace platehand::config

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 namespace platehand::config {
@@ -10,19 +12,54 @@ namespace platehand::config {
 YamlReader::YamlReader(YAML::Node node, std::string file, std::string path)
     : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {}
 
+namespace {
+// yaml-cpp keeps both entries of a key given twice; the second would silently win or lose.
+void reject_duplicate_keys(const YAML::Node& node, const std::string& label, const std::string& path) {
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "?";
+      const std::string here = path.empty() ? key : path + "." + key;
+      if (!seen.insert(key).second) throw ConfigError(label, here, "given twice in the same map");
+      reject_duplicate_keys(kv.second, label, here);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) reject_duplicate_keys(node[i], label, path + "[" + std::to_string(i) + "]");
+  }
+}
+
+YAML::Node merged(const YAML::Node& base, const YAML::Node& over) {
+  if (!base.IsMap() || !over.IsMap()) return YAML::Clone(over);
+  YAML::Node out = YAML::Clone(base);
+  for (const auto& kv : over) {
+    const std::string key = kv.first.Scalar();
+    out[key] = out[key].IsDefined() ? merged(out[key], kv.second) : YAML::Clone(kv.second);
+  }
+  return out;
+}
+}  // namespace
+
 YamlReader YamlReader::from_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path, "", "is a directory, not a YAML file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path, "", "cannot open file (does it exist and is it readable?)");
   std::stringstream buffer;
   buffer << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, "", "cannot read the file");
   return from_text(buffer.str(), path);
+}
+
+YamlReader YamlReader::overlay(const YamlReader& defaults, const YamlReader& user) {
+  return YamlReader(merged(defaults.node(), user.node()), user.file(), "");
 }
 
 YamlReader YamlReader::from_text(const std::string& text, const std::string& label) {
   try {
     YAML::Node root = YAML::Load(text);
-    if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+    if (root.IsNull()) throw ConfigError(label, "", "the file is empty (a config names at least one key)");
     if (!root.IsMap()) throw ConfigError(label, "", "the document must be a YAML map of keys");
+    reject_duplicate_keys(root, label, "");
     return YamlReader(root, label, "");
   } catch (const YAML::ParserException& e) {
     throw ConfigError(label, "", "YAML syntax error at line " + std::to_string(e.mark.line + 1) + ", column " +

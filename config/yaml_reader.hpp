@@ -28,9 +28,13 @@ class YamlReader {
  public:
   YamlReader(YAML::Node node, std::string file, std::string path);
 
-  // Parse a whole document; a syntax error names the file, line and column.
+  // Parse a whole document; a syntax error names the file, line and column. A directory,
+  // an empty document and a key given twice in one map are errors too.
   static YamlReader from_file(const std::string& path);
   static YamlReader from_text(const std::string& text, const std::string& label);
+  // `user` laid over `defaults`: maps merge key by key, anything else (a value, a list)
+  // replaces. So a user file changes exactly the keys it names. Errors name `user`'s file.
+  static YamlReader overlay(const YamlReader& defaults, const YamlReader& user);
 
   bool has(const std::string& key) const;
   YamlReader child(const std::string& key) const;           // required map/sequence child

@@ -157,6 +157,10 @@ bool StationExecutor::park_arms(bool keep_r2_high) {
 
 bool StationExecutor::wait_for_base(std::string& error) {
   for (;;) {
+    if (stop_requested()) {
+      error = "stopped by signal " + std::to_string(stop_requested()) + " while the base drove";
+      return false;
+    }
     const hal::BaseMotion m = base_.motion();
     if (m.state == hal::BaseMotionState::kArrived) return true;
     if (m.state != hal::BaseMotionState::kMoving) {
@@ -521,12 +525,13 @@ StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v
     return rec;
   }
   // The arms hold while it runs; look again when it expects to be done.
-  for (hal::InstrumentStatus s = device.status(); s.busy; s = device.status()) {
+  for (hal::InstrumentStatus s = device.status(); s.busy && !stop_requested(); s = device.status()) {
     const double left_s = s.busy_until_ns > 0 ? static_cast<double>(s.busy_until_ns - link_.now_ns()) * 1e-9 : 1.0;
     link_.hold_for(std::clamp(left_s, 0.0, 1.0));
   }
   rec.ok = device.status().state == hal::InstrumentState::kLoaded;
-  if (!rec.ok) rec.error = std::string("instrument ") + v.inst->name + " ended its run " + hal::to_string(device.status().state);
+  if (stop_requested()) rec.error = "stopped by signal " + std::to_string(stop_requested()) + " while " + v.inst->name + " ran";
+  else if (!rec.ok) rec.error = std::string("instrument ") + v.inst->name + " ended its run " + hal::to_string(device.status().state);
   rec.outcome = "ran";
   rec.phases.push_back({"Run", now_s() - rec.start_s});
   rec.duration_s = now_s() - rec.start_s;
@@ -558,6 +563,12 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
   auto [memory, out] = station_start(strategy_, v.action, limits_, lab_.cv_tf_docks);
   StationJob job = out.job;
   while (memory.state != StationState::kDone && memory.state != StationState::kSafeStop) {
+    if (stop_requested()) {  // between jobs: the last motion has ended
+      v.error = "stopped by signal " + std::to_string(stop_requested()) + " in " + to_string(memory.state);
+      memory.safe_stop_state = memory.state;
+      memory.state = StationState::kSafeStop;
+      break;
+    }
     report(to_string(memory.state));
     const double t0 = now_s();
     const StationState state = memory.state;
@@ -596,6 +607,12 @@ RunRecord StationExecutor::run_protocol(int run_index, const ProgressFn& progres
   }
   run.completed = true;
   for (const auto& step : lab_.protocol) {
+    if (stop_requested()) {
+      run.completed = false;
+      run.failure = "stopped by signal " + std::to_string(stop_requested()) + " before " + step.station + " " +
+                    config::to_string(step.action);
+      break;
+    }
     StepRecord rec = do_step(step, run_index, progress);
     if (judge) judge(rec);
     const bool ok = rec.ok;

@@ -7,6 +7,7 @@
 // never the world's truth, and it cannot judge a placement: an instrument's plate
 // sensor or a referee does. Non-RT.
 #include <array>
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -66,6 +67,10 @@ class StationExecutor {
   void forget_marker_memory() { marker_memory_.clear(); }
 
   ExecutorHooks& hooks() noexcept { return hooks_; }
+  // A signal number set asynchronously (SIGINT, SIGTERM): the executor finishes the motion
+  // under way, then parks R1, keeps the plate in R2 and stops; the step names the signal.
+  void set_stop_request(const std::atomic<int>* stop) noexcept { stop_ = stop; }
+  int stop_requested() const noexcept { return stop_ ? stop_->load(std::memory_order_relaxed) : 0; }
   const std::vector<std::string>& trace() const noexcept { return trace_; }
   Strategy strategy() const noexcept { return strategy_; }
   void set_strategy(Strategy s) noexcept { strategy_ = s; }
@@ -115,6 +120,7 @@ class StationExecutor {
   std::string plate_location_;
   std::string current_station_;
   std::vector<std::string> trace_;
+  const std::atomic<int>* stop_ = nullptr;
 };
 
 }  // namespace platehand::fsm::executor

@@ -1,5 +1,6 @@
 #include "config/lab_config.hpp"
 
+#include <fstream>
 #include <regex>
 
 #include <gtest/gtest.h>
@@ -70,6 +71,19 @@ TEST(LabConfig, BadActionAndFileErrors) {
   expect_error(replace(default_lab_yaml(), "{station: discard, action: place}", "{station: discard, action: throw}"),
                "protocol[10].action", "pick, place or run");
   EXPECT_THROW(load_lab_config("/nonexistent/lab.yaml"), ConfigError);
+}
+
+TEST(LabConfig, TwoInstrumentsWithOneMarkerIdAreAnError) {
+  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 3,"), "instruments[2].marker.id", "already");
+}
+
+TEST(LabConfig, AUserLabFileChangesOnlyTheKeysItNames) {
+  const std::string path = ::testing::TempDir() + "/one_key_lab.yaml";
+  { std::ofstream(path) << "residual_threshold_mm: 0.3\n"; }
+  const LabConfig lab = load_lab_config(path);
+  EXPECT_NEAR(lab.residual_threshold_m, 0.0003, 1e-12);
+  EXPECT_EQ(lab.instruments.size(), default_lab_config().instruments.size());
+  EXPECT_EQ(lab.protocol.size(), default_lab_config().protocol.size());
 }
 
 }  // namespace

@@ -34,9 +34,35 @@ TEST(RobotConfig, BuiltInDefaultLoads) {
   EXPECT_NEAR(c.touch.approach_speed_mps, 0.010, 1e-12);
 }
 
-TEST(RobotConfig, EmptyFileMeansDefaults) {
-  const RobotConfig c = load_robot_config_text("", "empty.yaml");
-  EXPECT_EQ(c.loop.period_ns, 1'000'000);
+TEST(RobotConfig, EmptyFileIsAnError) { expect_error("# only a comment\n", "", "empty"); }
+
+TEST(RobotConfig, APartialFileChangesOnlyTheKeysItNames) {
+  const RobotConfig base = default_robot_config();
+  const RobotConfig c = load_robot_config_text("rt: {policy: \"off\"}\n", "one_line.yaml");
+  EXPECT_EQ(c.rt.policy, rt::RtPolicy::kOff);
+  // Everything else is the built-in file's, not a code default.
+  EXPECT_TRUE(c.robot.T_R1tool_cam.isApprox(base.robot.T_R1tool_cam));
+  EXPECT_NEAR(c.robot.T_R1tool_cam.translation().y(), 0.060, 1e-12);
+  EXPECT_EQ(c.vision.search_offsets_m.size(), base.vision.search_offsets_m.size());
+  EXPECT_TRUE(drivers::sim::parse_sim_params(c).T_R1tool_cam.isApprox(drivers::sim::parse_sim_params(base).T_R1tool_cam));
+  // A nested key changes alone.
+  const RobotConfig d = load_robot_config_text("touch: {detector: {debounce_samples: 3}}\n", "nested.yaml");
+  EXPECT_EQ(d.touch.params.detector.debounce_samples, 3);
+  EXPECT_NEAR(d.touch.approach_speed_mps, base.touch.approach_speed_mps, 1e-12);
+}
+
+TEST(RobotConfig, AKeyGivenTwiceIsAnError) {
+  expect_error("loop: {period_ms: 1}\nloop: {period_ms: 2}\n", "loop", "twice");
+  expect_error("touch: {standoff_mm: 8, standoff_mm: 9}\n", "touch.standoff_mm", "twice");
+}
+
+TEST(RobotConfig, ADirectoryIsNotAFile) {
+  try {
+    (void)load_robot_config(::testing::TempDir());
+    FAIL() << "a directory loaded";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("directory"), std::string::npos) << e.what();
+  }
 }
 
 TEST(RobotConfig, NegativePeriodNamesTheKey) { expect_error("loop: {period_ms: -1}", "loop.period_ms", "positive"); }

@@ -54,6 +54,7 @@ class LabSession {
   void remove_plate();
   FaultScript& faults() noexcept { return faults_; }
   void forget_marker_memory() { executor_->forget_marker_memory(); }
+  void set_stop_request(const std::atomic<int>* stop) noexcept { executor_->set_stop_request(stop); }
   double sim_time_s() const noexcept { return link_->now_s(); }  // loop time since the session began
   const std::vector<std::string>& trace() const noexcept { return executor_->trace(); }
   std::uint64_t failed_cycles() const noexcept { return loop_->failed_cycles(); }

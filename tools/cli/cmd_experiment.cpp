@@ -10,11 +10,14 @@
 #include <iostream>
 #include <random>
 
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/lab_session.hpp"
+#include "tools/cli/stop_signal.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
@@ -89,8 +92,33 @@ Trial place_once(app::LabSession& session, const std::string& group, double orie
   return t;
 }
 
+// Inputs and outputs are checked before any work starts.
+void preflight_out_dir(const std::filesystem::path& out) {
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec || !std::filesystem::is_directory(out)) throw UsageError("--out " + out.string() + ": cannot create the folder (" + ec.message() + ")");
+  const std::filesystem::path probe = out / ".platehand-write-test";
+  if (!std::ofstream(probe)) throw UsageError("--out " + out.string() + ": the folder is not writable");
+  std::filesystem::remove(probe, ec);
+}
+
+// Progress: one line redrawn in place on a terminal, one line per update in a log.
+void progress(const std::string& line) {
+  static const bool tty = isatty(STDERR_FILENO) != 0;
+  std::fprintf(stderr, tty ? "\r\033[K%s" : "%s\n", line.c_str());
+}
+
+// Ctrl-C or SIGTERM: the trials so far go to results.json (no statistics) and stdout.
+int interrupted(const std::string& kind, const std::filesystem::path& out, nlohmann::json results, bool json) {
+  results["interrupted_by_signal"] = StopSignalScope::received();
+  std::ofstream(out / "results.json") << results.dump(2);
+  if (json) std::cout << results.dump(2) << std::endl;
+  std::fprintf(stderr, "\nexperiment %s: stopped by signal %d after %zu trials; they are in %s (no statistics)\n",
+               kind.c_str(), StopSignalScope::received(), results["trials"].size(), (out / "results.json").string().c_str());
+  return StopSignalScope::exit_code();
+}
+
 int finish(const std::string& kind, const std::filesystem::path& out, nlohmann::json results, bool json) {
-  std::filesystem::create_directories(out);
   std::ofstream(out / "results.json") << results.dump(2);
   const nlohmann::json stats = run_stats(kind, out);
   for (auto it = stats.begin(); it != stats.end(); ++it) results[it.key()] = it.value();
@@ -110,32 +138,41 @@ int experiment_mockup(const Argv& argv) {
   const config::RobotConfig robot =
       app::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig lab = config::load_lab_config_text(config::mockup_lab_yaml(), "<built-in mockup_lab.yaml>");
+  preflight_out_dir(out);
+  const StopSignalScope stop;
   const auto& inst = lab.instruments.front();
   const auto wall_start = std::chrono::steady_clock::now();
   nlohmann::json trials = nlohmann::json::array();
   const double orientations[] = {-90, -60, -30, 0, 30, 60, 90};
   for (fsm::Strategy strategy : {fsm::Strategy::kVl, fsm::Strategy::kCv, fsm::Strategy::kCvTf}) {
+    if (StopSignalScope::received()) break;
     app::LabSession session(robot, lab, seed * 101 + static_cast<std::uint64_t>(strategy), strategy);
+    session.set_stop_request(&g_stop_signal);
     // Turn the cube about its own vertical axis through its centre.
     const Eigen::Vector3d centre_in_inst = inst.boxes.front().T_inst_box.translation();
     for (double deg : orientations) {
+      if (StopSignalScope::received()) break;
       const Eigen::Isometry3d turn = Eigen::Translation3d(centre_in_inst) *
                                      Eigen::AngleAxisd(geometry::deg_to_rad(deg), Eigen::Vector3d::UnitZ()) *
                                      Eigen::Translation3d(-centre_in_inst);
       session.set_instrument_pose(inst.name, inst.T_map_inst * turn);
       session.teach_vl_handover(inst.name);  // the study hard-codes VL's handover before each test
-      for (long r = 0; r < reps; ++r) {
+      for (long r = 0; r < reps && !StopSignalScope::received(); ++r) {
         const Trial t = place_once(session, fsm::to_string(strategy), deg);
+        if (StopSignalScope::received()) break;  // an interrupted trial is not a result
         trials.push_back(trial_json(t));
-        std::fprintf(stderr, "\rmockup %-5s %+4.0f deg rep %ld/%ld: %s      ", fsm::to_string(strategy), deg, r + 1, reps,
-                     t.outcome.c_str());
+        char line[160];
+        std::snprintf(line, sizeof line, "mockup %-5s %+4.0f deg rep %ld/%ld: %s", fsm::to_string(strategy), deg, r + 1,
+                      reps, t.outcome.c_str());
+        progress(line);
       }
     }
   }
-  std::fprintf(stderr, "\n");
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   nlohmann::json results = {{"experiment", "mockup"}, {"reps", reps}, {"seed", seed}, {"orientations_deg", orientations},
                             {"trials", trials}, {"wall_time_s", wall_s}};
+  if (StopSignalScope::received()) return interrupted("mockup", out, results, args.flag("--json"));
   return finish("mockup", out, results, args.flag("--json"));
 }
 
@@ -148,29 +185,36 @@ int experiment_instruments(const Argv& argv) {
       app::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig base_lab =
       args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  preflight_out_dir(out);
+  const StopSignalScope stop;
   const auto wall_start = std::chrono::steady_clock::now();
   std::mt19937_64 rng(seed * 7 + 3);
   std::uniform_real_distribution<double> u(-1, 1);
   nlohmann::json trials = nlohmann::json::array();
   for (const auto& station : base_lab.stations) {
     const auto& inst = base_lab.instrument(station.instrument);
-    if (inst.kind != config::InstrumentKind::kProcessor) continue;
+    if (inst.kind != config::InstrumentKind::kProcessor || StopSignalScope::received()) continue;
     config::LabConfig lab = base_lab;
     lab.protocol = {{station.name, config::StepAction::kPlace}};
     app::LabSession session(robot, lab, seed * 131 + std::hash<std::string>{}(inst.name) % 1000, fsm::Strategy::kCvTf);
-    for (long t = 0; t < n; ++t) {
+    session.set_stop_request(&g_stop_signal);
+    for (long t = 0; t < n && !StopSignalScope::received(); ++t) {
       // Back to the default position, then +-10 mm / +-5 deg of fresh noise (section 4.2).
       const Eigen::Isometry3d noise = geometry::make_pose_rpy(0.010 * u(rng), 0.010 * u(rng), 0, 0, 0, geometry::deg_to_rad(5) * u(rng));
       session.set_instrument_pose(inst.name, inst.T_map_inst * noise);
       const Trial trial = place_once(session, inst.name, 0);
+      if (StopSignalScope::received()) break;
       trials.push_back(trial_json(trial));
-      std::fprintf(stderr, "\rinstruments %-18s trial %ld/%ld: %s      ", inst.name.c_str(), t + 1, n, trial.outcome.c_str());
+      char line[160];
+      std::snprintf(line, sizeof line, "instruments %-18s trial %ld/%ld: %s", inst.name.c_str(), t + 1, n, trial.outcome.c_str());
+      progress(line);
     }
   }
-  std::fprintf(stderr, "\n");
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   nlohmann::json results = {{"experiment", "instruments"}, {"trials_per_instrument", n}, {"seed", seed}, {"trials", trials},
                             {"wall_time_s", wall_s}};
+  if (StopSignalScope::received()) return interrupted("instruments", out, results, args.flag("--json"));
   return finish("instruments", out, results, args.flag("--json"));
 }
 }  // namespace

@@ -14,6 +14,7 @@
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
+#include "tools/cli/stop_signal.hpp"
 
 namespace platehand::tools {
 
@@ -25,7 +26,9 @@ constexpr const char* kHelp =
     "  on its own thread for the whole session, on robot.yaml's loop.clock (virtual: lockstep, faster than\n"
     "  real time; real: the configured period with the rt: settings); the summary reports its statistics.\n"
     "  Live progress goes to stderr; the summary (or --json) to stdout. A run completes only when every\n"
-    "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n";
+    "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n"
+    "  SIGINT or SIGTERM: the motion under way ends, R1 parks, R2 keeps the plate, the partial summary (or\n"
+    "  JSON) is printed and the exit code is 130 or 143.\n";
 }  // namespace
 
 fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
@@ -51,6 +54,8 @@ int cmd_run(const Argv& argv) {
 
   const auto wall_start = std::chrono::steady_clock::now();
   app::LabSession session(robot, lab, seed, strategy);
+  const StopSignalScope stop;  // Ctrl-C / SIGTERM: a safe stop, a partial summary, exit 130 / 143
+  session.set_stop_request(&g_stop_signal);
   std::string last;
   const app::ProgressFn progress = [&](const std::string& line) {
     if (quiet) return;
@@ -66,6 +71,7 @@ int cmd_run(const Argv& argv) {
     records.push_back(session.run_protocol(static_cast<int>(r), progress));
     if (records.back().completed) ++completed;
     else break;  // a failed run leaves the lab in a state the next run cannot start from
+    if (StopSignalScope::received()) break;
   }
   if (tty && !quiet) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
@@ -77,11 +83,17 @@ int cmd_run(const Argv& argv) {
   loop.setup = session.rt_setup_report();
   nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
   report["loop"] = loop_json(loop);
+  if (StopSignalScope::received()) report["interrupted_by_signal"] = StopSignalScope::received();
   if (json) {
     std::cout << report.dump(2) << std::endl;
   } else {
     print_run_summary(records, completed, runs, session.sim_time_s(), wall_s);
     print_loop_summary(loop);
+  }
+  if (StopSignalScope::received()) {
+    std::fprintf(stderr, "platehand run: stopped by signal %d after %ld of %ld runs; the arms are parked%s\n",
+                 StopSignalScope::received(), completed, runs, session.plate_in_gripper() ? " and R2 holds the plate" : "");
+    return StopSignalScope::exit_code();
   }
   if (completed != runs) {
     std::fprintf(stderr, "platehand run: %ld of %ld runs completed; stopped at %s\n", completed, runs,
