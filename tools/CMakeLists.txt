@@ -37,3 +37,11 @@ target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_geometr
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(platehand PRIVATE PLATEHAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The version and the commit, for `platehand --version` (configure time; "unknown" outside git).
+execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse --short=12 HEAD OUTPUT_VARIABLE PLATEHAND_GIT_COMMIT
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE git_rc)
+if(NOT git_rc EQUAL 0 OR PLATEHAND_GIT_COMMIT STREQUAL "")
+  set(PLATEHAND_GIT_COMMIT "unknown")
+endif()
+set_property(SOURCE cli/main.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+             PLATEHAND_VERSION="${PROJECT_VERSION}" PLATEHAND_GIT_COMMIT="${PLATEHAND_GIT_COMMIT}")

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 
+#include <unistd.h>
+
 #include "drivers/can/can_bus.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/opencv_camera/camera_params.hpp"
@@ -126,6 +128,9 @@ config::RobotConfig load_robot_config_checked(const std::string& path) {
   config::RobotConfig c = path.empty() ? config::default_robot_config() : config::load_robot_config(path);
   check_driver_config(c);
   (void)drivers::sim::parse_sim_params(c);  // the sim: block's keys, checked before anything runs
+  if (const long cpus = sysconf(_SC_NPROCESSORS_ONLN); c.rt.cpu >= cpus)
+    throw config::ConfigError(c.source, "rt.cpu", "CPU " + std::to_string(c.rt.cpu) + " does not exist here (CPUs 0.." +
+                                                      std::to_string(cpus - 1) + ")");
   if (!c.vision.calibration_file.empty()) {
     // `calibrate camera`'s output, relative to robot.yaml's folder; it replaces vision.camera.
     std::filesystem::path file = c.vision.calibration_file;

@@ -15,6 +15,13 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// An input file or device named by an argument is missing or unreadable (exit 3, like a
+// bad config file); the message names the argument.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // True (after printing `help` to stdout) when --help or -h is among the arguments.
 bool wants_help(const std::vector<std::string>& argv, const char* help);
 

@@ -35,11 +35,16 @@ inline BoardSpec parse_board(const std::string& text) {
   b.marker_m = std::strtod(parts[3].c_str(), &end) * 1e-3;
   if (*end || !(b.marker_m > 0) || b.marker_m >= b.square_m) throw UsageError(usage + " (MARKER_MM must be positive and below SQUARE_MM)");
   b.dictionary = parts[4];
+  int available = 0;
   try {
-    geometry::marker::dictionary_by_name(b.dictionary);
+    available = geometry::marker::dictionary_by_name(b.dictionary)->bytesList.rows;
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  const int needed = b.cols * b.rows / 2;  // a ChArUco board has a marker in every other square
+  if (needed > available)
+    throw UsageError("--board " + text + ": a " + std::to_string(b.cols) + "x" + std::to_string(b.rows) + " board needs " +
+                     std::to_string(needed) + " markers but " + b.dictionary + " has " + std::to_string(available));
   return b;
 }
 

@@ -37,7 +37,7 @@ int cmd_calibrate_camera(const Argv& argv) {
   const std::string out = args.text("--out", (std::filesystem::path(dir) / "camera.yaml").string());
   drivers::opencv_camera::ImageFolderCamera source(dir);
   if (source.configure() != hal::CallbackReturn::kSuccess || source.activate() != hal::CallbackReturn::kSuccess)
-    throw std::runtime_error(source.error());
+    throw InputError("--images " + dir + ": " + source.error());
   const auto board = make_board(spec);
   const auto dictionary = marker::dictionary_by_name(spec.dictionary);
   auto parameters = cv::aruco::DetectorParameters::create();

@@ -46,7 +46,12 @@ int cmd_detect(const Argv& argv) {
   if (wants_help(argv, kDetectHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--source", "--camera", "--dict", "--marker-mm", "--refinement"});
   const std::string source_spec = args.required_text("--source");
-  const marker::CameraModel camera = marker::load_camera_model(args.required_text("--camera"));
+  marker::CameraModel camera;
+  try {
+    camera = marker::load_camera_model(args.required_text("--camera"));
+  } catch (const std::runtime_error& e) {
+    throw InputError(std::string("--camera ") + e.what());
+  }
   marker::DetectorOptions options;
   options.dictionary = args.text("--dict", options.dictionary);
   try {
@@ -65,10 +70,11 @@ int cmd_detect(const Argv& argv) {
   if (source->configure() != hal::CallbackReturn::kSuccess) {
     const auto* folder = dynamic_cast<drivers::opencv_camera::ImageFolderCamera*>(source.get());
     const auto* video = dynamic_cast<drivers::opencv_camera::VideoCaptureCamera*>(source.get());
-    throw std::runtime_error(folder ? folder->error() : video ? video->error() : "cannot open the source");
+    throw InputError("--source " + args.text("--source", "") + ": " +
+                     (folder ? folder->error() : video ? video->error() : "cannot open the source"));
   }
   source->set_intrinsics(camera.to_intrinsics());
-  if (source->activate() != hal::CallbackReturn::kSuccess) throw std::runtime_error("the frame source did not start");
+  if (source->activate() != hal::CallbackReturn::kSuccess) throw InputError("--source " + args.text("--source", "") + ": the frame source did not start");
   const marker::MarkerDetector detector(options);
   std::map<int, double> sizes;
   for (int id = 0; id < 1000; ++id) sizes[id] = size;  // every id at the given size

@@ -6,6 +6,8 @@
 #include <iostream>
 #include <thread>
 
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
 #include "drivers/sim/sim_params.hpp"
@@ -72,6 +74,8 @@ int cmd_latency(const Argv& argv) {
   }
   cfg.rt.fifo_priority = static_cast<int>(args.integer("--priority", cfg.rt.fifo_priority, 1, 99));
   cfg.rt.cpu = static_cast<int>(args.integer("--cpu", cfg.rt.cpu, -1, 1023));
+  if (const long cpus = sysconf(_SC_NPROCESSORS_ONLN); cfg.rt.cpu >= cpus)
+    throw UsageError("--cpu " + std::to_string(cfg.rt.cpu) + ": this machine has CPUs 0.." + std::to_string(cpus - 1));
   if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "latency needs at least one box");
 
   rt::MonotonicClock clock;

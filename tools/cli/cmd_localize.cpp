@@ -24,12 +24,12 @@ constexpr const char* kHelp =
     "  x = face-2 normal, y = z x x), residuals_mm (per contact), outliers (contact indices),\n"
     "  retouch_faces. --study uses the study's exact 3-2-1 construction (first 3/2/1 per face).\n";
 
-struct InputError {
+struct ContactsError {
   std::string code;
   std::string message;
 };
 
-[[noreturn]] void input_error(const std::string& code, const std::string& message) { throw InputError{code, message}; }
+[[noreturn]] void input_error(const std::string& code, const std::string& message) { throw ContactsError{code, message}; }
 
 Eigen::Vector3d read_vec3(const nlohmann::json& j, const std::string& where) {
   if (!j.is_array() || j.size() != 3) input_error("malformed_json", where + " must be a list of 3 numbers");
@@ -118,7 +118,7 @@ int cmd_localize(const Argv& argv) {
   geometry::ContactSet set;
   try {
     set = parse_contacts(buffer.str());
-  } catch (const InputError& e) {
+  } catch (const ContactsError& e) {
     return report_error(e.code, path + ": " + e.message, kExitConfig);
   }
   const geometry::LocalizationResult r =

@@ -4,6 +4,9 @@
 #include <exception>
 #include <string>
 #include <vector>
+#include <algorithm>
+
+#include <nlohmann/json.hpp>
 
 #include <opencv2/core/utils/logger.hpp>
 
@@ -28,6 +31,7 @@ const Command kCommands[] = {
      platehand::tools::cmd_probe},
     {"localize", "instrument pose from measured touch contacts (JSON file)", platehand::tools::cmd_localize},
     {"eval", "evaluations: localize, handeye, markers, can-stream", platehand::tools::cmd_eval},
+    {"version", "print the version and the git commit it was built from", nullptr},
     {"detect", "detect markers and their poses on recorded or live frames", platehand::tools::cmd_detect},
     {"calibrate", "calibrate camera (ChArUco images) or handeye (in the simulated cell)", platehand::tools::cmd_calibrate},
     {"sim", "simulated-cell utilities: render-board, can-device", platehand::tools::cmd_sim},
@@ -37,8 +41,26 @@ const Command kCommands[] = {
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},
 };
 
+// Under --json an error is a JSON object on stdout too, so a script reading stdout sees it.
+int report_error(const char* command, bool json, int code, const char* kind, const std::string& message,
+                 const std::string& file = {}, const std::string& key = {}) {
+  std::fprintf(stderr, "platehand %s: %s%s\n", command, kind, message.c_str());
+  if (json) {
+    nlohmann::json e = {{"code", code == platehand::tools::kExitUsage    ? "bad_argument"
+                                 : code == platehand::tools::kExitConfig ? "bad_config"
+                                                                         : "failed"},
+                        {"exit_code", code},
+                        {"message", message}};
+    if (!file.empty()) e["file"] = file;
+    if (!key.empty()) e["key"] = key;
+    std::printf("%s\n", nlohmann::json{{"error", e}}.dump(2).c_str());
+  }
+  return code;
+}
+
 void print_usage(std::FILE* out) {
-  std::fprintf(out, "usage: platehand <command> [options]   (platehand <command> --help for its options)\n\ncommands:\n");
+  std::fprintf(out, "usage: platehand <command> [options]   (platehand <command> --help for its options)\n"
+                   "       platehand --version\n\ncommands:\n");
   for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
 }
 
@@ -54,26 +76,29 @@ int main(int argc, char** argv) {
     return argc < 2 ? platehand::tools::kExitUsage : platehand::tools::kExitOk;
   }
   const std::string name = argv[1];
+  if (name == "--version" || name == "version") {
+    std::printf("platehand %s (commit %s)\n", PLATEHAND_VERSION, PLATEHAND_GIT_COMMIT);
+    return platehand::tools::kExitOk;
+  }
   platehand::tools::Argv rest(argv + 2, argv + argc);
+  const bool json = std::find(rest.begin(), rest.end(), "--json") != rest.end();
+  using platehand::tools::kExitConfig;
   for (const Command& c : kCommands) {
-    if (name != c.name) continue;
+    if (name != c.name || !c.run) continue;
     try {
       return c.run(rest);
     } catch (const platehand::tools::UsageError& e) {
-      std::fprintf(stderr, "platehand %s: %s\n", c.name, e.what());
-      return platehand::tools::kExitUsage;
+      return report_error(c.name, json, platehand::tools::kExitUsage, "", e.what());
+    } catch (const platehand::tools::InputError& e) {
+      return report_error(c.name, json, kExitConfig, "input error: ", e.what());
     } catch (const platehand::config::ConfigError& e) {
-      std::fprintf(stderr, "platehand %s: config error: %s\n", c.name, e.what());
-      return platehand::tools::kExitConfig;
+      return report_error(c.name, json, kExitConfig, "config error: ", e.what(), e.file(), e.key());
     } catch (const platehand::app::DeviceBringUpError& e) {
-      std::fprintf(stderr, "platehand %s: device error: %s\n", c.name, e.what());
-      return platehand::tools::kExitConfig;
+      return report_error(c.name, json, kExitConfig, "device error: ", e.what());
     } catch (const platehand::drivers::can::BusError& e) {
-      std::fprintf(stderr, "platehand %s: bus error: %s\n", c.name, e.what());
-      return platehand::tools::kExitConfig;
+      return report_error(c.name, json, kExitConfig, "bus error: ", e.what());
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "platehand %s: error: %s\n", c.name, e.what());
-      return platehand::tools::kExitFailure;
+      return report_error(c.name, json, platehand::tools::kExitFailure, "error: ", e.what());
     }
   }
   std::fprintf(stderr, "platehand: unknown command '%s'\n\n", name.c_str());
