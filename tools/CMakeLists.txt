@@ -45,3 +45,10 @@ if(NOT git_rc EQUAL 0 OR PLATEHAND_GIT_COMMIT STREQUAL "")
 endif()
 set_property(SOURCE cli/main.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              PLATEHAND_VERSION="${PROJECT_VERSION}" PLATEHAND_GIT_COMMIT="${PLATEHAND_GIT_COMMIT}")
+
+# `cmake --install build --prefix P`: the binary in P/bin, the statistics script beside
+# the default configs in P/share/platehand (the binary finds the script there).
+install(TARGETS platehand RUNTIME DESTINATION bin)
+install(PROGRAMS experiment_stats.py DESTINATION share/platehand)
+install(FILES ${PROJECT_SOURCE_DIR}/config/default/robot.yaml ${PROJECT_SOURCE_DIR}/config/default/lab.yaml
+              ${PROJECT_SOURCE_DIR}/config/default/mockup_lab.yaml DESTINATION share/platehand/config)

@@ -1,5 +1,7 @@
 #include "geometry/marker/marker_detector.hpp"
 
+#include <cctype>
+
 #include <algorithm>
 #include <stdexcept>
 
@@ -41,7 +43,16 @@ const DictionaryEntry kDictionaries[] = {
     {"aruco_4x4_50", cv::aruco::DICT_4X4_50, 4},           {"aruco_5x5_100", cv::aruco::DICT_5X5_100, 5},
     {"aruco_6x6_250", cv::aruco::DICT_6X6_250, 6},         {"aruco_original", cv::aruco::DICT_ARUCO_ORIGINAL, 5},
 };
-const DictionaryEntry& entry(const std::string& name) {
+// OpenCV's own names (DICT_APRILTAG_36h11, DICT_4X4_50, DICT_ARUCO_ORIGINAL) name the same ones.
+std::string short_name(const std::string& name) {
+  if (name.rfind("DICT_", 0) != 0) return name;
+  std::string s = name.substr(5);
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (s.rfind("apriltag_", 0) == 0 || s == "aruco_original") return s;
+  return "aruco_" + s;
+}
+const DictionaryEntry& entry(const std::string& given) {
+  const std::string name = short_name(given);
   for (const auto& e : kDictionaries)
     if (name == e.name) return e;
   std::string known;

@@ -10,6 +10,9 @@
 #include <iostream>
 #include <random>
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -27,6 +30,8 @@
 #define PLATEHAND_SOURCE_DIR "."
 #endif
 
+extern char** environ;
+
 namespace platehand::tools {
 
 namespace {
@@ -37,21 +42,58 @@ constexpr const char* kHelp =
     "  instruments: each real instrument re-posed with +-10 mm / +-5 deg noise per trial, CV+TF (section 4.2).\n"
     "  Both write results.json, report.md and PNG plots into --out (default out/experiment-<name>).\n";
 
+// The script is looked for beside the binary (an install puts it in ../share/platehand),
+// then in the source tree it was built from.
 std::string stats_script() {
-  if (const char* env = std::getenv("PLATEHAND_STATS_SCRIPT")) return env;
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    for (const auto& candidate : {self.parent_path() / "experiment_stats.py",
+                                  self.parent_path().parent_path() / "share" / "platehand" / "experiment_stats.py"})
+      if (std::filesystem::exists(candidate)) return candidate.string();
+  }
   return std::string(PLATEHAND_SOURCE_DIR) + "/tools/experiment_stats.py";
+}
+
+// Runs argv[0] with argv (no shell), stdout into `out_file`; returns the exit status.
+int run_program(const std::vector<std::string>& args, const std::filesystem::path& out_file) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return -1;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The statistics need Debian's python3-numpy, python3-scipy and python3-matplotlib under
+// /usr/bin/python3: checked before an experiment starts, not after it ran.
+void preflight_stats() {
+  const std::string script = stats_script();
+  if (!std::filesystem::exists(script)) throw InputError("the statistics script is missing: " + script);
+  if (!std::filesystem::exists("/usr/bin/python3"))
+    throw InputError("/usr/bin/python3 is missing (apt install python3 python3-numpy python3-scipy python3-matplotlib)");
+  const std::filesystem::path scratch = std::filesystem::temp_directory_path() / ("platehand-pycheck-" + std::to_string(getpid()));
+  const int rc = run_program({"/usr/bin/python3", "-c", "import numpy, scipy.stats, matplotlib"}, scratch);
+  std::error_code ec;
+  std::filesystem::remove(scratch, ec);
+  if (rc != 0)
+    throw InputError("the statistics need python3-numpy, python3-scipy and python3-matplotlib for /usr/bin/python3 "
+                     "(apt install python3-numpy python3-scipy python3-matplotlib; tools/setup does it)");
 }
 
 // Runs the stats/plots script on results.json; returns its JSON (stdout).
 nlohmann::json run_stats(const std::string& kind, const std::filesystem::path& out) {
   const std::string script = stats_script();
-  if (!std::filesystem::exists(script)) throw std::runtime_error("statistics script not found: " + script);
-  const std::string python = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   const std::filesystem::path stats_file = out / "stats.json";
-  const std::string cmd = python + " '" + script + "' " + kind + " '" + (out / "results.json").string() + "' '" +
-                          out.string() + "' > '" + stats_file.string() + "'";
-  if (std::system(cmd.c_str()) != 0)
-    throw std::runtime_error("the statistics script failed (needs python3-scipy and python3-matplotlib; tools/setup installs them): " + cmd);
+  if (run_program({"/usr/bin/python3", script, kind, (out / "results.json").string(), out.string()}, stats_file) != 0)
+    throw std::runtime_error("the statistics script " + script + " failed on " + (out / "results.json").string());
   std::ifstream in(stats_file);
   return nlohmann::json::parse(in);
 }
@@ -139,6 +181,7 @@ int experiment_mockup(const Argv& argv) {
       app::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig lab = config::load_lab_config_text(config::mockup_lab_yaml(), "<built-in mockup_lab.yaml>");
   preflight_out_dir(out);
+  preflight_stats();
   const StopSignalScope stop;
   const auto& inst = lab.instruments.front();
   const auto wall_start = std::chrono::steady_clock::now();
@@ -186,6 +229,7 @@ int experiment_instruments(const Argv& argv) {
   const config::LabConfig base_lab =
       args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   preflight_out_dir(out);
+  preflight_stats();
   const StopSignalScope stop;
   const auto wall_start = std::chrono::steady_clock::now();
   std::mt19937_64 rng(seed * 7 + 3);

@@ -39,6 +39,41 @@ fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
   return s;
 }
 
+// The plate's path through the protocol must make sense before anything moves: a pick
+// where a plate is, a place with a plate in R2, a run on a loaded instrument.
+void check_protocol_custody(const config::LabConfig& lab) {
+  std::string at;  // where the plate is: an instrument, "R2" or nowhere
+  for (const auto& i : lab.instruments)
+    if (i.kind == config::InstrumentKind::kStorage) {
+      at = i.name;
+      break;
+    }
+  for (std::size_t k = 0; k < lab.protocol.size(); ++k) {
+    const auto& step = lab.protocol[k];
+    const std::string inst = lab.station(step.station).instrument;
+    const std::string key = "protocol[" + std::to_string(k) + "]";
+    auto fail = [&](const std::string& why) {
+      std::string hint;
+      if (k == 0 && step.action == config::StepAction::kPlace)
+        hint = "; a lab whose protocol starts with a place (the mockup bench) is for `platehand experiment mockup`";
+      throw config::ConfigError(lab.source, key, why + hint);
+    };
+    switch (step.action) {
+      case config::StepAction::kPick:
+        if (at != inst) fail("picks from " + inst + " but the plate is " + (at.empty() ? "nowhere (no storage instrument)" : "at " + at));
+        at = "R2";
+        break;
+      case config::StepAction::kPlace:
+        if (at != "R2") fail("places at " + inst + " but R2 holds no plate" + (at.empty() ? "" : " (it is at " + at + ")"));
+        at = lab.instrument(inst).kind == config::InstrumentKind::kDiscard ? "" : inst;
+        break;
+      case config::StepAction::kRun:
+        if (at != inst) fail("runs " + inst + " without a plate in it");
+        break;
+    }
+  }
+}
+
 int cmd_run(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy"});
@@ -46,6 +81,7 @@ int cmd_run(const Argv& argv) {
       app::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  check_protocol_custody(lab);
   const long runs = args.integer("--runs", 1, 1, 1000);
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
   const fsm::Strategy strategy = parse_strategy_arg(args, fsm::Strategy::kCvTf);

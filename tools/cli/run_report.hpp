@@ -74,7 +74,7 @@ inline nlohmann::json run_report_json(const std::vector<app::RunRecord>& runs, l
       if (s.score >= 0) outcomes.push_back({{"station", s.station}, {"score", s.score}, {"outcome", s.outcome}});
       for (const auto& rec : s.recoveries) recoveries.push_back({{"station", s.station}, {"recovery", rec}});
     }
-    nlohmann::json j = {{"index", r.index}, {"completed", r.completed}, {"sim_time_s", r.sim_time_s},
+    nlohmann::json j = {{"index", r.index + 1}, {"completed", r.completed}, {"sim_time_s", r.sim_time_s},
                         {"steps", steps}, {"outcomes", outcomes}, {"recoveries", recoveries}};
     if (!r.failure.empty()) j["failure"] = r.failure;
     list.push_back(j);
