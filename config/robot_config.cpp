@@ -136,9 +136,9 @@ RobotConfig parse(const YamlReader& root) {
   c.rt.lock_memory = rt.boolean_or("lock_memory", true);
 
   const YamlReader drivers = root.child_or_empty("drivers");
-  drivers.only_keys({"r1", "r1_ft", "r2", "r2_gripper", "camera", "base", "instruments"});
-  DeviceDriverConfig* devices[] = {&c.drivers.r1,         &c.drivers.r1_ft,  &c.drivers.r2,         &c.drivers.r2_gripper,
-                                   &c.drivers.camera,     &c.drivers.base,   &c.drivers.instruments};
+  drivers.only_keys({"r1", "r1_ft", "r1_gripper", "r2", "r2_gripper", "camera", "base", "instruments"});
+  DeviceDriverConfig* devices[] = {&c.drivers.r1,         &c.drivers.r1_ft,  &c.drivers.r1_gripper, &c.drivers.r2,
+                                   &c.drivers.r2_gripper, &c.drivers.camera, &c.drivers.base,       &c.drivers.instruments};
   for (std::size_t i = 0; i < std::size(kDriverDevices); ++i) {
     DeviceDriverConfig& d = *devices[i];
     d.file = drivers.file();

@@ -38,13 +38,15 @@ struct DeviceDriverConfig {
 struct DriverConfig {
   DeviceDriverConfig r1;          // arm R1
   DeviceDriverConfig r1_ft;       // R1's wrist force/torque sensor (touch probing)
+  DeviceDriverConfig r1_gripper;  // R1's gripper, holding the probe tool
   DeviceDriverConfig r2;          // arm R2
   DeviceDriverConfig r2_gripper;  // R2's plate gripper
   DeviceDriverConfig camera;      // R1's wrist camera
   DeviceDriverConfig base;        // the mobile base
   DeviceDriverConfig instruments; // the lab's instruments (one driver type for all today)
 };
-inline constexpr const char* kDriverDevices[] = {"r1", "r1_ft", "r2", "r2_gripper", "camera", "base", "instruments"};
+inline constexpr const char* kDriverDevices[] = {"r1",     "r1_ft", "r1_gripper", "r2",
+                                                 "r2_gripper", "camera", "base",   "instruments"};
 
 struct TouchConfig {
   fsm::TouchParams params;

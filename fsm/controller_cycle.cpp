@@ -4,14 +4,18 @@ namespace platehand::fsm {
 
 using hal::worst;
 
-ControllerCycle::ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::ArmInterface& r2,
-                                 hal::GripperInterface& r2_gripper, const TouchParams& touch_params,
+ControllerCycle::ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::GripperInterface& r1_gripper,
+                                 hal::ArmInterface& r2, hal::GripperInterface& r2_gripper, const TouchParams& touch_params,
                                  const geometry::MotionLimits& r1_limits, const geometry::MotionLimits& r2_limits,
                                  std::int64_t stale_after_ns, std::int64_t ft_stale_after_ns) noexcept
     : r1_mover_(r1, r1_limits, stale_after_ns),
       r1_touch_(r1, r1_ft, touch_params, stale_after_ns, ft_stale_after_ns),
       r2_mover_(r2, r2_limits, stale_after_ns),
-      gripper_(r2_gripper) {}
+      r1_gripper_(r1_gripper),
+      gripper_(r2_gripper) {
+  command_.r1_gripper.width_m = 0.040;  // closed on the probe tool's 50 mm block
+  command_.r1_gripper.force_n = 20.0;
+}
 
 hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
   events_ = 0;
@@ -46,6 +50,7 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
   r = worst(r, r2_mover_.read(time));
   // A gripper fault shows in its state (fault and cause) and the executor checks it.
   if (gripper_.read(time.info(), status_.gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
+  if (r1_gripper_.read(time.info(), status_.r1_gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
   cycle_status_ = r;
   return hal::ReturnType::kOk;  // one device's bad read must not stop the others streaming
 }
@@ -60,7 +65,8 @@ hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
 hal::ReturnType ControllerCycle::write(const rt::CycleTime& time) noexcept {
   const hal::ReturnType r1 = r1_touching_ ? r1_touch_.write(time) : r1_mover_.write(time);
   const hal::ReturnType r2 = r2_mover_.write(time);
-  const hal::ReturnType g = gripper_.write(time.info(), command_.gripper);
+  const hal::ReturnType g = worst(gripper_.write(time.info(), command_.gripper),
+                                  r1_gripper_.write(time.info(), command_.r1_gripper));
   cycle_status_ = worst(cycle_status_, worst(r1, worst(r2, g)));
   if (g != hal::ReturnType::kOk) ++gripper_rejections_;
 

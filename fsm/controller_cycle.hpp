@@ -1,5 +1,6 @@
 #pragma once
-// The controller's one RT participant: both arms, R1's touch routine and R2's gripper,
+// The controller's one RT participant: both arms, R1's touch routine, R1's tool gripper
+// (it holds the probe) and R2's plate gripper,
 // streamed every cycle from activation to shutdown. The non-RT side (the station
 // executor) sends requests through a CommandBuffer and reads progress from a
 // StateBuffer; both are wait-free. Between requests every arm holds its last target:
@@ -29,6 +30,7 @@ struct ControllerCommand {
   double r2_tolerance_m = 0.0005;
   std::uint64_t gripper_sequence = 0;
   hal::GripperCommand gripper;
+  hal::GripperCommand r1_gripper;  // holds the probe tool: closed on it from start to end
 };
 
 // What the RT side reports, every cycle.
@@ -46,6 +48,7 @@ struct ControllerStatus {
   hal::ArmState r2_state;
   std::uint64_t gripper_sequence = 0;     // the gripper command being written
   hal::GripperState gripper;
+  hal::GripperState r1_gripper;           // R1's tool gripper: grip_detected while it holds the probe
   std::uint64_t failed_cycles = 0;
   std::uint64_t rejected_commands = 0;    // arm and gripper writes the drivers refused
 };
@@ -59,8 +62,8 @@ enum ControllerEvent : std::uint32_t {
 class ControllerCycle final : public rt::LockstepParticipant {
  public:
   // Non-RT construction. `r2_limits`: R2 carries plates, so its moves are gentler.
-  ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::ArmInterface& r2,
-                  hal::GripperInterface& r2_gripper, const TouchParams& touch_params,
+  ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::GripperInterface& r1_gripper,
+                  hal::ArmInterface& r2, hal::GripperInterface& r2_gripper, const TouchParams& touch_params,
                   const geometry::MotionLimits& r1_limits, const geometry::MotionLimits& r2_limits,
                   std::int64_t stale_after_ns, std::int64_t ft_stale_after_ns) noexcept;
 
@@ -78,6 +81,7 @@ class ControllerCycle final : public rt::LockstepParticipant {
   ArmMoveCycle r1_mover_;
   TouchCycle r1_touch_;
   ArmMoveCycle r2_mover_;
+  hal::GripperInterface& r1_gripper_;
   hal::GripperInterface& gripper_;
   rt::CommandBuffer<ControllerCommand> commands_;
   rt::StateBuffer<ControllerStatus> status_out_;

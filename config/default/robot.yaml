@@ -15,6 +15,7 @@ rt:
 # One driver per device: {type: T, peer: sim|external, params: {...}} (README: Drivers).
 #   r1, r2:      sim
 #   r1_ft:       sim | robotous_rft (Robotous RFT over CAN)
+#   r1_gripper:  sim (R1's parallel gripper holding the probe tool)
 #   r2_gripper:  sim | canopen_402 (a CiA 402 gripper drive over CANopen)
 # A bus driver's `peer: sim` lets the simulated world answer on that bus from this
 # process; `external` expects a real device (or another process) there.
@@ -23,6 +24,7 @@ rt:
 drivers:
   r1: {type: sim}
   r1_ft: {type: sim}
+  r1_gripper: {type: sim}
   r2: {type: sim}
   r2_gripper: {type: sim}
   camera: {type: sim}

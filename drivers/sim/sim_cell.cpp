@@ -59,6 +59,8 @@ SimCell::SimCell(const SimCellParams& params) : params_(params) {
   gripper_rng_.seed(params_.seed * 0x9E3779B97F4A7C15ULL + 7);
   gripper_width_m_ = params_.gripper.max_width_m;
   gripper_command_.width_m = gripper_width_m_;
+  tool_command_.width_m = kToolBlockWidthM - 0.010;  // closed on the probe tool, as it is mounted
+  tool_command_.force_n = 20.0;
   boxes_.reserve(std::max(params_.boxes.size(), kMaxSceneBoxes));  // edits never reallocate on the RT side
   for (const SimBox& b : params_.boxes) {
     if (!(b.size_m.array() > 0.0).all() || !b.size_m.allFinite())
@@ -230,6 +232,7 @@ void SimCell::apply_edits() noexcept {
         arms_[e.index & 1].first_contact_ns = -1;
         arms_[e.index & 1].peak_contact_force_n = 0.0;
         break;
+      case SceneEdit::Kind::kDropTool: tool_present_ = false; break;
       case SceneEdit::Kind::kPlateGone:
         plate_state_ = PlateState::kAbsent;
         object_width_m_ = 0.0;
@@ -383,6 +386,33 @@ void SimCell::advance_gripper(std::int64_t t_ns) noexcept {
   const double step = std::clamp(target - gripper_width_m_, -speed * dt, speed * dt);
   gripper_width_m_ += step;
   update_plate();
+}
+
+void SimCell::advance_tool_gripper(std::int64_t t_ns) noexcept {
+  apply_edits();
+  if (tool_time_ns_ == 0 || t_ns <= tool_time_ns_) {
+    tool_time_ns_ = std::max(tool_time_ns_, t_ns);
+    return;
+  }
+  const double dt = static_cast<double>(t_ns - tool_time_ns_) * 1e-9;
+  tool_time_ns_ = t_ns;
+  double target = std::clamp(tool_command_.width_m, params_.gripper.min_width_m, params_.gripper.max_width_m);
+  if (tool_present_ && target < kToolBlockWidthM && tool_width_m_ >= kToolBlockWidthM - 1e-6) target = kToolBlockWidthM;
+  const double speed = std::min(std::max(tool_command_.speed_mps, 0.0), params_.gripper.max_speed_mps);
+  tool_width_m_ += std::clamp(target - tool_width_m_, -speed * dt, speed * dt);
+  if (tool_present_ && tool_width_m_ > kToolBlockWidthM + 0.001) tool_present_ = false;  // it fell out
+}
+
+void SimCell::sample_tool_gripper(hal::GripperState& out) noexcept {
+  out.header.sequence = ++tool_sequence_;
+  out.header.stamp_ns = tool_time_ns_;
+  out.width_m = tool_width_m_;
+  const bool on_tool = tool_present_ && std::abs(tool_width_m_ - kToolBlockWidthM) < 1e-5 &&
+                       tool_command_.width_m < kToolBlockWidthM;
+  out.grip_detected = on_tool && tool_command_.force_n > 0.0;
+  out.busy = !on_tool && std::abs(tool_width_m_ - std::clamp(tool_command_.width_m, params_.gripper.min_width_m,
+                                                              params_.gripper.max_width_m)) > 1e-4;
+  out.fault = false;
 }
 
 void SimCell::sample_gripper(hal::GripperState& out) noexcept {

@@ -38,6 +38,7 @@ struct SceneEdit {
     kBoxPose,            // boxes[0] becomes box `index`
     kArmPose,            // arm `index` placed at T_base_tcp, at rest (an eval's harness move)
     kResetContactStats,  // arm `index`: first contact and peak force start again
+    kDropTool,           // R1's probe tool slips out of its gripper (a scripted fault)
   };
   Kind kind = Kind::kBoxes;
   std::size_t index = 0;
@@ -90,6 +91,14 @@ class SimCell {
   void sample_gripper(hal::GripperState& out) noexcept;
   // The fingers' true opening: what a drive's encoder measures (to its resolution).
   double gripper_true_width_m() const noexcept { return gripper_width_m_; }
+
+  // R1's parallel gripper (an OnRobot 2FG7 in the study) holding the probe tool, a
+  // 50 mm block (study 3.1). Opening it past the block drops the tool for good. RT.
+  static constexpr double kToolBlockWidthM = 0.050;
+  void advance_tool_gripper(std::int64_t t_ns) noexcept;
+  void latch_tool_gripper_command(const hal::GripperCommand& command) noexcept { tool_command_ = command; }
+  void sample_tool_gripper(hal::GripperState& out) noexcept;
+  bool tool_in_gripper() const noexcept { return tool_present_; }
 
   // Non-RT scene edits and queries.
   void set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::int64_t t_ns);
@@ -175,6 +184,12 @@ class SimCell {
   Eigen::Isometry3d T_world_plate_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_tcp_plate_ = Eigen::Isometry3d::Identity();
   double plate_grip_error_m_ = 0.0003;
+  // R1's tool gripper.
+  hal::GripperCommand tool_command_;
+  double tool_width_m_ = kToolBlockWidthM;
+  bool tool_present_ = true;
+  std::int64_t tool_time_ns_ = 0;
+  std::uint64_t tool_sequence_ = 0;
   rt::EditsToRt<SceneEdit, 32> edits_;
   rt::EventsFromRt<CellEvent, 32> events_;
   rt::StateBuffer<CellTruth> truth_out_;

@@ -60,4 +60,22 @@ hal::ReturnType SimGripperDriver::write(const hal::CycleInfo&, const hal::Grippe
   return hal::ReturnType::kOk;
 }
 
+hal::ReturnType SimToolGripperDriver::read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  cell_.advance_tool_gripper(cycle.now_ns);
+  cell_.sample_tool_gripper(state);
+  return hal::ReturnType::kOk;
+}
+
+hal::ReturnType SimToolGripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& command) noexcept {
+  if (!is_active()) return hal::ReturnType::kError;
+  if (!std::isfinite(command.width_m) || !std::isfinite(command.force_n) || !std::isfinite(command.speed_mps) ||
+      command.width_m < 0.0 || command.force_n < 0.0 || command.speed_mps <= 0.0) {
+    ++rejected_commands_;
+    return hal::ReturnType::kError;
+  }
+  cell_.latch_tool_gripper_command(command);
+  return hal::ReturnType::kOk;
+}
+
 }  // namespace platehand::drivers::sim

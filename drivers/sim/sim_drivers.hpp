@@ -50,6 +50,19 @@ class SimForceTorqueDriver final : public hal::ForceTorqueInterface {
   ArmId id_;
 };
 
+// R1's gripper holding the probe tool: type `sim` for drivers.r1_gripper.
+class SimToolGripperDriver final : public hal::GripperInterface {
+ public:
+  explicit SimToolGripperDriver(SimCell& cell) noexcept : cell_(cell) {}
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override;
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
+  std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
+
+ private:
+  SimCell& cell_;
+  std::uint64_t rejected_commands_ = 0;
+};
+
 class SimGripperDriver final : public hal::GripperInterface {
  public:
   SimGripperDriver(SimCell& cell, const rt::Clock& clock) noexcept : cell_(cell), clock_(clock) {}

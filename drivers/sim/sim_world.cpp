@@ -253,6 +253,13 @@ void SimWorld::place_debris_before(const Eigen::Vector3d& point_world, const Eig
   push_edit(e);
 }
 
+void SimWorld::drop_probe_tool() {
+  SceneEdit e;
+  e.kind = SceneEdit::Kind::kDropTool;
+  std::lock_guard<std::mutex> lock(mutex_);
+  push_edit(e);
+}
+
 void SimWorld::clear_debris() {
   SceneEdit e;
   e.kind = SceneEdit::Kind::kClearObstacle;

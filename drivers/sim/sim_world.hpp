@@ -84,6 +84,7 @@ class SimWorld {
   // `point_world` would arrive (a scripted false early contact), and its removal.
   void place_debris_before(const Eigen::Vector3d& point_world, const Eigen::Vector3d& normal_world);
   void clear_debris();
+  void drop_probe_tool();  // R1's probe tool slips out of its gripper
   std::mt19937_64& rng() noexcept { return rng_; }
   // Drains the cell's plate events and judges releases. Every call above does it first.
   void sync();

@@ -18,7 +18,10 @@ namespace platehand::fsm::executor {
 class ControllerLink {
  public:
   ControllerLink(rt::RtLoopThread& loop, ControllerCycle& cycle)
-      : loop_(loop), cycle_(cycle), start_ns_(loop.clock().now_ns()) {}
+      : loop_(loop), cycle_(cycle), start_ns_(loop.clock().now_ns()) {
+    command_.r1_gripper.width_m = 0.040;  // R1 keeps the probe tool gripped
+    command_.r1_gripper.force_n = 20.0;
+  }
 
   // Blocking until the request ends or `timeout_s` of loop time passes (then kTimeout).
   MoveStatus move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m, double timeout_s = 60.0);

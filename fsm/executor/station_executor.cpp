@@ -292,6 +292,12 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
 
 StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
   const auto& inst = *v.inst;
+  // Touching without the probe tool firmly in R1's gripper would put the arm itself on the instrument.
+  if (const hal::GripperState tool = link_.status().r1_gripper; tool.fault || !tool.grip_detected) {
+    v.error = tool.fault ? std::string("R1's gripper is faulted (") + hal::to_string(tool.fault_cause) + ")"
+                         : "R1's gripper does not hold the probe tool (width " + fmt(tool.width_m * 1e3, 1) + " mm)";
+    return StationEvent::kStepFailed;
+  }
   const Pose T_R1_0_world = robot_.robot.T_world_R1base.inverse();
   TouchLocalizerOptions o;
   o.plan = inst.touch;

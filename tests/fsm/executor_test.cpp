@@ -17,13 +17,14 @@ namespace {
 struct Rig {
   explicit Rig(rt::Clock& c, std::int64_t period_ns, rt::RtPolicy policy = rt::RtPolicy::kBestEffort)
       : clock(c), cell(drivers::sim::default_cell_params()), r1(cell, drivers::sim::ArmId::kR1, clock),
-        r2(cell, drivers::sim::ArmId::kR2, clock), ft(cell, drivers::sim::ArmId::kR1), gripper(cell, clock),
-        cycle(r1, ft, r2, gripper, TouchParams{}, geometry::MotionLimits{0.15, 0.6, 6.0, 1.0, 4.0},
+        r2(cell, drivers::sim::ArmId::kR2, clock), ft(cell, drivers::sim::ArmId::kR1), tool(cell), gripper(cell, clock),
+        cycle(r1, ft, tool, r2, gripper, TouchParams{}, geometry::MotionLimits{0.15, 0.6, 6.0, 1.0, 4.0},
               geometry::MotionLimits{0.10, 0.6, 6.0, 1.0, 4.0}, 20'000'000, 20'000'000),
         loop(clock, period_ns, cycle, options(policy)),
         link(loop, cycle) {
     for (hal::LifecycleComponent* c : {static_cast<hal::LifecycleComponent*>(&r1), static_cast<hal::LifecycleComponent*>(&r2),
-                                       static_cast<hal::LifecycleComponent*>(&ft), static_cast<hal::LifecycleComponent*>(&gripper)}) {
+                                       static_cast<hal::LifecycleComponent*>(&ft), static_cast<hal::LifecycleComponent*>(&gripper),
+                                       static_cast<hal::LifecycleComponent*>(&tool)}) {
       EXPECT_EQ(c->configure(), hal::CallbackReturn::kSuccess);
       EXPECT_EQ(c->activate(), hal::CallbackReturn::kSuccess);
     }
@@ -42,6 +43,7 @@ struct Rig {
   drivers::sim::SimCell cell;
   drivers::sim::SimArmDriver r1, r2;
   drivers::sim::SimForceTorqueDriver ft;
+  drivers::sim::SimToolGripperDriver tool;
   drivers::sim::SimGripperDriver gripper;
   ControllerCycle cycle;
   rt::RtLoopThread loop;

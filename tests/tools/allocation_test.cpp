@@ -171,7 +171,8 @@ TEST(Allocation, ControllerCycleWithSceneEditsAllocatesNothing) {
   drivers::sim::SimArmDriver r1(cell, drivers::sim::ArmId::kR1, clock), r2(cell, drivers::sim::ArmId::kR2, clock);
   drivers::sim::SimForceTorqueDriver ft(cell, drivers::sim::ArmId::kR1);
   drivers::sim::SimGripperDriver gripper(cell, clock);
-  for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&r1, &r2, &ft, &gripper}) {
+  drivers::sim::SimToolGripperDriver tool(cell);
+  for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&r1, &r2, &ft, &gripper, &tool}) {
     ASSERT_EQ(c->configure(), hal::CallbackReturn::kSuccess);
     ASSERT_EQ(c->activate(), hal::CallbackReturn::kSuccess);
   }
@@ -179,7 +180,7 @@ TEST(Allocation, ControllerCycleWithSceneEditsAllocatesNothing) {
   const Eigen::Isometry3d home = geometry::make_pose(down, Eigen::Vector3d(0.3, 0, 0.45));
   cell.set_arm_pose(drivers::sim::ArmId::kR1, home, 0);
   cell.set_arm_pose(drivers::sim::ArmId::kR2, home, 0);
-  fsm::ControllerCycle cycle(r1, ft, r2, gripper, fsm::TouchParams{}, geometry::MotionLimits{0.15, 0.6, 6.0, 1.0, 4.0},
+  fsm::ControllerCycle cycle(r1, ft, tool, r2, gripper, fsm::TouchParams{}, geometry::MotionLimits{0.15, 0.6, 6.0, 1.0, 4.0},
                              geometry::MotionLimits{0.10, 0.6, 6.0, 1.0, 4.0}, 3'000'000, 5'000'000);
   rt::FixedRateLoop loop(clock, 1'000'000);
   fsm::ControllerCommand command;

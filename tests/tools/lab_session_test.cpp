@@ -84,6 +84,15 @@ TEST_F(LabSessionTest, UnrecoverableEndsInASafeStateWithTheCause) {
   EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
 }
 
+TEST_F(LabSessionTest, NoTouchWithoutTheProbeToolInR1sGripper) {
+  LabSession s(robot, lab, 9, fsm::Strategy::kCvTf);
+  s.world().drop_probe_tool();
+  const StepRecord pick = s.do_step(pick_storage, 0);
+  EXPECT_FALSE(pick.ok);
+  EXPECT_EQ(pick.outcome, "safe_stop");
+  EXPECT_NE(pick.error.find("probe tool"), std::string::npos) << pick.error;
+}
+
 TEST_F(LabSessionTest, SameSeedSameEventTrace) {
   LabSession a(robot, lab, 11, fsm::Strategy::kCvTf), b(robot, lab, 11, fsm::Strategy::kCvTf);
   a.do_step(pick_storage, 0);

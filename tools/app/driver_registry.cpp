@@ -105,7 +105,7 @@ std::string driver_types_for(const std::string& device) {
 
 void check_driver_config(const RobotConfig& c) {
   const std::pair<const DeviceDriverConfig*, const char*> devices[] = {
-      {&c.drivers.r1, "r1"},         {&c.drivers.r1_ft, "r1_ft"}, {&c.drivers.r2, "r2"},
+      {&c.drivers.r1, "r1"},         {&c.drivers.r1_ft, "r1_ft"}, {&c.drivers.r1_gripper, "r1_gripper"}, {&c.drivers.r2, "r2"},
       {&c.drivers.r2_gripper, "r2_gripper"}, {&c.drivers.camera, "camera"}, {&c.drivers.base, "base"},
       {&c.drivers.instruments, "instruments"}};
   for (const auto& [d, name] : devices) {
@@ -174,6 +174,14 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
   }
   bring_up(*out, "r1_ft (robotous_rft on " + params.bus + ")", [raw] { return raw->last_error(); });
   return out;
+}
+
+std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell& cell) {
+  const DeviceDriverConfig& d = config.drivers.r1_gripper;
+  if (d.type != "sim") unknown_type(d, "r1_gripper");
+  auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(cell);
+  bring_up(*g, "r1_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
+  return g;
 }
 
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,

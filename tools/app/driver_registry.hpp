@@ -37,6 +37,8 @@ std::int64_t force_torque_stale_after_ns(const config::RobotConfig& config);
 // R1's wrist force/torque sensor, configured and activated.
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,
                                                                 drivers::sim::SimCell& cell, const rt::Clock& clock);
+// R1's gripper holding the probe tool, configured and activated.
+std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell);
 // R2's plate gripper, configured and activated.
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
                                                        const rt::Clock& clock);

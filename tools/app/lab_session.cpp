@@ -51,6 +51,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   bring_up_sim(*r1_, "r1 (sim)");
   bring_up_sim(*r2_, "r2 (sim)");
   r1_ft_ = make_r1_force_torque(robot_, cell, *clock_);
+  r1_gripper_ = make_r1_gripper(robot_, cell);
   gripper_ = make_r2_gripper(robot_, cell, *clock_);
   const config::DeviceDriverConfig& cam = robot_.drivers.camera;
   if (cam.type == "sim") {
@@ -81,7 +82,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   // The RT thread, from here to the destructor.
   geometry::MotionLimits r2_limits = robot_.touch.params.transfer_limits;
   r2_limits.max_speed_mps = 0.10;  // carrying a plate: gentle
-  cycle_ = std::make_unique<fsm::ControllerCycle>(*r1_, *r1_ft_, *r2_, *gripper_, robot_.touch.params,
+  cycle_ = std::make_unique<fsm::ControllerCycle>(*r1_, *r1_ft_, *r1_gripper_, *r2_, *gripper_, robot_.touch.params,
                                                   robot_.touch.params.transfer_limits, r2_limits,
                                                   robot_.loop.stale_after_ns, force_torque_stale_after_ns(robot_));
   hal::GripperCommand open;

@@ -78,6 +78,7 @@ class LabSession {
   std::unique_ptr<drivers::sim::SimWorld> world_;
   std::unique_ptr<drivers::sim::SimArmDriver> r1_, r2_;
   std::unique_ptr<hal::ForceTorqueInterface> r1_ft_;
+  std::unique_ptr<hal::GripperInterface> r1_gripper_;  // holds the probe tool
   std::unique_ptr<hal::GripperInterface> gripper_;
   std::unique_ptr<hal::CameraInterface> camera_;
   std::unique_ptr<drivers::sim::SimMobileBase> base_;

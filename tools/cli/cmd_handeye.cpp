@@ -61,10 +61,11 @@ int cmd_calibrate_handeye(const Argv& argv) {
   drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock), arm2(cell, drivers::sim::ArmId::kR2, clock);
   drivers::sim::SimForceTorqueDriver ft(cell, drivers::sim::ArmId::kR1);
   drivers::sim::SimGripperDriver gripper(cell, clock);
-  for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&arm, &arm2, &ft, &gripper})
+  drivers::sim::SimToolGripperDriver tool(cell);
+  for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&arm, &arm2, &ft, &gripper, &tool})
     if (c->configure() != hal::CallbackReturn::kSuccess || c->activate() != hal::CallbackReturn::kSuccess)
       throw std::runtime_error("a simulated device did not activate");
-  fsm::ControllerCycle controller(arm, ft, arm2, gripper, cfg.touch.params, cfg.touch.params.transfer_limits,
+  fsm::ControllerCycle controller(arm, ft, tool, arm2, gripper, cfg.touch.params, cfg.touch.params.transfer_limits,
                                   cfg.touch.params.transfer_limits, cfg.loop.stale_after_ns, cfg.loop.stale_after_ns);
   rt::RtLoopThread loop(clock, cfg.loop.period_ns, controller, cfg.rt);
   loop.start();
