@@ -24,15 +24,18 @@ void read_robot(const YamlReader& r, RobotBeliefs& b) {
 }
 
 void read_touch(const YamlReader& t, TouchConfig& c) {
-  t.only_keys({"approach_speed_mm_s", "max_travel_mm", "standoff_mm", "retract_mm", "stiffness_n_per_m",
-               "damping_n_s_per_m", "force_limit_n", "abort_force_n", "detector"});
+  t.only_keys({"approach_speed_mm_s", "max_travel_mm", "standoff_mm", "retract_mm", "stiffness_n_per_mm",
+               "damping_n_s_per_mm", "force_limit_n", "abort_force_n", "detector"});
   c.approach_speed_mps = t.positive_or("approach_speed_mm_s", c.approach_speed_mps / kMm) * kMm;
+  // The same bound as `probe --speed`: faster, the probe hits before the detector can stop it.
+  if (c.approach_speed_mps > 0.100) t.fail("approach_speed_mm_s", "must be within 0..100 mm/s (probe --speed caps there too)");
   c.max_travel_m = t.positive_or("max_travel_mm", c.max_travel_m / kMm) * kMm;
   c.standoff_m = t.positive_or("standoff_mm", c.standoff_m / kMm) * kMm;
   c.retract_m = t.non_negative_or("retract_mm", c.retract_m / kMm) * kMm;
   fsm::TouchParams& p = c.params;
-  p.stiffness_npm = t.positive_or("stiffness_n_per_m", p.stiffness_npm);
-  p.damping_nspm = t.non_negative_or("damping_n_s_per_m", p.damping_nspm);
+  // Lengths are mm in every key, so the gains are per mm too.
+  p.stiffness_npm = t.positive_or("stiffness_n_per_mm", p.stiffness_npm * kMm) / kMm;
+  p.damping_nspm = t.non_negative_or("damping_n_s_per_mm", p.damping_nspm * kMm) / kMm;
   p.force_limit_n = t.positive_or("force_limit_n", p.force_limit_n);
   p.abort_force_n = t.positive_or("abort_force_n", p.abort_force_n);
   const YamlReader d = t.child_or_empty("detector");
@@ -112,7 +115,8 @@ RobotConfig parse(const YamlReader& root) {
   const YamlReader loop = root.child_or_empty("loop");
   loop.only_keys({"period_ms", "clock", "stale_after_ms"});
   c.loop.period_ns = static_cast<std::int64_t>(loop.positive_or("period_ms", 1.0) * 1e6);
-  if (c.loop.period_ns < 50'000) loop.fail("period_ms", "must be at least 0.05 ms");
+  // Contact detection needs samples every few ms (a 10 mm/s probe moves 0.01 mm per ms).
+  if (c.loop.period_ns < 50'000 || c.loop.period_ns > 20'000'000) loop.fail("period_ms", "must be within 0.05..20 ms");
   const std::string clock = loop.text_or("clock", "virtual");
   if (clock == "virtual") c.loop.clock = ClockKind::kVirtual;
   else if (clock == "real") c.loop.clock = ClockKind::kReal;

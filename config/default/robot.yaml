@@ -1,5 +1,6 @@
 # platehand robot + simulated cell configuration (the built-in default).
-# Units: lengths in mm, angles in degrees, times in ms unless a key says otherwise.
+# Units: every key that has one names it (_mm, _deg, _ms, _s, _n, _n_per_mm, ...);
+# lengths are always mm and angles degrees.
 # Frames: T_a_b is the pose of frame b in frame a (docs/frames.md).
 loop:
   period_ms: 1.0          # fixed RT rate (1 kHz)
@@ -83,8 +84,8 @@ touch:
   max_travel_mm: 20.0
   standoff_mm: 8.0
   retract_mm: 15.0
-  stiffness_n_per_m: 800.0
-  damping_n_s_per_m: 40.0
+  stiffness_n_per_mm: 0.8      # impedance spring (800 N/m)
+  damping_n_s_per_mm: 0.04     # impedance damper (40 N s/m)
   force_limit_n: 15.0
   abort_force_n: 14.0
   detector:

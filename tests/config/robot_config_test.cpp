@@ -67,6 +67,11 @@ TEST(RobotConfig, ADirectoryIsNotAFile) {
 
 TEST(RobotConfig, NegativePeriodNamesTheKey) { expect_error("loop: {period_ms: -1}", "loop.period_ms", "positive"); }
 
+TEST(RobotConfig, BoundsThatTheCommandLineAlsoHas) {
+  expect_error("loop: {period_ms: 1e9}", "loop.period_ms", "0.05..20 ms");
+  expect_error("touch: {approach_speed_mm_s: 1e6}", "touch.approach_speed_mm_s", "100 mm/s");
+}
+
 TEST(RobotConfig, UnknownDriverNamesTheKey) {
   expect_error("drivers: {arm: ur5_rtde}", "drivers.arm", "unknown key");
   expect_error("drivers: {r1_ft: {type: sim, peer: nearby}}", "drivers.r1_ft.peer", "must be sim or external");

@@ -333,6 +333,9 @@ int cmd_eval(const Argv& argv) {
     return argv.empty() ? kExitUsage : kExitOk;
   }
   const Argv rest(argv.begin() + 1, argv.end());
+  // markers and can-stream have their own help; the others are described here.
+  if (argv[0] == "markers") return cmd_eval_markers(rest);
+  if (argv[0] == "can-stream") return cmd_eval_can_stream(rest);
   if (wants_help(rest, kHelp)) return kExitOk;
   if (argv[0] == "localize") return eval_localize(rest);
   if (argv[0] == "handeye") return eval_handeye(rest);

@@ -162,13 +162,21 @@ int eval_markers(const Argv& argv) {
       {"noise", params.noise_sigma},
       {"refinement", marker::to_string(options.refinement)},
       {"detection_rate", static_cast<double>(detected) / static_cast<double>(frames)},
-      {"pos_err_mm", {{"mean", mean_of(pos_err)}, {"p95", percentile_of(pos_err, 95)}, {"max", max_of(pos_err)}}},
-      {"rot_err_deg", {{"mean", mean_of(rot_err)}, {"p95", percentile_of(rot_err, 95)}, {"max", max_of(rot_err)}}},
+      // No detection means no error figures (null), never an error of zero.
+      {"pos_err_mm", pos_err.empty() ? nlohmann::json(nullptr)
+                                     : nlohmann::json{{"mean", mean_of(pos_err)}, {"p95", percentile_of(pos_err, 95)},
+                                                      {"max", max_of(pos_err)}}},
+      {"rot_err_deg", rot_err.empty() ? nlohmann::json(nullptr)
+                                      : nlohmann::json{{"mean", mean_of(rot_err)}, {"p95", percentile_of(rot_err, 95)},
+                                                       {"max", max_of(rot_err)}}},
       {"flips_raw", flips_raw},
       {"flips_after_filter", flips_filtered},
       {"ambiguous_frames", ambiguous},
-      {"corner_err_px", {{"mean", mean_of(corner_err)}, {"p95", percentile_of(corner_err, 95)}}},
-      {"corner_err_px_aruco_subpix", {{"mean", mean_of(corner_err_plain)}, {"p95", percentile_of(corner_err_plain, 95)}}},
+      {"corner_err_px", corner_err.empty() ? nlohmann::json(nullptr)
+                                           : nlohmann::json{{"mean", mean_of(corner_err)}, {"p95", percentile_of(corner_err, 95)}}},
+      {"corner_err_px_aruco_subpix",
+       corner_err_plain.empty() ? nlohmann::json(nullptr)
+                                : nlohmann::json{{"mean", mean_of(corner_err_plain)}, {"p95", percentile_of(corner_err_plain, 95)}}},
       {"fps_full", full_n ? full_n / full_s : 0.0},
       {"fps_roi", roi_n ? roi_n / roi_s : 0.0},
   };
@@ -177,11 +185,15 @@ int eval_markers(const Argv& argv) {
   } else {
     std::printf("eval markers: %ld frames (%ld views), detection rate %.3f\n", frames, views,
                 report["detection_rate"].get<double>());
-    std::printf("  position error mean %.3f p95 %.3f max %.3f mm; rotation mean %.3f p95 %.3f max %.3f deg\n",
-                mean_of(pos_err), percentile_of(pos_err, 95), max_of(pos_err), mean_of(rot_err), percentile_of(rot_err, 95),
-                max_of(rot_err));
-    std::printf("  corner error mean %.3f px (plain aruco subpix %.3f px); flips raw %ld, after filter %ld\n",
-                mean_of(corner_err), mean_of(corner_err_plain), flips_raw, flips_filtered);
+    if (pos_err.empty()) {
+      std::printf("  no marker was detected: no error figures\n");
+    } else {
+      std::printf("  position error mean %.3f p95 %.3f max %.3f mm; rotation mean %.3f p95 %.3f max %.3f deg\n",
+                  mean_of(pos_err), percentile_of(pos_err, 95), max_of(pos_err), mean_of(rot_err),
+                  percentile_of(rot_err, 95), max_of(rot_err));
+      std::printf("  corner error mean %.3f px (plain aruco subpix %.3f px); flips raw %ld, after filter %ld\n",
+                  mean_of(corner_err), mean_of(corner_err_plain), flips_raw, flips_filtered);
+    }
     std::printf("  %.0f fps full frame, %.0f fps with ROI tracking\n", report["fps_full"].get<double>(),
                 report["fps_roi"].get<double>());
   }
@@ -190,7 +202,12 @@ int eval_markers(const Argv& argv) {
 
 constexpr const char* kEvalMarkersHelp =
     "usage: platehand eval markers [--frames N] [--seed S] [--resolution WxH] [--noise SIGMA] [--marker-mm S]\n"
-    "                              [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME] [--json]\n";
+    "                              [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME] [--json]\n"
+    "  Renders frames of one marker from random viewpoints with the simulated camera and reports detection\n"
+    "  rate, corner error, pose error (position, rotation), IPPE flips and frame rates. Defaults: --frames 500,\n"
+    "  --frames-per-view 5, --seed 1, --resolution 640x480, --noise 2 (grey levels), --marker-mm 40,\n  --refinement edge_fit,"
+    "\n"
+    "  --dict apriltag_36h11 (OpenCV's DICT_ names work too).\n";
 }  // namespace
 
 int cmd_eval_markers(const Argv& argv) {

@@ -2,7 +2,9 @@
 // elsewhere (hand-guiding, another robot, a log).
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <iostream>
 #include <sstream>
 
@@ -17,7 +19,7 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand localize --contacts FILE [--json] [--study] [--outlier-mm T] [--max-tilt-deg D] [--enforce-level]\n"
-    "  FILE: {\"probe_radius_mm\": r, \"contacts\": [{\"face\": 1|2|3, \"center_mm\": [x,y,z],\n"
+    "  FILE (- reads stdin): {\"probe_radius_mm\": r, \"contacts\": [{\"face\": 1|2|3, \"center_mm\": [x,y,z],\n"
     "         \"approach\": [dx,dy,dz]}, ...]}   (sphere centres at contact; face 1 parallel to xy)\n"
     "  Output (mm, frame 'ref' = the contacts' frame): origin_mm (corner of the three true faces),\n"
     "  normals (outward, after orthogonalisation), T_ref_inst (4x4; z = face-1 normal,\n"
@@ -55,6 +57,10 @@ geometry::ContactSet parse_contacts(const std::string& text) {
                 has_nan ? "the file contains NaN or Infinity" : std::string("not valid JSON: ") + e.what());
   }
   if (!doc.is_object()) input_error("malformed_json", "the top level must be an object");
+  // As strict as the YAML files: a misspelt key is an error, not silently nothing.
+  for (const auto& [key, value] : doc.items())
+    if (key != "probe_radius_mm" && key != "contacts")
+      input_error("unknown_key", "unknown key '" + key + "' (allowed: probe_radius_mm, contacts)");
   geometry::ContactSet set;
   if (!doc.contains("probe_radius_mm")) input_error("malformed_json", "missing probe_radius_mm");
   const auto& r = doc["probe_radius_mm"];
@@ -71,6 +77,9 @@ geometry::ContactSet parse_contacts(const std::string& text) {
     const auto& c = list[i];
     const std::string where = "contacts[" + std::to_string(i) + "]";
     if (!c.is_object()) input_error("malformed_json", where + " must be an object");
+    for (const auto& [key, value] : c.items())
+      if (key != "face" && key != "center_mm" && key != "approach")
+        input_error("unknown_key", where + ": unknown key '" + key + "' (allowed: face, center_mm, approach)");
     for (const char* key : {"face", "center_mm", "approach"})
       if (!c.contains(key)) input_error("malformed_json", where + " is missing '" + key + "'");
     if (!c["face"].is_number_integer()) input_error("bad_face_label", where + ".face must be 1, 2 or 3");
@@ -111,10 +120,14 @@ int cmd_localize(const Argv& argv) {
     return report_error("usage", e.what(), kExitUsage);
   }
   options.enforce_level_face1 = args.flag("--enforce-level");
-  std::ifstream in(path);
-  if (!in) return report_error("file_not_found", "cannot open '" + path + "'", kExitConfig);
   std::stringstream buffer;
-  buffer << in.rdbuf();
+  if (path == "-") {  // the contacts on stdin
+    buffer << std::cin.rdbuf();
+  } else {
+    std::ifstream in(path);
+    if (!in || std::filesystem::is_directory(path)) return report_error("file_not_found", "cannot open '" + path + "'", kExitConfig);
+    buffer << in.rdbuf();
+  }
   geometry::ContactSet set;
   try {
     set = parse_contacts(buffer.str());

@@ -90,6 +90,9 @@ int cmd_run(const Argv& argv) {
 
   const auto wall_start = std::chrono::steady_clock::now();
   app::LabSession session(robot, lab, seed, strategy);
+  if (session.real_clock() && !session.rt_setup_report().failures.empty())
+    std::fprintf(stderr, "platehand run: warning: real-time set-up incomplete (rt.policy %s): %s\n",
+                 rt::to_string(robot.rt.policy), session.rt_setup_report().failures.c_str());
   const StopSignalScope stop;  // Ctrl-C / SIGTERM: a safe stop, a partial summary, exit 130 / 143
   session.set_stop_request(&g_stop_signal);
   std::string last;

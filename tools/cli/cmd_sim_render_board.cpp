@@ -27,18 +27,22 @@ using geometry::Pose;
 
 constexpr const char* kRenderBoardHelp =
     "usage: platehand sim render-board --out DIR [--board charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT] [--views N] [--seed S]\n"
-    "  Renders N views of a ChArUco board with the simulated camera (PNG) and writes the true\n"
-    "  intrinsics to DIR/truth.yaml, so camera calibration can be tested end to end.\n";
+    "                                  [--json]\n"
+    "  Renders N views of a ChArUco board with the simulated camera (DIR/board_NNN.png) and writes the true\n"
+    "  intrinsics to DIR/truth.yaml, so camera calibration can be tested end to end.\n"
+    "  Defaults: --board charuco:7x5:30:22:apriltag_36h11, --views 20, --seed 1.\n";
 }  // namespace
 
 int cmd_sim_render_board(const Argv& argv) {
   if (wants_help(argv, kRenderBoardHelp)) return kExitOk;
-  const Args args(argv, {}, {"--out", "--board", "--views", "--seed"});
+  const Args args(argv, {"--json"}, {"--out", "--board", "--views", "--seed"});
   const std::string out = args.required_text("--out");
   const BoardSpec spec = parse_board(args.text("--board", "charuco:7x5:30:22:apriltag_36h11"));
   const long views = args.integer("--views", 20, 1, 500);
   const std::uint64_t seed = args.seed("--seed", 1);
-  std::filesystem::create_directories(out);
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec || !std::filesystem::is_directory(out)) throw UsageError("--out " + out + ": cannot create the folder (" + ec.message() + ")");
   drivers::sim_camera::SimCameraParams params;
   drivers::sim_camera::SimCameraRenderer renderer(params, seed);
   // Board texture at 64 texels per square, with half a square of white margin.
@@ -71,7 +75,13 @@ int cmd_sim_render_board(const Argv& argv) {
     cv::imwrite((std::filesystem::path(out) / name).string(), img);
   }
   marker::save_camera_model((std::filesystem::path(out) / "truth.yaml").string(), params.camera);
-  std::printf("rendered %ld board views into %s (true intrinsics in truth.yaml)\n", views, out.c_str());
+  if (args.flag("--json")) {
+    const nlohmann::json report = {{"views", views}, {"out", out}, {"truth", (std::filesystem::path(out) / "truth.yaml").string()},
+                                   {"board", args.text("--board", "charuco:7x5:30:22:apriltag_36h11")}, {"seed", seed}};
+    std::cout << report.dump(2) << std::endl;
+  } else {
+    std::printf("rendered %ld board views into %s (true intrinsics in truth.yaml)\n", views, out.c_str());
+  }
   return kExitOk;
 }
 
