@@ -1,8 +1,8 @@
 #include "config/robot_config.hpp"
 
 #include <algorithm>
-#include <cctype>
 
+#include "geometry/marker/dictionary_names.hpp"
 #include "geometry/se3.hpp"
 
 namespace platehand::config {
@@ -58,17 +58,10 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
   v.only_keys({"dictionary", "refinement", "camera", "calibration_file", "frames_per_estimate", "standoff_mm",
                "search_offsets_mm"});
   c.dictionary = v.text_or("dictionary", c.dictionary);
-  static const char* kDictionaries[] = {"apriltag_36h11", "apriltag_36h10", "apriltag_25h9", "apriltag_16h5",
-                                        "aruco_4x4_50", "aruco_5x5_100", "aruco_6x6_250", "aruco_original"};
-  // OpenCV's names (DICT_APRILTAG_36h11, DICT_4X4_50, ...) name the same dictionaries.
-  if (c.dictionary.rfind("DICT_", 0) == 0) {
-    std::string s = c.dictionary.substr(5);
-    for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    c.dictionary = s.rfind("apriltag_", 0) == 0 || s == "aruco_original" ? s : "aruco_" + s;
-  }
-  if (std::none_of(std::begin(kDictionaries), std::end(kDictionaries), [&](const char* d) { return c.dictionary == d; }))
-    v.fail("dictionary", "unknown marker dictionary '" + c.dictionary + "' (apriltag_36h11, apriltag_36h10, apriltag_25h9, "
-                         "apriltag_16h5, aruco_4x4_50, aruco_5x5_100, aruco_6x6_250, aruco_original, or OpenCV's DICT_ names)");
+  c.dictionary = geometry::marker::canonical_dictionary_name(c.dictionary);
+  if (!geometry::marker::is_known_dictionary(c.dictionary))
+    v.fail("dictionary", "unknown marker dictionary '" + c.dictionary + "' (" + geometry::marker::dictionary_name_list() +
+                             ", or OpenCV's DICT_ names)");
   c.refinement = v.text_or("refinement", c.refinement);
   static const char* kRefinements[] = {"none", "subpixel", "contour", "apriltag", "edge_fit"};
   if (std::none_of(std::begin(kRefinements), std::end(kRefinements), [&](const char* d) { return c.refinement == d; }))

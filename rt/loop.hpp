@@ -44,7 +44,6 @@ class FixedRateLoop {
   hal::ReturnType run_one_cycle(CycleParticipant& participant) noexcept;
 
   void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }  // any thread
-  void restart_deadlines() noexcept { started_ = false; }  // next cycle re-anchors to now
 
   std::int64_t period_ns() const noexcept { return period_ns_; }
   // The deadline the next cycle will wake at (now + period before the first cycle).

@@ -79,23 +79,6 @@ void SimCell::set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::i
   a.time_initialised = true;
 }
 
-void SimCell::set_box_pose(std::size_t i, const Eigen::Isometry3d& T_world_box) {
-  if (i >= boxes_.size()) throw std::out_of_range("sim box index");
-  boxes_[i].T_world_box = T_world_box;
-  params_.boxes[i].T_world_box = T_world_box;
-}
-
-void SimCell::set_boxes(const std::vector<SimBox>& boxes) {
-  if (boxes.size() > kMaxSceneBoxes) throw std::invalid_argument("sim scene: more than 16 boxes");
-  params_.boxes = boxes;
-  boxes_.clear();
-  for (const SimBox& b : boxes) {
-    if (!(b.size_m.array() > 0.0).all() || !b.size_m.allFinite())
-      throw std::invalid_argument("sim box '" + b.name + "': size must be positive in x, y and z");
-    boxes_.push_back(OrientedBox{b.T_world_box, 0.5 * b.size_m});
-  }
-}
-
 void SimCell::latch_arm_command(ArmId id, const hal::ArmCommand& command) noexcept { arm(id).command = command; }
 
 bool SimCell::near_any_box(const ArmSim& a, double margin_m) const noexcept {

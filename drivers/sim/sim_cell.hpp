@@ -106,9 +106,7 @@ class SimCell {
   ArmFaultInjection& arm_faults(ArmId id) noexcept { return arm(id).faults; }
   std::size_t box_count() const noexcept { return boxes_.size(); }
   const OrientedBox& box(std::size_t i) const noexcept { return boxes_[i]; }
-  const std::string& box_name(std::size_t i) const noexcept { return params_.boxes[i].name; }
-  void set_box_pose(std::size_t i, const Eigen::Isometry3d& T_world_box);
-  void set_boxes(const std::vector<SimBox>& boxes);  // non-RT: the scene at a new station
+  // The scene changes only through edits(): kBoxes (a new station), kBoxPose (one box moved).
   // A small extra obstacle (debris, a cable) that the probe can hit before the face: how
   // false early contacts are scripted. One slot; non-RT.
   void set_transient_obstacle(const OrientedBox& obstacle) noexcept {

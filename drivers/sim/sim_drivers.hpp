@@ -65,14 +65,13 @@ class SimToolGripperDriver final : public hal::GripperInterface {
 
 class SimGripperDriver final : public hal::GripperInterface {
  public:
-  SimGripperDriver(SimCell& cell, const rt::Clock& clock) noexcept : cell_(cell), clock_(clock) {}
+  explicit SimGripperDriver(SimCell& cell) noexcept : cell_(cell) {}  // timed by each cycle's CycleInfo
   hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override;
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
   std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
 
  private:
   SimCell& cell_;
-  const rt::Clock& clock_;
   std::uint64_t rejected_commands_ = 0;
 };
 

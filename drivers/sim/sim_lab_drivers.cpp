@@ -28,17 +28,10 @@ hal::BaseRequestStatus SimMobileBase::navigate_to(std::string_view waypoint) {
     if (s.name == waypoint) station = &s;
   if (!station) return hal::BaseRequestStatus::kUnknownWaypoint;
   const auto& base = world_.lab().base;
-  target_ = station->T_map_waypoint;
-  const double distance = (target_.translation() - estimate_.T_map_base.translation()).norm();
-  const double turn = std::abs(geometry::rotation_error_rad(target_, estimate_.T_map_base));
-  true_target_ = target_ * planar_error(base.slam_error_m, base.slam_error_rad, world_.rng());
-  target_station_ = station->name;
-  target_bound_m_ = base.slam_error_m;
-  target_docked_ = false;
-  ++motion_.request;
-  motion_.state = hal::BaseMotionState::kMoving;
-  motion_.expected_end_ns =
-      world_.clock().now_ns() + static_cast<std::int64_t>((distance / base.speed_mps + turn / kTurnRateRadPerS + kSettleS) * 1e9);
+  const double distance = (station->T_map_waypoint.translation() - estimate_.T_map_base.translation()).norm();
+  const double turn = std::abs(geometry::rotation_error_rad(station->T_map_waypoint, estimate_.T_map_base));
+  start_motion(*station, base.slam_error_m, base.slam_error_rad, false,
+               distance / base.speed_mps + turn / kTurnRateRadPerS + kSettleS);
   return hal::BaseRequestStatus::kAccepted;
 }
 
@@ -49,15 +42,21 @@ hal::BaseRequestStatus SimMobileBase::dock_at(std::string_view marker) {
     if (s.vl_marker == marker || (s.vl_marker.empty() && s.name == marker)) station = &s;
   if (!station) return hal::BaseRequestStatus::kUnknownMarker;
   const auto& base = world_.lab().base;
-  target_ = station->T_map_waypoint;  // the VL marker's docking pose is the station's waypoint
-  true_target_ = target_ * planar_error(base.vl_error_m, base.vl_error_rad, world_.rng());
-  target_station_ = station->name;
-  target_bound_m_ = base.vl_error_m;
-  target_docked_ = true;
+  // The VL marker's docking pose is the station's waypoint.
+  start_motion(*station, base.vl_error_m, base.vl_error_rad, true, base.dock_time_s);
+  return hal::BaseRequestStatus::kAccepted;
+}
+
+void SimMobileBase::start_motion(const config::StationConfig& station, double error_m, double error_rad, bool docked,
+                                 double duration_s) {
+  target_ = station.T_map_waypoint;
+  true_target_ = target_ * planar_error(error_m, error_rad, world_.rng());
+  target_station_ = station.name;
+  target_bound_m_ = error_m;
+  target_docked_ = docked;
   ++motion_.request;
   motion_.state = hal::BaseMotionState::kMoving;
-  motion_.expected_end_ns = world_.clock().now_ns() + static_cast<std::int64_t>(base.dock_time_s * 1e9);
-  return hal::BaseRequestStatus::kAccepted;
+  motion_.expected_end_ns = world_.clock().now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
 }
 
 hal::BaseMotion SimMobileBase::motion() {

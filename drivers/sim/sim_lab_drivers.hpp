@@ -23,6 +23,8 @@ class SimMobileBase final : public hal::MobileBaseInterface {
   hal::BasePoseEstimate pose_estimate() override;
 
  private:
+  // The base sets off to `station`, landing within the error bounds, for `duration_s`.
+  void start_motion(const config::StationConfig& station, double error_m, double error_rad, bool docked, double duration_s);
   SimWorld& world_;
   hal::BaseMotion motion_;
   hal::BasePoseEstimate estimate_;

@@ -36,6 +36,19 @@ void SimWorld::push_edit(const SceneEdit& edit) {
   if (!cell_->edits().push_from_non_rt(edit)) throw std::runtime_error("sim world: the cell's edit ring is full");
 }
 
+void SimWorld::push_edit(SceneEdit::Kind kind) {
+  SceneEdit e;
+  e.kind = kind;
+  push_edit(e);
+}
+
+void SimWorld::push_plate_pose_locked() {
+  SceneEdit p;
+  p.kind = SceneEdit::Kind::kPlateAt;
+  p.T_world_plate = T_world_map_locked() * T_map_plate_;
+  push_edit(p);
+}
+
 void SimWorld::push_scene_locked() {
   SceneEdit e;
   e.kind = SceneEdit::Kind::kBoxes;
@@ -51,16 +64,8 @@ void SimWorld::push_scene_locked() {
   }
   push_edit(e);
   if (!plate_location_.empty() && plate_location_ != "R2") {
-    SceneEdit p;
-    p.kind = SceneEdit::Kind::kPlateAt;
-    p.T_world_plate = T_world_map_locked() * T_map_plate_;
-    push_edit(p);
+    push_plate_pose_locked();
   }
-}
-
-void SimWorld::sync() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  sync_locked();
 }
 
 void SimWorld::sync_locked() {
@@ -95,10 +100,7 @@ void SimWorld::sync_locked() {
       T_map_plate_ = T_map_base_true_ * ev.T_world_plate;
     }
     placements_.push_back(rec);
-    SceneEdit p;
-    p.kind = SceneEdit::Kind::kPlateAt;
-    p.T_world_plate = T_world_map_locked() * T_map_plate_;
-    push_edit(p);
+    push_plate_pose_locked();
   }
 }
 
@@ -157,9 +159,7 @@ void SimWorld::plate_into_bin(const std::string& instrument) {
   if (plate_location_ != instrument) return;
   plate_location_.clear();
   plate_seated_ = false;
-  SceneEdit e;
-  e.kind = SceneEdit::Kind::kPlateGone;
-  push_edit(e);
+  push_edit(SceneEdit::Kind::kPlateGone);
 }
 
 SimInstrument& SimWorld::instrument_state(const std::string& instrument) {
@@ -196,10 +196,7 @@ void SimWorld::put_plate_in(const std::string& instrument) {
   plate_seated_ = true;
   T_map_plate_ = T_map_inst_.at(instrument) * inst.T_inst_handover * Eigen::Translation3d(0, 0, kPlateHalfHeight);
   instruments_.at(instrument).set_state(InstrumentState::kLoaded);
-  SceneEdit p;
-  p.kind = SceneEdit::Kind::kPlateAt;
-  p.T_world_plate = T_world_map_locked() * T_map_plate_;
-  push_edit(p);
+  push_plate_pose_locked();
 }
 
 void SimWorld::put_plate_in_r2() {
@@ -207,9 +204,7 @@ void SimWorld::put_plate_in_r2() {
   sync_locked();
   plate_location_ = "R2";
   plate_seated_ = false;
-  SceneEdit p;
-  p.kind = SceneEdit::Kind::kPlateIntoR2;
-  push_edit(p);
+  push_edit(SceneEdit::Kind::kPlateIntoR2);
 }
 
 void SimWorld::remove_plate() {
@@ -218,9 +213,7 @@ void SimWorld::remove_plate() {
   if (instruments_.count(plate_location_)) instruments_.at(plate_location_).set_state(InstrumentState::kIdle);
   plate_location_.clear();
   plate_seated_ = false;
-  SceneEdit e;
-  e.kind = SceneEdit::Kind::kPlateGone;
-  push_edit(e);
+  push_edit(SceneEdit::Kind::kPlateGone);
 }
 
 std::string SimWorld::plate_location() {
@@ -254,17 +247,13 @@ void SimWorld::place_debris_before(const Eigen::Vector3d& point_world, const Eig
 }
 
 void SimWorld::drop_probe_tool() {
-  SceneEdit e;
-  e.kind = SceneEdit::Kind::kDropTool;
   std::lock_guard<std::mutex> lock(mutex_);
-  push_edit(e);
+  push_edit(SceneEdit::Kind::kDropTool);
 }
 
 void SimWorld::clear_debris() {
-  SceneEdit e;
-  e.kind = SceneEdit::Kind::kClearObstacle;
   std::lock_guard<std::mutex> lock(mutex_);
-  push_edit(e);
+  push_edit(SceneEdit::Kind::kClearObstacle);
 }
 
 }  // namespace platehand::drivers::sim

@@ -86,12 +86,13 @@ class SimWorld {
   void clear_debris();
   void drop_probe_tool();  // R1's probe tool slips out of its gripper
   std::mt19937_64& rng() noexcept { return rng_; }
-  // Drains the cell's plate events and judges releases. Every call above does it first.
-  void sync();
 
  private:
+  // Drains the cell's plate events and judges releases; every call above does it first.
   void sync_locked();
   void push_edit(const SceneEdit& edit);
+  void push_edit(SceneEdit::Kind kind);  // an edit that carries nothing else
+  void push_plate_pose_locked();         // the free plate where the world says it lies
   void push_scene_locked();
   Eigen::Isometry3d T_world_map_locked() const { return T_map_base_true_.inverse(); }
 

@@ -21,6 +21,17 @@ constexpr double kGripForceN = 20.0;
 const Eigen::Vector3d kHomeTcp(0.30, 0.0, 0.45);  // each arm's park position, in its base frame
 
 Eigen::Matrix3d down() { return Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
+hal::GripperCommand open_command() {
+  hal::GripperCommand c;
+  c.width_m = kOpenWidthM;
+  return c;
+}
+hal::GripperCommand grip_command() {
+  hal::GripperCommand c;
+  c.width_m = kCloseWidthM;
+  c.force_n = kGripForceN;
+  return c;
+}
 std::string fmt(double v, int digits = 1) {
   std::ostringstream o;
   o.setf(std::ios::fixed);
@@ -56,9 +67,7 @@ StationExecutor::StationExecutor(const config::RobotConfig& robot, const config:
   det.refinement = geometry::marker::parse_corner_refinement(robot_.vision.refinement);
   detector_ = std::make_unique<geometry::marker::MarkerDetector>(det);
   camera_model_ = geometry::marker::CameraModel::from_intrinsics(robot_.vision.camera);
-  hal::GripperCommand open;
-  open.width_m = kOpenWidthM;
-  link_.command_gripper(open);
+  link_.command_gripper(open_command());
 }
 
 StationExecutor::~StationExecutor() = default;
@@ -84,10 +93,7 @@ void StationExecutor::assume_no_plate() {
 }
 
 bool StationExecutor::assume_plate_in_gripper() {
-  hal::GripperCommand close;
-  close.width_m = kCloseWidthM;
-  close.force_n = kGripForceN;
-  link_.command_gripper(close);
+  link_.command_gripper(grip_command());
   link_.hold_for(0.6);
   plate_held_ = link_.status().gripper.grip_detected;
   plate_location_.clear();
@@ -402,6 +408,20 @@ StationEvent StationExecutor::job_solve(Visit& v) {
   return StationEvent::kStepDone;
 }
 
+geometry::HandoverPoses StationExecutor::r2_handover_tcp_targets(const Visit& v) const {
+  geometry::HandoverPoses seats;
+  geometry::plan_handover(robot_.robot.T_world_R2base.inverse() * v.T_world_handover, v.inst->approach, seats);
+  // TCP target: the plate centre above each seat pose, gripper pointing down.
+  const double half_height = 0.5 * robot_.robot.plate_height_m;
+  auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, half_height) * Pose(down()); };
+  geometry::HandoverPoses tcp;
+  tcp.T_R2_0_approach = tcp_for(seats.T_R2_0_approach);
+  tcp.T_R2_0_insertion = tcp_for(seats.T_R2_0_insertion);
+  tcp.T_R2_0_handover = tcp_for(seats.T_R2_0_handover);
+  tcp.T_R2_0_retreat = tcp_for(seats.T_R2_0_retreat);
+  return tcp;
+}
+
 StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
   auto& device = instrument(v.inst->name);
   if (!plate_held_) {
@@ -413,24 +433,17 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
               hal::to_string(device.status().state);
     return StationEvent::kStepFailed;
   }
-  const double half_height = 0.5 * robot_.robot.plate_height_m;
-  const Pose T_R2_0_world = robot_.robot.T_world_R2base.inverse();
-  geometry::HandoverPoses poses;
-  geometry::plan_handover(T_R2_0_world * v.T_world_handover, v.inst->approach, poses);
-  // TCP target: the plate centre above the seat, gripper pointing down.
-  auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, half_height) * Pose(down()); };
-  if (!move_r2(tcp_for(poses.T_R2_0_approach), 0.001) || !move_r2(tcp_for(poses.T_R2_0_insertion), 0.0005)) {
+  const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
+  if (!move_r2(tcp.T_R2_0_approach, 0.001) || !move_r2(tcp.T_R2_0_insertion, 0.0005)) {
     v.error = "R2 could not reach the handover pose";
     return StationEvent::kStepFailed;
   }
-  hal::GripperCommand open;
-  open.width_m = kOpenWidthM;
-  link_.command_gripper(open);
+  link_.command_gripper(open_command());
   link_.hold_for(0.4);
   plate_held_ = false;
   plate_location_ = v.inst->name;
   rec.outcome = "placed";
-  (void)move_r2(tcp_for(poses.T_R2_0_retreat), 0.002);
+  (void)move_r2(tcp.T_R2_0_retreat, 0.002);
   // The instrument's own sensor says whether a plate sits in its nest.
   const hal::InstrumentError delivered = device.labware_delivered();
   if (delivered != hal::InstrumentError::kNone) {
@@ -456,22 +469,13 @@ StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
               ") in state " + hal::to_string(device.status().state);
     return StationEvent::kStepFailed;
   }
-  const double half_height = 0.5 * robot_.robot.plate_height_m;
-  const Pose T_R2_0_world = robot_.robot.T_world_R2base.inverse();
-  geometry::HandoverPoses poses;
-  geometry::plan_handover(T_R2_0_world * v.T_world_handover, v.inst->approach, poses);
-  auto tcp_for = [&](const Pose& seat) { return seat * Eigen::Translation3d(0, 0, half_height) * Pose(down()); };
-  hal::GripperCommand open;
-  open.width_m = kOpenWidthM;
-  link_.command_gripper(open);
-  if (!move_r2(tcp_for(poses.T_R2_0_approach), 0.001) || !move_r2(tcp_for(poses.T_R2_0_handover), 0.0005)) {
+  const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
+  link_.command_gripper(open_command());
+  if (!move_r2(tcp.T_R2_0_approach, 0.001) || !move_r2(tcp.T_R2_0_handover, 0.0005)) {
     v.error = "R2 could not reach the plate";
     return StationEvent::kStepFailed;
   }
-  hal::GripperCommand close;
-  close.width_m = kCloseWidthM;
-  close.force_n = kGripForceN;
-  link_.command_gripper(close);
+  link_.command_gripper(grip_command());
   link_.hold_for(0.6);
   const hal::GripperState gs = link_.status().gripper;
   if (gs.fault) {
@@ -485,7 +489,7 @@ StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
   plate_held_ = true;
   plate_location_.clear();
   rec.outcome = "picked";
-  (void)move_r2(tcp_for(poses.T_R2_0_retreat), 0.002);
+  (void)move_r2(tcp.T_R2_0_retreat, 0.002);
   if (const auto e = device.labware_removed(); e != hal::InstrumentError::kNone)
     log(std::string("instrument ") + v.inst->name + " refused LabwareRemoved (" + hal::to_string(e) + ")");
   log("picked from " + v.inst->name);

@@ -22,6 +22,7 @@
 #include "fsm/executor/records.hpp"
 #include "fsm/executor/touch_localizer.hpp"
 #include "fsm/station_fsm.hpp"
+#include "geometry/handover.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "hal/camera.hpp"
 #include "hal/instrument.hpp"
@@ -92,6 +93,8 @@ class StationExecutor {
   StationEvent job_retract(Visit& v);
   void job_safe_stop(Visit& v, StepRecord& rec);
   StepRecord run_instrument(const config::ProtocolStep& step, Visit& v, StepRecord rec);
+  // R2's TCP targets for the visit's handover (approach, insertion, handover, retreat).
+  geometry::HandoverPoses r2_handover_tcp_targets(const Visit& v) const;
 
   bool move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m);
   bool move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m);

@@ -1,6 +1,6 @@
 #include "geometry/marker/marker_detector.hpp"
 
-#include <cctype>
+#include "geometry/marker/dictionary_names.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -43,16 +43,9 @@ const DictionaryEntry kDictionaries[] = {
     {"aruco_4x4_50", cv::aruco::DICT_4X4_50, 4},           {"aruco_5x5_100", cv::aruco::DICT_5X5_100, 5},
     {"aruco_6x6_250", cv::aruco::DICT_6X6_250, 6},         {"aruco_original", cv::aruco::DICT_ARUCO_ORIGINAL, 5},
 };
-// OpenCV's own names (DICT_APRILTAG_36h11, DICT_4X4_50, DICT_ARUCO_ORIGINAL) name the same ones.
-std::string short_name(const std::string& name) {
-  if (name.rfind("DICT_", 0) != 0) return name;
-  std::string s = name.substr(5);
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (s.rfind("apriltag_", 0) == 0 || s == "aruco_original") return s;
-  return "aruco_" + s;
-}
+static_assert(std::size(kDictionaries) == std::size(kDictionaryNames), "the config's names and the detector's table differ");
 const DictionaryEntry& entry(const std::string& given) {
-  const std::string name = short_name(given);
+  const std::string name = canonical_dictionary_name(given);
   for (const auto& e : kDictionaries)
     if (name == e.name) return e;
   std::string known;

@@ -17,7 +17,7 @@ namespace {
 struct Rig {
   explicit Rig(rt::Clock& c, std::int64_t period_ns, rt::RtPolicy policy = rt::RtPolicy::kBestEffort)
       : clock(c), cell(drivers::sim::default_cell_params()), r1(cell, drivers::sim::ArmId::kR1, clock),
-        r2(cell, drivers::sim::ArmId::kR2, clock), ft(cell, drivers::sim::ArmId::kR1), tool(cell), gripper(cell, clock),
+        r2(cell, drivers::sim::ArmId::kR2, clock), ft(cell, drivers::sim::ArmId::kR1), tool(cell), gripper(cell),
         cycle(r1, ft, tool, r2, gripper, TouchParams{}, geometry::MotionLimits{0.15, 0.6, 6.0, 1.0, 4.0},
               geometry::MotionLimits{0.10, 0.6, 6.0, 1.0, 4.0}, 20'000'000, 20'000'000),
         loop(clock, period_ns, cycle, options(policy)),

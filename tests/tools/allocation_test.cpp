@@ -170,7 +170,7 @@ TEST(Allocation, ControllerCycleWithSceneEditsAllocatesNothing) {
   drivers::sim::SimCell cell(params);
   drivers::sim::SimArmDriver r1(cell, drivers::sim::ArmId::kR1, clock), r2(cell, drivers::sim::ArmId::kR2, clock);
   drivers::sim::SimForceTorqueDriver ft(cell, drivers::sim::ArmId::kR1);
-  drivers::sim::SimGripperDriver gripper(cell, clock);
+  drivers::sim::SimGripperDriver gripper(cell);
   drivers::sim::SimToolGripperDriver tool(cell);
   for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&r1, &r2, &ft, &gripper, &tool}) {
     ASSERT_EQ(c->configure(), hal::CallbackReturn::kSuccess);

@@ -188,7 +188,7 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
                                                        const rt::Clock& clock) {
   const DeviceDriverConfig& d = config.drivers.r2_gripper;
   if (d.type == "sim") {
-    auto g = std::make_unique<drivers::sim::SimGripperDriver>(cell, clock);
+    auto g = std::make_unique<drivers::sim::SimGripperDriver>(cell);
     bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
     return g;
   }

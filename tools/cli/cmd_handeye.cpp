@@ -60,7 +60,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
   // The controller cycle on the RT thread, as in `run`; R1 moves through its link.
   drivers::sim::SimArmDriver arm(cell, drivers::sim::ArmId::kR1, clock), arm2(cell, drivers::sim::ArmId::kR2, clock);
   drivers::sim::SimForceTorqueDriver ft(cell, drivers::sim::ArmId::kR1);
-  drivers::sim::SimGripperDriver gripper(cell, clock);
+  drivers::sim::SimGripperDriver gripper(cell);
   drivers::sim::SimToolGripperDriver tool(cell);
   for (hal::LifecycleComponent* c : std::initializer_list<hal::LifecycleComponent*>{&arm, &arm2, &ft, &gripper, &tool})
     if (c->configure() != hal::CallbackReturn::kSuccess || c->activate() != hal::CallbackReturn::kSuccess)

@@ -107,7 +107,7 @@ TEST(SimCell, RejectsZeroSizeBox) {
 TEST(SimGripper, ClosesOnAPlateAndDetectsTheGrip) {
   rt::VirtualClock clock;
   SimCell cell(quiet_params());
-  SimGripperDriver gripper(cell, clock);
+  SimGripperDriver gripper(cell);
   ASSERT_EQ(gripper.configure(), hal::CallbackReturn::kSuccess);
   ASSERT_EQ(gripper.activate(), hal::CallbackReturn::kSuccess);
   cell.set_object_between_fingers(0.08548);
