@@ -21,6 +21,8 @@ const char* to_string(LocalizationError e) noexcept {
     case LocalizationError::kInconsistentFaceLabels: return "approach directions contradict the face labels";
     case LocalizationError::kTiltExceeded: return "face 1 is not parallel to the reference xy plane (Assumption II)";
     case LocalizationError::kOutliersUnresolvable: return "outliers found, and too few contacts remain without them";
+    case LocalizationError::kAmbiguousOutlier:
+      return "the contacts disagree and more than one of them could be the false one: touch the named faces again";
     case LocalizationError::kNoConvergence: return "the least-squares fit did not converge";
   }
   return "?";
@@ -38,6 +40,7 @@ const char* error_code(LocalizationError e) noexcept {
     case LocalizationError::kInconsistentFaceLabels: return "inconsistent_face_labels";
     case LocalizationError::kTiltExceeded: return "tilt_exceeded";
     case LocalizationError::kOutliersUnresolvable: return "outliers_unresolvable";
+    case LocalizationError::kAmbiguousOutlier: return "ambiguous_outlier";
     case LocalizationError::kNoConvergence: return "no_convergence";
   }
   return "?";
@@ -305,15 +308,60 @@ int refine(const ContactSet& s, const Mask& used, const LocalizationOptions& o, 
 }
 
 // Full solve on a subset: init, refine, frame, residuals.
-LocalizationResult solve_subset(const ContactSet& s, const Mask& used, const LocalizationOptions& o) noexcept {
+struct SubsetFit {
+  LocalizationResult r;
   JointModel m;
-  LocalizationResult r = initialise(s, used, o, m);
-  if (!r.ok()) return r;
-  const int iterations = refine(s, used, o, m);
-  if (iterations < 0) return failure(LocalizationError::kNoConvergence);
-  r.iterations = iterations;
-  finish_frame(s, used, m.n, m.d, r);
-  return r;
+};
+SubsetFit solve_subset_model(const ContactSet& s, const Mask& used, const LocalizationOptions& o) noexcept {
+  SubsetFit f;
+  f.r = initialise(s, used, o, f.m);
+  if (!f.r.ok()) return f;
+  const int iterations = refine(s, used, o, f.m);
+  if (iterations < 0) {
+    f.r = failure(LocalizationError::kNoConvergence);
+    return f;
+  }
+  f.r.iterations = iterations;
+  finish_frame(s, used, f.m.n, f.m.d, f.r);
+  return f;
+}
+LocalizationResult solve_subset(const ContactSet& s, const Mask& used, const LocalizationOptions& o) noexcept {
+  return solve_subset_model(s, used, o).r;
+}
+
+// Variance of the fit's prediction at contact i, in units of one contact's noise variance
+// (J_i^T H^-1 J_i of the linearised joint model). A contact the remaining ones barely
+// constrain (a side face carrying the tilt) has a large factor: its deletion residual is
+// mostly amplified noise, and is judged by that.
+double prediction_factor(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m,
+                         int index) noexcept {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  int total = 0;
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)]) {
+      c += s.contacts[static_cast<std::size_t>(i)].centre;
+      ++total;
+    }
+  c /= std::max(total, 1);
+  auto jacobian = [&](int i) {
+    const FaceContact& fc = s.contacts[static_cast<std::size_t>(i)];
+    const auto k = static_cast<std::size_t>(fc.face - 1);
+    Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();
+    J.head<3>() = m.n[k].cross(fc.centre - c);
+    if (o.enforce_level_face1) J.head<2>().setZero();
+    J(3 + static_cast<int>(k)) = -1.0;
+    return J;
+  };
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)]) {
+      const Eigen::Matrix<double, 6, 1> J = jacobian(i);
+      H += J * J.transpose();
+    }
+  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+  const Eigen::Matrix<double, 6, 1> J = jacobian(index);
+  const double g = J.dot(H.ldlt().solve(J));
+  return std::isfinite(g) && g >= 0.0 ? g : 1e12;
 }
 
 double max_abs_residual(const ContactSet& s, const Mask& used, const LocalizationResult& r, int* worst) noexcept {
@@ -328,7 +376,7 @@ double max_abs_residual(const ContactSet& s, const Mask& used, const Localizatio
 
 // Perpendicularity and approach checks on the final fit.
 LocalizationResult check_geometry(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
-                                  LocalizationResult r) noexcept {
+                                  LocalizationResult r, bool include_tilt) noexcept {
   const FaceStats st = face_stats(s, used);
   const double approach_cos = std::cos(deg_to_rad(10.0) + o.max_face_angle_error_rad);
   for (int k = 0; k < 3; ++k) {
@@ -343,8 +391,18 @@ LocalizationResult check_geometry(const ContactSet& s, const Mask& used, const L
         std::acos(std::clamp(std::abs(own.dot(n)), 0.0, 1.0)) > o.max_face_angle_error_rad)
       return failure(LocalizationError::kNonOrthogonalFaces, k + 1);
   }
-  if (!o.enforce_level_face1 && r.tilt_rad > o.max_tilt_rad) return failure(LocalizationError::kTiltExceeded, 1);
+  if (include_tilt && !o.enforce_level_face1 && r.tilt_rad > o.max_tilt_rad)
+    return failure(LocalizationError::kTiltExceeded, 1);
   return r;
+}
+
+// How far apart two corner poses put the points of a 50 mm cube at the corner.
+double pose_disagreement_m(const Pose& a, const Pose& b) noexcept {
+  double worst = 0.0;
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.05, 0, 0), Eigen::Vector3d(0, 0.05, 0),
+                                  Eigen::Vector3d(0, 0, 0.05)})
+    worst = std::max(worst, (a * p - b * p).norm());
+  return worst;
 }
 
 }  // namespace
@@ -411,7 +469,7 @@ LocalizationResult solve_six_point_study(const ContactSet& s, const Localization
   d[2] = n[2].dot(p[5]);
   LocalizationResult r;
   finish_frame(s, used, n, d, r);
-  return check_geometry(s, used, o, r);
+  return check_geometry(s, used, o, r, true);
 }
 
 LocalizationResult solve_touch_localization(const ContactSet& s, const LocalizationOptions& o) noexcept {
@@ -419,123 +477,133 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   for (int i = 0; i < s.count && i < kMaxContacts; ++i) used[static_cast<std::size_t>(i)] = true;
   LocalizationResult v = validate(s, used);
   if (!v.ok()) return v;
-  LocalizationResult r = solve_subset(s, used, o);
+  const LocalizationResult r = solve_subset(s, used, o);
   if (!r.ok()) return r;
-  Mask outliers{};
-  std::array<bool, 3> retouch{};
-  int outlier_count = 0;
-  // Outliers are judged against the data's own noise as well as the fixed threshold: a point
-  // is out when its deletion residual (against the fit without it) exceeds
-  // max(threshold, 5 sigma of that fit), and a candidate inlier set is consistent when its
-  // fit's residuals stay within max(threshold, 5 sigma of its own fit).
-  auto sigma_of = [&](const Mask& m, const LocalizationResult& fit) {
-    const int n = static_cast<int>(std::count(m.begin(), m.begin() + s.count, true));
-    return n > 6 ? fit.rms_residual_m * std::sqrt(static_cast<double>(n) / (n - 6)) : 0.0;
+  if (!o.detect_outliers) return check_geometry(s, used, o, r, true);
+
+  // A residual beyond the threshold, or beyond 5 sigma of the contact noise, marks an outlier.
+  // The noise is the touch repeatability given in the options, never estimated from the
+  // contacts themselves: with a few spare contacts, outliers inflate such an estimate until
+  // they hide themselves.
+  const double noise_m = std::max(o.contact_noise_m, 0.0);
+  const double limit = std::max(o.outlier_threshold_m, 5.0 * noise_m);
+  // The limit for contact i left out of fit `f` of the contacts `m`: its residual there is
+  // the outlier plus the fit's prediction noise at i.
+  auto point_limit = [&](const Mask& m, const SubsetFit& f, int i) {
+    return std::max(limit, 5.0 * noise_m * std::sqrt(1.0 + prediction_factor(s, m, o, f.m, i)));
   };
-  auto limit_for = [&](const Mask& m, const LocalizationResult& fit) {
-    return std::max(o.outlier_threshold_m, 5.0 * sigma_of(m, fit));
-  };
-  // Does any point of `m` stand out from the fit without it?
+  // Does any point of `m` stand out from the fit made without it (its deletion residual)?
+  // The full fit spreads one bad contact over all of them, so its own residuals can all
+  // stay under the threshold while the pose is shifted.
   auto has_suspect = [&](const Mask& m, const LocalizationResult& fit_all) {
     for (int i = 0; i < s.count; ++i) {
       if (!m[static_cast<std::size_t>(i)]) continue;
       Mask without = m;
       without[static_cast<std::size_t>(i)] = false;
       if (!split_is_sufficient(face_stats(s, without).count)) {
-        if (std::abs(fit_all.residuals_m[static_cast<std::size_t>(i)]) > limit_for(m, fit_all)) return true;
+        if (std::abs(fit_all.residuals_m[static_cast<std::size_t>(i)]) > limit) return true;
         continue;
       }
-      const LocalizationResult fit = solve_subset(s, without, o);
-      if (fit.ok() && std::abs(fit.residuals_m[static_cast<std::size_t>(i)]) > limit_for(without, fit)) return true;
+      const SubsetFit fit = solve_subset_model(s, without, o);
+      if (fit.r.ok() && std::abs(fit.r.residuals_m[static_cast<std::size_t>(i)]) > point_limit(without, fit, i)) return true;
     }
     return false;
   };
-  // Smallest set of removed points (1, then 2, ...) whose fit passes `accept`; among equal-size
-  // sets the one with the lowest RMS residual.
-  // `accept` is any callable (a generic lambda, never std::function) so the search allocates nothing.
-  auto search = [&](const auto& accept, Mask& best_used, LocalizationResult& best_fit) {
-    bool found = false;
-    for (int k = 1; k <= o.max_outliers && !found; ++k) {
-      std::array<int, 8> idx{};
-      for (int j = 0; j < k; ++j) idx[static_cast<std::size_t>(j)] = j;
-      for (;;) {
-        Mask trial = used;
-        for (int j = 0; j < k; ++j) trial[static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])] = false;
-        if (split_is_sufficient(face_stats(s, trial).count)) {
-          const LocalizationResult fit = solve_subset(s, trial, o);
-          if (fit.ok() && (!found || fit.rms_residual_m < best_fit.rms_residual_m) && check_geometry(s, trial, o, fit).ok() &&
-              accept(trial, fit)) {
-            found = true;
-            best_fit = fit;
-            best_used = trial;
+  const bool shape_ok = check_geometry(s, used, o, r, false).ok();
+  if (shape_ok && max_abs_residual(s, used, r, nullptr) <= limit && !has_suspect(used, r))
+    return check_geometry(s, used, o, r, true);  // consistent: the tilt check comes last
+
+  // The smallest set of removed contacts that leaves a consistent fit. Physics prunes the
+  // candidates: a false contact (debris, a burr) stops the probe early, so a removed contact
+  // must lie outside its face's fitted plane, never inside the solid. If candidates that
+  // survive disagree on the pose, the evidence is ambiguous and no pose is returned.
+  struct Candidate {
+    Mask used;
+    LocalizationResult fit;
+    std::array<bool, 3> faces;
+  };
+  std::array<Candidate, 16> candidates{};
+  int candidate_count = 0;
+  bool overflow = false;
+  for (int k = 1; k <= std::min(o.max_outliers, 8) && candidate_count == 0 && !overflow; ++k) {
+    std::array<int, 8> idx{};
+    for (int j = 0; j < k; ++j) idx[static_cast<std::size_t>(j)] = j;
+    if (k > s.count) break;
+    for (;;) {
+      Mask trial = used;
+      for (int j = 0; j < k; ++j) trial[static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])] = false;
+      if (split_is_sufficient(face_stats(s, trial).count)) {
+        const SubsetFit subset = solve_subset_model(s, trial, o);
+        const LocalizationResult& fit = subset.r;
+        if (fit.ok() && check_geometry(s, trial, o, fit, true).ok()) {
+          bool removed_outside = true;
+          std::array<bool, 3> faces{};
+          for (int j = 0; j < k; ++j) {
+            const int i = idx[static_cast<std::size_t>(j)];
+            removed_outside = removed_outside && fit.residuals_m[static_cast<std::size_t>(i)] > point_limit(trial, subset, i);
+            faces[static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1)] = true;
+          }
+          if (removed_outside && max_abs_residual(s, trial, fit, nullptr) <= limit && !has_suspect(trial, fit)) {
+            if (candidate_count < static_cast<int>(candidates.size()))
+              candidates[static_cast<std::size_t>(candidate_count++)] = Candidate{trial, fit, faces};
+            else
+              overflow = true;
           }
         }
-        int j = k - 1;  // next k-combination of 0..count-1
-        while (j >= 0 && idx[static_cast<std::size_t>(j)] == s.count - k + j) --j;
-        if (j < 0) break;
-        ++idx[static_cast<std::size_t>(j)];
-        for (int m = j + 1; m < k; ++m) idx[static_cast<std::size_t>(m)] = idx[static_cast<std::size_t>(m - 1)] + 1;
       }
+      int j = k - 1;  // next k-combination of 0..count-1
+      while (j >= 0 && idx[static_cast<std::size_t>(j)] == s.count - k + j) --j;
+      if (j < 0) break;
+      ++idx[static_cast<std::size_t>(j)];
+      for (int m = j + 1; m < k; ++m) idx[static_cast<std::size_t>(m)] = idx[static_cast<std::size_t>(m - 1)] + 1;
     }
-    return found;
-  };
-  const bool geometry_ok = check_geometry(s, used, o, r).ok();
-  if (o.detect_outliers && (!geometry_ok || max_abs_residual(s, used, r, nullptr) > o.outlier_threshold_m)) {
-    Mask best_used{};
-    LocalizationResult best_fit;
-    // 1. Against the fixed threshold (touch noise is far below it).
-    bool found = search([&](const Mask& m, const LocalizationResult& f) {
-      return max_abs_residual(s, m, f, nullptr) <= o.outlier_threshold_m;
-    }, best_used, best_fit);
-    if (found) {
-      // Points within the inlier fit's own noise are not outliers after all (noisy data).
-      const double limit = limit_for(best_used, best_fit);
-      bool returned = false;
-      for (int i = 0; i < s.count; ++i)
-        if (used[static_cast<std::size_t>(i)] && !best_used[static_cast<std::size_t>(i)] &&
-            std::abs(best_fit.residuals_m[static_cast<std::size_t>(i)]) <= limit) {
-          best_used[static_cast<std::size_t>(i)] = true;
-          returned = true;
-        }
-      if (returned) best_fit = solve_subset(s, best_used, o);
-    } else if (geometry_ok && !has_suspect(used, r)) {
-      // 2. Noisy but consistent: nothing stands out from its own noise.
-      best_used = used;
-      best_fit = r;
-      found = true;
-    } else {
-      // 3. Against the data's own noise.
-      found = search([&](const Mask& m, const LocalizationResult& f) {
-        return max_abs_residual(s, m, f, nullptr) <= limit_for(m, f) && !has_suspect(m, f);
-      }, best_used, best_fit);
-    }
-    if (!found) {
-      // No outlier set explains it: a failed geometric check (non-perpendicular faces,
-      // tilt) is the more specific diagnosis.
-      const LocalizationResult g = check_geometry(s, used, o, r);
-      if (!g.ok()) return g;
-      int worst_point = 0;
-      max_abs_residual(s, used, r, &worst_point);
-      const int face = s.contacts[static_cast<std::size_t>(worst_point)].face;
-      LocalizationResult f = failure(LocalizationError::kOutliersUnresolvable, face);
-      f.retouch_face[static_cast<std::size_t>(face - 1)] = true;
-      f.residuals_m = r.residuals_m;
-      return f;
-    }
-    for (int i = 0; i < s.count; ++i)
-      if (used[static_cast<std::size_t>(i)] && !best_used[static_cast<std::size_t>(i)]) {
-        outliers[static_cast<std::size_t>(i)] = true;
-        retouch[static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1)] = true;
-        ++outlier_count;
-      }
-    used = best_used;
-    r = best_fit;
   }
-  r = check_geometry(s, used, o, r);
-  r.is_outlier = outliers;
-  r.outlier_count = outlier_count;
-  r.retouch_face = retouch;
-  return r;
+  if (candidate_count == 0) {
+    // No outlier set explains it: a failed geometric check (non-perpendicular faces,
+    // tilt) is the more specific diagnosis.
+    const LocalizationResult g = check_geometry(s, used, o, r, true);
+    if (!g.ok()) return g;
+    int worst_point = 0;
+    max_abs_residual(s, used, r, &worst_point);
+    const int face = s.contacts[static_cast<std::size_t>(worst_point)].face;
+    LocalizationResult f = failure(LocalizationError::kOutliersUnresolvable, face);
+    f.retouch_face[static_cast<std::size_t>(face - 1)] = true;
+    f.residuals_m = r.residuals_m;
+    return f;
+  }
+  int best = 0;
+  for (int c = 1; c < candidate_count; ++c)
+    if (candidates[static_cast<std::size_t>(c)].fit.rms_residual_m < candidates[static_cast<std::size_t>(best)].fit.rms_residual_m)
+      best = c;
+  const Candidate& chosen = candidates[static_cast<std::size_t>(best)];
+  std::array<bool, 3> ambiguous_faces{};
+  bool ambiguous = overflow;
+  for (int c = 0; c < candidate_count; ++c) {
+    const Candidate& other = candidates[static_cast<std::size_t>(c)];
+    if (pose_disagreement_m(other.fit.T_ref_inst, chosen.fit.T_ref_inst) <= o.ambiguity_tolerance_m) continue;
+    ambiguous = true;
+    for (int k = 0; k < 3; ++k)
+      ambiguous_faces[static_cast<std::size_t>(k)] = ambiguous_faces[static_cast<std::size_t>(k)] ||
+                                                      other.faces[static_cast<std::size_t>(k)] ||
+                                                      chosen.faces[static_cast<std::size_t>(k)];
+  }
+  if (ambiguous) {
+    if (overflow) ambiguous_faces = {true, true, true};
+    int first_face = 1;
+    while (first_face < 3 && !ambiguous_faces[static_cast<std::size_t>(first_face - 1)]) ++first_face;
+    LocalizationResult f = failure(LocalizationError::kAmbiguousOutlier, first_face);
+    f.retouch_face = ambiguous_faces;
+    f.residuals_m = r.residuals_m;
+    return f;
+  }
+  LocalizationResult out = check_geometry(s, chosen.used, o, chosen.fit, true);
+  for (int i = 0; i < s.count; ++i)
+    if (!chosen.used[static_cast<std::size_t>(i)]) {
+      out.is_outlier[static_cast<std::size_t>(i)] = true;
+      out.retouch_face[static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1)] = true;
+      ++out.outlier_count;
+    }
+  return out;
 }
 
 }  // namespace platehand::geometry

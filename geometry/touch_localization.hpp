@@ -45,6 +45,7 @@ enum class LocalizationError : std::uint8_t {
   kInconsistentFaceLabels,  // approach directions contradict the labels
   kTiltExceeded,            // face 1 not parallel to ref xy within tolerance (Assumption II)
   kOutliersUnresolvable,    // outliers found, but removing them leaves too few points
+  kAmbiguousOutlier,        // more than one contact could be the false one, with different poses
   kNoConvergence,
 };
 const char* to_string(LocalizationError error) noexcept;
@@ -59,6 +60,8 @@ struct LocalizationOptions {
   bool enforce_level_face1 = false;         // constrain face 1 to exactly ref xy
   bool detect_outliers = true;
   int max_outliers = 2;                      // largest outlier set searched for (1..8)
+  double contact_noise_m = 0.02e-3;          // touch repeatability (1 sigma), scales leave-one-out limits
+  double ambiguity_tolerance_m = 0.1e-3;     // candidate poses closer than this agree (50 mm cube)
   int max_iterations = 20;
 };
 
@@ -85,8 +88,18 @@ LocalizationResult solve_six_point_study(const ContactSet& contacts,
                                          const LocalizationOptions& options = {}) noexcept;
 
 // Joint least squares over N >= 6 contacts in any 3-2-1-or-more split: three mutually
-// orthogonal planes (rotation + three offsets) fitted to all points, per-point residuals,
-// iterative outlier rejection naming the faces to touch again.
+// orthogonal planes (rotation + three offsets) fitted to all points, per-point residuals.
+// Outliers: a contact whose leave-one-out residual exceeds max(threshold, 5 sigma of the
+// contact noise scaled by the fit's prediction noise there) is suspect; the smallest set of
+// removed contacts that leaves a consistent fit is searched for, and only sets whose removed
+// contacts lie outside their face are kept (a false contact stops the probe early, never
+// inside the solid). Several such sets with different poses give kAmbiguousOutlier naming
+// their faces; none gives kOutliersUnresolvable or the failed geometric check. Assumption II
+// (the tilt) is checked on the result of that search, not before it.
+// Limits of redundancy, by construction: a face-1 outlier needs >= 4 face-1 contacts (with
+// three, only the tilt check can catch it); a side face with two contacts can only be
+// attributed with the help of the other side face; k false contacts need more than k spare
+// contacts (two early side contacts that one yaw explains look like a consistent set).
 LocalizationResult solve_touch_localization(const ContactSet& contacts,
                                             const LocalizationOptions& options = {}) noexcept;
 

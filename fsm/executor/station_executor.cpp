@@ -371,6 +371,8 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
     const int face = r.error_face;
     log(std::string("touch solve: ") + geometry::error_code(r.error));
     if (face >= 1 && face <= 3 && v.face_retries[static_cast<std::size_t>(face - 1)]++ < limits_.solve_face_retries) {
+      // An ambiguous outlier names every face that could hold it; other errors name one.
+      v.retouch_faces = r.retouch_face;
       v.retouch_faces[static_cast<std::size_t>(face - 1)] = true;
       return StationEvent::kTouchRetry;
     }

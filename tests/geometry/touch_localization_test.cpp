@@ -183,6 +183,142 @@ TEST(TouchLocalization, DegenerateInputsGiveTypedErrors) {
   }
 }
 
+// --- Outlier classes (issue "the user's contract"): a false contact (debris, a burr) stops
+// the probe early, outside the true face along the approach. Whatever the plan, the result is
+// the clean pose with the bad contact named, or a refusal naming the face: never a shifted pose.
+
+ContactSet with_early_contact(const Pose& T, std::array<int, 3> counts, int index, double early_m) {
+  ContactSet set = synthetic(T, counts);
+  FaceContact& c = set.contacts[static_cast<std::size_t>(index)];
+  c.centre -= c.approach.normalized() * early_m;
+  return set;
+}
+
+// Class 1: every face has contacts to spare (face 1 >= 5, sides >= 3): a false contact well
+// beyond the threshold is named and the pose is clean.
+TEST(TouchLocalizationOutliers, RedundantFacesNameTheFalseContact) {
+  const Pose T = make_pose_rpy(0.45, 0.0, 0.25, 0, 0, 0.3);
+  for (const std::array<int, 3> counts : {std::array<int, 3>{5, 3, 3}, std::array<int, 3>{4, 3, 3}})
+    for (double early_mm : {1.0, 3.0})
+      for (int idx = 0; idx < counts[0] + counts[1] + counts[2]; ++idx) {
+        const LocalizationResult r = solve_touch_localization(with_early_contact(T, counts, idx, early_mm * 1e-3));
+        ASSERT_TRUE(r.ok()) << idx << " " << early_mm << ": " << error_code(r.error);
+        EXPECT_EQ(r.outlier_count, 1) << idx << " " << early_mm;
+        EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]) << idx << " " << early_mm;
+        expect_pose_near(r.T_ref_inst, T, 1e-6, 1e-6);
+      }
+}
+
+// Class 1b: a false contact near the threshold on a four- or five-point face 1 is also
+// explained by a slightly tilted top with the opposite corner early; both stay within
+// Assumption II. It is named, or face 1 is flagged ambiguous: never a shifted pose.
+TEST(TouchLocalizationOutliers, MarginalFace1OutlierIsNamedOrAmbiguous) {
+  const Pose T = make_pose_rpy(0.45, 0.0, 0.25, 0, 0, 0.3);
+  for (const std::array<int, 3> counts : {std::array<int, 3>{5, 3, 3}, std::array<int, 3>{4, 3, 3}})
+    for (int idx = 0; idx < counts[0]; ++idx) {
+      const LocalizationResult r = solve_touch_localization(with_early_contact(T, counts, idx, 0.5e-3));
+      if (r.ok()) {
+        EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]) << idx;
+        expect_pose_near(r.T_ref_inst, T, 1e-6, 1e-6);
+      } else {
+        EXPECT_EQ(r.error, LocalizationError::kAmbiguousOutlier) << idx;
+        EXPECT_TRUE(r.retouch_face[0]) << idx;
+        EXPECT_EQ(r.error_face, 1) << idx;
+      }
+    }
+}
+
+// Class 2: a face with only two contacts that disagree. Residuals cannot tell which one is
+// false; the physics (a false contact lies outside the face) and Assumption II can, or the
+// face is named ambiguous. Never a pose shifted by the outlier.
+TEST(TouchLocalizationOutliers, TwoPointFaceOutlierIsNamedOrAmbiguousNeverShifted) {
+  const Pose T = make_pose_rpy(0.45, 0.0, 0.25, 0, 0, 0.3);
+  int ambiguous = 0;
+  for (const std::array<int, 3> counts : {std::array<int, 3>{4, 2, 2}, std::array<int, 3>{5, 3, 2}})
+    for (double early_mm : {0.5, 1.0, 3.0})
+      for (int idx = counts[0]; idx < counts[0] + counts[1] + counts[2]; ++idx) {
+        const ContactSet set = with_early_contact(T, counts, idx, early_mm * 1e-3);
+        const int face = set.contacts[static_cast<std::size_t>(idx)].face;
+        if (counts[static_cast<std::size_t>(face - 1)] != 2) continue;
+        const LocalizationResult r = solve_touch_localization(set);
+        if (r.ok()) {
+          EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]) << idx << " " << early_mm;
+          expect_pose_near(r.T_ref_inst, T, 1e-6, 1e-6);
+        } else {
+          ++ambiguous;
+          EXPECT_EQ(r.error, LocalizationError::kAmbiguousOutlier) << idx << " " << early_mm;
+          EXPECT_TRUE(r.retouch_face[static_cast<std::size_t>(face - 1)]) << idx << " " << early_mm;
+        }
+      }
+  EXPECT_GT(ambiguous, 0);  // {4, 2, 2}: yaw from face 2 or from face 3, either could be wrong
+}
+
+// The physics rule on its own: of a two-point face's contacts, the one inside the other's
+// plane cannot be the false one. Face 2 has a third contact's worth of yaw from face 3's
+// three points, so only the within-face choice is open.
+TEST(TouchLocalizationOutliers, AContactInsideTheFaceIsNeverTheOneRemoved) {
+  const Pose T = make_pose_rpy(0.45, 0.0, 0.25, 0, 0, 0.3);
+  for (int idx : {4, 5}) {  // {4, 2, 3}: face 2 is contacts 4 and 5
+    const LocalizationResult r = solve_touch_localization(with_early_contact(T, {4, 2, 3}, idx, 2e-3));
+    ASSERT_TRUE(r.ok()) << idx << ": " << error_code(r.error);
+    EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]);
+    EXPECT_EQ(r.outlier_count, 1);
+    expect_pose_near(r.T_ref_inst, T, 1e-6, 1e-6);
+  }
+}
+
+// Class 3: Assumption II is checked after the outlier search. One bad face-1 contact on an
+// otherwise level instrument is an outlier, not a tilt refusal; a truly tilted instrument is
+// still refused, with or without an outlier.
+TEST(TouchLocalizationOutliers, TiltIsCheckedAfterTheOutlierSearch) {
+  const Pose level = make_pose_rpy(0.45, 0.0, 0.25, 0, 0, 0.3);
+  for (int idx = 0; idx < 4; ++idx) {
+    const LocalizationResult r = solve_touch_localization(with_early_contact(level, {4, 3, 3}, idx, 3e-3));
+    ASSERT_TRUE(r.ok()) << idx << ": " << error_code(r.error);
+    EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]);
+  }
+  const Pose tilted = make_pose_rpy(0.45, 0.0, 0.25, deg_to_rad(3.5), 0, 0.3);
+  EXPECT_EQ(solve_touch_localization(synthetic(tilted, {4, 3, 3})).error, LocalizationError::kTiltExceeded);
+  EXPECT_EQ(solve_touch_localization(with_early_contact(tilted, {4, 3, 3}, 5, 2e-3)).error,
+            LocalizationError::kTiltExceeded);
+}
+
+// Class 4 (seeded hold-out): random level poses, plans with face 1 >= 4 (with three
+// face-1 contacts a false one is only caught by the tilt check: see the header), 20 um
+// noise and one false contact of 0.4..3 mm. Every answer is either within bounds of the truth or a refusal that names the
+// bad contact's face for a re-touch.
+TEST(TouchLocalizationOutliers, SeededHoldOutNeverReturnsAShiftedPose) {
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> early(0.4e-3, 3e-3);
+  const std::array<std::array<int, 3>, 4> plans{{{4, 3, 3}, {4, 2, 2}, {5, 3, 2}, {5, 3, 3}}};
+  int named = 0, refused = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Pose T = random_level_pose(rng);
+    const std::array<int, 3> counts = plans[static_cast<std::size_t>(trial % 4)];
+    ContactSet set = synthetic(T, counts, trial % 2 ? 1.0 : -1.0, 2e-5, &rng);
+    const int idx = static_cast<int>(rng() % static_cast<unsigned>(set.count));
+    FaceContact& c = set.contacts[static_cast<std::size_t>(idx)];
+    const double early_m = early(rng);
+    c.centre -= c.approach.normalized() * early_m;
+    const LocalizationResult r = solve_touch_localization(set);
+    SCOPED_TRACE(::testing::Message() << "trial " << trial << " plan " << counts[0] << counts[1] << counts[2] << " contact "
+                                      << idx << " face " << c.face << " early " << early_m * 1e3 << " mm, outliers "
+                                      << r.outlier_count);
+    if (r.ok()) {
+      ++named;
+      EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]);
+      expect_pose_near(r.T_ref_inst, T, 2e-4, deg_to_rad(0.2));
+    } else {
+      ++refused;
+      EXPECT_TRUE(r.retouch_face[static_cast<std::size_t>(c.face - 1)] || r.error_face == c.face)
+          << "trial " << trial << ": " << error_code(r.error);
+    }
+  }
+  EXPECT_GT(named, 200);
+  RecordProperty("named", named);
+  RecordProperty("refused", refused);
+}
+
 TEST(TouchLocalization, EnforcingLevelFace1KeepsZUp) {
   std::mt19937_64 rng(3);
   const Pose T = make_pose_rpy(0.45, 0, 0.25, 0, 0, 0.7);
