@@ -6,6 +6,7 @@
 #include <set>
 
 #include "config/robot_config.hpp"
+#include "config/schema.hpp"
 #include "geometry/se3.hpp"
 
 namespace platehand::config {
@@ -92,9 +93,7 @@ InstrumentConfig read_instrument(const YamlReader& r) {
   const YamlReader m = r.child("marker");
   m.only_keys({"id", "size_mm", "pose"});
   if (!m.has("id")) m.fail("id", "missing required key (the fiducial id printed on the instrument)");
-  const long id = m.integer_or("id", -1);
-  if (id < 0 || id > 586) m.fail("id", "must be 0..586 (AprilTag 36h11), got " + std::to_string(id));
-  c.marker_id = static_cast<int>(id);
+  c.marker_id = static_cast<int>(m.integer_or("id", -1));
   c.marker_size_m = m.positive_or("size_mm", 40.0) * kMm;
   c.T_inst_marker = read_pose(m, "pose");
   const YamlReader t = r.child_or_empty("touch");
@@ -142,6 +141,7 @@ LabConfig parse_lab(const YamlReader& root) {
   lab.source = root.file();
   root.only_keys({"name", "base", "instruments", "stations", "protocol", "plate_grip_error_mm",
                   "marker_moved_threshold_mm", "residual_threshold_mm", "cv_tf_docks"});
+  check_against_schema(root, "lab");  // types and bounds of every key (config/default/schema.yaml)
   const YamlReader b = root.child_or_empty("base");
   b.only_keys({"slam_error_mm", "slam_error_deg", "vl_error_mm", "vl_error_deg", "speed_mm_s", "dock_time_s"});
   lab.base.slam_error_m = b.non_negative_or("slam_error_mm", 50) * kMm;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "config/schema.hpp"
 #include "geometry/marker/dictionary_names.hpp"
 #include "geometry/se3.hpp"
 
@@ -11,11 +12,12 @@ namespace {
 constexpr double kMm = 1e-3;
 
 void read_robot(const YamlReader& r, RobotBeliefs& b) {
-  r.only_keys({"r1_base", "r2_base", "probe_sphere_diameter_mm", "camera_mount", "plate"});
+  r.only_keys({"r1_base", "r2_base", "probe_sphere_diameter_mm", "camera_mount", "camera_mount_file", "plate"});
   if (r.has("r1_base")) b.T_world_R1base = read_pose(r, "r1_base");
   if (r.has("r2_base")) b.T_world_R2base = read_pose(r, "r2_base");
   b.probe_radius_m = 0.5 * r.positive_or("probe_sphere_diameter_mm", 2.0 * b.probe_radius_m / kMm) * kMm;
   if (r.has("camera_mount")) b.T_R1tool_cam = read_pose(r, "camera_mount");
+  b.camera_mount_file = r.text_or("camera_mount_file", "");
   const YamlReader plate = r.child_or_empty("plate");
   plate.only_keys({"length_mm", "width_mm", "height_mm"});
   b.plate_length_m = plate.positive_or("length_mm", b.plate_length_m / kMm) * kMm;
@@ -27,8 +29,6 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
   t.only_keys({"approach_speed_mm_s", "max_travel_mm", "standoff_mm", "retract_mm", "stiffness_n_per_mm",
                "damping_n_s_per_mm", "force_limit_n", "abort_force_n", "detector"});
   c.approach_speed_mps = t.positive_or("approach_speed_mm_s", c.approach_speed_mps / kMm) * kMm;
-  // The same bound as `probe --speed`: faster, the probe hits before the detector can stop it.
-  if (c.approach_speed_mps > 0.100) t.fail("approach_speed_mm_s", "must be within 0..100 mm/s (probe --speed caps there too)");
   c.max_travel_m = t.positive_or("max_travel_mm", c.max_travel_m / kMm) * kMm;
   c.standoff_m = t.positive_or("standoff_mm", c.standoff_m / kMm) * kMm;
   c.retract_m = t.non_negative_or("retract_mm", c.retract_m / kMm) * kMm;
@@ -42,12 +42,9 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
   d.only_keys({"arm_fraction", "zero_band_fraction", "debounce_samples", "force_confirm_n", "force_backstop_n"});
   p.detector.arm_fraction = d.positive_or("arm_fraction", p.detector.arm_fraction);
   p.detector.zero_band_fraction = d.non_negative_or("zero_band_fraction", p.detector.zero_band_fraction);
-  const long debounce = d.integer_or("debounce_samples", p.detector.debounce_samples);
-  if (debounce < 1 || debounce > 50) d.fail("debounce_samples", "must be in 1..50");
-  p.detector.debounce_samples = static_cast<int>(debounce);
+  p.detector.debounce_samples = static_cast<int>(d.integer_or("debounce_samples", p.detector.debounce_samples));
   p.detector.force_confirm_n = d.positive_or("force_confirm_n", p.detector.force_confirm_n);
   p.detector.force_backstop_n = d.positive_or("force_backstop_n", p.detector.force_backstop_n);
-  if (p.detector.arm_fraction >= 1.0) d.fail("arm_fraction", "must be below 1 (a fraction of approach speed)");
   if (p.detector.zero_band_fraction >= p.detector.arm_fraction)
     d.fail("zero_band_fraction", "must be below arm_fraction, or the detector could never arm and fire");
   p.detector.approach_speed_mps = c.approach_speed_mps;
@@ -70,7 +67,6 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
   cam.only_keys({"width", "height", "fx", "fy", "cx", "cy", "distortion"});
   c.camera.width_px = static_cast<int>(cam.integer_or("width", c.camera.width_px));
   c.camera.height_px = static_cast<int>(cam.integer_or("height", c.camera.height_px));
-  if (c.camera.width_px < 16 || c.camera.height_px < 16) cam.fail("width", "image size must be at least 16x16");
   c.camera.fx = cam.positive_or("fx", c.camera.fx);
   c.camera.fy = cam.positive_or("fy", c.camera.fy);
   c.camera.cx = cam.number_or("cx", (c.camera.width_px - 1) / 2.0);
@@ -80,9 +76,7 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
     for (std::size_t i = 0; i < 5; ++i) c.camera.distortion[i] = d[i];
   }
   c.calibration_file = v.text_or("calibration_file", "");
-  const long frames = v.integer_or("frames_per_estimate", c.frames_per_estimate);
-  if (frames < 1 || frames > 60) v.fail("frames_per_estimate", "must be in 1..60");
-  c.frames_per_estimate = static_cast<int>(frames);
+  c.frames_per_estimate = static_cast<int>(v.integer_or("frames_per_estimate", c.frames_per_estimate));
   c.standoff_m = v.positive_or("standoff_mm", c.standoff_m * 1e3) * 1e-3;
   if (v.has("search_offsets_mm")) {
     const YAML::Node list = v.node()["search_offsets_mm"];
@@ -101,15 +95,15 @@ RobotConfig parse(const YamlReader& root) {
   RobotConfig c;
   c.source = root.file();
   root.only_keys({"loop", "rt", "drivers", "robot", "sim", "touch", "vision", "jobs"});
+  check_against_schema(root, "robot");  // types and bounds of every key (config/default/schema.yaml)
   const YamlReader jobs = root.child_or_empty("jobs");
   jobs.only_keys({"detect_per_frame_ms", "solve_ms"});
   c.jobs.detect_per_frame_s = jobs.non_negative_or("detect_per_frame_ms", c.jobs.detect_per_frame_s * 1e3) * 1e-3;
   c.jobs.solve_s = jobs.non_negative_or("solve_ms", c.jobs.solve_s * 1e3) * 1e-3;
   const YamlReader loop = root.child_or_empty("loop");
-  loop.only_keys({"period_ms", "clock", "stale_after_ms"});
+  loop.only_keys({"period_ms", "clock", "stale_after_ms", "progress_timeout_s"});
   c.loop.period_ns = static_cast<std::int64_t>(loop.positive_or("period_ms", 1.0) * 1e6);
-  // Contact detection needs samples every few ms (a 10 mm/s probe moves 0.01 mm per ms).
-  if (c.loop.period_ns < 50'000 || c.loop.period_ns > 20'000'000) loop.fail("period_ms", "must be within 0.05..20 ms");
+  c.loop.progress_timeout_s = loop.positive_or("progress_timeout_s", c.loop.progress_timeout_s);
   const std::string clock = loop.text_or("clock", "virtual");
   if (clock == "virtual") c.loop.clock = ClockKind::kVirtual;
   else if (clock == "real") c.loop.clock = ClockKind::kReal;
@@ -123,12 +117,8 @@ RobotConfig parse(const YamlReader& root) {
   } catch (const std::invalid_argument& e) {
     rt.fail("policy", e.what());
   }
-  const long priority = rt.integer_or("priority", 80);
-  if (priority < 1 || priority > 99) rt.fail("priority", "must be in 1..99, got " + std::to_string(priority));
-  c.rt.fifo_priority = static_cast<int>(priority);
-  const long cpu = rt.integer_or("cpu", -1);
-  if (cpu < -1 || cpu > 1023) rt.fail("cpu", "must be -1 (no pinning) or a CPU index");
-  c.rt.cpu = static_cast<int>(cpu);
+  c.rt.fifo_priority = static_cast<int>(rt.integer_or("priority", 80));
+  c.rt.cpu = static_cast<int>(rt.integer_or("cpu", -1));
   c.rt.prefault_stack_bytes = static_cast<std::size_t>(rt.non_negative_or("prefault_stack_kb", 256) * 1024);
   c.rt.lock_memory = rt.boolean_or("lock_memory", true);
 
@@ -175,6 +165,13 @@ Eigen::Isometry3d read_pose(const YamlReader& node, const std::string& key) {
   const auto rpy = pose.numbers_or<3>("rpy_deg", {0, 0, 0});
   return geometry::make_pose_rpy(xyz[0] * kMm, xyz[1] * kMm, xyz[2] * kMm, geometry::deg_to_rad(rpy[0]),
                                  geometry::deg_to_rad(rpy[1]), geometry::deg_to_rad(rpy[2]));
+}
+
+Eigen::Isometry3d load_hand_eye_file(const std::string& path) {
+  const YamlReader r = YamlReader::from_file(path);
+  r.only_keys({"camera_mount", "method", "views", "translation_residual_mm", "rotation_residual_deg", "seed", "written_by"});
+  if (!r.has("camera_mount")) r.fail("camera_mount", "missing: a hand-eye file from `platehand calibrate handeye --write` holds it");
+  return read_pose(r, "camera_mount");
 }
 
 // One source of defaults, the built-in file: a user file changes exactly the keys it names.

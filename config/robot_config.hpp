@@ -17,6 +17,7 @@ struct LoopConfig {
   std::int64_t period_ns = 1'000'000;
   ClockKind clock = ClockKind::kVirtual;
   std::int64_t stale_after_ns = 3'000'000;
+  double progress_timeout_s = 10.0;  // virtual clock: no cycle for this long (wall) fails the run
 };
 
 // One device's driver: `drivers.<device>: {type: T, peer: sim|external, params: {...}}`.
@@ -73,7 +74,10 @@ struct RobotBeliefs {
   Eigen::Isometry3d T_world_R1base = Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.2, 0.0));
   Eigen::Isometry3d T_world_R2base = Eigen::Isometry3d(Eigen::Translation3d(0.0, -0.2, 0.0));
   double probe_radius_m = 0.005;                                   // study 3.1: a 10 mm sphere
-  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // written by `calibrate handeye`
+  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // robot.camera_mount (the CAD mount)
+  // robot.camera_mount_file: a hand-eye result (`calibrate handeye --write`), relative to
+  // robot.yaml; the composition root reads it and it replaces T_R1tool_cam.
+  std::string camera_mount_file;
   // The labware: an ANSI/SLAS 1-2004 microplate.
   double plate_length_m = 0.12776, plate_width_m = 0.08548, plate_height_m = 0.01435;
 };
@@ -110,5 +114,7 @@ const std::string& default_robot_yaml();  // the built-in file's text
 
 // Shared pose syntax: {xyz_mm: [x, y, z], rpy_deg: [roll, pitch, yaw]} -> metres/radians.
 Eigen::Isometry3d read_pose(const YamlReader& node, const std::string& key);
+// The camera mount in a hand-eye result file written by `calibrate handeye --write`.
+Eigen::Isometry3d load_hand_eye_file(const std::string& path);
 
 }  // namespace platehand::config

@@ -1,5 +1,7 @@
 #include "rt/loop_thread.hpp"
 
+#include <cstdio>
+
 #include <chrono>
 #include <stdexcept>
 
@@ -47,6 +49,16 @@ void RtLoopThread::start() {
 void RtLoopThread::stop() {
   if (!thread_.joinable()) return;
   stop_.store(true, std::memory_order_release);
+  if (stalled_.load(std::memory_order_acquire)) {
+    // A participant call blocked: give it a moment, then leave the thread rather than
+    // hang the shutdown on a join that may never return. The process is expected to exit.
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    while (running() && std::chrono::steady_clock::now() < give_up) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (running()) {
+      thread_.detach();
+      return;
+    }
+  }
   thread_.join();
   stats_seen_ = loop_.stats();  // the thread has ended: its stats are ours now
 }
@@ -111,9 +123,25 @@ std::uint32_t RtLoopThread::advance_virtual(std::int64_t until_ns, std::uint32_t
   grant_stop_events_.store(stop_events, std::memory_order_release);
   const std::uint64_t seq = grant_seq_.fetch_add(1, std::memory_order_acq_rel) + 1;
   Backoff wait;
+  std::uint64_t last_heartbeat = heartbeat();
+  auto last_progress = std::chrono::steady_clock::now();
   while (parked_seq_.load(std::memory_order_acquire) != seq) {
     if (!running()) return 0;
     wait.pause();
+    const std::uint64_t beat = heartbeat();
+    const auto now = std::chrono::steady_clock::now();
+    if (beat != last_heartbeat) {
+      last_heartbeat = beat;
+      last_progress = now;
+    } else if (now - last_progress > progress_timeout_) {
+      char what[200];
+      std::snprintf(what, sizeof what,
+                    "the RT loop stopped advancing: no cycle for %.1f s of wall time at loop time %.3f s "
+                    "(a driver's read() or write() blocked?)",
+                    std::chrono::duration<double>(progress_timeout_).count(), static_cast<double>(clock_.now_ns()) * 1e-9);
+      stalled_.store(true, std::memory_order_release);
+      throw LoopStalled(what);
+    }
   }
   return grant_events_.load(std::memory_order_acquire);
 }

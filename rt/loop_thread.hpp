@@ -10,6 +10,8 @@
 // time does not move while it is parked, so the world never sees a pause, and the
 // same inputs give the same cycles in the same order on any machine.
 #include <atomic>
+#include <chrono>
+#include <stdexcept>
 #include <cstdint>
 #include <string>
 #include <thread>
@@ -28,6 +30,13 @@ class LockstepParticipant : public CycleParticipant {
   virtual std::uint32_t last_cycle_events() const noexcept = 0;
 };
 
+// Thrown by advance_virtual when the loop ran no cycle for the progress timeout: a
+// participant's read()/update()/write() blocked, so virtual time stopped.
+class LoopStalled : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class RtLoopThread {
  public:
   // Non-RT. Throws std::invalid_argument on a bad period.
@@ -39,7 +48,8 @@ class RtLoopThread {
   // Non-RT. Starts the thread and returns once it runs; under the real clock, after it
   // applied the rt: settings. Throws std::runtime_error if policy enforce failed.
   void start();
-  // Non-RT. Ends the loop after its current cycle and joins. Idempotent.
+  // Non-RT. Ends the loop after its current cycle and joins. Idempotent. After a stall
+  // (LoopStalled) it waits at most 1 s and then detaches the stuck thread.
   void stop();
   bool running() const noexcept { return running_.load(std::memory_order_acquire); }
   bool is_virtual() const noexcept { return clock_.is_virtual(); }
@@ -47,7 +57,11 @@ class RtLoopThread {
 
   // Non-RT, virtual clock only: run cycles up to `until_ns`, or until one raises any of
   // `stop_events`; returns when the loop has parked, with every event bit raised meanwhile.
+  // Throws LoopStalled when no cycle ran for the progress timeout (wall time), naming the
+  // virtual time it stopped at, instead of waiting forever.
   std::uint32_t advance_virtual(std::int64_t until_ns, std::uint32_t stop_events);
+  // Non-RT. Wall time without a single cycle after which advance_virtual gives up (> 0).
+  void set_progress_timeout(std::chrono::nanoseconds timeout) noexcept { progress_timeout_ = timeout; }
 
   // Non-RT: cycles run so far (the loop's heartbeat).
   std::uint64_t heartbeat() const noexcept { return heartbeat_.load(std::memory_order_acquire); }
@@ -77,6 +91,8 @@ class RtLoopThread {
   std::atomic<bool> stop_{false};
   std::atomic<int> started_{0};  // 0 starting, 1 running, -1 set-up failed
   std::atomic<std::uint64_t> heartbeat_{0};
+  std::chrono::nanoseconds progress_timeout_{std::chrono::seconds(10)};
+  std::atomic<bool> stalled_{false};
   std::atomic<std::uint64_t> failed_cycles_{0};
   // Lockstep grant: the non-RT side writes until/mask, then bumps grant_seq_; the RT side
   // parks by storing the same number into parked_seq_.

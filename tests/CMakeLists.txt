@@ -45,7 +45,7 @@ set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
-platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp
+platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp
   LIBS platehand_config platehand_drivers_sim LABELS unit)
 platehand_test(cycle_test tools/determinism_test.cpp
   LIBS platehand_app LABELS unit)
@@ -67,12 +67,12 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-foreach(check localize evals run run_real_clock vision can)
+foreach(check localize evals run run_real_clock vision can config)
   add_test(NAME cli.${check}
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
 endforeach()
-set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can PROPERTIES LABELS "cli")
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can cli.config PROPERTIES LABELS "cli")
 
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)
@@ -83,3 +83,9 @@ add_test(NAME layering.no_driver_below_tools
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DGRAPH=${CMAKE_BINARY_DIR}/platehand_link_graph.txt
                  -P ${PROJECT_SOURCE_DIR}/tests/tools/layering_check.cmake)
 set_tests_properties(layering.no_driver_below_tools PROPERTIES LABELS unit)
+
+# The README's configuration reference is generated from the schema; drift fails.
+add_test(NAME docs.readme_config_reference
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DPLATEHAND=$<TARGET_FILE:platehand>
+                 -P ${PROJECT_SOURCE_DIR}/tests/tools/readme_schema_check.cmake)
+set_tests_properties(docs.readme_config_reference PROPERTIES LABELS unit)

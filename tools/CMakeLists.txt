@@ -25,6 +25,7 @@ add_executable(platehand
   cli/cmd_sim.cpp
   cli/cmd_handeye.cpp
   cli/cmd_run.cpp
+  cli/cmd_config.cpp
   cli/cmd_experiment.cpp
   cli/can_common.cpp
   cli/cmd_can.cpp
@@ -43,7 +44,7 @@ execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse --short=12 HEAD O
 if(NOT git_rc EQUAL 0 OR PLATEHAND_GIT_COMMIT STREQUAL "")
   set(PLATEHAND_GIT_COMMIT "unknown")
 endif()
-set_property(SOURCE cli/main.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE cli/main.cpp cli/cmd_handeye.cpp cli/cmd_experiment.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              PLATEHAND_VERSION="${PROJECT_VERSION}" PLATEHAND_GIT_COMMIT="${PLATEHAND_GIT_COMMIT}")
 
 # `cmake --install build --prefix P`: the binary in P/bin, the statistics script beside

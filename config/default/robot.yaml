@@ -6,6 +6,7 @@ loop:
   period_ms: 1.0          # fixed RT rate (1 kHz)
   clock: virtual          # virtual (deterministic, faster than real time) or real
   stale_after_ms: 3.0     # an arm sample older than this is a stale stream
+  progress_timeout_s: 10  # virtual clock: a run fails, naming the cause, if no cycle runs for this long
 
 rt:
   policy: best_effort     # enforce | best_effort | off
@@ -38,7 +39,8 @@ robot:
   r1_base: {xyz_mm: [0, 200, 0], rpy_deg: [0, 0, 0]}    # T_world_R1base (world = mobile base frame, study Assumption I)
   r2_base: {xyz_mm: [0, -200, 0], rpy_deg: [0, 0, 0]}   # T_world_R2base
   probe_sphere_diameter_mm: 10.0                         # study 3.1
-  camera_mount: {xyz_mm: [0, 60, -40], rpy_deg: [0, 0, 0]}   # T_R1tool_cam from the CAD; `platehand calibrate handeye --write` replaces it
+  camera_mount: {xyz_mm: [0, 60, -40], rpy_deg: [0, 0, 0]}   # T_R1tool_cam from the CAD
+  # camera_mount_file: handeye.yaml   # `platehand calibrate handeye --write handeye.yaml`; overrides camera_mount
   plate: {length_mm: 127.76, width_mm: 85.48, height_mm: 14.35}  # ANSI/SLAS 1-2004 microplate
 
 # Loop-time budgets of the non-RT jobs: under the virtual clock a result reaches the loop

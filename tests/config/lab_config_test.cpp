@@ -60,16 +60,17 @@ TEST(LabConfig, TouchPointsNotOnTheNamedFaces) {
 }
 
 TEST(LabConfig, NegativeSizes) {
-  expect_error(replace(default_lab_yaml(), "box_mm: [320, 240, 220]", "box_mm: [320, -240, 220]"), "instruments[2].box_mm",
-               "positive");
-  expect_error(replace(default_lab_yaml(), "speed_mm_s: 400", "speed_mm_s: -400"), "base.speed_mm_s", "positive");
+  expect_error(replace(default_lab_yaml(), "box_mm: [320, 240, 220]", "box_mm: [320, -240, 220]"), "instruments[2].box_mm[1]",
+               "must be > 0 and <= 10000 mm, got -240");
+  expect_error(replace(default_lab_yaml(), "speed_mm_s: 400", "speed_mm_s: -400"), "base.speed_mm_s", "must be > 0");
+  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 600,"), "instruments[2].marker.id", "0..586");
   expect_error(replace(default_lab_yaml(), "pocket_mm: [129.5, 87.0]", "pocket_mm: [100, 87.0]"),
                "instruments[2].nest.pocket_mm", "larger than the ANSI/SLAS plate");
 }
 
 TEST(LabConfig, BadActionAndFileErrors) {
   expect_error(replace(default_lab_yaml(), "{station: discard, action: place}", "{station: discard, action: throw}"),
-               "protocol[10].action", "pick, place or run");
+               "protocol[10].action", "one of pick, place, run");
   EXPECT_THROW(load_lab_config("/nonexistent/lab.yaml"), ConfigError);
 }
 

@@ -65,7 +65,7 @@ TEST(RobotConfig, ADirectoryIsNotAFile) {
   }
 }
 
-TEST(RobotConfig, NegativePeriodNamesTheKey) { expect_error("loop: {period_ms: -1}", "loop.period_ms", "positive"); }
+TEST(RobotConfig, NegativePeriodNamesTheKey) { expect_error("loop: {period_ms: -1}", "loop.period_ms", "must be 0.05..20 ms, got -1"); }
 
 TEST(RobotConfig, BoundsThatTheCommandLineAlsoHas) {
   expect_error("loop: {period_ms: 1e9}", "loop.period_ms", "0.05..20 ms");
@@ -74,13 +74,13 @@ TEST(RobotConfig, BoundsThatTheCommandLineAlsoHas) {
 
 TEST(RobotConfig, UnknownDriverNamesTheKey) {
   expect_error("drivers: {arm: ur5_rtde}", "drivers.arm", "unknown key");
-  expect_error("drivers: {r1_ft: {type: sim, peer: nearby}}", "drivers.r1_ft.peer", "must be sim or external");
+  expect_error("drivers: {r1_ft: {type: sim, peer: nearby}}", "drivers.r1_ft.peer", "must be one of sim, external");
 }
 
 TEST(RobotConfig, ZeroSizeBoxNamesTheKey) {
   expect_error(
       "sim:\n  boxes:\n    - {name: a, size_mm: [10, 0, 10], pose_in_world: {xyz_mm: [0, 0, 0]}}\n",
-      "sim.boxes[0].size_mm", "positive");
+      "sim.boxes[0].size_mm[1]", "must be > 0");
 }
 
 TEST(RobotConfig, YamlTypeErrorNamesTheKey) {
@@ -98,7 +98,10 @@ TEST(RobotConfig, UnknownKeysAreErrorsNotIgnored) {
 TEST(RobotConfig, OtherRangeChecks) {
   expect_error("rt: {priority: 0}", "rt.priority", "1..99");
   expect_error("rt: {policy: sometimes}", "rt.policy", "enforce");
-  expect_error("loop: {clock: wall}", "loop.clock", "'virtual' or 'real'");
+  expect_error("loop: {clock: wall}", "loop.clock", "one of virtual, real, got 'wall'");
+  expect_error("rt: {priority: 2.5}", "rt.priority", "whole number");
+  expect_error("loop: {progress_timeout_s: 0}", "loop.progress_timeout_s", "0.1..3600 s");
+  expect_error("vision: {frames_per_estimate: 0}", "vision.frames_per_estimate", "1..60");
   expect_error("touch: {detector: {zero_band_fraction: 0.9}}", "touch.detector.zero_band_fraction", "arm_fraction");
   expect_error("sim: {arms: {R2: {probe: {sphere_diameter_mm: 10}}}}", "sim.arms.R2.probe", "only R1");
 }

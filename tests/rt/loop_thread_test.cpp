@@ -55,6 +55,38 @@ TEST(RtLoopThread, AGrantEndsAtTheCycleThatRaisesAWantedEvent) {
   loop.stop();
 }
 
+// A participant whose update() blocks (a stuck driver) on cycle `block_at` until released.
+class Blocker final : public LockstepParticipant {
+ public:
+  std::uint64_t block_at = 5;
+  std::atomic<bool> release{false};
+  hal::ReturnType read(const CycleTime&) noexcept override { return hal::ReturnType::kOk; }
+  hal::ReturnType update(const CycleTime& t) noexcept override {
+    if (t.cycle + 1 == block_at)
+      while (!release.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return hal::ReturnType::kOk;
+  }
+  hal::ReturnType write(const CycleTime&) noexcept override { return hal::ReturnType::kOk; }
+  std::uint32_t last_cycle_events() const noexcept override { return 0; }
+};
+
+TEST(RtLoopThread, AStalledLoopFailsTheGrantWithItsCauseInsteadOfHanging) {
+  VirtualClock clock(0);
+  Blocker b;
+  RtLoopThread loop(clock, 1'000'000, b, RtSetupOptions{});
+  loop.set_progress_timeout(std::chrono::milliseconds(200));
+  loop.start();
+  try {
+    (void)loop.advance_virtual(1'000'000'000, 0);
+    ADD_FAILURE() << "a stalled loop must not return normally";
+  } catch (const LoopStalled& e) {
+    EXPECT_NE(std::string(e.what()).find("stopped advancing"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("at loop time 0.00"), std::string::npos) << e.what();  // cycle 5, 1 ms period
+  }
+  b.release = true;
+  loop.stop();
+}
+
 TEST(RtLoopThread, RealClockCyclesWithoutAnyGrant) {
   MonotonicClock clock;
   Counter c;

@@ -131,6 +131,16 @@ config::RobotConfig load_robot_config_checked(const std::string& path) {
   if (const long cpus = sysconf(_SC_NPROCESSORS_ONLN); c.rt.cpu >= cpus)
     throw config::ConfigError(c.source, "rt.cpu", "CPU " + std::to_string(c.rt.cpu) + " does not exist here (CPUs 0.." +
                                                       std::to_string(cpus - 1) + ")");
+  if (!c.robot.camera_mount_file.empty()) {
+    // `calibrate handeye --write`'s output, relative to robot.yaml's folder; it replaces robot.camera_mount.
+    std::filesystem::path file = c.robot.camera_mount_file;
+    if (file.is_relative() && !path.empty()) file = std::filesystem::path(path).parent_path() / file;
+    try {
+      c.robot.T_R1tool_cam = config::load_hand_eye_file(file.string());
+    } catch (const config::ConfigError& e) {
+      throw config::ConfigError(c.source, "robot.camera_mount_file", e.what());
+    }
+  }
   if (!c.vision.calibration_file.empty()) {
     // `calibrate camera`'s output, relative to robot.yaml's folder; it replaces vision.camera.
     std::filesystem::path file = c.vision.calibration_file;

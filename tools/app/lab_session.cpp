@@ -89,6 +89,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   open.width_m = 0.105;
   cycle_->set_initial_gripper_command(open);
   loop_ = std::make_unique<rt::RtLoopThread>(*clock_, robot_.loop.period_ns, *cycle_, robot_.rt);
+  loop_->set_progress_timeout(std::chrono::nanoseconds(static_cast<std::int64_t>(robot_.loop.progress_timeout_s * 1e9)));
   loop_->start();
   link_ = std::make_unique<fsm::executor::ControllerLink>(*loop_, *cycle_);
 

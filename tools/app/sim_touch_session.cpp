@@ -74,6 +74,7 @@ SimTouchSession::SimTouchSession(const config::RobotConfig& config, std::uint64_
   for (std::size_t i = 0; i < rig_.cell->box_count(); ++i) boxes_.push_back(rig_.cell->box(i));
   probe_ = std::make_unique<ProbeCycle>(*rig_.touch_cycle);
   loop_ = std::make_unique<rt::RtLoopThread>(*clock_, config_.loop.period_ns, *probe_, config_.rt);
+  loop_->set_progress_timeout(std::chrono::nanoseconds(static_cast<std::int64_t>(config_.loop.progress_timeout_s * 1e9)));
   loop_->start();
 }
 

@@ -76,8 +76,14 @@ double Args::number(const std::string& name, double fallback, double min, double
   const double v = std::strtod(it->second.c_str(), &end);
   if (it->second.empty() || *end != '\0' || !std::isfinite(v))
     throw UsageError(name + " expects a finite number, got '" + it->second + "'");
-  if (v < min || v > max)
-    throw UsageError(name + " must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + it->second);
+  if (v < min || v > max) {
+    auto g = [](double x) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%g", x);
+      return std::string(b);
+    };
+    throw UsageError(name + " must be in " + g(min) + ".." + g(max) + ", got " + it->second);
+  }
   return v;
 }
 

@@ -1,4 +1,8 @@
 // platehand calibrate camera: intrinsics from ChArUco images.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -26,15 +30,62 @@ namespace marker = geometry::marker;
 using geometry::Pose;
 
 constexpr const char* kCalibrateCameraHelp =
-    "usage: platehand calibrate camera --images DIR --board charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT [--out FILE] [--json]\n"
-    "  Writes intrinsics and distortion as OpenCV FileStorage YAML (default DIR/camera.yaml).\n";}  // namespace
+    "usage: platehand calibrate camera --images DIR --board charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT [--out FILE]\n"
+    "                                  [--max-rms PX] [--force] [--json]\n"
+    "  Writes intrinsics and distortion as OpenCV FileStorage YAML (default DIR/camera.yaml); robot.yaml\n"
+    "  uses it as vision.calibration_file. Each view's RMS reprojection error is reported; views above\n"
+    "  3x the median (and 0.5 px) are dropped and the rest calibrated again. A final RMS above --max-rms\n"
+    "  (default 1.0 px: a wrong --board gives tens of px) exits 1 and writes nothing, unless --force.\n"
+    "  A truth.yaml beside the images (from `platehand sim render-board`) is compared against.\n";
+
+struct View {
+  std::string name;
+  cv::Mat corners, ids;
+  double rms_px = 0.0;
+  bool dropped = false;
+};
+
+double calibrate(std::vector<View*>& views, const cv::Ptr<cv::aruco::CharucoBoard>& board, cv::Size size, cv::Mat& K,
+                 cv::Mat& dist) {
+  std::vector<cv::Mat> corners, ids, rvecs, tvecs;
+  for (View* v : views) {
+    corners.push_back(v->corners);
+    ids.push_back(v->ids);
+  }
+  const double rms = cv::aruco::calibrateCameraCharuco(
+      corners, ids, board, size, K, dist, rvecs, tvecs, cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-12));
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    View& v = *views[k];
+    std::vector<cv::Point3f> object;
+    for (int i = 0; i < v.ids.rows; ++i) object.push_back(board->chessboardCorners[static_cast<std::size_t>(v.ids.at<int>(i))]);
+    std::vector<cv::Point2f> projected;
+    cv::projectPoints(object, rvecs[k], tvecs[k], K, dist, projected);
+    double sum = 0.0;
+    for (int i = 0; i < v.ids.rows; ++i) {
+      const double e = cv::norm(projected[static_cast<std::size_t>(i)] - v.corners.at<cv::Point2f>(i));
+      sum += e * e;
+    }
+    v.rms_px = std::sqrt(sum / std::max(1, v.ids.rows));
+  }
+  return rms;
+}
+}  // namespace
 
 int cmd_calibrate_camera(const Argv& argv) {
   if (wants_help(argv, kCalibrateCameraHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--images", "--board", "--out"});
+  const Args args(argv, {"--json", "--force"}, {"--images", "--board", "--out", "--max-rms"});
   const std::string dir = args.required_text("--images");
   const BoardSpec spec = parse_board(args.required_text("--board"));
   const std::string out = args.text("--out", (std::filesystem::path(dir) / "camera.yaml").string());
+  (void)args.number("--max-rms", 1.0, 0.01, 100.0);  // checked before any work
+  {
+    const std::filesystem::path parent = std::filesystem::absolute(out).parent_path();
+    std::error_code ec;
+    if (std::filesystem::is_directory(out, ec)) throw UsageError("--out " + out + ": is a directory");
+    if (std::filesystem::exists(parent, ec) && ::access(parent.c_str(), W_OK) != 0)
+      throw UsageError("--out " + out + ": cannot write in " + parent.string());
+  }
   drivers::opencv_camera::ImageFolderCamera source(dir);
   if (source.configure() != hal::CallbackReturn::kSuccess || source.activate() != hal::CallbackReturn::kSuccess)
     throw InputError("--images " + dir + ": " + source.error());
@@ -42,7 +93,7 @@ int cmd_calibrate_camera(const Argv& argv) {
   const auto dictionary = marker::dictionary_by_name(spec.dictionary);
   auto parameters = cv::aruco::DetectorParameters::create();
   parameters->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
-  std::vector<cv::Mat> all_corners, all_ids;
+  std::vector<View> views;
   cv::Size size;
   long images = 0;
   std::vector<std::string> unusable;
@@ -69,10 +120,9 @@ int cmd_calibrate_camera(const Argv& argv) {
       unusable.push_back(source.last_name() + " (" + std::to_string(n) + " board corners)");
       continue;
     }
-    all_corners.push_back(ch_corners);
-    all_ids.push_back(ch_ids);
+    views.push_back(View{source.last_name(), ch_corners, ch_ids});
   }
-  const long usable = static_cast<long>(all_corners.size());
+  const long usable = static_cast<long>(views.size());
   if (usable < 5) {
     std::string why;
     for (const auto& u : unusable) why += "\n  " + u;
@@ -81,61 +131,122 @@ int cmd_calibrate_camera(const Argv& argv) {
   }
   marker::CameraModel model;
   cv::Mat K, dist;
-  std::vector<cv::Mat> rvecs, tvecs;
   // k3 fixed at 0: webcam lenses need k1, k2, p1, p2, and a free k3 lets a planar target
   // trade it against the focal length. Start from the centre and a ~60 deg field of view.
   K = (cv::Mat_<double>(3, 3) << 0.87 * size.width, 0, (size.width - 1) / 2.0, 0, 0.87 * size.width,
        (size.height - 1) / 2.0, 0, 0, 1);
   dist = cv::Mat::zeros(1, 5, CV_64F);
-  model.rms_reprojection_px = cv::aruco::calibrateCameraCharuco(
-      all_corners, all_ids, board, size, K, dist, rvecs, tvecs, cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
-      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-12));
-  // Second pass without the corners the first fit cannot explain (a sub-pixel search that
-  // slid onto a neighbouring feature), then calibrate again.
+  std::vector<View*> used;
+  for (View& v : views) used.push_back(&v);
+  model.rms_reprojection_px = calibrate(used, board, size, K, dist);
+  // Corners the fit cannot explain within a view (a sub-pixel search that slid onto a
+  // neighbouring feature) are dropped too, then a last calibration.
   long rejected_corners = 0;
   {
-    std::vector<cv::Mat> kept_corners, kept_ids;
-    for (std::size_t v = 0; v < all_corners.size(); ++v) {
+    std::vector<cv::Mat> rv, tv;
+    std::vector<cv::Mat> corners, ids;
+    for (View* v : used) {
+      corners.push_back(v->corners);
+      ids.push_back(v->ids);
+    }
+    cv::Mat K2 = K.clone(), d2 = dist.clone();
+    cv::aruco::calibrateCameraCharuco(corners, ids, board, size, K2, d2, rv, tv, cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
+                                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-12));
+    bool changed = false;
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      View& v = *used[k];
       std::vector<cv::Point3f> object;
-      for (int i = 0; i < all_ids[v].rows; ++i) object.push_back(board->chessboardCorners[static_cast<std::size_t>(all_ids[v].at<int>(i))]);
+      for (int i = 0; i < v.ids.rows; ++i) object.push_back(board->chessboardCorners[static_cast<std::size_t>(v.ids.at<int>(i))]);
       std::vector<cv::Point2f> projected;
-      cv::projectPoints(object, rvecs[v], tvecs[v], K, dist, projected);
+      cv::projectPoints(object, rv[k], tv[k], K2, d2, projected);
       cv::Mat c, id;
-      for (int i = 0; i < all_ids[v].rows; ++i) {
-        if (cv::norm(projected[static_cast<std::size_t>(i)] - all_corners[v].at<cv::Point2f>(i)) > 1.0) {
+      for (int i = 0; i < v.ids.rows; ++i) {
+        if (cv::norm(projected[static_cast<std::size_t>(i)] - v.corners.at<cv::Point2f>(i)) > 1.0) {
           ++rejected_corners;
           continue;
         }
-        c.push_back(all_corners[v].at<cv::Point2f>(i));
-        id.push_back(all_ids[v].at<int>(i));
+        c.push_back(v.corners.at<cv::Point2f>(i));
+        id.push_back(v.ids.at<int>(i));
       }
-      if (c.rows >= 6) {
-        kept_corners.push_back(c);
-        kept_ids.push_back(id);
+      if (c.rows >= 6 && c.rows < v.ids.rows) {
+        v.corners = c;
+        v.ids = id;
+        changed = true;
       }
     }
-    if (rejected_corners > 0 && kept_corners.size() >= 5) {
-      all_corners = kept_corners;
-      all_ids = kept_ids;
-      model.rms_reprojection_px = cv::aruco::calibrateCameraCharuco(
-          all_corners, all_ids, board, size, K, dist, rvecs, tvecs, cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
-          cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-12));
-    }
+    if (changed) model.rms_reprojection_px = calibrate(used, board, size, K, dist);
+  }
+  // Views the fit cannot explain (a blurred or mis-detected board) are dropped, then the
+  // rest calibrated again; a whole wrong board spec leaves every view bad, so none is.
+  std::vector<double> per_view;
+  for (const View* v : used) per_view.push_back(v->rms_px);
+  std::nth_element(per_view.begin(), per_view.begin() + static_cast<long>(per_view.size() / 2), per_view.end());
+  const double median = per_view[per_view.size() / 2];
+  const double view_limit = std::max(0.5, 3.0 * median);
+  std::vector<View*> kept;
+  for (View* v : used)
+    if (v->rms_px <= view_limit) kept.push_back(v);
+  long dropped_views = 0;
+  if (kept.size() < used.size() && kept.size() >= 5) {
+    for (View* v : used) v->dropped = v->rms_px > view_limit;
+    dropped_views = static_cast<long>(used.size() - kept.size());
+    used = kept;
+    model.rms_reprojection_px = calibrate(used, board, size, K, dist);
   }
   model.K = cv::Matx33d(K);
   model.distortion = dist.reshape(1, 1).colRange(0, 5).clone();
   model.size = size;
-  marker::save_camera_model(out, model);
-  const nlohmann::json report = {{"images", images}, {"usable", usable}, {"rejected_corners", rejected_corners}, {"rms_px", model.rms_reprojection_px},
-                                 {"fx", model.K(0, 0)}, {"fy", model.K(1, 1)}, {"cx", model.K(0, 2)}, {"cy", model.K(1, 2)},
-                                 {"distortion", std::vector<double>(model.distortion.begin<double>(), model.distortion.end<double>())},
-                                 {"out", out}};
+  const double max_rms = args.number("--max-rms", 1.0, 0.01, 100.0);
+  const bool accepted = model.rms_reprojection_px <= max_rms;
+  const bool write = accepted || args.flag("--force");
+  if (write) marker::save_camera_model(out, model);
+
+  nlohmann::json view_list = nlohmann::json::array();
+  for (const View& v : views) view_list.push_back({{"image", v.name}, {"rms_px", v.rms_px}, {"dropped", v.dropped}});
+  nlohmann::json report = {{"images", images}, {"usable", usable}, {"dropped_views", dropped_views},
+                           {"rejected_corners", rejected_corners}, {"rms_px", model.rms_reprojection_px},
+                           {"max_rms_px", max_rms}, {"accepted", accepted},
+                           {"fx", model.K(0, 0)}, {"fy", model.K(1, 1)}, {"cx", model.K(0, 2)}, {"cy", model.K(1, 2)},
+                           {"distortion", std::vector<double>(model.distortion.begin<double>(), model.distortion.end<double>())},
+                           {"views", view_list}, {"out", write ? nlohmann::json(out) : nlohmann::json(nullptr)}};
+  // A rendered set carries its true lens beside the images.
+  const std::filesystem::path truth_file = std::filesystem::path(dir) / "truth.yaml";
+  if (std::filesystem::exists(truth_file)) {
+    try {
+      const marker::CameraModel truth = marker::load_camera_model(truth_file.string());
+      report["vs_truth"] = {{"file", truth_file.string()},
+                            {"fx_px", model.K(0, 0) - truth.K(0, 0)}, {"fy_px", model.K(1, 1) - truth.K(1, 1)},
+                            {"cx_px", model.K(0, 2) - truth.K(0, 2)}, {"cy_px", model.K(1, 2) - truth.K(1, 2)},
+                            {"fx_percent", 100.0 * (model.K(0, 0) - truth.K(0, 0)) / truth.K(0, 0)}};
+    } catch (const std::exception& e) {
+      report["vs_truth"] = {{"file", truth_file.string()}, {"error", e.what()}};
+    }
+  }
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;
   } else {
-    std::printf("calibrated from %ld of %ld images: RMS reprojection %.3f px\n", usable, images, model.rms_reprojection_px);
-    std::printf("  fx %.2f fy %.2f cx %.2f cy %.2f; written to %s\n", model.K(0, 0), model.K(1, 1), model.K(0, 2),
-                model.K(1, 2), out.c_str());
+    std::printf("calibrated from %ld of %ld images (%ld views dropped): RMS reprojection %.3f px\n",
+                usable - dropped_views, images, dropped_views, model.rms_reprojection_px);
+    std::printf("  fx %.2f fy %.2f cx %.2f cy %.2f\n", model.K(0, 0), model.K(1, 1), model.K(0, 2), model.K(1, 2));
+    std::vector<const View*> worst;
+    for (const View& v : views) worst.push_back(&v);
+    std::sort(worst.begin(), worst.end(), [](const View* a, const View* b) { return a->rms_px > b->rms_px; });
+    std::printf("  per view RMS px (worst first):");
+    for (std::size_t i = 0; i < std::min<std::size_t>(5, worst.size()); ++i)
+      std::printf(" %s %.3f%s", worst[i]->name.c_str(), worst[i]->rms_px, worst[i]->dropped ? " (dropped)" : "");
+    std::printf("\n");
+    if (report.contains("vs_truth") && report["vs_truth"].contains("fx_px"))
+      std::printf("  against %s: fx %+.2f fy %+.2f cx %+.2f cy %+.2f px\n", truth_file.string().c_str(),
+                  report["vs_truth"]["fx_px"].get<double>(), report["vs_truth"]["fy_px"].get<double>(),
+                  report["vs_truth"]["cx_px"].get<double>(), report["vs_truth"]["cy_px"].get<double>());
+    if (write) std::printf("  written to %s%s\n", out.c_str(), accepted ? "" : " (--force: above --max-rms)");
+  }
+  if (!accepted) {
+    std::fprintf(stderr,
+                 "platehand calibrate camera: RMS reprojection %.3f px is above --max-rms %.3g px: %s (is --board the "
+                 "printed board: columns x rows, square and marker mm, dictionary?)\n",
+                 model.rms_reprojection_px, max_rms, write ? "written anyway (--force)" : "nothing written");
+    return args.flag("--force") ? kExitOk : kExitFailure;
   }
   return kExitOk;
 }

@@ -1,6 +1,9 @@
 // platehand calibrate <camera|handeye>, platehand sim <render-board>.
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <random>
@@ -28,10 +31,13 @@ namespace platehand::tools {
 namespace {
 using geometry::Pose;
 constexpr const char* kHelp =
-    "usage: platehand calibrate handeye [--config FILE] [--poses N] [--seed S] [--write FILE] [--json]\n"
-    "  In the simulated cell: drives R1 through N generated poses looking at a calibration marker,\n"
-    "  detects it in rendered images, solves for T_R1tool_cam and compares with the cell's truth.\n"
-    "  --write FILE stores robot.camera_mount into that robot config (created from the built-in if absent).\n";
+    "usage: platehand calibrate handeye [--config FILE] [--poses N] [--seed S] [--write FILE [--force]] [--json]\n"
+    "  In the simulated cell: drives R1 through N generated poses (default 15, 4..200) looking at a\n"
+    "  calibration marker, detects it in rendered images, solves for T_R1tool_cam and compares with\n"
+    "  the cell's truth. --seed defaults to sim.seed (1).\n"
+    "  --write FILE writes the result as its own file (camera_mount, views, residuals, seed); robot.yaml\n"
+    "  uses it with robot: {camera_mount_file: FILE}. A robot config is never rewritten: an existing FILE\n"
+    "  that is not a hand-eye file is refused. A poorly conditioned result is not written unless --force.\n";
 
 nlohmann::json pose_mm_deg(const Pose& T) {
   const Eigen::Vector3d t = T.translation() * 1e3;
@@ -46,7 +52,27 @@ nlohmann::json pose_mm_deg(const Pose& T) {
 
 int cmd_calibrate_handeye(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--config", "--poses", "--seed", "--write"});
+  const Args args(argv, {"--json", "--force"}, {"--config", "--poses", "--seed", "--write"});
+  if (args.has("--write")) {
+    // Preflight: the output is checked before any work, and a robot config is never overwritten.
+    const std::string path = args.text("--write", "");
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) throw UsageError("--write " + path + ": is a directory");
+    if (std::filesystem::exists(path, ec)) {
+      bool hand_eye_file = false;
+      try {
+        const YAML::Node existing = YAML::LoadFile(path);
+        hand_eye_file = existing.IsMap() && existing["camera_mount"] && !existing["loop"] && !existing["robot"] &&
+                        !existing["drivers"];
+      } catch (const YAML::Exception&) {
+      }
+      if (!hand_eye_file)
+        throw UsageError("--write " + path + ": exists and is not a hand-eye file (a robot config?); --write writes a "
+                         "separate file that robot.yaml references as robot.camera_mount_file");
+    }
+    const std::filesystem::path parent = std::filesystem::absolute(path).parent_path();
+    if (::access(parent.c_str(), W_OK) != 0) throw UsageError("--write " + path + ": cannot write in " + parent.string());
+  }
   const config::RobotConfig cfg =
       app::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
@@ -151,23 +177,36 @@ int cmd_calibrate_handeye(const Argv& argv) {
       {"warning", r.conditioning_warning},
   };
   if (args.has("--write")) {
-    const std::string path = args.text("--write", "");
-    YAML::Node doc;
-    try {
-      doc = std::ifstream(path).good() ? YAML::LoadFile(path) : YAML::Load(config::default_robot_yaml());
-    } catch (const YAML::Exception& e) {
-      throw config::ConfigError(path, "", std::string("cannot parse: ") + e.what());
+    if (r.poorly_conditioned && !args.flag("--force")) {
+      report["written_to"] = nullptr;
+      report["refused"] = "poorly conditioned: nothing written (--force writes anyway)";
+    } else {
+      const std::string path = args.text("--write", "");
+      const nlohmann::json mount = pose_mm_deg(r.T_R1tool_cam);
+      YAML::Emitter out;
+      out << YAML::BeginMap << YAML::Key << "camera_mount" << YAML::Value << YAML::Flow << YAML::BeginMap;
+      out << YAML::Key << "xyz_mm" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (double v : mount["xyz_mm"]) out << v;
+      out << YAML::EndSeq << YAML::Key << "rpy_deg" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (double v : mount["rpy_deg"]) out << v;
+      out << YAML::EndSeq << YAML::EndMap;
+      out << YAML::Key << "views" << YAML::Value << obs.size();
+      out << YAML::Key << "translation_residual_mm" << YAML::Value << r.rms_translation_m * 1e3;
+      out << YAML::Key << "rotation_residual_deg" << YAML::Value << geometry::rad_to_deg(r.rms_rotation_rad);
+      out << YAML::Key << "seed" << YAML::Value << seed;
+      out << YAML::Key << "written_by" << YAML::Value
+          << std::string("platehand ") + PLATEHAND_VERSION + " (commit " + PLATEHAND_GIT_COMMIT + ") calibrate handeye";
+      out << YAML::EndMap;
+      std::ofstream file(path);
+      file << "# Hand-eye calibration: T_R1tool_cam, the wrist camera on R1's tool flange.\n"
+              "# Use it from robot.yaml with   robot: {camera_mount_file: "
+           << std::filesystem::path(path).filename().string() << "}   (relative to robot.yaml's folder).\n"
+           << out.c_str() << "\n";
+      file.close();
+      if (!file) throw InputError("--write " + path + ": cannot write the file");
+      (void)config::load_hand_eye_file(path);  // what we wrote must load
+      report["written_to"] = path;
     }
-    const nlohmann::json mount = pose_mm_deg(r.T_R1tool_cam);
-    YAML::Node m;
-    for (double v : mount["xyz_mm"]) m["xyz_mm"].push_back(v);
-    for (double v : mount["rpy_deg"]) m["rpy_deg"].push_back(v);
-    m["xyz_mm"].SetStyle(YAML::EmitterStyle::Flow);
-    m["rpy_deg"].SetStyle(YAML::EmitterStyle::Flow);
-    doc["robot"]["camera_mount"] = m;
-    std::ofstream(path) << doc << "\n";
-    config::load_robot_config(path);  // what we wrote must load
-    report["written_to"] = path;
   }
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;
@@ -178,7 +217,11 @@ int cmd_calibrate_handeye(const Argv& argv) {
     std::printf("  against the simulated truth: %.3f mm, %.3f deg (configured mount was %.3f mm off)\n", err_mm, err_deg,
                 before_mm);
     if (r.poorly_conditioned) std::printf("  warning: %s\n", r.conditioning_warning.c_str());
-    if (args.has("--write")) std::printf("  written to %s (robot.camera_mount)\n", args.text("--write", "").c_str());
+    if (report.contains("refused"))
+      std::printf("  %s\n", report["refused"].get<std::string>().c_str());
+    else if (args.has("--write"))
+      std::printf("  written to %s; use it with robot: {camera_mount_file: %s} in robot.yaml\n",
+                  args.text("--write", "").c_str(), std::filesystem::path(args.text("--write", "")).filename().string().c_str());
   }
   return kExitOk;
 }

@@ -21,6 +21,7 @@
 #include "tools/app/driver_registry.hpp"
 #include "tools/app/sim_touch_session.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/schema_args.hpp"
 #include "tools/cli/commands.hpp"
 
 namespace platehand::tools {
@@ -64,7 +65,8 @@ int cmd_latency(const Argv& argv) {
       app::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const double seconds = args.number("--seconds", 5.0, 0.01, 3600.0);
-  cfg.loop.period_ns = static_cast<std::int64_t>(args.number("--period-us", cfg.loop.period_ns / 1e3, 50, 1e6) * 1e3);
+  cfg.loop.period_ns =
+      static_cast<std::int64_t>(schema_number(args, "--period-us", cfg.loop.period_ns / 1e3, "robot", "loop.period_ms", 1e3) * 1e3);
   if (args.has("--rt-policy")) {
     try {
       cfg.rt.policy = rt::parse_rt_policy(args.text("--rt-policy", ""));
@@ -72,8 +74,8 @@ int cmd_latency(const Argv& argv) {
       throw UsageError(std::string("--rt-policy: ") + e.what());
     }
   }
-  cfg.rt.fifo_priority = static_cast<int>(args.integer("--priority", cfg.rt.fifo_priority, 1, 99));
-  cfg.rt.cpu = static_cast<int>(args.integer("--cpu", cfg.rt.cpu, -1, 1023));
+  cfg.rt.fifo_priority = static_cast<int>(schema_integer(args, "--priority", cfg.rt.fifo_priority, "robot", "rt.priority"));
+  cfg.rt.cpu = static_cast<int>(schema_integer(args, "--cpu", cfg.rt.cpu, "robot", "rt.cpu"));
   if (const long cpus = sysconf(_SC_NPROCESSORS_ONLN); cfg.rt.cpu >= cpus)
     throw UsageError("--cpu " + std::to_string(cfg.rt.cpu) + ": this machine has CPUs 0.." + std::to_string(cpus - 1));
   if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "latency needs at least one box");

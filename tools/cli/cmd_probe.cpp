@@ -11,6 +11,7 @@
 #include "tools/app/sim_touch_session.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/schema_args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/stats.hpp"
 
@@ -41,7 +42,8 @@ int cmd_probe(const Argv& argv) {
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long trials = args.integer("--trials", 200, 1, 1'000'000);
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
-  const double speed_mps = args.number("--speed", cfg.touch.approach_speed_mps * 1e3, 0.5, 100.0) * 1e-3;
+  const double speed_mps =
+      schema_number(args, "--speed", cfg.touch.approach_speed_mps * 1e3, "robot", "touch.approach_speed_mm_s") * 1e-3;
   const bool json = args.flag("--json");
   if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "probe needs at least one box");
 

@@ -26,6 +26,14 @@ int cmd_ft(const Argv& args);
 int cmd_gripper(const Argv& args);
 int cmd_sim_can_device(const Argv& args);
 int cmd_eval_can_stream(const Argv& args);
+int cmd_config(const Argv& args);
+
+// Shared by run and config check: the plate's path through the lab's protocol (a pick
+// where a plate is, a place with a plate in R2, a run on a loaded instrument).
+}  // namespace platehand::tools
+namespace platehand::config { struct LabConfig; }
+namespace platehand::tools {
+void check_protocol_custody(const config::LabConfig& lab);
 
 // Exit codes shared by all subcommands.
 inline constexpr int kExitOk = 0;

@@ -11,6 +11,7 @@
 #include <opencv2/core/utils/logger.hpp>
 
 #include "config/yaml_reader.hpp"
+#include "rt/loop_thread.hpp"
 #include "drivers/can/can_bus.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
@@ -38,6 +39,7 @@ const Command kCommands[] = {
     {"can", "CAN bus tools: dump (candump with our devices' frames decoded)", platehand::tools::cmd_can},
     {"ft", "bring up a Robotous RFT force/torque sensor on a CAN bus and show its wrench", platehand::tools::cmd_ft},
     {"gripper", "bring up a CiA 402 gripper drive on CANopen and move it", platehand::tools::cmd_gripper},
+    {"config", "print the effective configuration, check it, or print its schema", platehand::tools::cmd_config},
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},
 };
 
@@ -97,6 +99,12 @@ int main(int argc, char** argv) {
       return report_error(c.name, json, kExitConfig, "device error: ", e.what());
     } catch (const platehand::drivers::can::BusError& e) {
       return report_error(c.name, json, kExitConfig, "bus error: ", e.what());
+    } catch (const platehand::rt::LoopStalled& e) {
+      // A driver call blocked the RT thread, which may still hold objects being torn
+      // down: report and leave at once instead of running static destructors.
+      const int code = report_error(c.name, json, platehand::tools::kExitFailure, "error: ", e.what());
+      std::fflush(nullptr);
+      std::_Exit(code);
     } catch (const std::exception& e) {
       return report_error(c.name, json, platehand::tools::kExitFailure, "error: ", e.what());
     }

@@ -1,0 +1,127 @@
+# Every key of robot.yaml and lab.yaml: type, unit, bounds and meaning. Defaults are not
+# written here: they are the built-in files' values (`platehand config schema` shows them).
+# The loader checks every value against these bounds, and the CLI flags that set the same
+# quantity take their bounds from here.
+#
+# key: dotted path; `[]` is any element of a list, `*` any key of a map.
+# type: number | integer | text | bool | choice | pose | numbers (a fixed-length list) |
+#       list | map (free-form: checked by the driver that reads it)
+# min / max: inclusive bounds; above: exclusive lower bound. For numbers: every element.
+robot:
+  - {key: loop.period_ms, type: number, unit: ms, min: 0.05, max: 20, meaning: "fixed period of the RT loop; contact detection needs a sample every few ms"}
+  - {key: loop.clock, type: choice, choices: [virtual, real], meaning: "virtual: deterministic, faster than real time; real: the wall clock, as on the robot"}
+  - {key: loop.stale_after_ms, type: number, unit: ms, min: 0.1, max: 1000, meaning: "an arm or sensor sample older than this is a stale stream"}
+  - {key: loop.progress_timeout_s, type: number, unit: s, min: 0.1, max: 3600, meaning: "virtual clock: wall time without a single cycle after which the run fails instead of hanging"}
+  - {key: rt.policy, type: choice, choices: [enforce, best_effort, "off"], meaning: "real clock: enforce fails start-up unless SCHED_FIFO and mlockall apply; best_effort warns; off skips them"}
+  - {key: rt.priority, type: integer, min: 1, max: 99, meaning: "SCHED_FIFO priority of the RT thread"}
+  - {key: rt.cpu, type: integer, min: -1, max: 1023, meaning: "pin the RT thread to this CPU; -1 leaves affinity alone"}
+  - {key: rt.prefault_stack_kb, type: number, unit: KiB, min: 0, max: 65536, meaning: "stack touched at start so the loop never page-faults"}
+  - {key: rt.lock_memory, type: bool, meaning: "mlockall(MCL_CURRENT | MCL_FUTURE) at RT start"}
+  - {key: drivers.*.type, type: text, meaning: "the driver for that device (README: Drivers); sim is the simulated world"}
+  - {key: drivers.*.peer, type: choice, choices: [sim, external], meaning: "bus drivers: sim answers on the bus from this process; external expects a real device"}
+  - {key: drivers.*.params, type: map, meaning: "the driver's own parameters, checked by that driver"}
+  - {key: robot.r1_base, type: pose, meaning: "T_world_R1base: where the controller believes R1's base is on the mobile base"}
+  - {key: robot.r2_base, type: pose, meaning: "T_world_R2base"}
+  - {key: robot.probe_sphere_diameter_mm, type: number, unit: mm, above: 0, max: 100, meaning: "touch probe sphere (study 3.1)"}
+  - {key: robot.camera_mount, type: pose, meaning: "T_R1tool_cam, the wrist camera on R1's tool flange; calibrate handeye --write gives a measured one"}
+  - {key: robot.camera_mount_file, type: text, meaning: "a hand-eye result from calibrate handeye --write (relative to this file); overrides camera_mount"}
+  - {key: robot.plate.length_mm, type: number, unit: mm, above: 0, max: 1000, meaning: "plate footprint, long side (ANSI/SLAS 1-2004: 127.76)"}
+  - {key: robot.plate.width_mm, type: number, unit: mm, above: 0, max: 1000, meaning: "plate footprint, short side (85.48)"}
+  - {key: robot.plate.height_mm, type: number, unit: mm, above: 0, max: 500, meaning: "plate height (14.35)"}
+  - {key: jobs.detect_per_frame_ms, type: number, unit: ms, min: 0, max: 10000, meaning: "virtual clock: loop time a marker detection takes per frame"}
+  - {key: jobs.solve_ms, type: number, unit: ms, min: 0, max: 10000, meaning: "virtual clock: loop time a touch solve takes"}
+  - {key: sim.seed, type: integer, min: 0, max: 9.2e18, meaning: "the simulated world's random seed (--seed overrides it)"}
+  - {key: sim.contact.stiffness_n_per_mm, type: number, unit: N/mm, above: 0, max: 1e6, meaning: "contact stiffness of the instruments' faces"}
+  - {key: sim.contact.hunt_crossley_alpha_s_per_m, type: number, unit: s/m, min: 0, max: 1e4, meaning: "contact damping, F = k d (1 + 1.5 alpha d')"}
+  - {key: sim.contact.substep_us, type: number, unit: us, above: 0, max: 1000, meaning: "integration substep of the contact"}
+  - {key: sim.arms.*.pose_in_world, type: pose, meaning: "the arm's true base (R1, R2); the commissioning error against robot.r1_base/r2_base"}
+  - {key: sim.arms.*.workspace_radius_mm, type: number, unit: mm, above: 0, max: 5000, meaning: "reach from the workspace centre"}
+  - {key: sim.arms.*.workspace_centre_mm, type: numbers, length: 3, unit: mm, min: -5000, max: 5000, meaning: "workspace centre in the arm's base frame"}
+  - {key: sim.arms.*.apparent_mass_kg, type: number, unit: kg, above: 0, max: 100, meaning: "the arm's apparent mass at the tool"}
+  - {key: sim.arms.*.max_speed_mm_s, type: number, unit: mm/s, above: 0, max: 5000, meaning: "tool speed limit"}
+  - {key: sim.arms.*.max_accel_mm_s2, type: number, unit: mm/s^2, above: 0, max: 1e5, meaning: "tool acceleration limit"}
+  - {key: sim.arms.*.probe.sphere_diameter_mm, type: number, unit: mm, above: 0, max: 100, meaning: "R1 only: the true probe sphere"}
+  - {key: sim.arms.*.probe.stem_length_mm, type: number, unit: mm, above: 0, max: 500, meaning: "R1 only: the probe stem"}
+  - {key: sim.arms.*.noise.position_sigma_mm, type: number, unit: mm, min: 0, max: 10, meaning: "measured position noise (1 sigma)"}
+  - {key: sim.arms.*.noise.velocity_sigma_mm_s, type: number, unit: mm/s, min: 0, max: 100, meaning: "measured velocity noise"}
+  - {key: sim.arms.*.noise.force_sigma_n, type: number, unit: N, min: 0, max: 100, meaning: "force/torque sensor noise"}
+  - {key: sim.arms.*.noise.stamp_jitter_us, type: number, unit: us, min: 0, max: 100000, meaning: "sample time-stamp jitter"}
+  - {key: sim.gripper.max_width_mm, type: number, unit: mm, above: 0, max: 1000, meaning: "R2's finger opening"}
+  - {key: sim.gripper.max_speed_mm_s, type: number, unit: mm/s, above: 0, max: 1000, meaning: "R2's finger speed"}
+  - {key: sim.camera_mount, type: pose, meaning: "the true T_R1tool_cam (what hand-eye calibration finds)"}
+  - {key: sim.camera.width, type: integer, unit: px, min: 16, max: 16384, meaning: "the true lens: image width"}
+  - {key: sim.camera.height, type: integer, unit: px, min: 16, max: 16384, meaning: "image height"}
+  - {key: sim.camera.fx, type: number, unit: px, above: 0, max: 1e5, meaning: "focal length x"}
+  - {key: sim.camera.fy, type: number, unit: px, above: 0, max: 1e5, meaning: "focal length y"}
+  - {key: sim.camera.cx, type: number, unit: px, min: -1e5, max: 1e5, meaning: "principal point x"}
+  - {key: sim.camera.cy, type: number, unit: px, min: -1e5, max: 1e5, meaning: "principal point y"}
+  - {key: sim.camera.distortion, type: numbers, length: 5, min: -100, max: 100, meaning: "k1 k2 p1 p2 k3 (OpenCV order)"}
+  - {key: "sim.boxes[].name", type: text, meaning: "a free-standing box in the cell (eval and probe targets)"}
+  - {key: "sim.boxes[].size_mm", type: numbers, length: 3, unit: mm, above: 0, max: 10000, meaning: "box size"}
+  - {key: "sim.boxes[].pose_in_world", type: pose, meaning: "box centre pose in the world (mobile base) frame"}
+  - {key: touch.approach_speed_mm_s, type: number, unit: mm/s, above: 0, max: 100, meaning: "probe approach speed; faster, the probe hits before the detector stops it (probe --speed has the same bound)"}
+  - {key: touch.max_travel_mm, type: number, unit: mm, above: 0, max: 200, meaning: "travel past the planned contact before a touch is a miss"}
+  - {key: touch.standoff_mm, type: number, unit: mm, above: 0, max: 200, meaning: "start of each touch before the planned contact"}
+  - {key: touch.retract_mm, type: number, unit: mm, min: 0, max: 500, meaning: "retreat after each contact"}
+  - {key: touch.stiffness_n_per_mm, type: number, unit: N/mm, above: 0, max: 100, meaning: "impedance spring of the touch (0.8 N/mm = 800 N/m)"}
+  - {key: touch.damping_n_s_per_mm, type: number, unit: N s/mm, min: 0, max: 10, meaning: "impedance damper"}
+  - {key: touch.force_limit_n, type: number, unit: N, above: 0, max: 200, meaning: "commanded force saturation"}
+  - {key: touch.abort_force_n, type: number, unit: N, above: 0, max: 200, meaning: "a measured force above this aborts the touch"}
+  - {key: touch.detector.arm_fraction, type: number, above: 0, max: 0.99, meaning: "the detector arms once the tool moves at this fraction of the approach speed"}
+  - {key: touch.detector.zero_band_fraction, type: number, min: 0, max: 0.98, meaning: "velocity below this fraction of the approach speed counts as zero (must be below arm_fraction)"}
+  - {key: touch.detector.debounce_samples, type: integer, min: 1, max: 50, meaning: "at-zero samples that confirm a crossing, or one with force_confirm_n"}
+  - {key: touch.detector.force_confirm_n, type: number, unit: N, above: 0, max: 200, meaning: "a force that confirms a crossing at once"}
+  - {key: touch.detector.force_backstop_n, type: number, unit: N, above: 0, max: 200, meaning: "a force that declares contact even without a crossing"}
+  - {key: vision.dictionary, type: text, meaning: "marker dictionary: apriltag_36h11, aruco_4x4_50, ... or OpenCV's DICT_ names"}
+  - {key: vision.refinement, type: choice, choices: [none, subpixel, contour, apriltag, edge_fit], meaning: "marker corner refinement"}
+  - {key: vision.camera.width, type: integer, unit: px, min: 16, max: 16384, meaning: "the lens the controller believes: image width"}
+  - {key: vision.camera.height, type: integer, unit: px, min: 16, max: 16384, meaning: "image height"}
+  - {key: vision.camera.fx, type: number, unit: px, above: 0, max: 1e5, meaning: "focal length x"}
+  - {key: vision.camera.fy, type: number, unit: px, above: 0, max: 1e5, meaning: "focal length y"}
+  - {key: vision.camera.cx, type: number, unit: px, min: -1e5, max: 1e5, meaning: "principal point x (default: the image centre)"}
+  - {key: vision.camera.cy, type: number, unit: px, min: -1e5, max: 1e5, meaning: "principal point y"}
+  - {key: vision.camera.distortion, type: numbers, length: 5, min: -100, max: 100, meaning: "k1 k2 p1 p2 k3 (OpenCV order)"}
+  - {key: vision.calibration_file, type: text, meaning: "OpenCV FileStorage from calibrate camera (relative to this file); overrides vision.camera"}
+  - {key: vision.frames_per_estimate, type: integer, min: 1, max: 60, meaning: "frames averaged into one marker pose"}
+  - {key: vision.standoff_mm, type: number, unit: mm, above: 0, max: 3000, meaning: "camera distance from the marker when R1 looks at it"}
+  - {key: vision.search_offsets_mm, type: list, unit: mm, meaning: "camera offsets [x, y, z] (R1 base frame) tried when the marker is not in view"}
+lab:
+  - {key: name, type: text, meaning: "the lab's name"}
+  - {key: base.slam_error_mm, type: number, unit: mm, min: 0, max: 1000, meaning: "sim: base position error after SLAM navigation (study: 50)"}
+  - {key: base.slam_error_deg, type: number, unit: deg, min: 0, max: 45, meaning: "sim: base heading error after SLAM navigation"}
+  - {key: base.vl_error_mm, type: number, unit: mm, min: 0, max: 1000, meaning: "sim: base position error after VL-marker docking (study: 10)"}
+  - {key: base.vl_error_deg, type: number, unit: deg, min: 0, max: 45, meaning: "sim: base heading error after docking"}
+  - {key: base.speed_mm_s, type: number, unit: mm/s, above: 0, max: 3000, meaning: "sim: travel speed between stations"}
+  - {key: base.dock_time_s, type: number, unit: s, min: 0, max: 600, meaning: "sim: time a docking takes"}
+  - {key: plate_grip_error_mm, type: number, unit: mm, min: 0, max: 10, meaning: "sim: how far off centre R2's fingers take a plate"}
+  - {key: marker_moved_threshold_mm, type: number, unit: mm, above: 0, max: 1000, meaning: "a marker further than this from its last pose means the instrument moved (CV+TF re-touches)"}
+  - {key: residual_threshold_mm, type: number, unit: mm, above: 0, max: 10, meaning: "a touch solve with an RMS residual above this is refused"}
+  - {key: cv_tf_docks, type: bool, meaning: "CV+TF docks at the VL marker before looking for the instrument's marker"}
+  - {key: "instruments[].name", type: text, meaning: "unique instrument name"}
+  - {key: "instruments[].kind", type: choice, choices: [storage, processor, discard], meaning: "storage gives plates, processor takes, runs and gives them, discard takes them"}
+  - {key: "instruments[].pose_in_map", type: pose, meaning: "sim: the instrument's true touch corner in the map"}
+  - {key: "instruments[].face3", type: choice, choices: [+y, -y], meaning: "which side face 3 faces in the corner frame"}
+  - {key: "instruments[].box_mm", type: numbers, length: 3, unit: mm, above: 0, max: 10000, meaning: "a plain box with its touch corner at the origin (or touch_boxes)"}
+  - {key: "instruments[].touch_boxes", type: list, meaning: "boxes [{size_mm, pose}] that make up the touch faces, in the corner frame"}
+  - {key: "instruments[].marker.id", type: integer, min: 0, max: 586, meaning: "the fiducial's id (AprilTag 36h11: 0..586); unique in the lab"}
+  - {key: "instruments[].marker.size_mm", type: number, unit: mm, above: 0, max: 1000, meaning: "the fiducial's printed side"}
+  - {key: "instruments[].marker.pose", type: pose, meaning: "T_inst_marker: the marker in the corner frame"}
+  - {key: "instruments[].touch.points_per_face", type: numbers, length: 3, min: 1, max: 24, meaning: "contacts on faces 1, 2, 3: at least 3-2-1; more gives outlier detection"}
+  - {key: "instruments[].touch.spacing_mm", type: number, unit: mm, above: 0, max: 500, meaning: "distance between touch points on a face"}
+  - {key: "instruments[].touch.inset_mm", type: number, unit: mm, above: 0, max: 500, meaning: "first touch point's distance from the corner edges"}
+  - {key: "instruments[].touch.depth_mm", type: number, unit: mm, above: 0, max: 500, meaning: "side-face points this far below face 1"}
+  - {key: "instruments[].handover", type: pose, meaning: "T_inst_handover: the nest seat where R2 puts the plate"}
+  - {key: "instruments[].nest.pocket_mm", type: numbers, length: 2, unit: mm, above: 0, max: 1000, meaning: "nest pocket, larger than the plate"}
+  - {key: "instruments[].nest.chamfer_mm", type: number, unit: mm, min: 0, max: 50, meaning: "lead-in chamfer of the nest"}
+  - {key: "instruments[].nest.lip_mm", type: number, unit: mm, above: 0, max: 100, meaning: "nest lip height"}
+  - {key: "instruments[].approach.clearance_mm", type: number, unit: mm, above: 0, max: 1000, meaning: "R2 comes to this height above the seat first"}
+  - {key: "instruments[].approach.retreat_mm", type: number, unit: mm, above: 0, max: 1000, meaning: "R2 retreats this far after a place or pick"}
+  - {key: "instruments[].approach.release_drop_mm", type: number, unit: mm, min: 0, max: 20, meaning: "the plate is released this far above the seat"}
+  - {key: "instruments[].run_s", type: number, unit: s, min: 0, max: 86400, meaning: "how long the instrument's Run takes"}
+  - {key: "stations[].name", type: text, meaning: "unique station name, used by the protocol"}
+  - {key: "stations[].waypoint.xy_mm", type: numbers, length: 2, unit: mm, min: -1e6, max: 1e6, meaning: "where the base drives to, in the map"}
+  - {key: "stations[].waypoint.yaw_deg", type: number, unit: deg, min: -360, max: 360, meaning: "base heading at the waypoint"}
+  - {key: "stations[].vl_marker", type: text, meaning: "the docking marker's name"}
+  - {key: "stations[].instrument", type: text, meaning: "the instrument at this station"}
+  - {key: "protocol[].station", type: text, meaning: "a station name"}
+  - {key: "protocol[].action", type: choice, choices: [pick, place, run], meaning: "what R2 and the instrument do there"}
