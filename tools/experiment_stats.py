@@ -35,6 +35,62 @@ def wilson(k, n, z=1.959964):
     return [float(max(0.0, c - h)), float(min(1.0, c + h))]
 
 
+def g3(x):
+    """Three significant figures, as a report should show a measured figure."""
+    if x is None:
+        return "n/a"
+    if x == 0:
+        return "0"
+    return "{:.3g}".format(x)
+
+
+def mean_ci95(values):
+    """Mean and the half-width of its t-based 95% interval (0 with fewer than 2 values)."""
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2:
+        return float(np.mean(v)) if len(v) else 0.0, 0.0
+    return float(np.mean(v)), float(stats.t.ppf(0.975, len(v) - 1) * np.std(v, ddof=1) / np.sqrt(len(v)))
+
+
+def std_ci95(values):
+    """Sample standard deviation and its chi-square 95% interval."""
+    v = np.asarray(values, dtype=float)
+    n = len(v)
+    if n < 2:
+        return 0.0, 0.0, 0.0
+    sd = float(np.std(v, ddof=1))
+    lo = sd * np.sqrt((n - 1) / stats.chi2.ppf(0.975, n - 1))
+    hi = sd * np.sqrt((n - 1) / stats.chi2.ppf(0.025, n - 1))
+    return sd, float(lo), float(hi)
+
+
+SCORE_DEFINITION = ("score: 1 = plate seated in the nest, 0.5 = minor misalignment (the study's), "
+                    "0 = failure; judged by the simulator's referee from the world's truth")
+
+
+def provenance_md(results):
+    """The lines that let a reader reproduce and judge the report."""
+    p = results.get("provenance", {})
+    lines = ["- command: `{}`".format(p.get("command_line", "?")),
+             "- build: platehand {} (commit {})".format(p.get("version", "?"), p.get("commit", "?")),
+             "- seed: {}; robot config: {}; lab: {}".format(results.get("seed"), p.get("robot_config", "?"), p.get("lab", "?"))]
+    n = p.get("noise_model")
+    if n:
+        lines.append("- noise model (simulated world): base after SLAM ±{} mm / ±{}°, after VL docking ±{} mm / ±{}°; "
+                     "arm position σ {} mm, velocity σ {} mm/s; force σ {} N; plate grip error {} mm; camera mount "
+                     "truth {} mm / {}° off the belief; {}".format(
+                         g3(n["base_after_slam"]["mm"]), g3(n["base_after_slam"]["deg"]),
+                         g3(n["base_after_vl_docking"]["mm"]), g3(n["base_after_vl_docking"]["deg"]),
+                         g3(n["arm_position_sigma_mm"]), g3(n["arm_velocity_sigma_mm_s"]), g3(n["force_sigma_n"]),
+                         g3(n["plate_grip_error_mm"]), g3(n["camera_mount_error"]["mm"]), g3(n["camera_mount_error"]["deg"]),
+                         n.get("camera", "")))
+    return "\n".join(lines) + "\n"
+
+
+def caption(fig, text):
+    fig.text(0.01, 0.01, text, fontsize=7, ha="left", va="bottom", wrap=True)
+
+
 def rates(scores):
     """success_rate (score 1), its Wilson interval, mean_score (the study's 1/0.5/0 mean) and n."""
     n = len(scores)
@@ -57,7 +113,13 @@ def mockup(results, out):
     std_mm = {s: {"x": float(np.std([t["dx_mm"] for t in trials if t["group"] == s], ddof=1)),
                   "y": float(np.std([t["dy_mm"] for t in trials if t["group"] == s], ddof=1))} for s in STRATEGIES}
     std_deg = {s: float(np.std([t["dyaw_deg"] for t in trials if t["group"] == s], ddof=1)) for s in STRATEGIES}
-    phases = sorted({p for t in trials for p in t["phases_s"]})
+    # Execution order: each phase by its mean relative position within the trials that ran it.
+    position = {}
+    for t in trials:
+        order = t.get("phase_order") or list(t["phases_s"])
+        for k, ph in enumerate(order):
+            position.setdefault(ph, []).append(k / max(1, len(order) - 1))
+    phases = sorted({p for t in trials for p in t["phases_s"]}, key=lambda ph: (np.mean(position.get(ph, [1.0])), ph))
     time_s = {s: {"total": float(np.mean([t["duration_s"] for t in trials if t["group"] == s])),
                   "by_action": {p: float(np.mean([t["phases_s"].get(p, 0.0) for t in trials if t["group"] == s])) for p in phases}}
               for s in STRATEGIES}
@@ -81,39 +143,62 @@ def mockup(results, out):
     p = float(p) if np.isfinite(p) else None
 
     # Plots: success by orientation (Figure 8), standard deviations (Figure 10), time (Figure 9).
+    # Error bars are 95% intervals; legends sit outside the axes so they never cover data.
+    reps = results["reps"]
     x = np.arange(len(orient))
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(9, 4.6))
     for k, s in enumerate(STRATEGIES):
-        ax.bar(x + (k - 1) * 0.27, [by_orientation[s][str(int(o))] for o in orient], 0.27, label=s)
+        cis = [mean_ci95([t["score"] for t in trials if t["group"] == s and t["orientation_deg"] == o]) for o in orient]
+        # A score lies in [0, 1]: the interval is clipped there.
+        low = [min(c[1], c[0]) for c in cis]
+        high = [min(c[1], 1.0 - c[0]) for c in cis]
+        ax.bar(x + (k - 1) * 0.27, [c[0] for c in cis], 0.27, yerr=[low, high], capsize=2, label=s)
     ax.set_xticks(x, [f"{int(o)}" for o in orient])
     ax.set_xlabel("mockup orientation (deg)")
-    ax.set_ylabel("success score")
-    ax.set_ylim(0, 1.05)
-    ax.legend()
-    ax.set_title("Placement success by orientation and strategy")
-    fig.tight_layout()
+    ax.set_ylabel("mean score")
+    ax.set_ylim(0, 1.15)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), title="strategy")
+    ax.set_title("Placement score by orientation and strategy (n = {} per bar)".format(reps))
+    caption(fig, "Bars: mean score, error bars: 95% t-interval of the mean, clipped to [0, 1]. " + SCORE_DEFINITION + ".")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(os.path.join(out, "success_by_orientation.png"), dpi=110)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 4))
+
+    # Millimetres and degrees on their own panels: VL's degrees would hide every mm bar.
+    fig, (ax_mm, ax_deg) = plt.subplots(1, 2, figsize=(9, 4.2))
     xs = np.arange(3)
-    ax.bar(xs - 0.27, [std_mm[s]["x"] for s in STRATEGIES], 0.27, label="X (mm)")
-    ax.bar(xs, [std_mm[s]["y"] for s in STRATEGIES], 0.27, label="Y (mm)")
-    ax.bar(xs + 0.27, [std_deg[s] for s in STRATEGIES], 0.27, label="angle (deg)")
-    ax.set_xticks(xs, STRATEGIES)
-    ax.set_ylabel("standard deviation of the plate vs the instrument")
-    ax.legend()
-    fig.tight_layout()
+    n_per = {s: len(score[s]) for s in STRATEGIES}
+    for off, axis, label in ((-0.2, "dx_mm", "X"), (0.2, "dy_mm", "Y")):
+        vals = [std_ci95([t[axis] for t in trials if t["group"] == s]) for s in STRATEGIES]
+        ax_mm.bar(xs + off, [v[0] for v in vals], 0.4, label=label,
+                  yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
+    ax_mm.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
+    ax_mm.set_ylabel("std of the plate's offset (mm)")
+    ax_mm.legend(loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, fontsize=8)
+    vals = [std_ci95([t["dyaw_deg"] for t in trials if t["group"] == s]) for s in STRATEGIES]
+    ax_deg.bar(xs, [v[0] for v in vals], 0.5, color="tab:green",
+               yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
+    ax_deg.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
+    ax_deg.set_ylabel("std of the plate's angle (deg)")
+    fig.suptitle("Spread of the plate against the instrument")
+    caption(fig, "Error bars: 95% chi-square interval of the standard deviation.")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(os.path.join(out, "std_by_strategy.png"), dpi=110)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 4))
+
+    fig, ax = plt.subplots(figsize=(9, 4.6))
     bottom = np.zeros(3)
-    for ph in phases:
+    for ph in phases:  # execution order, bottom to top
         vals = np.array([time_s[s]["by_action"][ph] for s in STRATEGIES])
         ax.bar(STRATEGIES, vals, bottom=bottom, label=ph)
         bottom += vals
+    totals = [mean_ci95([t["duration_s"] for t in trials if t["group"] == s]) for s in STRATEGIES]
+    ax.errorbar(STRATEGIES, [t[0] for t in totals], yerr=[t[1] for t in totals], fmt="none", ecolor="black", capsize=4)
     ax.set_ylabel("mean execution time (s)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    ax.set_xticks(range(3), ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="phase (in order)")
+    caption(fig, "Stacked: mean time per phase, bottom first as executed; error bar: 95% t-interval of the total.")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(os.path.join(out, "time_by_strategy.png"), dpi=110)
     plt.close(fig)
 
@@ -122,46 +207,52 @@ def mockup(results, out):
         ci = per_strategy[s]["success_rate_ci95"]
         summary += "  {:6s} success_rate {:.3f} [{:.3f}, {:.3f}]  mean_score {:.3f}  std X {:.2f} mm  Y {:.2f} mm  angle {:.2f} deg  time {:.1f} s\n".format(
             s, success_rate[s], ci[0], ci[1], mean_score[s], std_mm[s]["x"], std_mm[s]["y"], std_deg[s], time_s[s]["total"])
-    summary += "  ANOVA F = {}  p = {}\n".format(F, p)
+    summary += "  ANOVA F = {}  p = {}\n".format(g3(F), g3(p))
     for r in tukey_rows:
         if "error" not in r:
             summary += "  Tukey {} vs {}: diff {:+.3f}  p-adj {:.4g}  reject {}\n".format(r["group1"], r["group2"], r["meandiff"], r["p_adj"], r["reject"])
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write("# Mockup instrument experiment (study section 4.1)\n\n")
-        f.write("Seed {}, {} repetitions per orientation and strategy.\n\n".format(results["seed"], results["reps"]))
+        f.write(provenance_md(results))
+        f.write("- trials: {} repetitions x {} orientations x 3 strategies = {}\n\n".format(
+            results["reps"], len(orient), len(trials)))
         f.write("`success_rate` is the fraction of placements scored 1 (seated), with its Wilson 95% interval. "
                 "`mean_score` is the study's mean of 1 / 0.5 / 0 (seated / minor misalignment / failure), which the "
-                "study plots as its success rate in Figure 8; `success` in results.json is an alias of it.\n\n")
+                "study plots as its success rate in Figure 8; `success` in results.json is an alias of it. "
+                "Figures are given to three significant figures.\n\n")
         f.write("| strategy | n | success_rate [95% CI] | mean_score | std X (mm) | std Y (mm) | std angle (deg) | time (s) |\n"
                 "|---|---|---|---|---|---|---|---|\n")
         for s in STRATEGIES:
             r = per_strategy[s]
-            f.write("| {} | {} | {:.3f} [{:.3f}, {:.3f}] | {:.3f} | {:.2f} | {:.2f} | {:.2f} | {:.1f} |\n".format(
-                s, r["n"], r["success_rate"], r["success_rate_ci95"][0], r["success_rate_ci95"][1], r["mean_score"],
-                std_mm[s]["x"], std_mm[s]["y"], std_deg[s], time_s[s]["total"]))
+            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} |\n".format(
+                s, r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
+                g3(r["mean_score"]), g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]), g3(time_s[s]["total"])))
         f.write("\nBy orientation (success_rate [95% CI] / mean_score, n = {} each):\n\n| strategy | ".format(results["reps"])
                 + " | ".join("{} deg".format(int(o)) for o in orient) + " |\n|---|" + "---|" * len(orient) + "\n")
         for s in STRATEGIES:
             cells = []
             for o in orient:
                 r = per_orientation[s][str(int(o))]
-                cells.append("{:.2f} [{:.2f}, {:.2f}] / {:.2f}".format(r["success_rate"], r["success_rate_ci95"][0],
-                                                                    r["success_rate_ci95"][1], r["mean_score"]))
+                cells.append("{} [{}, {}] / {}".format(g3(r["success_rate"]), g3(r["success_rate_ci95"][0]),
+                                                      g3(r["success_rate_ci95"][1]), g3(r["mean_score"])))
             f.write("| {} | {} |\n".format(s, " | ".join(cells)))
         n_total = sum(per_strategy[s]["n"] for s in STRATEGIES)
         f.write("\nOne-way ANOVA on the score: F = {} (n = {}), p = {}; the study (Table 1): F = {} (n = {}), p = {}.\n\n"
-                .format(F, n_total, p, STUDY_TABLE_1["F"], STUDY_TABLE_1["n"], STUDY_TABLE_1["p"]))
+                .format(g3(F), n_total, g3(p), g3(STUDY_TABLE_1["F"]), STUDY_TABLE_1["n"], g3(STUDY_TABLE_1["p"])))
         f.write("| group 1 | group 2 | mean difference (ours) | p-adj (ours) | reject (ours) | mean difference (study) | p-adj (study) | reject (study) |\n"
                 "|---|---|---|---|---|---|---|---|\n")
         for g1, g2, d_study, p_study, r_study in STUDY_TABLE_1["tukey"]:
             ours = next((r for r in tukey_rows if "error" not in r and {r["group1"], r["group2"]} == {g1, g2}), None)
             if ours is None:
-                f.write("| {} | {} | n/a | n/a | n/a | {:+.4f} | {:.4g} | {} |\n".format(g1, g2, d_study, p_study, r_study))
+                f.write("| {} | {} | n/a | n/a | n/a | {} | {} | {} |\n".format(g1, g2, g3(d_study), g3(p_study), r_study))
                 continue
             d = ours["meandiff"] if ours["group1"] == g1 else -ours["meandiff"]  # group 2 minus group 1
-            f.write("| {} | {} | {:+.4f} | {:.4g} | {} | {:+.4f} | {:.4g} | {} |\n".format(
-                g1, g2, d, ours["p_adj"], ours["reject"], d_study, p_study, r_study))
-        f.write("\n![success](success_by_orientation.png)\n\n![std](std_by_strategy.png)\n\n![time](time_by_strategy.png)\n")
+            f.write("| {} | {} | {} | {} | {} | {} | {} | {} |\n".format(
+                g1, g2, g3(d), g3(ours["p_adj"]), ours["reject"], g3(d_study), g3(p_study), r_study))
+        f.write("\n![Mean score by orientation and strategy, 95% intervals](success_by_orientation.png)\n\n"
+                "*{}.*\n\n".format(SCORE_DEFINITION.capitalize()))
+        f.write("![Spread of the plate: mm and degrees on separate panels](std_by_strategy.png)\n\n"
+                "![Execution time by phase, in execution order](time_by_strategy.png)\n")
     return {"success_rate": success_rate, "mean_score": mean_score, "success": success, "per_strategy": per_strategy,
             "per_orientation": per_orientation, "by_orientation": by_orientation, "std_mm": std_mm, "std_deg": std_deg,
             "time_s": time_s, "anova": {"F": F, "p": p, "n": sum(len(v) for v in score.values())}, "tukey": tukey_rows,
@@ -180,11 +271,16 @@ def instruments(results, out):
     success = mean_score  # as in the mockup report: an alias of the mean score
     offsets = {n: {"dx_mm_std": float(np.std([t["dx_mm"] for t in trials if t["group"] == n])),
                    "dy_mm_std": float(np.std([t["dy_mm"] for t in trials if t["group"] == n]))} for n in names}
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.bar(names, [success_rate[n] for n in names])
-    ax.set_ylim(0, 1.05)
+    fig, ax = plt.subplots(figsize=(7, 4.4))
+    cis = [per_instrument[n]["success_rate_ci95"] for n in names]
+    ax.bar(names, [success_rate[n] for n in names],
+           yerr=[[success_rate[n] - c[0] for n, c in zip(names, cis)], [c[1] - success_rate[n] for n, c in zip(names, cis)]],
+           capsize=4)
+    ax.set_xticks(range(len(names)), ["{}\n(n = {})".format(n, per_instrument[n]["n"]) for n in names])
+    ax.set_ylim(0, 1.15)
     ax.set_ylabel("success rate (fraction seated, CV+TF)")
-    fig.tight_layout()
+    caption(fig, "Error bars: Wilson 95% interval. " + SCORE_DEFINITION + ".")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(os.path.join(out, "success_by_instrument.png"), dpi=110)
     plt.close(fig)
     summary = "experiment instruments: {} trials each\n".format(results["trials_per_instrument"])
@@ -192,15 +288,19 @@ def instruments(results, out):
         ci = per_instrument[n]["success_rate_ci95"]
         summary += "  {:18s} success_rate {:.3f} [{:.3f}, {:.3f}]  mean_score {:.3f}\n".format(n, success_rate[n], ci[0], ci[1], mean_score[n])
     with open(os.path.join(out, "report.md"), "w") as f:
-        f.write("# Real-instrument experiment (study section 4.2)\n\n`success_rate`: placements scored 1 (seated), with "
-                "its Wilson 95% interval; `mean_score`: the mean of 1 / 0.5 / 0.\n\n"
+        f.write("# Real-instrument experiment (study section 4.2)\n\n")
+        f.write(provenance_md(results))
+        f.write("- trials: {} per instrument, {} in all\n\n".format(results["trials_per_instrument"], len(trials)))
+        f.write("`success_rate`: placements scored 1 (seated), with its Wilson 95% interval; `mean_score`: the mean of "
+                "1 / 0.5 / 0. Three significant figures.\n\n"
                 "| instrument | n | success_rate [95% CI] | mean_score | std dx (mm) | std dy (mm) |\n|---|---|---|---|---|---|\n")
         for n in names:
             r = per_instrument[n]
-            f.write("| {} | {} | {:.3f} [{:.3f}, {:.3f}] | {:.3f} | {:.2f} | {:.2f} |\n".format(
-                n, r["n"], r["success_rate"], r["success_rate_ci95"][0], r["success_rate_ci95"][1], r["mean_score"],
-                offsets[n]["dx_mm_std"], offsets[n]["dy_mm_std"]))
-        f.write("\n![success](success_by_instrument.png)\n")
+            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} |\n".format(
+                n, r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
+                g3(r["mean_score"]), g3(offsets[n]["dx_mm_std"]), g3(offsets[n]["dy_mm_std"])))
+        f.write("\n![Success rate by instrument, Wilson 95% intervals](success_by_instrument.png)\n\n*{}.*\n".format(
+            SCORE_DEFINITION.capitalize()))
     return {"success_rate": success_rate, "mean_score": mean_score, "success": success, "per_instrument": per_instrument,
             "offsets": offsets, "summary_text": summary}
 

@@ -38,8 +38,10 @@ nlohmann::json matrix_mm(const Pose& T) {
 constexpr const char* kDetectHelp =
     "usage: platehand detect --source images:DIR|video:FILE|v4l2:/dev/videoN --camera CALIB.yaml [--dict NAME]\n"
     "                        [--marker-mm S] [--refinement R] [--json]\n"
-    "  One JSON object per frame: frame (name or index), markers [{id, corners, T_cam_marker (4x4, mm),\n"
-    "  reprojection_error_px, ambiguous}].\n";
+    "  A text line per frame; with --json one JSON object per frame: frame (name or index), markers\n"
+    "  [{id, corners, T_cam_marker (4x4, mm), reprojection_error_px, ambiguous}].\n"
+    "  Defaults: --dict apriltag_36h11 (or OpenCV's DICT_ names), --marker-mm 40, --refinement edge_fit\n"
+    "  (none, subpixel, contour, apriltag, edge_fit).\n";
 }  // namespace
 
 int cmd_detect(const Argv& argv) {

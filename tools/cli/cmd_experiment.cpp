@@ -2,6 +2,7 @@
 // simulated lab. Writes JSON, a Markdown report and PNG plots into --out; the statistics
 // (one-way ANOVA, Tukey HSD) and plots come from tools/experiment_stats.py (SciPy and
 // Matplotlib from Debian), run by /usr/bin/python3.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +20,8 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
+#include "drivers/sim/sim_params.hpp"
+#include "geometry/se3.hpp"
 #include "tools/app/lab_session.hpp"
 #include "tools/cli/stop_signal.hpp"
 #include "tools/app/driver_registry.hpp"
@@ -40,7 +43,8 @@ constexpr const char* kHelp =
     "       platehand experiment instruments [--trials N] [--seed S] [--out DIR] [--config FILE] [--lab FILE] [--json]\n"
     "  mockup: mockup1 at seven orientations (-90..+90 deg) x N reps x strategies VL, CV, CV+TF (section 4.1).\n"
     "  instruments: each real instrument re-posed with +-10 mm / +-5 deg noise per trial, CV+TF (section 4.2).\n"
-    "  Both write results.json, report.md and PNG plots into --out (default out/experiment-<name>).\n";
+    "  Both write results.json, report.md and PNG plots into --out (default out/experiment-<name>).\n"
+    "  Defaults: --reps 3 (1..1000), --trials 10 (1..10000), --seed 1, the built-in robot.yaml and lab.\n";
 
 // The script is looked for beside the binary (an install puts it in ../share/platehand),
 // then in the source tree it was built from.
@@ -105,6 +109,7 @@ struct Trial {
   double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;
   double duration_s = 0;
   std::map<std::string, double> phases;
+  std::vector<std::string> phase_order;  // execution order
   std::vector<std::string> recoveries;
   std::string outcome, error;
 };
@@ -112,7 +117,7 @@ struct Trial {
 nlohmann::json trial_json(const Trial& t) {
   return {{"group", t.group}, {"orientation_deg", t.orientation_deg}, {"score", t.score}, {"dx_mm", t.dx_mm},
           {"dy_mm", t.dy_mm}, {"dyaw_deg", t.dyaw_deg}, {"duration_s", t.duration_s}, {"phases_s", t.phases},
-          {"recoveries", t.recoveries}, {"outcome", t.outcome}, {"error", t.error}};
+          {"phase_order", t.phase_order}, {"recoveries", t.recoveries}, {"outcome", t.outcome}, {"error", t.error}};
 }
 
 Trial place_once(app::LabSession& session, const std::string& group, double orientation_deg) {
@@ -126,12 +131,49 @@ Trial place_once(app::LabSession& session, const std::string& group, double orie
   t.dy_mm = rec.dy_mm;
   t.dyaw_deg = rec.dyaw_deg;
   t.duration_s = rec.duration_s;
-  for (const auto& p : rec.phases) t.phases[p.state] += p.seconds;
+  for (const auto& p : rec.phases) {
+    if (!t.phases.count(p.state)) t.phase_order.push_back(p.state);
+    t.phases[p.state] += p.seconds;
+  }
   t.recoveries = rec.recoveries;
   t.outcome = rec.outcome;
   t.error = rec.error;
   session.remove_plate();
   return t;
+}
+
+// The phases in the order the trials ran them (first appearance).
+void add_phase_order(std::vector<std::string>& order, const Trial& t) {
+  for (const auto& p : t.phase_order)
+    if (std::find(order.begin(), order.end(), p) == order.end()) order.push_back(p);
+}
+
+// What a reader of report.md needs to reproduce and judge it: the command, the build, the
+// seed and the noise the simulated world applied.
+nlohmann::json provenance(const std::string& kind, const Argv& argv, const config::RobotConfig& robot,
+                          const config::LabConfig& lab) {
+  std::string command = "platehand experiment " + kind;
+  for (const auto& a : argv) command += " " + (a.find(' ') == std::string::npos ? a : "'" + a + "'");
+  const drivers::sim::SimWorldParams world = drivers::sim::parse_sim_params(robot);
+  const auto& r1 = world.cell.r1;
+  const Eigen::Isometry3d mount_error = robot.robot.T_R1tool_cam.inverse() * world.T_R1tool_cam;
+  nlohmann::json noise = {
+      {"base_after_slam", {{"mm", lab.base.slam_error_m * 1e3}, {"deg", geometry::rad_to_deg(lab.base.slam_error_rad)}}},
+      {"base_after_vl_docking", {{"mm", lab.base.vl_error_m * 1e3}, {"deg", geometry::rad_to_deg(lab.base.vl_error_rad)}}},
+      {"arm_position_sigma_mm", r1.noise.position_sigma_m * 1e3},
+      {"arm_velocity_sigma_mm_s", r1.noise.velocity_sigma_mps * 1e3},
+      {"force_sigma_n", r1.noise.force_sigma_n},
+      {"plate_grip_error_mm", lab.plate_grip_error_m * 1e3},
+      {"camera_mount_error", {{"mm", mount_error.translation().norm() * 1e3},
+                              {"deg", geometry::rad_to_deg(Eigen::AngleAxisd(mount_error.linear()).angle())}}},
+      {"camera", "rendered frames of the true lens (sim.camera) from R1's true pose"},
+  };
+  return {{"command_line", command},
+          {"version", PLATEHAND_VERSION},
+          {"commit", PLATEHAND_GIT_COMMIT},
+          {"robot_config", robot.source.empty() ? "<built-in robot.yaml>" : robot.source},
+          {"lab", lab.source.empty() ? "<built-in>" : lab.source},
+          {"noise_model", noise}};
 }
 
 // Inputs and outputs are checked before any work starts.
@@ -186,6 +228,7 @@ int experiment_mockup(const Argv& argv) {
   const auto& inst = lab.instruments.front();
   const auto wall_start = std::chrono::steady_clock::now();
   nlohmann::json trials = nlohmann::json::array();
+  std::vector<std::string> phase_order;
   const double orientations[] = {-90, -60, -30, 0, 30, 60, 90};
   for (fsm::Strategy strategy : {fsm::Strategy::kVl, fsm::Strategy::kCv, fsm::Strategy::kCvTf}) {
     if (StopSignalScope::received()) break;
@@ -204,6 +247,7 @@ int experiment_mockup(const Argv& argv) {
         const Trial t = place_once(session, fsm::to_string(strategy), deg);
         if (StopSignalScope::received()) break;  // an interrupted trial is not a result
         trials.push_back(trial_json(t));
+        add_phase_order(phase_order, t);
         char line[160];
         std::snprintf(line, sizeof line, "mockup %-5s %+4.0f deg rep %ld/%ld: %s", fsm::to_string(strategy), deg, r + 1,
                       reps, t.outcome.c_str());
@@ -214,7 +258,8 @@ int experiment_mockup(const Argv& argv) {
   if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   nlohmann::json results = {{"experiment", "mockup"}, {"reps", reps}, {"seed", seed}, {"orientations_deg", orientations},
-                            {"trials", trials}, {"wall_time_s", wall_s}};
+                            {"phase_order", phase_order}, {"trials", trials}, {"wall_time_s", wall_s},
+                            {"provenance", provenance("mockup", argv, robot, lab)}};
   if (StopSignalScope::received()) return interrupted("mockup", out, results, args.flag("--json"));
   return finish("mockup", out, results, args.flag("--json"));
 }
@@ -235,6 +280,7 @@ int experiment_instruments(const Argv& argv) {
   std::mt19937_64 rng(seed * 7 + 3);
   std::uniform_real_distribution<double> u(-1, 1);
   nlohmann::json trials = nlohmann::json::array();
+  std::vector<std::string> phase_order;
   for (const auto& station : base_lab.stations) {
     const auto& inst = base_lab.instrument(station.instrument);
     if (inst.kind != config::InstrumentKind::kProcessor || StopSignalScope::received()) continue;
@@ -249,6 +295,7 @@ int experiment_instruments(const Argv& argv) {
       const Trial trial = place_once(session, inst.name, 0);
       if (StopSignalScope::received()) break;
       trials.push_back(trial_json(trial));
+      add_phase_order(phase_order, trial);
       char line[160];
       std::snprintf(line, sizeof line, "instruments %-18s trial %ld/%ld: %s", inst.name.c_str(), t + 1, n, trial.outcome.c_str());
       progress(line);
@@ -257,7 +304,8 @@ int experiment_instruments(const Argv& argv) {
   if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   nlohmann::json results = {{"experiment", "instruments"}, {"trials_per_instrument", n}, {"seed", seed}, {"trials", trials},
-                            {"wall_time_s", wall_s}};
+                            {"phase_order", phase_order}, {"wall_time_s", wall_s},
+                            {"provenance", provenance("instruments", argv, robot, base_lab)}};
   if (StopSignalScope::received()) return interrupted("instruments", out, results, args.flag("--json"));
   return finish("instruments", out, results, args.flag("--json"));
 }

@@ -32,7 +32,9 @@ constexpr const char* kHelp =
     "                         [--priority P] [--cpu N] [--json]\n"
     "  Runs the fixed-rate loop on CLOCK_MONOTONIC with mlockall + SCHED_FIFO, touching the\n"
     "  first sim box over and over, and reports wake-up latency and cycle execution time\n"
-    "  (p50/p99/p99.9/max) and overruns.\n";
+    "  (p50/p99/p99.9/max) and overruns.\n"
+    "  Defaults: --seconds 5, --period-us from loop.period_ms (1000; 50..20000), --rt-policy from rt.policy\n"
+    "  (best_effort), --priority rt.priority (80; 1..99), --cpu rt.cpu (-1: no pinning).\n";
 
 // Repeats a touch on the top face of box 0 whenever the previous one finished.
 class RepeatingTouch final : public rt::CycleParticipant {

@@ -24,7 +24,8 @@ constexpr const char* kHelp =
     "  Output (mm, frame 'ref' = the contacts' frame): origin_mm (corner of the three true faces),\n"
     "  normals (outward, after orthogonalisation), T_ref_inst (4x4; z = face-1 normal,\n"
     "  x = face-2 normal, y = z x x), residuals_mm (per contact), outliers (contact indices),\n"
-    "  retouch_faces. --study uses the study's exact 3-2-1 construction (first 3/2/1 per face).\n";
+    "  retouch_faces. --study uses the study's exact 3-2-1 construction (first 3/2/1 per face).\n"
+    "  Defaults: --outlier-mm 0.3, --max-tilt-deg 2 (Assumption II), face 1 not forced level.\n";
 
 struct ContactsError {
   std::string code;

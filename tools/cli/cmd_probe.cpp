@@ -22,7 +22,8 @@ constexpr const char* kHelp =
     "usage: platehand probe [--config FILE] [--trials N] [--seed S] [--speed MM_S] [--json]\n"
     "  Touches random points on the top and side faces of the configured sim boxes with the\n"
     "  real touch routine and reports contact error (along the face normal, probe radius\n"
-    "  removed), detection delay after first true contact, misses and peak contact force.\n";
+    "  removed), detection delay after first true contact, misses and peak contact force.\n"
+    "  Defaults: --trials 200, --seed sim.seed (1), --speed touch.approach_speed_mm_s (10; > 0 and <= 100).\n";
 
 struct Face {
   Eigen::Vector3d normal_box;   // outward, box frame

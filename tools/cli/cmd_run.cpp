@@ -28,7 +28,8 @@ constexpr const char* kHelp =
     "  Live progress goes to stderr; the summary (or --json) to stdout. A run completes only when every\n"
     "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n"
     "  SIGINT or SIGTERM: the motion under way ends, R1 parks, R2 keeps the plate, the partial summary (or\n"
-    "  JSON) is printed and the exit code is 130 or 143.\n";
+    "  JSON) is printed and the exit code is 130 or 143.\n"
+    "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF.\n";
 }  // namespace
 
 fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
