@@ -122,6 +122,7 @@ int cmd_calibrate_camera(const Argv& argv) {
     }
     views.push_back(View{source.last_name(), ch_corners, ch_ids});
   }
+  if (images == 0) throw InputError("--images " + dir + ": no readable images in the folder");
   const long usable = static_cast<long>(views.size());
   if (usable < 5) {
     std::string why;

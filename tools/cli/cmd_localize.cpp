@@ -54,8 +54,19 @@ geometry::ContactSet parse_contacts(const std::string& text) {
     doc = nlohmann::json::parse(text, nullptr, true, true);
   } catch (const nlohmann::json::parse_error& e) {
     const bool has_nan = text.find("NaN") != std::string::npos || text.find("Infinity") != std::string::npos;
+    // The position in our words, not the library's exception text.
+    std::size_t line = 1, column = 1;
+    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
+      if (text[i] == '\n') {
+        ++line;
+        column = 1;
+      } else {
+        ++column;
+      }
+    }
     input_error(has_nan ? "non_finite" : "malformed_json",
-                has_nan ? "the file contains NaN or Infinity" : std::string("not valid JSON: ") + e.what());
+                has_nan ? "the file contains NaN or Infinity"
+                        : "not valid JSON: syntax error at line " + std::to_string(line) + ", column " + std::to_string(column));
   }
   if (!doc.is_object()) input_error("malformed_json", "the top level must be an object");
   // As strict as the YAML files: a misspelt key is an error, not silently nothing.
