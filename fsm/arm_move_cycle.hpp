@@ -29,6 +29,7 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   MoveStatus status() const noexcept { return status_; }
   // Commands the driver refused (its checks keep the last safe one latched): counted.
   std::uint64_t write_errors() const noexcept { return write_errors_; }
+  const hal::StreamMonitor& monitor() const noexcept { return monitor_; }
   const hal::ArmState& last_state() const noexcept { return state_; }
   void set_limits(const geometry::MotionLimits& limits) noexcept { limits_ = limits; }
 

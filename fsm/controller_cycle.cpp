@@ -49,8 +49,14 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
   hal::ReturnType r = r1_touching_ ? r1_touch_.read(time) : r1_mover_.read(time);
   r = worst(r, r2_mover_.read(time));
   // A gripper fault shows in its state (fault and cause) and the executor checks it.
-  if (gripper_.read(time.info(), status_.gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
-  if (r1_gripper_.read(time.info(), status_.r1_gripper) != hal::ReturnType::kOk) r = worst(r, hal::ReturnType::kError);
+  if (gripper_.read(time.info(), status_.gripper) != hal::ReturnType::kOk) {
+    r = worst(r, hal::ReturnType::kError);
+    ++status_.gripper_read_errors;
+  }
+  if (r1_gripper_.read(time.info(), status_.r1_gripper) != hal::ReturnType::kOk) {
+    r = worst(r, hal::ReturnType::kError);
+    ++status_.r1_gripper_read_errors;
+  }
   cycle_status_ = r;
   return hal::ReturnType::kOk;  // one device's bad read must not stop the others streaming
 }
@@ -76,6 +82,7 @@ hal::ReturnType ControllerCycle::write(const rt::CycleTime& time) noexcept {
       if (r1_touch_.last_outputs().finished) {
         status_.touch = r1_touch_.routine().result();
         status_.r1_finished = true;
+        if (status_.touch.has_contact) ++status_.contacts_detected;
       }
     } else if (r1_mover_.status() != MoveStatus::kMoving && r1_mover_.status() != MoveStatus::kIdle) {
       status_.r1_finished = true;
@@ -96,11 +103,15 @@ hal::ReturnType ControllerCycle::write(const rt::CycleTime& time) noexcept {
   status_.now_ns = time.now_ns;
   status_.rejected_commands =
       r1_mover_.write_errors() + r2_mover_.write_errors() + r1_touch_.write_errors() + gripper_rejections_;
+  status_.r1_stale_cycles = r1_mover_.monitor().stale_count() + r1_touch_.monitor().stale_count();
+  status_.r2_stale_cycles = r2_mover_.monitor().stale_count();
+  status_.r1_ft_stale_cycles = r1_touch_.force_torque_monitor().stale_count();
   if (cycle_status_ != hal::ReturnType::kOk) {
     ++status_.failed_cycles;
     events_ |= kEventCycleFailed;
   }
   status_out_.write_from_rt(status_);
+  monitor_out_.write_from_rt(status_);
   return cycle_status_;
 }
 

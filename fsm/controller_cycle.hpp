@@ -51,6 +51,10 @@ struct ControllerStatus {
   hal::GripperState r1_gripper;           // R1's tool gripper: grip_detected while it holds the probe
   std::uint64_t failed_cycles = 0;
   std::uint64_t rejected_commands = 0;    // arm and gripper writes the drivers refused
+  // Counters for monitoring (the service's /metrics).
+  std::uint64_t contacts_detected = 0;    // touches that ended with a contact
+  std::uint64_t r1_stale_cycles = 0, r2_stale_cycles = 0, r1_ft_stale_cycles = 0;
+  std::uint64_t gripper_read_errors = 0, r1_gripper_read_errors = 0;
 };
 
 enum ControllerEvent : std::uint32_t {
@@ -74,6 +78,9 @@ class ControllerCycle final : public rt::LockstepParticipant {
 
   rt::CommandBuffer<ControllerCommand>& commands() noexcept { return commands_; }
   rt::StateBuffer<ControllerStatus>& status() noexcept { return status_out_; }
+  // The same status for a second non-RT reader (monitoring), so it never shares a reader
+  // side with the executor's link.
+  rt::StateBuffer<ControllerStatus>& monitor() noexcept { return monitor_out_; }
   // The gripper command written before the first request arrives.
   void set_initial_gripper_command(const hal::GripperCommand& command) noexcept { command_.gripper = command; }
 
@@ -85,6 +92,7 @@ class ControllerCycle final : public rt::LockstepParticipant {
   hal::GripperInterface& gripper_;
   rt::CommandBuffer<ControllerCommand> commands_;
   rt::StateBuffer<ControllerStatus> status_out_;
+  rt::StateBuffer<ControllerStatus> monitor_out_;
   ControllerCommand command_;   // RT-owned copy of the newest command
   ControllerStatus status_;     // RT-owned
   bool r1_touching_ = false;

@@ -42,6 +42,15 @@ std::int64_t LatencyHistogram::quantile_ns(double q) const noexcept {
   return max_ns_;
 }
 
+std::uint64_t LatencyHistogram::count_at_or_below(std::int64_t edge_ns) const noexcept {
+  std::uint64_t n = 0;
+  for (int b = 0; b < kBins - 1; ++b) {
+    if (upper_edge(b) > edge_ns) break;
+    n += bins_[static_cast<std::size_t>(b)];
+  }
+  return n;
+}
+
 CycleStatsSummary CycleStats::summary() const noexcept {
   CycleStatsSummary s;
   s.cycles = cycles_;

@@ -20,6 +20,10 @@ class LatencyHistogram {
   // Upper edge of the bin holding quantile q in [0, 1], clamped to max; 0 when empty.
   std::int64_t quantile_ns(double q) const noexcept;
   double mean_ns() const noexcept { return count_ ? static_cast<double>(sum_ns_) / count_ : 0.0; }
+  std::int64_t sum_ns() const noexcept { return sum_ns_; }
+  // Non-RT: samples in bins whose upper edge is <= `edge_ns` (a Prometheus bucket's count,
+  // exact when `edge_ns` is a bin edge: 1 us steps to 2 ms, 100 us steps beyond).
+  std::uint64_t count_at_or_below(std::int64_t edge_ns) const noexcept;
 
  private:
   std::array<std::uint32_t, kBins> bins_{};

@@ -146,6 +146,12 @@ std::uint32_t RtLoopThread::advance_virtual(std::int64_t until_ns, std::uint32_t
   return grant_events_.load(std::memory_order_acquire);
 }
 
+CycleStats RtLoopThread::stats_snapshot() {
+  CycleStats latest;
+  if (stats_out_.read_from_non_rt(latest)) stats_seen_ = latest;
+  return stats_seen_;
+}
+
 CycleStatsSummary RtLoopThread::stats_summary() {
   CycleStats latest;
   if (stats_out_.read_from_non_rt(latest)) stats_seen_ = latest;

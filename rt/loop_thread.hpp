@@ -69,6 +69,9 @@ class RtLoopThread {
   std::uint64_t failed_cycles() const noexcept { return failed_cycles_.load(std::memory_order_acquire); }
   // Non-RT: the loop's statistics as last published (every kStatsEveryCycles and at stop).
   CycleStatsSummary stats_summary();
+  // Non-RT: the statistics with their histograms, as last published (the same reader side
+  // as stats_summary: call both from one thread).
+  CycleStats stats_snapshot();
   std::int64_t period_ns() const noexcept { return loop_.period_ns(); }
   Clock& clock() noexcept { return clock_; }
 

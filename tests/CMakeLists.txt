@@ -74,6 +74,21 @@ foreach(check localize evals run run_real_clock vision can config)
 endforeach()
 set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can cli.config PROPERTIES LABELS "cli")
 
+# The boot service end to end (tests/tools/serve_test.py, Debian's /usr/bin/python3 with
+# python3-prometheus-client; the page case drives Debian's chromium). The page case keeps
+# its screenshots in build/tests/serve_page/ as artifacts.
+foreach(case notify stall api custody torn page)
+  add_test(NAME serve.${case}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/serve_test.py $<TARGET_FILE:platehand>
+                   ${CMAKE_CURRENT_BINARY_DIR}/serve_${case} ${case})
+  set_tests_properties(serve.${case} PROPERTIES LABELS "service" TIMEOUT 300)
+endforeach()
+find_program(SYSTEMD_ANALYZE systemd-analyze)
+if(SYSTEMD_ANALYZE)
+  add_test(NAME serve.unit_verifies COMMAND ${SYSTEMD_ANALYZE} verify ${CMAKE_BINARY_DIR}/tools/verify/platehand.service)
+  set_tests_properties(serve.unit_verifies PROPERTIES LABELS "service")
+endif()
+
 if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)
 endif()

@@ -1,14 +1,26 @@
 # Composition of the layers for the binary and the tests (not RT-critical glue).
+find_package(ZLIB REQUIRED)
 add_library(platehand_app STATIC
   app/sim_touch_session.cpp
   app/lab_session.cpp
   app/driver_registry.cpp
+  app/custody_journal.cpp
+  app/lab_service.cpp
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
                                            platehand_geometry_marker platehand_drivers_sim_camera platehand_drivers_opencv_camera
-                                           platehand_executor nlohmann_json::nlohmann_json)
+                                           platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
+
+# serve: systemd's notify protocol and the HTTP API (Debian's libsystemd-dev, libcpp-httplib-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# The status page is one self-contained HTML file compiled into the binary.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/cli/status_page.html PLATEHAND_STATUS_PAGE)
+configure_file(cli/status_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/status_page.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS cli/status_page.html)
 
 add_executable(platehand
   cli/main.cpp
@@ -26,6 +38,9 @@ add_executable(platehand
   cli/cmd_handeye.cpp
   cli/cmd_run.cpp
   cli/cmd_config.cpp
+  cli/cmd_serve.cpp
+  cli/cmd_ctl.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/status_page.cpp
   cli/cmd_experiment.cpp
   cli/can_common.cpp
   cli/cmd_can.cpp
@@ -35,7 +50,8 @@ add_executable(platehand
   cli/cmd_eval_can_stream.cpp
 )
 target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
-                                        platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs)
+                                        platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs
+                                        PkgConfig::SYSTEMD PkgConfig::HTTPLIB)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(platehand PRIVATE PLATEHAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The version and the commit, for `platehand --version` (configure time; "unknown" outside git).
@@ -53,3 +69,19 @@ install(TARGETS platehand RUNTIME DESTINATION bin)
 install(PROGRAMS experiment_stats.py DESTINATION share/platehand)
 install(FILES ${PROJECT_SOURCE_DIR}/config/default/robot.yaml ${PROJECT_SOURCE_DIR}/config/default/lab.yaml
               ${PROJECT_SOURCE_DIR}/config/default/mockup_lab.yaml DESTINATION share/platehand/config)
+
+# The boot service: the unit, the service user (systemd-sysusers) and, once, the configs
+# in /etc/platehand and the API token.
+set(PLATEHAND_CONFIG_DIR "/etc/platehand" CACHE PATH "Where the installed service reads robot.yaml, lab.yaml and api-token")
+set(PLATEHAND_BINARY "${CMAKE_INSTALL_PREFIX}/bin/platehand")
+configure_file(systemd/platehand.service.in ${CMAKE_CURRENT_BINARY_DIR}/platehand.service @ONLY)
+# The same unit naming the build tree's binary, for `systemd-analyze verify` in the tests.
+set(PLATEHAND_BINARY_INSTALLED "${PLATEHAND_BINARY}")
+set(PLATEHAND_BINARY "${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/platehand")
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/verify)
+configure_file(systemd/platehand.service.in ${CMAKE_CURRENT_BINARY_DIR}/verify/platehand.service @ONLY)
+set(PLATEHAND_BINARY "${PLATEHAND_BINARY_INSTALLED}")
+configure_file(systemd/install_configs.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/install_configs.cmake @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/platehand.service DESTINATION lib/systemd/system)
+install(FILES systemd/platehand.sysusers DESTINATION lib/sysusers.d RENAME platehand.conf)
+install(SCRIPT ${CMAKE_CURRENT_BINARY_DIR}/install_configs.cmake)

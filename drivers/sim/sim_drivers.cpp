@@ -1,6 +1,8 @@
 #include "drivers/sim/sim_drivers.hpp"
 
+#include <chrono>
 #include <cmath>
+#include <thread>
 
 namespace platehand::drivers::sim {
 
@@ -12,6 +14,7 @@ hal::CallbackReturn SimArmDriver::on_activate() {
 
 hal::ReturnType SimArmDriver::read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
+  while (read_blocked_.load(std::memory_order_relaxed)) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   cell_.advance_arm(id_, cycle.now_ns);
   cell_.sample_arm(id_, state);
   return hal::ReturnType::kOk;

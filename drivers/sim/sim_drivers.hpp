@@ -1,6 +1,7 @@
 #pragma once
 // HAL glue over SimCell. read() advances the simulated world to the clock's now and
 // samples it; write() validates and latches the command for the coming period.
+#include <atomic>
 #include <cstdint>
 
 #include "drivers/sim/sim_cell.hpp"
@@ -22,6 +23,9 @@ class SimArmDriver final : public hal::ArmInterface {
 
   // Faults are counted, not thrown.
   std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
+  // A simulated fault for tests of the watchdog: read() blocks, as a driver stuck in a
+  // system call would, until released. Non-RT.
+  void set_read_blocked(bool blocked) noexcept { read_blocked_.store(blocked); }
   hal::CommandCheck last_rejection() const noexcept { return last_rejection_; }
 
  private:
@@ -35,6 +39,7 @@ class SimArmDriver final : public hal::ArmInterface {
   std::int64_t last_write_ns_ = 0;
   std::uint64_t rejected_commands_ = 0;
   hal::CommandCheck last_rejection_ = hal::CommandCheck::kOk;
+  std::atomic<bool> read_blocked_{false};
 };
 
 // The wrist force/torque sensor read straight from the world (no bus): type `sim`.

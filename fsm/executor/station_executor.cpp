@@ -607,6 +607,11 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
 }
 
 RunRecord StationExecutor::run_protocol(int run_index, const ProgressFn& progress, const StepJudge& judge) {
+  return run_steps(lab_.protocol, run_index, progress, judge);
+}
+
+RunRecord StationExecutor::run_steps(const std::vector<config::ProtocolStep>& steps, int run_index,
+                                     const ProgressFn& progress, const StepJudge& judge) {
   RunRecord run;
   run.index = run_index;
   const double t0 = now_s();
@@ -618,7 +623,7 @@ RunRecord StationExecutor::run_protocol(int run_index, const ProgressFn& progres
       }
   }
   run.completed = true;
-  for (const auto& step : lab_.protocol) {
+  for (const auto& step : steps) {
     if (stop_requested()) {
       run.completed = false;
       run.failure = "stopped by signal " + std::to_string(stop_requested()) + " before " + step.station + " " +

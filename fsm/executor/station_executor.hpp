@@ -55,6 +55,9 @@ class StationExecutor {
   ~StationExecutor();
 
   RunRecord run_protocol(int run_index, const ProgressFn& progress = {}, const StepJudge& judge = {});
+  // The same over any list of the lab's steps (a service job's own protocol).
+  RunRecord run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress = {},
+                      const StepJudge& judge = {});
   StepRecord do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress = {});
 
   // Custody as the operator tells it: a plate in this instrument, or held by R2 (the

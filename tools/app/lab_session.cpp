@@ -190,6 +190,24 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
   return rec;
 }
 
+RunRecord LabSession::run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress,
+                               const std::function<void(const StepRecord&)>& after_step) {
+  apply_fault_script();
+  if (!executor_->plate_in_gripper() && world_->plate_location().empty() && !steps.empty() &&
+      steps.front().action == config::StepAction::kPick)
+    for (const auto& i : lab_.instruments)
+      if (i.kind == config::InstrumentKind::kStorage) {
+        put_plate_in(i.name);  // a fresh plate in storage for each run
+        break;
+      }
+  return executor_->run_steps(steps, run_index, progress, [this, &after_step](StepRecord& rec) {
+    judge(rec);
+    if (after_step) after_step(rec);
+  });
+}
+
+void LabSession::idle(double seconds) { link_->hold_for(seconds); }
+
 RunRecord LabSession::run_protocol(int run_index, const ProgressFn& progress) {
   apply_fault_script();
   if (!executor_->plate_in_gripper() && world_->plate_location().empty())

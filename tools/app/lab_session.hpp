@@ -43,6 +43,16 @@ class LabSession {
   // A run of the lab's protocol; each placement is judged by the referee, and a step
   // whose plate did not score 1 fails.
   RunRecord run_protocol(int run_index, const ProgressFn& progress = {});
+  // Any list of the lab's steps; `after_step` sees each judged step before the next starts
+  // (the service journals custody there).
+  RunRecord run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress,
+                      const std::function<void(const StepRecord&)>& after_step);
+  // Lets loop time pass with nothing requested (an idle service): under the virtual clock
+  // it grants `seconds` of cycles, under the real clock it just waits.
+  void idle(double seconds);
+  void block_r1_reads(bool blocked) noexcept { r1_->set_read_blocked(blocked); }  // tests: a stuck driver
+  fsm::ControllerCycle& controller_cycle() noexcept { return *cycle_; }
+  rt::RtLoopThread& loop_thread() noexcept { return *loop_; }
   StepRecord do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress = {});
 
   // Experiments and tests (the referee's fixtures).

@@ -1,0 +1,380 @@
+#!/usr/bin/python3
+"""End-to-end tests of `platehand serve`, run by CTest: the systemd notify protocol and the
+watchdog (a NOTIFY_SOCKET of our own), the HTTP API with SSE and /metrics (parsed with
+Debian's python3-prometheus-client), plate custody across kill -9 and a torn journal, and
+the status page in headless Chromium.
+
+usage: serve_test.py PLATEHAND WORKDIR notify|stall|api|custody|torn|page
+"""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+
+from prometheus_client.parser import text_string_to_metric_families
+
+PLATEHAND, WORK, CASE = sys.argv[1], sys.argv[2], sys.argv[3]
+os.makedirs(WORK, exist_ok=True)
+SHORT = [{"station": "storage", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]
+ROUND_TRIP = [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]
+
+
+def fail(msg):
+    print("FAIL: " + msg, file=sys.stderr)
+    sys.exit(1)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Service:
+    def __init__(self, state_dir, extra=(), env=None, config=None):
+        self.port = free_port()
+        self.url = "http://127.0.0.1:%d" % self.port
+        self.state_dir = state_dir
+        args = [PLATEHAND, "serve", "--listen", "127.0.0.1:%d" % self.port, "--state-dir", state_dir]
+        if config:
+            args += ["--config", config]
+        self.log = open(os.path.join(WORK, "serve-%d.log" % self.port), "w")
+        self.proc = subprocess.Popen(args + list(extra), env=env or os.environ.copy(), stdout=self.log, stderr=self.log)
+
+    def wait_up(self, timeout=30):
+        end = time.time() + timeout
+        while time.time() < end:
+            if self.proc.poll() is not None:
+                fail("serve exited with %s:\n%s" % (self.proc.returncode, open(self.log.name).read()))
+            try:
+                self.get("/api/v1/status")
+                return
+            except (urllib.error.URLError, ConnectionError):
+                time.sleep(0.05)
+        fail("serve did not answer within %d s" % timeout)
+
+    def token(self):
+        with open(os.path.join(self.state_dir, "api-token")) as f:
+            return f.read().strip()
+
+    def request(self, method, path, body=None, token=True):
+        data = None if body is None else (body if isinstance(body, bytes) else json.dumps(body).encode())
+        req = urllib.request.Request(self.url + path, data=data, method=method)
+        if token:
+            req.add_header("Authorization", "Bearer " + (token if isinstance(token, str) else self.token()))
+        try:
+            with urllib.request.urlopen(req, timeout=30) as r:
+                return r.status, r.read().decode()
+        except urllib.error.HTTPError as e:
+            return e.code, e.read().decode()
+
+    def get(self, path):
+        code, text = self.request("GET", path, token=False)
+        return json.loads(text) if path.startswith("/api") else text
+
+    def stop(self, sig=signal.SIGTERM, timeout=30):
+        self.proc.send_signal(sig)
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            fail("serve did not stop within %d s of signal %d" % (timeout, sig))
+
+
+def wait_job(svc, job_id, timeout=120):
+    end = time.time() + timeout
+    while time.time() < end:
+        job = svc.get("/api/v1/jobs/" + job_id)
+        if job["state"] not in ("queued", "running"):
+            return job
+        time.sleep(0.1)
+    fail("job %s did not end in %d s" % (job_id, timeout))
+
+
+def notify_socket():
+    path = os.path.join(tempfile.mkdtemp(dir=WORK), "notify")
+    s = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    s.bind(path)
+    s.settimeout(0.1)
+    return s, path
+
+
+def messages(sock, seconds):
+    out = []
+    end = time.time() + seconds
+    while time.time() < end:
+        try:
+            out.append(sock.recv(4096).decode())
+        except socket.timeout:
+            pass
+    return out
+
+
+def fresh(name):
+    """A state folder of this case's own, empty (no journal left from an earlier run)."""
+    import shutil
+    path = os.path.join(WORK, name)
+    shutil.rmtree(path, ignore_errors=True)
+    return path
+
+
+def case_notify():
+    sock, path = notify_socket()
+    env = os.environ.copy()
+    env.update(NOTIFY_SOCKET=path, WATCHDOG_USEC="2000000")
+    svc = Service(fresh("notify-state"), env=env)
+    got = []
+    end = time.time() + 30
+    while not any("READY=1" in m for m in got) and time.time() < end:
+        got += messages(sock, 0.2)
+    if not any("READY=1" in m for m in got):
+        fail("no READY=1 within 30 s: %s" % got)
+    if not any("STATUS=" in m for m in got):
+        fail("no STATUS= before READY: %s" % got)
+    window = messages(sock, 3.0)
+    pings = sum(m.count("WATCHDOG=1") for m in window)
+    # WatchdogSec 2 s: pinged every 0.5 s, so about 6 in 3 s; at least one per half interval.
+    if pings < 4:
+        fail("only %d WATCHDOG=1 in 3 s with WATCHDOG_USEC=2000000: %s" % (pings, window))
+    t0 = time.time()
+    svc.proc.send_signal(signal.SIGTERM)
+    rest = messages(sock, 1.0)
+    code = svc.proc.wait(30)
+    took = time.time() - t0
+    if not any("STOPPING=1" in m for m in rest):
+        fail("no STOPPING=1 after SIGTERM: %s" % rest)
+    if code != 0:
+        fail("exit %d after SIGTERM, expected 0" % code)
+    if took > 30:
+        fail("stopping took %.1f s, over TimeoutStopSec=30" % took)
+    print("notify: READY, %d pings in 3 s, STOPPING=1, exit 0 in %.2f s" % (pings, took))
+
+
+def case_stall():
+    sock, path = notify_socket()
+    env = os.environ.copy()
+    env.update(NOTIFY_SOCKET=path, WATCHDOG_USEC="1000000")
+    cfg = os.path.join(WORK, "stall-robot.yaml")
+    with open(cfg, "w") as f:
+        f.write("loop: {progress_timeout_s: 2}\n")
+    svc = Service(fresh("stall-state"), extra=["--test-stall-rt-after", "2"], env=env, config=cfg)
+    got = []
+    end = time.time() + 30
+    while not any("READY=1" in m for m in got) and time.time() < end:
+        got += messages(sock, 0.2)
+    before = sum(m.count("WATCHDOG=1") for m in messages(sock, 1.0))
+    if before < 2:
+        fail("the watchdog was not pinged before the stall (%d pings)" % before)
+    time.sleep(2.5)  # the stall starts 2 s after start
+    while messages(sock, 0.05):  # drop what queued up while we slept
+        pass
+    after = sum(m.count("WATCHDOG=1") for m in messages(sock, 2.5))
+    if after != 0:
+        fail("a stalled RT loop must stop the pings; got %d in 2.5 s" % after)
+    status = svc.get("/api/v1/status")
+    svc.stop(timeout=30)
+    print("stall: %d pings before, 0 after the RT loop stalled; status %s, loop.stalled %s" %
+          (before, status["state"], status["loop"]["stalled"]))
+
+
+def case_api():
+    cfg = os.path.join(WORK, "api-robot.yaml")
+    with open(cfg, "w") as f:
+        f.write("rt: {priority: 80}\n")
+    svc = Service(fresh("api-state"), extra=["--queue", "1"], config=cfg)
+    svc.wait_up()
+    code, _ = svc.request("POST", "/api/v1/jobs", {"protocol": "cmc"}, token=False)
+    if code != 401:
+        fail("no token: %d, expected 401" % code)
+    code, _ = svc.request("POST", "/api/v1/jobs", {"protocol": "cmc"}, token="wrong-token-0123456789")
+    if code != 401:
+        fail("wrong token: %d, expected 401" % code)
+    code, text = svc.request("POST", "/api/v1/jobs", b"{not json")
+    if code != 400:
+        fail("bad JSON: %d, expected 400" % code)
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": [{"station": "nowhere", "action": "pick"}]})
+    if code != 400 or json.loads(text)["error"]["field"] != "protocol[0].station":
+        fail("unknown station: %d %s" % (code, text))
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": "cmc", "runs": 0})
+    if code != 400 or json.loads(text)["error"]["field"] != "runs":
+        fail("runs 0: %d %s" % (code, text))
+    # A short job, followed with SSE to done.
+    events = urllib.request.urlopen(svc.url + "/api/v1/events", timeout=60)
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": SHORT, "strategy": "CV+TF"})
+    if code != 202:
+        fail("submit: %d %s" % (code, text))
+    job_id = json.loads(text)["id"]
+    seen, etype, done = set(), None, None
+    end = time.time() + 120
+    while time.time() < end and done is None:
+        line = events.readline().decode()
+        if line.startswith("event: "):
+            etype = line[7:].strip()
+            seen.add(etype)
+        elif line.startswith("data: ") and etype == "job":
+            d = json.loads(line[6:])
+            if d.get("id") == job_id and d.get("state") not in ("queued", "running"):
+                done = d["state"]
+    events.close()
+    if done != "done":
+        fail("SSE: job %s ended %s (events seen: %s)" % (job_id, done, sorted(seen)))
+    for t in ("status", "state", "progress", "step", "custody", "job"):
+        if t not in seen:
+            fail("SSE: no '%s' event (seen %s)" % (t, sorted(seen)))
+    job = svc.get("/api/v1/jobs/" + job_id)
+    steps = job["runs"][0]["steps"]
+    if [s["outcome"] for s in steps] != ["picked", "success"] or steps[1]["score"] != 1.0:
+        fail("job steps: %s" % steps)
+    # /metrics, parsed as Prometheus text.
+    families = {f.name: f for f in text_string_to_metric_families(svc.get("/metrics"))}
+    for name in ("platehand_loop_wakeup_latency_seconds", "platehand_loop_execution_seconds", "platehand_loop_overruns",
+                 "platehand_loop_missed_cycles", "platehand_stale_stream_cycles", "platehand_contacts_detected",
+                 "platehand_placements", "platehand_recoveries", "platehand_driver_errors", "platehand_job_duration_seconds"):
+        if name not in families:
+            fail("metrics: no family %s (have %s)" % (name, sorted(families)))
+    success = [s.value for s in families["platehand_placements"].samples if s.labels.get("outcome") == "success"]
+    contacts = [s.value for s in families["platehand_contacts_detected"].samples][0]
+    if success != [1.0] or contacts < 12:
+        fail("metrics: placements success %s, contacts %s" % (success, contacts))
+    # The queue holds one job: a third submission while one runs and one waits is refused.
+    codes = [svc.request("POST", "/api/v1/jobs", {"protocol": ROUND_TRIP, "runs": 3})[0] for _ in range(3)]
+    if 429 not in codes:
+        fail("a full queue was not refused: %s" % codes)
+    # SIGHUP: an invalid file is rejected and the old configuration kept.
+    time.sleep(0.2)
+    for jid in [j["id"] for j in svc.get("/api/v1/status")["recent_jobs"]]:
+        wait_job(svc, jid)
+    with open(cfg, "w") as f:
+        f.write("loop: {period_ms: 1e9}\n")
+    svc.proc.send_signal(signal.SIGHUP)
+    end = time.time() + 10
+    while time.time() < end and not svc.get("/api/v1/status")["reload_error"]:
+        time.sleep(0.1)
+    st = svc.get("/api/v1/status")
+    if not st["reload_error"] or "loop.period_ms" not in st["reload_error"]:
+        fail("SIGHUP with a bad file: reload_error %s" % st["reload_error"])
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": ROUND_TRIP})
+    if code != 202 or wait_job(svc, json.loads(text)["id"])["state"] != "done":
+        fail("after a rejected reload the old configuration must still run jobs: %d %s" % (code, text))
+    with open(cfg, "w") as f:
+        f.write("rt: {priority: 70}\n")
+    svc.proc.send_signal(signal.SIGHUP)
+    end = time.time() + 10
+    while time.time() < end and svc.get("/api/v1/status")["reload_error"]:
+        time.sleep(0.1)
+    if svc.get("/api/v1/status")["reload_error"]:
+        fail("a good file after SIGHUP did not clear reload_error")
+    code, text = svc.request("POST", "/api/v1/fault/ack", {})
+    if code != 200:
+        fail("ack without a fault: %d %s" % (code, text))
+    if svc.stop() != 0:
+        fail("SIGTERM: non-zero exit")
+    print("api: 401/400/429 refused, job %s done over SSE, %d metric families parsed, SIGHUP reload checked" %
+          (job_id, len(families)))
+
+
+def journal_plate(path):
+    last = None
+    with open(path) as f:
+        for line in f:
+            if line.endswith("\n"):
+                last = json.loads(line[9:])
+    return last["plate_at"] if last else None
+
+
+def case_custody():
+    state = fresh("custody-state")
+    svc = Service(state)
+    svc.wait_up()
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
+    if code != 202:
+        fail("submit: %d %s" % (code, text))
+    job_id = json.loads(text)["id"]
+    end = time.time() + 60
+    while time.time() < end and svc.get("/api/v1/status")["custody"]["plate_at"] != "R2":
+        time.sleep(0.01)
+    svc.proc.kill()  # kill -9, mid-job
+    svc.proc.wait()
+    believed = journal_plate(os.path.join(state, "custody.journal"))
+    svc2 = Service(state)
+    svc2.wait_up()
+    c = svc2.get("/api/v1/status")["custody"]
+    if c["plate_at"] != believed or c["interrupted_job"] != job_id:
+        fail("after kill -9: custody %s; the journal's last record says %s, job %s" % (c, believed, job_id))
+    code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
+    if code != 409 or json.loads(text)["error"]["code"] != "custody_conflict":
+        fail("a protocol that contradicts the custody must be refused: %d %s" % (code, text))
+    code, text = svc2.request("POST", "/api/v1/custody/resolve", {"plate_at": "plate_storage"})
+    if code != 200:
+        fail("resolve: %d %s" % (code, text))
+    code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": SHORT})
+    if code != 202 or wait_job(svc2, json.loads(text)["id"])["state"] != "done":
+        fail("after resolving, a job must run: %d %s" % (code, text))
+    svc2.stop()
+    print("custody: killed with the plate believed at %s; restart reported it and job %s as interrupted" % (believed, job_id))
+
+
+def case_torn():
+    state = fresh("torn-state")
+    os.makedirs(state, exist_ok=True)
+    import zlib
+    lines = []
+    for seq, (event, at) in enumerate([("job_started", "plate_storage"), ("picked", "R2")], start=1):
+        body = json.dumps({"seq": seq, "event": event, "plate_at": at, "job": "job-7", "time": "2026-12-15T00:00:00Z"},
+                          separators=(",", ":"))
+        lines.append("%08x %s\n" % (zlib.crc32(body.encode()), body))
+    good = "".join(lines)
+    with open(os.path.join(state, "custody.journal"), "w") as f:
+        f.write(good + '1234abcd {"seq":3,"event":"pla')  # power lost mid-write
+    svc = Service(state)
+    svc.wait_up()
+    c = svc.get("/api/v1/status")["custody"]
+    if c["plate_at"] != "R2" or c["interrupted_job"] != "job-7" or "torn" not in (c["journal_warning"] or ""):
+        fail("torn journal: %s" % c)
+    with open(os.path.join(state, "custody.journal")) as f:
+        if f.read() != good:
+            fail("the torn tail was not cut off")
+    svc.request("POST", "/api/v1/custody/resolve", {"plate_at": "plate_storage"})
+    with open(os.path.join(state, "custody.journal")) as f:
+        for line in f:
+            if "%08x" % zlib.crc32(line[9:-1].encode()) != line[:8]:
+                fail("a record appended after the cut is corrupt: %r" % line)
+    svc.stop()
+    print("torn: reported (%s), cut, and appended after cleanly" % c["journal_warning"])
+
+
+def case_page():
+    svc = Service(fresh("page-state"))
+    svc.wait_up()
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
+    job_id = json.loads(text)["id"]
+    if wait_job(svc, job_id)["state"] != "done":
+        fail("the CMC job did not complete")
+    chromium = next((c for c in ("/usr/bin/chromium", "/usr/bin/chromium-browser") if os.path.exists(c)), None)
+    if not chromium:
+        fail("Debian's chromium is not installed (tools/setup installs it)")
+    shot = os.path.join(WORK, "status_page.png")
+    common = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--hide-scrollbars",
+              "--user-data-dir=" + tempfile.mkdtemp(dir=WORK), "--timeout=3000"]
+    dom = subprocess.run(common + ["--dump-dom", svc.url + "/"], capture_output=True, text=True, timeout=120).stdout
+    subprocess.run(common + ["--window-size=1280,800", "--screenshot=" + shot, svc.url + "/"], capture_output=True,
+                   timeout=120)
+    subprocess.run(common + ["--window-size=800,1280", "--screenshot=" + os.path.join(WORK, "status_page_tablet.png"),
+                             svc.url + "/"], capture_output=True, timeout=120)
+    svc.stop()
+    for want in ('id="station">discard', 'id="fsm">Idle', "success", "picked", "plate_reader", 'id="state" class="idle"'):
+        if want not in dom:
+            fail("status page DOM lacks %r:\n%s" % (want, dom[:3000]))
+    if not os.path.exists(shot) or os.path.getsize(shot) < 10000:
+        fail("no screenshot at %s" % shot)
+    print("page: DOM shows the station, state and step outcomes; screenshot %s" % shot)
+
+
+{"notify": case_notify, "stall": case_stall, "api": case_api, "custody": case_custody, "torn": case_torn,
+ "page": case_page}[CASE]()

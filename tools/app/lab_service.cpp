@@ -1,0 +1,809 @@
+#include "tools/app/lab_service.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "fsm/station_fsm.hpp"
+#include "tools/app/driver_registry.hpp"
+
+namespace platehand::app {
+
+namespace {
+
+double unix_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+nlohmann::json step_json(const StepRecord& s) {
+  nlohmann::json phases = nlohmann::json::object();
+  for (const auto& p : s.phases) phases[p.state] = phases.value(p.state, 0.0) + p.seconds;
+  nlohmann::json j = {{"station", s.station}, {"instrument", s.instrument}, {"action", s.action}, {"ok", s.ok},
+                      {"outcome", s.outcome}, {"start_s", s.start_s}, {"duration_s", s.duration_s},
+                      {"phases_s", phases}, {"recoveries", s.recoveries}};
+  if (s.score >= 0) {
+    j["score"] = s.score;
+    j["plate_offset"] = {{"dx_mm", s.dx_mm}, {"dy_mm", s.dy_mm}, {"dyaw_deg", s.dyaw_deg}};
+  }
+  if (!s.error.empty()) j["error"] = s.error;
+  return j;
+}
+
+// Prometheus text helpers.
+void counter(std::ostringstream& out, const std::string& name, const std::string& help, double value,
+             const std::string& labels = {}) {
+  out << "# HELP " << name << " " << help << "\n# TYPE " << name << " counter\n"
+      << name << (labels.empty() ? "" : "{" + labels + "}") << " " << value << "\n";
+}
+
+void histogram_from(std::ostringstream& out, const std::string& name, const std::string& help,
+                    const rt::LatencyHistogram& h) {
+  out << "# HELP " << name << " " << help << "\n# TYPE " << name << " histogram\n";
+  for (const double edge_us : {10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0, 10000.0, 50000.0}) {
+    out << name << "_bucket{le=\"" << edge_us * 1e-6 << "\"} "
+        << h.count_at_or_below(static_cast<std::int64_t>(edge_us * 1000.0)) << "\n";
+  }
+  out << name << "_bucket{le=\"+Inf\"} " << h.count() << "\n";
+  out << name << "_sum " << static_cast<double>(h.sum_ns()) * 1e-9 << "\n";
+  out << name << "_count " << h.count() << "\n";
+}
+
+std::string label_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\\' || c == '"') out.push_back('\\');
+    if (c == '\n') {
+      out += "\\n";
+      continue;
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace
+
+const char* to_string(ServiceState s) noexcept {
+  switch (s) {
+    case ServiceState::kStarting: return "starting";
+    case ServiceState::kIdle: return "idle";
+    case ServiceState::kRunning: return "running";
+    case ServiceState::kFaulted: return "faulted";
+    case ServiceState::kStopping: return "stopping";
+    case ServiceState::kStopped: return "stopped";
+  }
+  return "?";
+}
+
+// --- events ---------------------------------------------------------------------------
+
+std::shared_ptr<EventBus::Subscriber> EventBus::subscribe() {
+  auto s = std::make_shared<Subscriber>();
+  const std::lock_guard lock(mutex_);
+  subscribers_.push_back(s);
+  return s;
+}
+
+void EventBus::unsubscribe(const std::shared_ptr<Subscriber>& s) {
+  const std::lock_guard lock(mutex_);
+  std::erase(subscribers_, s);
+}
+
+void EventBus::publish(const std::string& type, const nlohmann::json& data) {
+  const std::string text = "event: " + type + "\ndata: " + data.dump() + "\n\n";
+  const std::lock_guard lock(mutex_);
+  for (const auto& s : subscribers_) {
+    {
+      const std::lock_guard sl(s->mutex);
+      s->queue.push_back(text);
+      while (s->queue.size() > 1000) s->queue.pop_front();  // a slow reader loses the oldest
+    }
+    s->ready.notify_all();
+  }
+}
+
+void EventBus::close_all() {
+  const std::lock_guard lock(mutex_);
+  for (const auto& s : subscribers_) {
+    {
+      const std::lock_guard sl(s->mutex);
+      s->closed = true;
+    }
+    s->ready.notify_all();
+  }
+}
+
+// --- service --------------------------------------------------------------------------
+
+LabService::LabService(config::RobotConfig robot, config::LabConfig lab, ServiceOptions options)
+    : robot_(std::move(robot)), lab_(std::move(lab)), options_(std::move(options)) {
+  journal_ = std::make_unique<CustodyJournal>(options_.state_dir / "custody.journal");
+  if (!journal_->state().warning.empty()) log(LogLevel::kWarning, "custody journal: " + journal_->state().warning);
+  if (!journal_->state().open_job.empty())
+    log(LogLevel::kWarning, "job " + journal_->state().open_job + " was interrupted (the service stopped during it); "
+                                "the plate is believed " + (journal_->state().plate_at.empty() ? "in storage" : "at " + journal_->state().plate_at));
+}
+
+LabService::~LabService() { stop(0); }
+
+void LabService::log(LogLevel level, const std::string& line) {
+  if (options_.log) options_.log(level, line);
+}
+
+void LabService::set_state(ServiceState s) {
+  state_.store(s);
+  events_.publish("state", {{"state", to_string(s)}});
+}
+
+void LabService::build_session() {
+  session_ = std::make_unique<LabSession>(robot_, lab_, options_.seed, fsm::Strategy::kCvTf);
+}
+
+void LabService::start() {
+  started_unix_ = unix_now();
+  build_session();
+  set_state(ServiceState::kIdle);
+  controller_ = std::thread([this] { controller_main(); });
+}
+
+void LabService::stop(int signal_number) {
+  if (!controller_.joinable()) return;
+  stop_signal_.store(signal_number);
+  set_state(ServiceState::kStopping);
+  {
+    const std::lock_guard lock(mutex_);
+    stop_requested_.store(true);
+    if (current_) current_->abort.store(signal_number ? signal_number : 15);
+    for (auto& q : queue_) {
+      q->state = "aborted";
+      q->failure = "the service stopped before the job started";
+    }
+    queue_.clear();
+  }
+  work_.notify_all();
+  controller_.join();
+  if (!loop_stalled_.load() && session_ && session_->real_clock()) {
+    // Under the real clock a stuck driver shows as a heartbeat that no longer moves.
+    const std::uint64_t beat = session_->loop_thread().heartbeat();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (session_->loop_thread().heartbeat() == beat) loop_stalled_.store(true);
+  }
+  if (loop_stalled_.load()) {
+    // The RT thread is stuck in a driver: its session cannot be shut down cleanly.
+    (void)session_.release();
+  } else {
+    session_.reset();
+  }
+  set_state(ServiceState::kStopped);
+  events_.close_all();
+}
+
+void LabService::request_reload() {
+  {
+    const std::lock_guard lock(mutex_);
+    reload_requested_ = true;
+  }
+  work_.notify_all();
+}
+
+void LabService::do_reload() {
+  try {
+    config::RobotConfig robot = load_robot_config_checked(options_.robot_file);
+    config::LabConfig lab = options_.lab_file.empty() ? config::default_lab_config() : config::load_lab_config(options_.lab_file);
+    session_.reset();
+    robot_ = std::move(robot);
+    lab_ = std::move(lab);
+    build_session();
+    {
+      const std::lock_guard lock(mutex_);
+      reload_error_.clear();
+    }
+    log(LogLevel::kInfo, "configuration reloaded");
+    events_.publish("reload", {{"ok", true}});
+  } catch (const std::exception& e) {
+    {
+      const std::lock_guard lock(mutex_);
+      reload_error_ = e.what();
+    }
+    if (!session_) build_session();  // the old configuration stays
+    log(LogLevel::kError, std::string("reload rejected, the old configuration is kept: ") + e.what());
+    events_.publish("reload", {{"ok", false}, {"error", e.what()}});
+  }
+}
+
+void LabService::controller_main() {
+  const double tick_s = 0.010;
+  auto last_stall_check = std::chrono::steady_clock::now();
+  while (!stop_requested_.load()) {
+    std::shared_ptr<Job> job;
+    bool reload = false;
+    {
+      std::unique_lock lock(mutex_);
+      reload = reload_requested_;
+      reload_requested_ = false;
+      if (!reload && !queue_.empty() && fault_acknowledged_) {
+        job = queue_.front();
+        queue_.pop_front();
+        current_ = job;
+      }
+    }
+    try {
+      if (reload) {
+        do_reload();
+        continue;
+      }
+      if (job) {
+        set_state(ServiceState::kRunning);
+        run_job(*job);
+        {
+          const std::lock_guard lock(mutex_);
+          current_.reset();
+        }
+        set_state(fault_acknowledged_ ? ServiceState::kIdle : ServiceState::kFaulted);
+        continue;
+      }
+      if (options_.test_stall_rt_after_s >= 0 && !stall_rt_.load() &&
+          unix_now() - started_unix_ > options_.test_stall_rt_after_s) {
+        stall_rt_.store(true);
+        log(LogLevel::kWarning, "test: R1's driver now blocks in read() (--test-stall-rt-after)");
+        session_->block_r1_reads(true);
+      }
+      // Idle: loop time passes (under the virtual clock paced to the wall clock), so the
+      // heartbeat advances and the watchdog can tell a live loop from a stuck one.
+      session_->idle(tick_s);
+      std::unique_lock lock(mutex_);
+      work_.wait_for(lock, std::chrono::milliseconds(10), [&] {
+        return stop_requested_.load() || reload_requested_ || (!queue_.empty() && fault_acknowledged_);
+      });
+    } catch (const rt::LoopStalled& e) {
+      loop_stalled_.store(true);
+      {
+        const std::lock_guard lock(mutex_);
+        fault_cause_ = e.what();
+        fault_acknowledged_ = false;
+      }
+      log(LogLevel::kError, e.what());
+      events_.publish("fault", {{"cause", e.what()}});
+      set_state(ServiceState::kFaulted);
+      // Nothing more can move: wait to be stopped (the watchdog has stopped pinging).
+      std::unique_lock lock(mutex_);
+      work_.wait(lock, [&] { return stop_requested_.load(); });
+      return;
+    } catch (const std::exception& e) {
+      {
+        const std::lock_guard lock(mutex_);
+        fault_cause_ = std::string("controller error: ") + e.what();
+        fault_acknowledged_ = false;
+        if (current_) {
+          current_->state = "failed";
+          current_->failure = e.what();
+          current_.reset();
+        }
+      }
+      log(LogLevel::kError, std::string("controller error: ") + e.what());
+      events_.publish("fault", {{"cause", e.what()}});
+      set_state(ServiceState::kFaulted);
+    }
+    (void)last_stall_check;
+  }
+}
+
+std::string LabService::starting_plate_location() const {
+  const std::string& believed = journal_->state().plate_at;
+  if (!believed.empty()) return believed;
+  for (const auto& i : lab_.instruments)
+    if (i.kind == config::InstrumentKind::kStorage) return i.name;
+  return "none";
+}
+
+std::string LabService::custody_conflict(const std::vector<config::ProtocolStep>& steps) const {
+  std::string at = starting_plate_location();
+  const std::string storage = [&] {
+    for (const auto& i : lab_.instruments)
+      if (i.kind == config::InstrumentKind::kStorage) return i.name;
+    return std::string();
+  }();
+  for (std::size_t k = 0; k < steps.size(); ++k) {
+    const auto& step = steps[k];
+    const std::string inst = lab_.station(step.station).instrument;
+    const std::string where = "protocol[" + std::to_string(k) + "] (" + step.station + " " + config::to_string(step.action) + ")";
+    switch (step.action) {
+      case config::StepAction::kPick:
+        // A pick from storage takes a fresh plate once the last one was discarded.
+        if (at != inst && !(inst == storage && at == "none"))
+          return where + " picks from " + inst + " but the plate is believed " + (at == "none" ? "gone (discarded)" : "at " + at);
+        at = "R2";
+        break;
+      case config::StepAction::kPlace:
+        if (at != "R2") return where + " places at " + inst + " but R2 is believed to hold no plate (it is " +
+                               (at == "none" ? "gone" : "at " + at) + ")";
+        at = lab_.instrument(inst).kind == config::InstrumentKind::kDiscard ? "none" : inst;
+        break;
+      case config::StepAction::kRun:
+        if (at != inst) return where + " runs " + inst + " without the plate in it (it is believed at " + at + ")";
+        break;
+    }
+  }
+  return {};
+}
+
+ApiAnswer LabService::submit(const std::string& text) {
+  nlohmann::json body;
+  try {
+    body = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception&) {
+    return {400, {{"error", {{"code", "bad_json"}, {"message", "the body is not valid JSON"}}}}};
+  }
+  auto bad = [](const std::string& field, const std::string& message) {
+    return ApiAnswer{400, {{"error", {{"code", "bad_request"}, {"field", field}, {"message", message}}}}};
+  };
+  if (!body.is_object()) return bad("", "the body must be a JSON object");
+  for (const auto& [key, value] : body.items())
+    if (key != "protocol" && key != "runs" && key != "strategy")
+      return bad(key, "unknown field (allowed: protocol, runs, strategy)");
+  auto job = std::make_shared<Job>();
+  {
+    const std::lock_guard lock(mutex_);
+    const nlohmann::json protocol = body.value("protocol", nlohmann::json("cmc"));
+    if (protocol.is_string()) {
+      if (protocol.get<std::string>() != "cmc") return bad("protocol", "must be \"cmc\" (the lab's protocol) or a list of steps");
+      job->steps = lab_.protocol;
+      job->protocol_name = "cmc";
+    } else if (protocol.is_array()) {
+      if (protocol.empty()) return bad("protocol", "needs at least one step");
+      for (std::size_t k = 0; k < protocol.size(); ++k) {
+        const std::string field = "protocol[" + std::to_string(k) + "]";
+        const auto& s = protocol[k];
+        if (!s.is_object() || !s.contains("station") || !s.contains("action") || !s["station"].is_string() ||
+            !s["action"].is_string())
+          return bad(field, "each step is {\"station\": NAME, \"action\": \"pick\"|\"place\"|\"run\"}");
+        config::ProtocolStep step;
+        step.station = s["station"].get<std::string>();
+        bool known = false;
+        for (const auto& st : lab_.stations) known = known || st.name == step.station;
+        if (!known) return bad(field + ".station", "unknown station '" + step.station + "'");
+        const std::string a = s["action"].get<std::string>();
+        if (a == "pick") step.action = config::StepAction::kPick;
+        else if (a == "place") step.action = config::StepAction::kPlace;
+        else if (a == "run") step.action = config::StepAction::kRun;
+        else return bad(field + ".action", "must be pick, place or run, got '" + a + "'");
+        job->steps.push_back(step);
+      }
+      job->protocol_name = "custom";
+    } else {
+      return bad("protocol", "must be \"cmc\" or a list of steps");
+    }
+    const nlohmann::json runs = body.value("runs", nlohmann::json(1));
+    if (!runs.is_number_integer() || runs.get<long>() < 1 || runs.get<long>() > 100) return bad("runs", "must be an integer 1..100");
+    job->runs = runs.get<int>();
+    const nlohmann::json strategy = body.value("strategy", nlohmann::json("CV+TF"));
+    if (!strategy.is_string() || !fsm::parse_strategy(strategy.get<std::string>().c_str(), job->strategy))
+      return bad("strategy", "must be VL, CV or CV+TF");
+    if (stop_requested_.load()) return {503, {{"error", {{"code", "stopping"}, {"message", "the service is stopping"}}}}};
+    if (!fault_acknowledged_)
+      return {409, {{"error", {{"code", "faulted"}, {"message", "a fault is not acknowledged: " + fault_cause_ +
+                                                                   " (POST /api/v1/fault/ack)"}}}}};
+    if (queue_.size() >= options_.queue_capacity)
+      return {429, {{"error", {{"code", "queue_full"}, {"message", "the queue holds " + std::to_string(queue_.size()) +
+                                                                      " jobs, its limit"}}}}};
+    // Custody: the first run must start where the plate is believed to be (later runs
+    // start from a fresh plate in storage, as `run --runs N` does).
+    if (queue_.empty() && !current_) {
+      const std::string conflict = custody_conflict(job->steps);
+      if (!conflict.empty()) {
+        const auto& cs = journal_->state();
+        return {409, {{"error", {{"code", "custody_conflict"},
+                                 {"message", conflict + (cs.open_job.empty() ? "" : "; job " + cs.open_job + " was interrupted") +
+                                                 "; if the plate is elsewhere, tell the service with POST /api/v1/custody/resolve"}}}}};
+      }
+    }
+    job->id = "job-" + std::to_string(next_job_++);
+    job->submitted_unix = unix_now();
+    jobs_[job->id] = job;
+    job_order_.push_back(job->id);
+    queue_.push_back(job);
+  }
+  work_.notify_all();
+  events_.publish("job", {{"id", job->id}, {"state", "queued"}});
+  return {202, {{"id", job->id}, {"state", "queued"}, {"href", "/api/v1/jobs/" + job->id}}};
+}
+
+void LabService::journal(CustodyRecord r) {
+  journal_->append(std::move(r));  // fsync'ed before the controller moves again
+  events_.publish("custody", {{"plate_at", journal_->state().plate_at}, {"event", journal_->state().last_event}});
+}
+
+void LabService::journal_step(Job& job, const StepRecord& rec) {
+  CustodyRecord r;
+  r.job = job.id;
+  r.at = rec.instrument;
+  r.outcome = rec.outcome;
+  r.score = rec.score;
+  const bool holding = session_->plate_in_gripper();
+  if (rec.action == "pick") {
+    r.event = holding ? "picked" : "parked";
+    r.plate_at = holding ? "R2" : starting_plate_location();
+    if (!holding) r.detail = rec.error;
+  } else if (rec.action == "place") {
+    if (holding) {
+      r.event = "held_in_r2";
+      r.plate_at = "R2";
+      r.detail = rec.error;
+    } else {
+      r.event = "placed";
+      r.plate_at = lab_.instrument(rec.instrument).kind == config::InstrumentKind::kDiscard ? "none" : rec.instrument;
+    }
+  } else {
+    return;  // a run does not move the plate
+  }
+  journal(r);
+  if (!rec.ok) {
+    CustodyRecord parked;
+    parked.job = job.id;
+    parked.event = "parked";
+    parked.plate_at = journal_->state().plate_at;
+    parked.detail = rec.error.empty() ? rec.outcome : rec.error;
+    journal(parked);
+  }
+}
+
+void LabService::run_job(Job& job) {
+  {
+    const std::lock_guard lock(mutex_);
+    job.state = "running";
+    job.started_unix = unix_now();
+  }
+  events_.publish("job", {{"id", job.id}, {"state", "running"}});
+  log(LogLevel::kInfo, "job " + job.id + " started: " + job.protocol_name + ", " + std::to_string(job.runs) + " run(s), " +
+                           fsm::to_string(job.strategy));
+  CustodyRecord started;
+  started.job = job.id;
+  started.event = "job_started";
+  started.plate_at = starting_plate_location();
+  started.detail = job.protocol_name;
+  journal(started);
+  session_->set_strategy(job.strategy);
+  session_->set_stop_request(&job.abort);
+  std::string outcome = "done";
+  for (int run = 0; run < job.runs; ++run) {
+    {
+      const std::lock_guard lock(mutex_);
+      current_run_ = run + 1;
+    }
+    const RunRecord rec = session_->run_steps(
+        job.steps, run,
+        [&](const std::string& line) {
+          // "run N  station  action  state  t=X s"
+          std::vector<std::string> parts;
+          std::size_t pos = 0;
+          while (pos < line.size()) {
+            const std::size_t next = line.find("  ", pos);
+            parts.push_back(line.substr(pos, next == std::string::npos ? std::string::npos : next - pos));
+            if (next == std::string::npos) break;
+            pos = next + 2;
+          }
+          {
+            const std::lock_guard lock(mutex_);
+            if (parts.size() >= 4) {
+              current_station_ = parts[1];
+              current_action_ = parts[2];
+              current_state_ = parts[3];
+            }
+          }
+          events_.publish("progress", {{"job", job.id}, {"run", run + 1}, {"station", parts.size() > 1 ? parts[1] : ""},
+                                       {"action", parts.size() > 2 ? parts[2] : ""}, {"state", parts.size() > 3 ? parts[3] : ""},
+                                       {"line", line}});
+        },
+        [&](const StepRecord& step) {
+          journal_step(job, step);
+          {
+            const std::lock_guard lock(mutex_);
+            if (step.action == "place") placements_by_outcome_[step.outcome.empty() ? "unknown" : step.outcome]++;
+            for (const auto& r : step.recoveries) recoveries_by_kind_[r]++;
+          }
+          events_.publish("step", {{"job", job.id}, {"run", run + 1}, {"step", step_json(step)}});
+        });
+    {
+      const std::lock_guard lock(mutex_);
+      job.records.push_back(rec);
+    }
+    if (!rec.completed) {
+      const bool safe_stop = !rec.steps.empty() && rec.steps.back().outcome == "safe_stop";
+      if (job.abort.load()) outcome = stop_requested_.load() ? "interrupted" : "aborted";
+      else outcome = "failed";
+      const std::lock_guard lock(mutex_);
+      job.failure = rec.failure;
+      if (safe_stop && !job.abort.load()) {
+        fault_cause_ = rec.failure;
+        fault_acknowledged_ = false;
+      }
+      break;
+    }
+  }
+  session_->set_stop_request(nullptr);
+  CustodyRecord finished;
+  finished.job = job.id;
+  finished.event = "job_finished";
+  finished.plate_at = journal_->state().plate_at;
+  finished.outcome = outcome;
+  finished.detail = job.failure;
+  journal(finished);
+  {
+    const std::lock_guard lock(mutex_);
+    job.state = outcome;
+    job.finished_unix = unix_now();
+    jobs_by_state_[outcome]++;
+    job_durations_s_.push_back(job.finished_unix - job.started_unix);
+    current_station_.clear();
+    current_action_.clear();
+    current_state_.clear();
+  }
+  if (!fault_acknowledged_) {
+    log(LogLevel::kError, "job " + job.id + " ended in SafeStop: " + job.failure + "; acknowledge with POST /api/v1/fault/ack");
+    events_.publish("fault", {{"cause", job.failure}, {"job", job.id}});
+  }
+  log(outcome == "done" ? LogLevel::kInfo : LogLevel::kWarning,
+      "job " + job.id + " " + outcome + (job.failure.empty() ? "" : ": " + job.failure));
+  events_.publish("job", {{"id", job.id}, {"state", outcome}, {"failure", job.failure}});
+}
+
+nlohmann::json LabService::job_json(const Job& job) const {
+  nlohmann::json runs = nlohmann::json::array();
+  for (const RunRecord& r : job.records) {
+    nlohmann::json steps = nlohmann::json::array();
+    for (const auto& s : r.steps) steps.push_back(step_json(s));
+    nlohmann::json run = {{"index", r.index + 1}, {"completed", r.completed}, {"sim_time_s", r.sim_time_s}, {"steps", steps}};
+    if (!r.failure.empty()) run["failure"] = r.failure;
+    runs.push_back(run);
+  }
+  nlohmann::json protocol = nlohmann::json::array();
+  for (const auto& s : job.steps) protocol.push_back({{"station", s.station}, {"action", config::to_string(s.action)}});
+  nlohmann::json j = {{"id", job.id}, {"state", job.state}, {"protocol", job.protocol_name}, {"steps", protocol},
+                      {"runs_requested", job.runs}, {"strategy", fsm::to_string(job.strategy)}, {"runs", runs},
+                      {"submitted_unix", job.submitted_unix}};
+  if (job.started_unix > 0) j["started_unix"] = job.started_unix;
+  if (job.finished_unix > 0) j["finished_unix"] = job.finished_unix;
+  if (!job.failure.empty()) j["failure"] = job.failure;
+  return j;
+}
+
+ApiAnswer LabService::job(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  const auto it = jobs_.find(id);
+  if (it == jobs_.end()) return {404, {{"error", {{"code", "not_found"}, {"message", "no job '" + id + "'"}}}}};
+  return {200, job_json(*it->second)};
+}
+
+ApiAnswer LabService::abort_job(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  const auto it = jobs_.find(id);
+  if (it == jobs_.end()) return {404, {{"error", {{"code", "not_found"}, {"message", "no job '" + id + "'"}}}}};
+  Job& job = *it->second;
+  if (job.state == "queued") {
+    std::erase_if(queue_, [&](const auto& q) { return q->id == id; });
+    job.state = "aborted";
+    job.failure = "aborted before it started";
+    return {200, {{"id", id}, {"state", job.state}}};
+  }
+  if (job.state == "running") {
+    job.abort.store(15);  // the executor ends the motion under way and parks R1; R2 keeps the plate
+    return {202, {{"id", id}, {"state", "aborting"}}};
+  }
+  return {409, {{"error", {{"code", "finished"}, {"message", "job '" + id + "' already ended: " + job.state}}}}};
+}
+
+ApiAnswer LabService::acknowledge_fault() {
+  {
+    const std::lock_guard lock(mutex_);
+    if (fault_acknowledged_) return {200, {{"acknowledged", true}, {"fault", nullptr}}};
+    if (loop_stalled_.load())
+      return {409, {{"error", {{"code", "loop_stalled"}, {"message", "the RT loop is stuck; only a restart clears it"}}}}};
+    fault_acknowledged_ = true;
+    log(LogLevel::kInfo, "fault acknowledged: " + fault_cause_);
+    fault_cause_.clear();
+  }
+  set_state(ServiceState::kIdle);
+  work_.notify_all();
+  events_.publish("fault", {{"acknowledged", true}});
+  return {200, {{"acknowledged", true}}};
+}
+
+ApiAnswer LabService::resolve_custody(const std::string& text) {
+  nlohmann::json body;
+  try {
+    body = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception&) {
+    return {400, {{"error", {{"code", "bad_json"}, {"message", "the body is not valid JSON"}}}}};
+  }
+  if (!body.is_object() || !body.contains("plate_at") || !body["plate_at"].is_string())
+    return {400, {{"error", {{"code", "bad_request"}, {"field", "plate_at"},
+                             {"message", "give {\"plate_at\": an instrument, \"R2\" or \"none\"}"}}}}};
+  const std::string at = body["plate_at"].get<std::string>();
+  const std::lock_guard lock(mutex_);
+  bool known = at == "R2" || at == "none";
+  for (const auto& i : lab_.instruments) known = known || i.name == at;
+  if (!known) return {400, {{"error", {{"code", "bad_request"}, {"field", "plate_at"}, {"message", "unknown place '" + at + "'"}}}}};
+  if (current_) return {409, {{"error", {{"code", "busy"}, {"message", "a job is running"}}}}};
+  CustodyRecord r;
+  r.event = "resolved";
+  r.plate_at = at;
+  r.detail = "operator";
+  if (!journal_->state().open_job.empty()) {
+    CustodyRecord closed;
+    closed.job = journal_->state().open_job;
+    closed.event = "job_finished";
+    closed.plate_at = at;
+    closed.outcome = "interrupted";
+    closed.detail = "closed by the operator's custody resolution";
+    journal(closed);
+  }
+  journal(r);
+  return {200, {{"plate_at", at}}};
+}
+
+void LabService::refresh_monitor() {
+  if (!session_ || loop_stalled_.load()) return;
+  fsm::ControllerStatus s;
+  if (session_->controller_cycle().monitor().read_from_non_rt(s)) monitor_status_ = s;
+  monitor_stats_ = session_->loop_thread().stats_snapshot();
+}
+
+std::uint64_t LabService::heartbeat() { return session_ ? session_->loop_thread().heartbeat() : 0; }
+
+bool LabService::driver_faulted() {
+  const std::lock_guard lock(monitor_mutex_);
+  refresh_monitor();
+  return loop_stalled_.load() || monitor_status_.gripper.fault || monitor_status_.r1_gripper.fault;
+}
+
+std::string LabService::status_line() {
+  const std::lock_guard lock(mutex_);
+  std::string s = to_string(state_.load());
+  if (current_) s += ": " + current_->id + " run " + std::to_string(current_run_) + " " + current_station_ + " " + current_action_ + " " + current_state_;
+  if (!fault_acknowledged_) s += " (fault: " + fault_cause_ + ")";
+  return s;
+}
+
+nlohmann::json LabService::status() {
+  fsm::ControllerStatus ms;
+  rt::CycleStatsSummary loop;
+  bool real = false;
+  {
+    const std::lock_guard lock(monitor_mutex_);
+    refresh_monitor();
+    ms = monitor_status_;
+    loop = monitor_stats_.summary();
+    real = session_ && session_->real_clock();
+  }
+  const std::lock_guard lock(mutex_);
+  const auto& cs = journal_->state();
+  auto health = [](bool fault, const std::string& cause) {
+    return nlohmann::json{{"ok", !fault}, {"cause", cause}};
+  };
+  nlohmann::json drivers = nlohmann::json::object();
+  const auto& d = robot_.drivers;
+  drivers["r1"] = {{"type", d.r1.type}, {"health", health(loop_stalled_.load(), loop_stalled_ ? "read() blocked" : "")},
+                   {"stale_cycles", ms.r1_stale_cycles}};
+  drivers["r1_ft"] = {{"type", d.r1_ft.type}, {"health", health(false, "")}, {"stale_cycles", ms.r1_ft_stale_cycles}};
+  drivers["r1_gripper"] = {{"type", d.r1_gripper.type}, {"health", health(ms.r1_gripper.fault, ms.r1_gripper.fault ? "gripper fault" : "")},
+                           {"read_errors", ms.r1_gripper_read_errors}};
+  drivers["r2"] = {{"type", d.r2.type}, {"health", health(false, "")}, {"stale_cycles", ms.r2_stale_cycles}};
+  drivers["r2_gripper"] = {{"type", d.r2_gripper.type}, {"health", health(ms.gripper.fault, ms.gripper.fault ? "gripper fault" : "")},
+                           {"read_errors", ms.gripper_read_errors}};
+  drivers["camera"] = {{"type", d.camera.type}, {"health", health(false, "")}};
+  drivers["base"] = {{"type", d.base.type}, {"health", health(false, "")}};
+  drivers["instruments"] = {{"type", d.instruments.type}, {"health", health(false, "")}};
+  nlohmann::json stations = nlohmann::json::array();
+  for (const auto& st : lab_.stations) {
+    const auto& inst = lab_.instrument(st.instrument);
+    stations.push_back({{"name", st.name}, {"instrument", st.instrument},
+                        {"x_mm", st.T_map_waypoint.translation().x() * 1e3}, {"y_mm", st.T_map_waypoint.translation().y() * 1e3},
+                        {"instrument_x_mm", inst.T_map_inst.translation().x() * 1e3},
+                        {"instrument_y_mm", inst.T_map_inst.translation().y() * 1e3}});
+  }
+  nlohmann::json j = {
+      {"state", to_string(state_.load())},
+      {"service", {{"uptime_s", unix_now() - started_unix_}, {"robot_config", options_.robot_file.empty() ? "<built-in>" : options_.robot_file},
+                   {"lab", options_.lab_file.empty() ? "<built-in>" : options_.lab_file},
+                   {"state_dir", options_.state_dir.string()}}},
+      {"drivers", drivers},
+      {"loop", {{"clock", real ? "real" : "virtual"}, {"cycles", loop.cycles}, {"heartbeat", session_ ? session_->loop_thread().heartbeat() : 0},
+                {"wakeup_p50_us", loop.wakeup_p50_us}, {"wakeup_p99_us", loop.wakeup_p99_us}, {"wakeup_max_us", loop.wakeup_max_us},
+                {"exec_p99_us", loop.exec_p99_us}, {"overruns", loop.overruns}, {"missed_cycles", loop.missed_cycles},
+                {"longest_gap_us", loop.longest_gap_us}, {"stalled", loop_stalled_.load()}}},
+      {"custody", {{"plate_at", starting_plate_location()}, {"journal_records", cs.records}, {"last_event", cs.last_event},
+                   {"last_time_utc", cs.last_time_utc}, {"interrupted_job", cs.open_job.empty() ? nlohmann::json(nullptr) : nlohmann::json(cs.open_job)},
+                   {"journal_warning", cs.warning.empty() ? nlohmann::json(nullptr) : nlohmann::json(cs.warning)},
+                   {"journal", journal_->file().string()}}},
+      {"fault", fault_acknowledged_ ? nlohmann::json(nullptr) : nlohmann::json{{"cause", fault_cause_}, {"acknowledged", false}}},
+      {"reload_error", reload_error_.empty() ? nlohmann::json(nullptr) : nlohmann::json(reload_error_)},
+      {"queue", queue_.size()},
+      {"stations", stations},
+  };
+  if (current_) {
+    nlohmann::json steps = nlohmann::json::array();
+    for (const auto& r : current_->records)
+      for (const auto& s : r.steps) steps.push_back({{"run", r.index + 1}, {"station", s.station}, {"action", s.action},
+                                                     {"outcome", s.outcome}, {"duration_s", s.duration_s}});
+    j["job"] = {{"id", current_->id}, {"run", current_run_}, {"station", current_station_}, {"action", current_action_},
+                {"state", current_state_}, {"steps_done", steps}};
+  } else {
+    j["job"] = nullptr;
+  }
+  // The steps of the job under way, or of the last one, so a page opened late shows them.
+  const Job* shown = current_.get();
+  if (!shown && !job_order_.empty()) shown = jobs_.at(job_order_.back()).get();
+  nlohmann::json recent_steps = nlohmann::json::array();
+  if (shown)
+    for (const auto& r : shown->records)
+      for (const auto& st : r.steps) {
+        nlohmann::json e = step_json(st);
+        e["run"] = r.index + 1;
+        recent_steps.push_back(e);
+      }
+  j["recent_steps"] = recent_steps;
+  j["last_station"] = recent_steps.empty() ? nlohmann::json(nullptr) : recent_steps.back()["station"];
+  nlohmann::json recent = nlohmann::json::array();
+  for (auto it = job_order_.rbegin(); it != job_order_.rend() && recent.size() < 10; ++it) {
+    const Job& jb = *jobs_.at(*it);
+    recent.push_back({{"id", jb.id}, {"state", jb.state}, {"protocol", jb.protocol_name}});
+  }
+  j["recent_jobs"] = recent;
+  return j;
+}
+
+std::string LabService::metrics() {
+  std::ostringstream out;
+  fsm::ControllerStatus ms;
+  rt::CycleStats stats;
+  {
+    const std::lock_guard lock(monitor_mutex_);
+    refresh_monitor();
+    ms = monitor_status_;
+    stats = monitor_stats_;
+  }
+  histogram_from(out, "platehand_loop_wakeup_latency_seconds", "RT loop wake-up latency past the deadline", stats.wakeup());
+  histogram_from(out, "platehand_loop_execution_seconds", "RT loop cycle execution time", stats.execution());
+  const rt::CycleStatsSummary s = stats.summary();
+  counter(out, "platehand_loop_cycles_total", "RT loop cycles run", static_cast<double>(s.cycles));
+  counter(out, "platehand_loop_overruns_total", "RT cycles whose work ended past the next deadline", static_cast<double>(s.overruns));
+  counter(out, "platehand_loop_missed_cycles_total", "RT periods skipped after overruns", static_cast<double>(s.missed_cycles));
+  out << "# HELP platehand_stale_stream_cycles_total Cycles whose sample from a stream was stale\n"
+         "# TYPE platehand_stale_stream_cycles_total counter\n"
+      << "platehand_stale_stream_cycles_total{stream=\"r1\"} " << ms.r1_stale_cycles << "\n"
+      << "platehand_stale_stream_cycles_total{stream=\"r2\"} " << ms.r2_stale_cycles << "\n"
+      << "platehand_stale_stream_cycles_total{stream=\"r1_ft\"} " << ms.r1_ft_stale_cycles << "\n";
+  counter(out, "platehand_contacts_detected_total", "Touches that ended in a detected contact", static_cast<double>(ms.contacts_detected));
+  out << "# HELP platehand_driver_errors_total Failed reads and refused writes by device\n"
+         "# TYPE platehand_driver_errors_total counter\n"
+      << "platehand_driver_errors_total{device=\"r2_gripper\",kind=\"read\"} " << ms.gripper_read_errors << "\n"
+      << "platehand_driver_errors_total{device=\"r1_gripper\",kind=\"read\"} " << ms.r1_gripper_read_errors << "\n"
+      << "platehand_driver_errors_total{device=\"all\",kind=\"rejected_write\"} " << ms.rejected_commands << "\n";
+  const std::lock_guard lock(mutex_);
+  out << "# HELP platehand_placements_total Placements by the referee's outcome\n# TYPE platehand_placements_total counter\n";
+  for (const char* o : {"success", "minor_misalignment", "failure"})
+    out << "platehand_placements_total{outcome=\"" << o << "\"} " << (placements_by_outcome_.count(o) ? placements_by_outcome_.at(o) : 0) << "\n";
+  for (const auto& [o, n] : placements_by_outcome_)
+    if (o != "success" && o != "minor_misalignment" && o != "failure")
+      out << "platehand_placements_total{outcome=\"" << label_escape(o) << "\"} " << n << "\n";
+  out << "# HELP platehand_recoveries_total Station recoveries by kind\n# TYPE platehand_recoveries_total counter\n";
+  for (const auto& [k, n] : recoveries_by_kind_) out << "platehand_recoveries_total{kind=\"" << label_escape(k) << "\"} " << n << "\n";
+  out << "# HELP platehand_jobs_total Jobs ended, by state\n# TYPE platehand_jobs_total counter\n";
+  for (const auto& [k, n] : jobs_by_state_) out << "platehand_jobs_total{state=\"" << label_escape(k) << "\"} " << n << "\n";
+  out << "# HELP platehand_job_duration_seconds Wall time of finished jobs\n# TYPE platehand_job_duration_seconds histogram\n";
+  double sum = 0;
+  for (double d : job_durations_s_) sum += d;
+  for (double edge : {1.0, 10.0, 60.0, 300.0, 900.0, 1800.0, 3600.0, 7200.0}) {
+    std::size_t n = 0;
+    for (double d : job_durations_s_) n += d <= edge ? 1 : 0;
+    out << "platehand_job_duration_seconds_bucket{le=\"" << edge << "\"} " << n << "\n";
+  }
+  out << "platehand_job_duration_seconds_bucket{le=\"+Inf\"} " << job_durations_s_.size() << "\n"
+      << "platehand_job_duration_seconds_sum " << sum << "\n"
+      << "platehand_job_duration_seconds_count " << job_durations_s_.size() << "\n";
+  out << "# HELP platehand_faulted Whether an unacknowledged fault holds the service\n# TYPE platehand_faulted gauge\n"
+      << "platehand_faulted " << (fault_acknowledged_ ? 0 : 1) << "\n";
+  return out.str();
+}
+
+}  // namespace platehand::app

@@ -1,0 +1,165 @@
+#pragma once
+// The long-running controller behind `platehand serve`: one LabSession (drivers active,
+// the RT thread cycling from start to stop), a bounded job queue served one job at a time
+// by the controller thread, the plate's custody journal, fault acknowledgement, events and
+// metrics. No HTTP here: the CLI puts this behind its API. Thread-safe entry points are
+// marked; everything is non-RT.
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "config/lab_config.hpp"
+#include "config/robot_config.hpp"
+#include "tools/app/custody_journal.hpp"
+#include "tools/app/lab_session.hpp"
+
+namespace platehand::app {
+
+enum class ServiceState : std::uint8_t { kStarting, kIdle, kRunning, kFaulted, kStopping, kStopped };
+const char* to_string(ServiceState s) noexcept;
+
+enum class LogLevel : std::uint8_t { kError = 3, kWarning = 4, kInfo = 6 };
+using LogFn = std::function<void(LogLevel, const std::string&)>;
+
+// An answer to an API call: the HTTP status and the JSON body.
+struct ApiAnswer {
+  int status = 200;
+  nlohmann::json body;
+};
+
+// Events for the SSE stream: a bounded queue per subscriber, dropped when it falls behind.
+class EventBus {
+ public:
+  struct Subscriber {
+    std::mutex mutex;
+    std::condition_variable ready;
+    std::deque<std::string> queue;  // rendered "event: T\ndata: JSON\n\n"
+    bool closed = false;
+  };
+  std::shared_ptr<Subscriber> subscribe();
+  void unsubscribe(const std::shared_ptr<Subscriber>& s);
+  void publish(const std::string& type, const nlohmann::json& data);
+  void close_all();
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::shared_ptr<Subscriber>> subscribers_;
+};
+
+struct ServiceOptions {
+  std::filesystem::path state_dir = "state";
+  std::size_t queue_capacity = 4;
+  std::uint64_t seed = 1;
+  std::string robot_file;  // for reload and status; "" = built-in
+  std::string lab_file;
+  LogFn log;
+  double test_stall_rt_after_s = -1.0;  // tests: block the RT thread in a driver after this long
+};
+
+class LabService {
+ public:
+  LabService(config::RobotConfig robot, config::LabConfig lab, ServiceOptions options);
+  ~LabService();
+
+  // Builds the session (drivers configured and active, RT thread started) and starts the
+  // controller thread. Throws what the session throws.
+  void start();
+  // Thread-safe. The current job reaches a safe state; the controller thread ends; the
+  // session (RT thread, drivers) is shut down. Blocks until done.
+  void stop(int signal_number);
+  // Thread-safe. Reload robot.yaml and the lab between jobs (SIGHUP).
+  void request_reload();
+
+  // Thread-safe API.
+  ApiAnswer submit(const std::string& body);
+  ApiAnswer job(const std::string& id);
+  ApiAnswer abort_job(const std::string& id);
+  ApiAnswer acknowledge_fault();
+  ApiAnswer resolve_custody(const std::string& body);
+  nlohmann::json status();
+  std::string metrics();
+  EventBus& events() noexcept { return events_; }
+
+  ServiceState state() const noexcept { return state_.load(); }
+  // The loop's heartbeat and whether a driver or the loop reports a fault (watchdog).
+  std::uint64_t heartbeat();
+  bool driver_faulted();
+  std::string status_line();  // systemd STATUS=
+  bool loop_stalled() const noexcept { return loop_stalled_.load(); }
+
+ private:
+  struct Job {
+    std::string id;
+    std::vector<config::ProtocolStep> steps;
+    std::string protocol_name;  // "cmc" or "custom"
+    int runs = 1;
+    fsm::Strategy strategy = fsm::Strategy::kCvTf;
+    std::string state = "queued";  // queued running done failed aborted interrupted
+    std::vector<RunRecord> records;
+    double submitted_unix = 0, started_unix = 0, finished_unix = 0;
+    std::string failure;
+    std::atomic<int> abort{0};
+  };
+
+  void controller_main();
+  void run_job(Job& job);
+  void journal_step(Job& job, const StepRecord& rec);
+  void journal(CustodyRecord r);
+  void do_reload();
+  void build_session();
+  nlohmann::json job_json(const Job& job) const;  // under mutex_
+  std::string custody_conflict(const std::vector<config::ProtocolStep>& steps) const;  // under mutex_
+  std::string starting_plate_location() const;  // under mutex_
+  void set_state(ServiceState s);
+  void log(LogLevel level, const std::string& line);
+  void refresh_monitor();  // under monitor_mutex_
+
+  config::RobotConfig robot_;
+  config::LabConfig lab_;
+  ServiceOptions options_;
+  std::unique_ptr<LabSession> session_;
+  std::unique_ptr<CustodyJournal> journal_;
+  std::thread controller_;
+  EventBus events_;
+
+  mutable std::mutex mutex_;  // jobs, queue, fault, custody view, counters
+  std::condition_variable work_;
+  std::deque<std::shared_ptr<Job>> queue_;
+  std::map<std::string, std::shared_ptr<Job>> jobs_;
+  std::vector<std::string> job_order_;
+  std::shared_ptr<Job> current_;
+  std::uint64_t next_job_ = 1;
+  std::string fault_cause_;
+  bool fault_acknowledged_ = true;
+  std::string reload_error_;
+  bool reload_requested_ = false;
+  std::string current_station_, current_action_, current_state_;
+  int current_run_ = 0;
+  std::map<std::string, std::uint64_t> placements_by_outcome_, recoveries_by_kind_, jobs_by_state_;
+  std::vector<double> job_durations_s_;
+  double started_unix_ = 0;
+
+  std::mutex monitor_mutex_;  // the monitoring reader side of the RT hand-offs
+  fsm::ControllerStatus monitor_status_;
+  rt::CycleStats monitor_stats_;
+
+  std::atomic<ServiceState> state_{ServiceState::kStarting};
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<int> stop_signal_{0};
+  std::atomic<bool> loop_stalled_{false};
+  std::atomic<bool> stall_rt_{false};
+};
+
+}  // namespace platehand::app

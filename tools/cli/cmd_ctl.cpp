@@ -1,0 +1,237 @@
+// platehand ctl: the client of `platehand serve`'s API.
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+
+namespace platehand::tools {
+namespace {
+
+constexpr const char* kHelp =
+    "usage: platehand ctl [--url URL] [--token-file FILE] [--json] <command>\n"
+    "  status                      the service's state, drivers, loop, current job and custody\n"
+    "  submit [--protocol cmc|STEPS] [--runs N] [--strategy VL|CV|CV+TF] [--wait]\n"
+    "                              STEPS is station:action,... (for example storage:pick,plate_sealer:place);\n"
+    "                              --wait follows the job to its end (exit 0 done, 1 otherwise)\n"
+    "  job ID                      one job's steps, outcomes and times (as run --json)\n"
+    "  watch [--job ID]            the event stream; with --job, until that job ends\n"
+    "  abort ID                    stop a job (the motion under way ends, R1 parks, R2 keeps the plate)\n"
+    "  ack                         acknowledge a fault\n"
+    "  resolve --plate-at WHERE    tell the service where the plate is (an instrument, R2 or none)\n"
+    "  Defaults: --url http://127.0.0.1:8080, --token-file $STATE_DIRECTORY/api-token or state/api-token,\n"
+    "  --protocol cmc, --runs 1, --strategy CV+TF.\n"
+    "  Exit: 0 done; 1 the service refused or the job did not complete; 2 bad arguments; 3 no service.\n";
+
+struct Target {
+  std::string url = "http://127.0.0.1:8080";
+  std::string token;
+};
+
+std::string token_from(const std::string& file) {
+  std::ifstream in(file);
+  std::string t;
+  std::getline(in, t);
+  return t;
+}
+
+httplib::Headers headers(const Target& t) {
+  httplib::Headers h;
+  if (!t.token.empty()) h.emplace("Authorization", "Bearer " + t.token);
+  return h;
+}
+
+[[noreturn]] void no_service(const Target& t, const httplib::Error e) {
+  throw InputError("--url " + t.url + ": no answer (" + httplib::to_string(e) + "); is `platehand serve` running?");
+}
+
+int print_answer(const httplib::Result& r, bool json, const char* what) {
+  nlohmann::json body = nlohmann::json::parse(r->body, nullptr, false);
+  if (json) {
+    std::printf("%s\n", body.is_discarded() ? r->body.c_str() : body.dump(2).c_str());
+  } else if (r->status >= 400) {
+    std::fprintf(stderr, "platehand ctl %s: %d %s\n", what, r->status,
+                 body.is_object() && body.contains("error") ? body["error"].value("message", r->body).c_str() : r->body.c_str());
+  } else {
+    std::printf("%s\n", body.dump(2).c_str());
+  }
+  return r->status < 300 ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+int cmd_ctl(const Argv& argv) {
+  if (argv.empty()) throw UsageError(std::string("ctl needs a command\n") + kHelp);
+  if (wants_help(argv, kHelp)) return kExitOk;
+  // Split the global options from the command and its own.
+  std::string command;
+  Argv global, rest;
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    if (command.empty() && argv[i].rfind("--", 0) != 0) {
+      command = argv[i];
+      continue;
+    }
+    (command.empty() ? global : rest).push_back(argv[i]);
+    const bool takes_value = argv[i] == "--url" || argv[i] == "--token-file" || argv[i] == "--protocol" ||
+                             argv[i] == "--runs" || argv[i] == "--strategy" || argv[i] == "--job" || argv[i] == "--plate-at";
+    if (takes_value && i + 1 < argv.size()) (command.empty() ? global : rest).push_back(argv[++i]);
+  }
+  // Global options may also follow the command.
+  Argv all = global;
+  all.insert(all.end(), rest.begin(), rest.end());
+  std::string positional;
+  Argv options;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].rfind("--", 0) == 0) options.push_back(all[i]);
+    else if (positional.empty() && (options.empty() || options.back() == "--json" || options.back() == "--wait"))
+      positional = all[i];
+    else options.push_back(all[i]);
+  }
+  const Args args(options, {"--json", "--wait"},
+                  {"--url", "--token-file", "--protocol", "--runs", "--strategy", "--job", "--plate-at"});
+  Target t;
+  t.url = args.text("--url", t.url);
+  const char* state_env = std::getenv("STATE_DIRECTORY");
+  const std::string token_file =
+      args.text("--token-file", (state_env ? std::string(state_env) : std::string("state")) + "/api-token");
+  t.token = token_from(token_file);
+  const bool json = args.flag("--json");
+  httplib::Client client(t.url);
+  if (!client.is_valid()) throw UsageError("--url must be http://HOST:PORT, got '" + t.url + "'");
+  client.set_connection_timeout(3, 0);
+  client.set_read_timeout(30, 0);
+
+  auto need_token = [&] {
+    if (t.token.empty()) throw InputError("--token-file " + token_file + ": no token (the service writes one into its state dir)");
+  };
+  if (command == "status") {
+    const auto r = client.Get("/api/v1/status");
+    if (!r) no_service(t, r.error());
+    if (json) return print_answer(r, true, "status");
+    const nlohmann::json s = nlohmann::json::parse(r->body);
+    std::printf("state %s", s["state"].get<std::string>().c_str());
+    if (!s["job"].is_null())
+      std::printf(", %s run %d at %s (%s %s)", s["job"]["id"].get<std::string>().c_str(), s["job"]["run"].get<int>(),
+                  s["job"]["station"].get<std::string>().c_str(), s["job"]["action"].get<std::string>().c_str(),
+                  s["job"]["state"].get<std::string>().c_str());
+    std::printf("\nplate: %s", s["custody"]["plate_at"].get<std::string>().c_str());
+    if (!s["custody"]["interrupted_job"].is_null())
+      std::printf(" (job %s was interrupted)", s["custody"]["interrupted_job"].get<std::string>().c_str());
+    std::printf("\nloop: %s clock, %llu cycles, wake-up p99 %.0f us, missed %llu\n", s["loop"]["clock"].get<std::string>().c_str(),
+                static_cast<unsigned long long>(s["loop"]["cycles"].get<std::uint64_t>()), s["loop"]["wakeup_p99_us"].get<double>(),
+                static_cast<unsigned long long>(s["loop"]["missed_cycles"].get<std::uint64_t>()));
+    if (!s["fault"].is_null()) std::printf("fault: %s\n", s["fault"]["cause"].get<std::string>().c_str());
+    return kExitOk;
+  }
+  if (command == "submit") {
+    need_token();
+    nlohmann::json body = {{"runs", args.integer("--runs", 1, 1, 100)}, {"strategy", args.text("--strategy", "CV+TF")}};
+    const std::string protocol = args.text("--protocol", "cmc");
+    if (protocol == "cmc") {
+      body["protocol"] = "cmc";
+    } else {
+      nlohmann::json steps = nlohmann::json::array();
+      std::size_t pos = 0;
+      while (pos <= protocol.size()) {
+        const std::size_t comma = protocol.find(',', pos);
+        const std::string item = protocol.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+        const auto colon = item.find(':');
+        if (colon == std::string::npos) throw UsageError("--protocol: each step is station:action, got '" + item + "'");
+        steps.push_back({{"station", item.substr(0, colon)}, {"action", item.substr(colon + 1)}});
+        if (comma == std::string::npos) break;
+        pos = comma + 1;
+      }
+      body["protocol"] = steps;
+    }
+    const auto r = client.Post("/api/v1/jobs", headers(t), body.dump(), "application/json");
+    if (!r) no_service(t, r.error());
+    if (!args.flag("--wait") || r->status != 202) return print_answer(r, json, "submit");
+    const std::string id = nlohmann::json::parse(r->body)["id"];
+    if (!json) std::fprintf(stderr, "submitted %s; waiting\n", id.c_str());
+    for (;;) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      const auto j = client.Get("/api/v1/jobs/" + id);
+      if (!j) no_service(t, j.error());
+      const nlohmann::json job = nlohmann::json::parse(j->body);
+      const std::string state = job.value("state", "");
+      if (state == "queued" || state == "running") continue;
+      if (json) std::printf("%s\n", job.dump(2).c_str());
+      else std::printf("%s %s%s\n", id.c_str(), state.c_str(), job.contains("failure") ? (": " + job["failure"].get<std::string>()).c_str() : "");
+      return state == "done" ? kExitOk : kExitFailure;
+    }
+  }
+  if (command == "job") {
+    if (positional.empty()) throw UsageError("ctl job needs an ID");
+    const auto r = client.Get("/api/v1/jobs/" + positional);
+    if (!r) no_service(t, r.error());
+    return print_answer(r, json, "job");
+  }
+  if (command == "abort") {
+    need_token();
+    if (positional.empty()) throw UsageError("ctl abort needs an ID");
+    const auto r = client.Post("/api/v1/jobs/" + positional + "/abort", headers(t), "", "application/json");
+    if (!r) no_service(t, r.error());
+    return print_answer(r, json, "abort");
+  }
+  if (command == "ack") {
+    need_token();
+    const auto r = client.Post("/api/v1/fault/ack", headers(t), "", "application/json");
+    if (!r) no_service(t, r.error());
+    return print_answer(r, json, "ack");
+  }
+  if (command == "resolve") {
+    need_token();
+    if (!args.has("--plate-at")) throw UsageError("ctl resolve needs --plate-at WHERE");
+    const auto r = client.Post("/api/v1/custody/resolve", headers(t), nlohmann::json{{"plate_at", args.text("--plate-at", "")}}.dump(),
+                               "application/json");
+    if (!r) no_service(t, r.error());
+    return print_answer(r, json, "resolve");
+  }
+  if (command == "watch") {
+    const std::string job = args.text("--job", "");
+    int code = kExitOk;
+    client.set_read_timeout(3600, 0);
+    std::string buffer;
+    const auto r = client.Get("/api/v1/events", [&](const char* data, std::size_t n) {
+      buffer.append(data, n);
+      for (std::size_t end; (end = buffer.find("\n\n")) != std::string::npos;) {
+        const std::string event = buffer.substr(0, end);
+        buffer.erase(0, end + 2);
+        std::string type, payload;
+        std::size_t pos = 0;
+        while (pos < event.size()) {
+          const std::size_t nl = event.find('\n', pos);
+          const std::string line = event.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
+          if (line.rfind("event: ", 0) == 0) type = line.substr(7);
+          if (line.rfind("data: ", 0) == 0) payload = line.substr(6);
+          if (nl == std::string::npos) break;
+          pos = nl + 1;
+        }
+        if (type.empty()) continue;
+        if (json) std::printf("{\"event\": \"%s\", \"data\": %s}\n", type.c_str(), payload.c_str());
+        else if (type != "status") std::printf("%-8s %s\n", type.c_str(), payload.c_str());
+        std::fflush(stdout);
+        if (!job.empty() && type == "job") {
+          const nlohmann::json d = nlohmann::json::parse(payload, nullptr, false);
+          const std::string state = d.is_object() ? d.value("state", "") : "";
+          if (d.is_object() && d.value("id", "") == job && state != "queued" && state != "running") {
+            code = state == "done" ? kExitOk : kExitFailure;
+            return false;
+          }
+        }
+      }
+      return true;
+    });
+    if (!r && r.error() != httplib::Error::Canceled) no_service(t, r.error());
+    return code;
+  }
+  throw UsageError("unknown ctl command '" + command + "' (status, submit, job, watch, abort, ack, resolve)");
+}
+
+}  // namespace platehand::tools
