@@ -42,6 +42,8 @@ std::int64_t LatencyHistogram::quantile_ns(double q) const noexcept {
   return max_ns_;
 }
 
+std::int64_t LatencyHistogram::bin_upper_edge_ns(int b) noexcept { return upper_edge(b); }
+
 std::uint64_t LatencyHistogram::count_at_or_below(std::int64_t edge_ns) const noexcept {
   std::uint64_t n = 0;
   for (int b = 0; b < kBins - 1; ++b) {

@@ -24,6 +24,9 @@ class LatencyHistogram {
   // Non-RT: samples in bins whose upper edge is <= `edge_ns` (a Prometheus bucket's count,
   // exact when `edge_ns` is a bin edge: 1 us steps to 2 ms, 100 us steps beyond).
   std::uint64_t count_at_or_below(std::int64_t edge_ns) const noexcept;
+  // Non-RT: the count of bin `b` and its upper edge.
+  std::uint32_t bin_count(int b) const noexcept { return bins_[static_cast<std::size_t>(b)]; }
+  static std::int64_t bin_upper_edge_ns(int b) noexcept;
 
  private:
   std::array<std::uint32_t, kBins> bins_{};

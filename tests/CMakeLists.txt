@@ -47,6 +47,8 @@ platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp
   LIBS platehand_config platehand_drivers_sim LABELS unit)
+platehand_test(service_test tools/custody_journal_test.cpp
+  LIBS platehand_app LABELS unit)
 platehand_test(cycle_test tools/determinism_test.cpp
   LIBS platehand_app LABELS unit)
 
@@ -77,7 +79,7 @@ set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli
 # The boot service end to end (tests/tools/serve_test.py, Debian's /usr/bin/python3 with
 # python3-prometheus-client; the page case drives Debian's chromium). The page case keeps
 # its screenshots in build/tests/serve_page/ as artifacts.
-foreach(case notify stall api custody torn page)
+foreach(case notify stall api custody torn page fault)
   add_test(NAME serve.${case}
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/serve_test.py $<TARGET_FILE:platehand>
                    ${CMAKE_CURRENT_BINARY_DIR}/serve_${case} ${case})

@@ -66,7 +66,7 @@ set_property(SOURCE cli/main.cpp cli/cmd_handeye.cpp cli/cmd_experiment.cpp APPE
 # `cmake --install build --prefix P`: the binary in P/bin, the statistics script beside
 # the default configs in P/share/platehand (the binary finds the script there).
 install(TARGETS platehand RUNTIME DESTINATION bin)
-install(PROGRAMS experiment_stats.py DESTINATION share/platehand)
+install(PROGRAMS experiment_stats.py latency_plot.py DESTINATION share/platehand)
 install(FILES ${PROJECT_SOURCE_DIR}/config/default/robot.yaml ${PROJECT_SOURCE_DIR}/config/default/lab.yaml
               ${PROJECT_SOURCE_DIR}/config/default/mockup_lab.yaml DESTINATION share/platehand/config)
 

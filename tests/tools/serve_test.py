@@ -4,7 +4,7 @@ watchdog (a NOTIFY_SOCKET of our own), the HTTP API with SSE and /metrics (parse
 Debian's python3-prometheus-client), plate custody across kill -9 and a torn journal, and
 the status page in headless Chromium.
 
-usage: serve_test.py PLATEHAND WORKDIR notify|stall|api|custody|torn|page
+usage: serve_test.py PLATEHAND WORKDIR notify|stall|api|custody|torn|page|fault
 """
 import json
 import os
@@ -279,6 +279,36 @@ def case_api():
           (job_id, len(families)))
 
 
+def case_fault():
+    svc = Service(fresh("fault-state"), extra=["--test-marker-never-visible"])
+    svc.wait_up()
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": SHORT})
+    job = wait_job(svc, json.loads(text)["id"])
+    st = svc.get("/api/v1/status")
+    if job["state"] != "failed" or st["state"] != "faulted" or not st["fault"]:
+        fail("a SafeStop must fault the service: job %s, status %s %s" % (job["state"], st["state"], st["fault"]))
+    if job["runs"][0]["steps"][-1]["outcome"] != "safe_stop":
+        fail("the step did not end in SafeStop: %s" % job["runs"][0]["steps"][-1])
+    code, text = svc.request("POST", "/api/v1/jobs", {"protocol": SHORT})
+    if code != 409 or json.loads(text)["error"]["code"] != "faulted":
+        fail("a faulted service must refuse jobs until the fault is acknowledged: %d %s" % (code, text))
+    # The client: ack, then a job followed to its end.
+    token = os.path.join(svc.state_dir, "api-token")
+    ack = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "--token-file", token, "ack", "--json"],
+                         capture_output=True, text=True, timeout=30)
+    if ack.returncode != 0 or svc.get("/api/v1/status")["state"] != "idle":
+        fail("ctl ack: %d %s %s" % (ack.returncode, ack.stdout, ack.stderr))
+    run = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "--token-file", token, "submit", "--protocol",
+                          "storage:pick,plate_sealer:place", "--wait"], capture_output=True, text=True, timeout=120)
+    if run.returncode != 0 or "done" not in run.stdout:
+        fail("ctl submit --wait after the ack: %d %s %s" % (run.returncode, run.stdout, run.stderr))
+    status = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "status"], capture_output=True, text=True, timeout=30)
+    if status.returncode != 0 or "plate: plate_sealer" not in status.stdout:
+        fail("ctl status: %s %s" % (status.stdout, status.stderr))
+    svc.stop()
+    print("fault: SafeStop faulted the service (%s), jobs refused until ctl ack, then ran" % st["fault"]["cause"])
+
+
 def journal_plate(path):
     last = None
     with open(path) as f:
@@ -377,4 +407,4 @@ def case_page():
 
 
 {"notify": case_notify, "stall": case_stall, "api": case_api, "custody": case_custody, "torn": case_torn,
- "page": case_page}[CASE]()
+ "page": case_page, "fault": case_fault}[CASE]()

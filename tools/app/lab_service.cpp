@@ -464,6 +464,7 @@ void LabService::run_job(Job& job) {
   journal(started);
   session_->set_strategy(job.strategy);
   session_->set_stop_request(&job.abort);
+  if (options_.test_marker_never_visible) session_->faults().marker_never_visible = true;
   std::string outcome = "done";
   for (int run = 0; run < job.runs; ++run) {
     {
@@ -599,6 +600,8 @@ ApiAnswer LabService::acknowledge_fault() {
     if (loop_stalled_.load())
       return {409, {{"error", {{"code", "loop_stalled"}, {"message", "the RT loop is stuck; only a restart clears it"}}}}};
     fault_acknowledged_ = true;
+    options_.test_marker_never_visible = false;  // the operator cleared what caused it
+    if (session_) session_->faults().marker_never_visible = false;
     log(LogLevel::kInfo, "fault acknowledged: " + fault_cause_);
     fault_cause_.clear();
   }

@@ -66,6 +66,7 @@ struct ServiceOptions {
   std::string lab_file;
   LogFn log;
   double test_stall_rt_after_s = -1.0;  // tests: block the RT thread in a driver after this long
+  bool test_marker_never_visible = false;  // tests: the next job's camera never sees a marker, until a fault ack
 };
 
 class LabService {

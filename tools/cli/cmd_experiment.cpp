@@ -26,6 +26,7 @@
 #include "tools/cli/stop_signal.hpp"
 #include "tools/app/driver_registry.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/helper_scripts.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/stats.hpp"
 
@@ -46,35 +47,7 @@ constexpr const char* kHelp =
     "  Both write results.json, report.md and PNG plots into --out (default out/experiment-<name>).\n"
     "  Defaults: --reps 3 (1..1000), --trials 10 (1..10000), --seed 1, the built-in robot.yaml and lab.\n";
 
-// The script is looked for beside the binary (an install puts it in ../share/platehand),
-// then in the source tree it was built from.
-std::string stats_script() {
-  std::error_code ec;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    for (const auto& candidate : {self.parent_path() / "experiment_stats.py",
-                                  self.parent_path().parent_path() / "share" / "platehand" / "experiment_stats.py"})
-      if (std::filesystem::exists(candidate)) return candidate.string();
-  }
-  return std::string(PLATEHAND_SOURCE_DIR) + "/tools/experiment_stats.py";
-}
-
-// Runs argv[0] with argv (no shell), stdout into `out_file`; returns the exit status.
-int run_program(const std::vector<std::string>& args, const std::filesystem::path& out_file) {
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) return -1;
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+std::string stats_script() { return helper_script("experiment_stats.py"); }
 
 // The statistics need Debian's python3-numpy, python3-scipy and python3-matplotlib under
 // /usr/bin/python3: checked before an experiment starts, not after it ran.

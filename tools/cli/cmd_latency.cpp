@@ -1,7 +1,13 @@
 // platehand latency: the RT loop on the real monotonic clock, with the RT set-up applied,
 // running repeated touches in the simulated cell; reports wake-up latency and execution
 // time histograms. This is the latency-profiling entry point.
+#include <cctype>
 #include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -21,6 +27,7 @@
 #include "tools/app/driver_registry.hpp"
 #include "tools/app/sim_touch_session.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/helper_scripts.hpp"
 #include "tools/cli/schema_args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -34,7 +41,10 @@ constexpr const char* kHelp =
     "  first sim box over and over, and reports wake-up latency and cycle execution time\n"
     "  (p50/p99/p99.9/max) and overruns.\n"
     "  Defaults: --seconds 5, --period-us from loop.period_ms (1000; 50..20000), --rt-policy from rt.policy\n"
-    "  (best_effort), --priority rt.priority (80; 1..99), --cpu rt.cpu (-1: no pinning).\n";
+    "  (best_effort), --priority rt.priority (80; 1..99), --cpu rt.cpu (-1: no pinning).\n"
+    "  --vs-cyclictest: then runs cyclictest (Debian's rt-tests) with the same period, priority, CPU and\n"
+    "  duration, reports both wake-up distributions and the ratios of p99 and max (ours / cyclictest),\n"
+    "  and writes both histograms on log axes to --png (default latency_vs_cyclictest.png).\n";
 
 // Repeats a touch on the top face of box 0 whenever the previous one finished.
 class RepeatingTouch final : public rt::CycleParticipant {
@@ -58,11 +68,94 @@ class RepeatingTouch final : public rt::CycleParticipant {
   bool first_ = true;
   std::uint64_t touches_ = 0;
 };
+// Quantile of a histogram given as (us, count) bins.
+double quantile_us(const std::vector<std::pair<double, std::uint64_t>>& bins, double q) {
+  std::uint64_t total = 0;
+  for (const auto& b : bins) total += b.second;
+  if (total == 0) return 0.0;
+  const auto rank = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(total)));
+  std::uint64_t seen = 0;
+  for (const auto& b : bins) {
+    seen += b.second;
+    if (seen >= std::max<std::uint64_t>(rank, 1)) return b.first;
+  }
+  return bins.back().first;
+}
+
+// cyclictest (rt-tests) with the same period, priority, CPU and duration, one thread,
+// mlockall, a 1 us histogram; its report parsed and set beside ours.
+nlohmann::json compare_with_cyclictest(const Args& args, const config::RobotConfig& cfg, double seconds,
+                                       const rt::LatencyHistogram& ours, const rt::CycleStatsSummary& s) {
+  const std::string cyclictest = "/usr/bin/cyclictest";
+  if (!std::filesystem::exists(cyclictest)) throw InputError("--vs-cyclictest: /usr/bin/cyclictest is missing (apt install rt-tests)");
+  const long hist_max_us = 20000;
+  std::vector<std::string> cmd = {cyclictest, "-q", "-m", "-t1", "-p", std::to_string(cfg.rt.fifo_priority),
+                                  "-i", std::to_string(cfg.loop.period_ns / 1000),
+                                  "-D", std::to_string(std::max(1L, static_cast<long>(std::lround(seconds)))),
+                                  "-h", std::to_string(hist_max_us)};
+  if (cfg.rt.cpu >= 0) {
+    cmd.push_back("-a");
+    cmd.push_back(std::to_string(cfg.rt.cpu));
+  }
+  const std::filesystem::path out = std::filesystem::temp_directory_path() / ("platehand-cyclictest-" + std::to_string(getpid()));
+  if (run_program(cmd, out) != 0) throw std::runtime_error("--vs-cyclictest: cyclictest failed (does it have the rights for SCHED_FIFO?)");
+  std::ifstream in(out);
+  std::vector<std::pair<double, std::uint64_t>> theirs;
+  double their_max = 0;
+  std::uint64_t overflows = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("# Max Latencies:", 0) == 0) their_max = std::stod(line.substr(16));
+    else if (line.rfind("# Histogram Overflows:", 0) == 0) overflows = std::stoull(line.substr(22));
+    else if (!line.empty() && std::isdigit(static_cast<unsigned char>(line[0]))) {
+      std::istringstream fields(line);
+      long us = 0;
+      unsigned long long n = 0;
+      if (fields >> us >> n) theirs.emplace_back(static_cast<double>(us), n);
+    }
+  }
+  std::error_code ec;
+  std::filesystem::remove(out, ec);
+  if (theirs.empty()) throw std::runtime_error("--vs-cyclictest: no histogram in cyclictest's output");
+  if (overflows > 0) theirs.emplace_back(their_max, overflows);  // beyond the histogram: counted at the max
+  std::uint64_t their_cycles = 0;
+  for (const auto& b : theirs) their_cycles += b.second;
+  // Ours in the same 1 us bins (exact up to 2 ms, then 100 us bins).
+  nlohmann::json our_bins = nlohmann::json::array(), their_bins = nlohmann::json::array();
+  for (int b = 0; b < rt::LatencyHistogram::kBins; ++b)
+    if (ours.bin_count(b) > 0) our_bins.push_back({static_cast<double>(rt::LatencyHistogram::bin_upper_edge_ns(b)) / 1000.0, ours.bin_count(b)});
+  for (const auto& b : theirs) their_bins.push_back({b.first, b.second});
+  const double their_p99 = quantile_us(theirs, 0.99);
+  nlohmann::json versus = {
+      {"period_us", cfg.loop.period_ns / 1000},
+      {"priority", cfg.rt.fifo_priority},
+      {"cpu", cfg.rt.cpu},
+      {"seconds", seconds},
+      {"platehand", {{"p50_us", s.wakeup_p50_us}, {"p99_us", s.wakeup_p99_us}, {"p999_us", s.wakeup_p999_us},
+                     {"max_us", s.wakeup_max_us}, {"cycles", s.cycles}, {"histogram", our_bins}}},
+      {"cyclictest", {{"p50_us", quantile_us(theirs, 0.5)}, {"p99_us", their_p99}, {"p999_us", quantile_us(theirs, 0.999)},
+                      {"max_us", their_max}, {"cycles", their_cycles}, {"histogram", their_bins}}},
+      {"ratio_p99", their_p99 > 0 ? s.wakeup_p99_us / their_p99 : 0.0},
+      {"ratio_max", their_max > 0 ? s.wakeup_max_us / their_max : 0.0},
+  };
+  const std::string png = args.text("--png", "latency_vs_cyclictest.png");
+  const std::filesystem::path data = std::filesystem::temp_directory_path() / ("platehand-latency-" + std::to_string(getpid()) + ".json");
+  std::ofstream(data) << versus.dump();
+  const std::filesystem::path log = std::filesystem::temp_directory_path() / ("platehand-latency-plot-" + std::to_string(getpid()));
+  const int rc = run_program({"/usr/bin/python3", helper_script("latency_plot.py"), data.string(), png}, log);
+  std::filesystem::remove(data, ec);
+  std::filesystem::remove(log, ec);
+  if (rc != 0) throw std::runtime_error("--vs-cyclictest: the plot script failed (python3-matplotlib for /usr/bin/python3?)");
+  for (auto* side : {&versus["platehand"], &versus["cyclictest"]}) side->erase("histogram");
+  versus["png"] = png;
+  return versus;
+}
+
 }  // namespace
 
 int cmd_latency(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--config", "--seconds", "--period-us", "--rt-policy", "--priority", "--cpu"});
+  const Args args(argv, {"--json", "--vs-cyclictest"},
+                  {"--config", "--seconds", "--period-us", "--rt-policy", "--priority", "--cpu", "--png"});
   config::RobotConfig cfg =
       app::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
@@ -123,6 +216,8 @@ int cmd_latency(const Argv& argv) {
                  setup.failures.c_str());
 
   const rt::CycleStatsSummary s = loop.stats().summary();
+  nlohmann::json versus;
+  if (args.flag("--vs-cyclictest")) versus = compare_with_cyclictest(args, cfg, seconds, loop.stats().wakeup(), s);
   nlohmann::json report = {
       {"period_us", cfg.loop.period_ns / 1e3},
       {"cycles", s.cycles},
@@ -137,6 +232,7 @@ int cmd_latency(const Argv& argv) {
       {"execution_us", {{"p50", s.exec_p50_us}, {"p99", s.exec_p99_us}, {"p999", s.exec_p999_us},
                         {"max", s.exec_max_us}}},
   };
+  if (!versus.is_null()) report["vs_cyclictest"] = versus;
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;
   } else {
@@ -150,6 +246,13 @@ int cmd_latency(const Argv& argv) {
                 s.wakeup_p999_us, s.wakeup_max_us);
     std::printf("  execution        p50 %.1f  p99 %.1f  p99.9 %.1f  max %.1f us\n", s.exec_p50_us, s.exec_p99_us,
                 s.exec_p999_us, s.exec_max_us);
+    if (!versus.is_null())
+      std::printf("  cyclictest       p50 %.1f  p99 %.1f  p99.9 %.1f  max %.1f us (%llu cycles)\n"
+                  "  ratio ours/cyclictest: p99 %.3g, max %.3g; histograms in %s\n",
+                  versus["cyclictest"]["p50_us"].get<double>(), versus["cyclictest"]["p99_us"].get<double>(),
+                  versus["cyclictest"]["p999_us"].get<double>(), versus["cyclictest"]["max_us"].get<double>(),
+                  static_cast<unsigned long long>(versus["cyclictest"]["cycles"].get<std::uint64_t>()),
+                  versus["ratio_p99"].get<double>(), versus["ratio_max"].get<double>(), versus["png"].get<std::string>().c_str());
   }
   return kExitOk;
 }

@@ -49,7 +49,8 @@ constexpr const char* kHelp =
     "  --token-file: the bearer token for mutating calls (mode 0600); default STATE_DIR/api-token, created\n"
     "  with a random token when missing.\n"
     "  --queue: jobs waiting at most (default 4; 1..100). --seed: the simulated world's (default sim.seed).\n"
-    "  Tests only: --test-stall-rt-after S blocks R1's driver in read() S seconds after start.\n"
+    "  Tests only: --test-stall-rt-after S blocks R1's driver in read() S seconds after start;\n"
+    "  --test-marker-never-visible makes jobs end in SafeStop until a fault is acknowledged.\n"
     "  API: GET /api/v1/status, POST /api/v1/jobs, GET /api/v1/jobs/ID, POST /api/v1/jobs/ID/abort,\n"
     "  POST /api/v1/fault/ack, POST /api/v1/custody/resolve, GET /api/v1/events (SSE), GET /metrics, GET /.\n";
 
@@ -117,8 +118,8 @@ void answer(httplib::Response& res, const app::ApiAnswer& a) {
 
 int cmd_serve(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {}, {"--config", "--lab", "--listen", "--token-file", "--state-dir", "--seed", "--queue",
-                             "--test-stall-rt-after"});
+  const Args args(argv, {"--test-marker-never-visible"}, {"--config", "--lab", "--listen", "--token-file", "--state-dir",
+                                                          "--seed", "--queue", "--test-stall-rt-after"});
   g_journal_stream.store(std::getenv("JOURNAL_STREAM") != nullptr);
   notify("STATUS=loading the configuration");
 
@@ -154,6 +155,7 @@ int cmd_serve(const Argv& argv) {
   options.lab_file = lab_file;
   options.seed = args.seed("--seed", 1);
   options.test_stall_rt_after_s = args.number("--test-stall-rt-after", -1.0, -1.0, 1e6);
+  options.test_marker_never_visible = args.flag("--test-marker-never-visible");
   options.log = log_line;
 
   // Signals go to one thread (sigwait), never to the RT or HTTP threads.
