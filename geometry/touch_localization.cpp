@@ -254,8 +254,8 @@ LocalizationResult initialise(const ContactSet& s, const Mask& used, const Local
   return LocalizationResult{};
 }
 
-// Gauss-Newton on the joint model. Residual r_i = n_f · (p_i - c) - d'_f about the centroid c.
-int refine(const ContactSet& s, const Mask& used, const LocalizationOptions& o, JointModel& m) noexcept {
+// The centroid of the used contacts (the origin the joint model is linearised about).
+Eigen::Vector3d centroid_of(const ContactSet& s, const Mask& used) noexcept {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   int total = 0;
   for (int i = 0; i < s.count; ++i)
@@ -263,7 +263,12 @@ int refine(const ContactSet& s, const Mask& used, const LocalizationOptions& o, 
       c += s.contacts[static_cast<std::size_t>(i)].centre;
       ++total;
     }
-  c /= total;
+  return c / std::max(total, 1);
+}
+
+// Gauss-Newton on the joint model. Residual r_i = n_f · (p_i - c) - d'_f about the centroid c.
+int refine(const ContactSet& s, const Mask& used, const LocalizationOptions& o, JointModel& m) noexcept {
+  const Eigen::Vector3d c = centroid_of(s, used);
   std::array<double, 3> dc;
   for (int k = 0; k < 3; ++k) dc[static_cast<std::size_t>(k)] = m.d[static_cast<std::size_t>(k)] - m.n[static_cast<std::size_t>(k)].dot(c);
   int it = 0;
@@ -335,14 +340,7 @@ LocalizationResult solve_subset(const ContactSet& s, const Mask& used, const Loc
 // mostly amplified noise, and is judged by that.
 double prediction_factor(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m,
                          int index) noexcept {
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  int total = 0;
-  for (int i = 0; i < s.count; ++i)
-    if (used[static_cast<std::size_t>(i)]) {
-      c += s.contacts[static_cast<std::size_t>(i)].centre;
-      ++total;
-    }
-  c /= std::max(total, 1);
+  const Eigen::Vector3d c = centroid_of(s, used);
   auto jacobian = [&](int i) {
     const FaceContact& fc = s.contacts[static_cast<std::size_t>(i)];
     const auto k = static_cast<std::size_t>(fc.face - 1);

@@ -6,6 +6,7 @@
 
 #include "fsm/station_fsm.hpp"
 #include "tools/app/driver_registry.hpp"
+#include "tools/app/records_json.hpp"
 
 namespace platehand::app {
 
@@ -13,20 +14,6 @@ namespace {
 
 double unix_now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-nlohmann::json step_json(const StepRecord& s) {
-  nlohmann::json phases = nlohmann::json::object();
-  for (const auto& p : s.phases) phases[p.state] = phases.value(p.state, 0.0) + p.seconds;
-  nlohmann::json j = {{"station", s.station}, {"instrument", s.instrument}, {"action", s.action}, {"ok", s.ok},
-                      {"outcome", s.outcome}, {"start_s", s.start_s}, {"duration_s", s.duration_s},
-                      {"phases_s", phases}, {"recoveries", s.recoveries}};
-  if (s.score >= 0) {
-    j["score"] = s.score;
-    j["plate_offset"] = {{"dx_mm", s.dx_mm}, {"dy_mm", s.dy_mm}, {"dyaw_deg", s.dyaw_deg}};
-  }
-  if (!s.error.empty()) j["error"] = s.error;
-  return j;
 }
 
 // Prometheus text helpers.

@@ -42,6 +42,7 @@ struct View {
   std::string name;
   cv::Mat corners, ids;
   double rms_px = 0.0;
+  std::vector<double> corner_errors_px;  // from the last calibration that used this view
   bool dropped = false;
 };
 
@@ -62,8 +63,10 @@ double calibrate(std::vector<View*>& views, const cv::Ptr<cv::aruco::CharucoBoar
     std::vector<cv::Point2f> projected;
     cv::projectPoints(object, rvecs[k], tvecs[k], K, dist, projected);
     double sum = 0.0;
+    v.corner_errors_px.clear();
     for (int i = 0; i < v.ids.rows; ++i) {
       const double e = cv::norm(projected[static_cast<std::size_t>(i)] - v.corners.at<cv::Point2f>(i));
+      v.corner_errors_px.push_back(e);
       sum += e * e;
     }
     v.rms_px = std::sqrt(sum / std::max(1, v.ids.rows));
@@ -120,7 +123,11 @@ int cmd_calibrate_camera(const Argv& argv) {
       unusable.push_back(source.last_name() + " (" + std::to_string(n) + " board corners)");
       continue;
     }
-    views.push_back(View{source.last_name(), ch_corners, ch_ids});
+    View view;
+    view.name = source.last_name();
+    view.corners = ch_corners;
+    view.ids = ch_ids;
+    views.push_back(std::move(view));
   }
   if (images == 0) throw InputError("--images " + dir + ": no readable images in the folder");
   const long usable = static_cast<long>(views.size());
@@ -143,35 +150,21 @@ int cmd_calibrate_camera(const Argv& argv) {
   // Corners the fit cannot explain within a view (a sub-pixel search that slid onto a
   // neighbouring feature) are dropped too, then a last calibration.
   long rejected_corners = 0;
+  bool changed = false;
   {
-    std::vector<cv::Mat> rv, tv;
-    std::vector<cv::Mat> corners, ids;
     for (View* v : used) {
-      corners.push_back(v->corners);
-      ids.push_back(v->ids);
-    }
-    cv::Mat K2 = K.clone(), d2 = dist.clone();
-    cv::aruco::calibrateCameraCharuco(corners, ids, board, size, K2, d2, rv, tv, cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
-                                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-12));
-    bool changed = false;
-    for (std::size_t k = 0; k < used.size(); ++k) {
-      View& v = *used[k];
-      std::vector<cv::Point3f> object;
-      for (int i = 0; i < v.ids.rows; ++i) object.push_back(board->chessboardCorners[static_cast<std::size_t>(v.ids.at<int>(i))]);
-      std::vector<cv::Point2f> projected;
-      cv::projectPoints(object, rv[k], tv[k], K2, d2, projected);
       cv::Mat c, id;
-      for (int i = 0; i < v.ids.rows; ++i) {
-        if (cv::norm(projected[static_cast<std::size_t>(i)] - v.corners.at<cv::Point2f>(i)) > 1.0) {
+      for (int i = 0; i < v->ids.rows; ++i) {
+        if (v->corner_errors_px[static_cast<std::size_t>(i)] > 1.0) {
           ++rejected_corners;
           continue;
         }
-        c.push_back(v.corners.at<cv::Point2f>(i));
-        id.push_back(v.ids.at<int>(i));
+        c.push_back(v->corners.at<cv::Point2f>(i));
+        id.push_back(v->ids.at<int>(i));
       }
-      if (c.rows >= 6 && c.rows < v.ids.rows) {
-        v.corners = c;
-        v.ids = id;
+      if (c.rows >= 6 && c.rows < v->ids.rows) {
+        v->corners = c;
+        v->ids = id;
         changed = true;
       }
     }
