@@ -155,11 +155,14 @@ void LabService::stop(int signal_number) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     if (session_->loop_thread().heartbeat() == beat) loop_stalled_.store(true);
   }
-  if (loop_stalled_.load()) {
-    // The RT thread is stuck in a driver: its session cannot be shut down cleanly.
-    (void)session_.release();
-  } else {
-    session_.reset();
+  {
+    const std::lock_guard monitor(monitor_mutex_);  // HTTP threads read the session's hand-offs
+    if (loop_stalled_.load()) {
+      // The RT thread is stuck in a driver: its session cannot be shut down cleanly.
+      (void)session_.release();
+    } else {
+      session_.reset();
+    }
   }
   set_state(ServiceState::kStopped);
   events_.close_all();
@@ -177,12 +180,14 @@ void LabService::do_reload() {
   try {
     config::RobotConfig robot = load_robot_config_checked(options_.robot_file);
     config::LabConfig lab = options_.lab_file.empty() ? config::default_lab_config() : config::load_lab_config(options_.lab_file);
-    session_.reset();
-    robot_ = std::move(robot);
-    lab_ = std::move(lab);
-    build_session();
     {
+      // Between jobs; HTTP threads see either the old session or the new one, never a freed one.
+      const std::lock_guard monitor(monitor_mutex_);
       const std::lock_guard lock(mutex_);
+      session_.reset();
+      robot_ = std::move(robot);
+      lab_ = std::move(lab);
+      build_session();
       reload_error_.clear();
     }
     log(LogLevel::kInfo, "configuration reloaded");
@@ -192,6 +197,7 @@ void LabService::do_reload() {
       const std::lock_guard lock(mutex_);
       reload_error_ = e.what();
     }
+    const std::lock_guard monitor(monitor_mutex_);
     if (!session_) build_session();  // the old configuration stays
     log(LogLevel::kError, std::string("reload rejected, the old configuration is kept: ") + e.what());
     events_.publish("reload", {{"ok", false}, {"error", e.what()}});
@@ -222,11 +228,13 @@ void LabService::controller_main() {
       if (job) {
         set_state(ServiceState::kRunning);
         run_job(*job);
+        bool acknowledged = true;
         {
           const std::lock_guard lock(mutex_);
           current_.reset();
+          acknowledged = fault_acknowledged_;
         }
-        set_state(fault_acknowledged_ ? ServiceState::kIdle : ServiceState::kFaulted);
+        set_state(acknowledged ? ServiceState::kIdle : ServiceState::kFaulted);
         continue;
       }
       if (options_.test_stall_rt_after_s >= 0 && !stall_rt_.load() &&
@@ -396,6 +404,11 @@ ApiAnswer LabService::submit(const std::string& text) {
 }
 
 void LabService::journal(CustodyRecord r) {
+  const std::lock_guard lock(mutex_);
+  journal_locked(std::move(r));
+}
+
+void LabService::journal_locked(CustodyRecord r) {
   journal_->append(std::move(r));  // fsync'ed before the controller moves again
   events_.publish("custody", {{"plate_at", journal_->state().plate_at}, {"event", journal_->state().last_event}});
 }
@@ -409,7 +422,12 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
   const bool holding = session_->plate_in_gripper();
   if (rec.action == "pick") {
     r.event = holding ? "picked" : "parked";
-    r.plate_at = holding ? "R2" : starting_plate_location();
+    if (holding) {
+      r.plate_at = "R2";
+    } else {
+      const std::lock_guard lock(mutex_);
+      r.plate_at = starting_plate_location();
+    }
     if (!holding) r.detail = rec.error;
   } else if (rec.action == "place") {
     if (holding) {
@@ -428,9 +446,10 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
     CustodyRecord parked;
     parked.job = job.id;
     parked.event = "parked";
-    parked.plate_at = journal_->state().plate_at;
     parked.detail = rec.error.empty() ? rec.outcome : rec.error;
-    journal(parked);
+    const std::lock_guard lock(mutex_);
+    parked.plate_at = journal_->state().plate_at;
+    journal_locked(parked);
   }
 }
 
@@ -446,12 +465,18 @@ void LabService::run_job(Job& job) {
   CustodyRecord started;
   started.job = job.id;
   started.event = "job_started";
-  started.plate_at = starting_plate_location();
   started.detail = job.protocol_name;
-  journal(started);
+  {
+    const std::lock_guard lock(mutex_);
+    started.plate_at = starting_plate_location();
+    journal_locked(started);
+  }
   session_->set_strategy(job.strategy);
   session_->set_stop_request(&job.abort);
-  if (options_.test_marker_never_visible) session_->faults().marker_never_visible = true;
+  {
+    const std::lock_guard lock(mutex_);
+    session_->faults().marker_never_visible = options_.test_marker_never_visible;  // tests; cleared by an ack
+  }
   std::string outcome = "done";
   for (int run = 0; run < job.runs; ++run) {
     {
@@ -512,10 +537,13 @@ void LabService::run_job(Job& job) {
   CustodyRecord finished;
   finished.job = job.id;
   finished.event = "job_finished";
-  finished.plate_at = journal_->state().plate_at;
   finished.outcome = outcome;
-  finished.detail = job.failure;
-  journal(finished);
+  {
+    const std::lock_guard lock(mutex_);
+    finished.detail = job.failure;
+    finished.plate_at = journal_->state().plate_at;
+    journal_locked(finished);
+  }
   {
     const std::lock_guard lock(mutex_);
     job.state = outcome;
@@ -526,7 +554,12 @@ void LabService::run_job(Job& job) {
     current_action_.clear();
     current_state_.clear();
   }
-  if (!fault_acknowledged_) {
+  bool acknowledged = true;
+  {
+    const std::lock_guard lock(mutex_);
+    acknowledged = fault_acknowledged_;
+  }
+  if (!acknowledged) {
     log(LogLevel::kError, "job " + job.id + " ended in SafeStop: " + job.failure + "; acknowledge with POST /api/v1/fault/ack");
     events_.publish("fault", {{"cause", job.failure}, {"job", job.id}});
   }
@@ -587,8 +620,7 @@ ApiAnswer LabService::acknowledge_fault() {
     if (loop_stalled_.load())
       return {409, {{"error", {{"code", "loop_stalled"}, {"message", "the RT loop is stuck; only a restart clears it"}}}}};
     fault_acknowledged_ = true;
-    options_.test_marker_never_visible = false;  // the operator cleared what caused it
-    if (session_) session_->faults().marker_never_visible = false;
+    options_.test_marker_never_visible = false;  // the operator cleared what caused it (the next job reads it)
     log(LogLevel::kInfo, "fault acknowledged: " + fault_cause_);
     fault_cause_.clear();
   }
@@ -625,9 +657,9 @@ ApiAnswer LabService::resolve_custody(const std::string& text) {
     closed.plate_at = at;
     closed.outcome = "interrupted";
     closed.detail = "closed by the operator's custody resolution";
-    journal(closed);
+    journal_locked(closed);
   }
-  journal(r);
+  journal_locked(r);
   return {200, {{"plate_at", at}}};
 }
 
@@ -638,7 +670,10 @@ void LabService::refresh_monitor() {
   monitor_stats_ = session_->loop_thread().stats_snapshot();
 }
 
-std::uint64_t LabService::heartbeat() { return session_ ? session_->loop_thread().heartbeat() : 0; }
+std::uint64_t LabService::heartbeat() {
+  const std::lock_guard lock(monitor_mutex_);
+  return session_ ? session_->loop_thread().heartbeat() : 0;
+}
 
 bool LabService::driver_faulted() {
   const std::lock_guard lock(monitor_mutex_);
@@ -658,12 +693,14 @@ nlohmann::json LabService::status() {
   fsm::ControllerStatus ms;
   rt::CycleStatsSummary loop;
   bool real = false;
+  std::uint64_t beat = 0;
   {
     const std::lock_guard lock(monitor_mutex_);
     refresh_monitor();
     ms = monitor_status_;
     loop = monitor_stats_.summary();
     real = session_ && session_->real_clock();
+    beat = session_ ? session_->loop_thread().heartbeat() : 0;
   }
   const std::lock_guard lock(mutex_);
   const auto& cs = journal_->state();
@@ -697,7 +734,7 @@ nlohmann::json LabService::status() {
                    {"lab", options_.lab_file.empty() ? "<built-in>" : options_.lab_file},
                    {"state_dir", options_.state_dir.string()}}},
       {"drivers", drivers},
-      {"loop", {{"clock", real ? "real" : "virtual"}, {"cycles", loop.cycles}, {"heartbeat", session_ ? session_->loop_thread().heartbeat() : 0},
+      {"loop", {{"clock", real ? "real" : "virtual"}, {"cycles", loop.cycles}, {"heartbeat", beat},
                 {"wakeup_p50_us", loop.wakeup_p50_us}, {"wakeup_p99_us", loop.wakeup_p99_us}, {"wakeup_max_us", loop.wakeup_max_us},
                 {"exec_p99_us", loop.exec_p99_us}, {"overruns", loop.overruns}, {"missed_cycles", loop.missed_cycles},
                 {"longest_gap_us", loop.longest_gap_us}, {"stalled", loop_stalled_.load()}}},

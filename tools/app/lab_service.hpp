@@ -117,7 +117,8 @@ class LabService {
   void controller_main();
   void run_job(Job& job);
   void journal_step(Job& job, const StepRecord& rec);
-  void journal(CustodyRecord r);
+  void journal(CustodyRecord r);         // takes mutex_
+  void journal_locked(CustodyRecord r);  // caller holds mutex_
   void do_reload();
   void build_session();
   nlohmann::json job_json(const Job& job) const;  // under mutex_

@@ -1,0 +1,81 @@
+#include "tools/app/lab_service.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "config/lab_config.hpp"
+#include "config/robot_config.hpp"
+
+namespace platehand::app {
+namespace {
+
+std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("platehand-service-" + std::to_string(::getpid())) / name;
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+std::string wait_for_end(LabService& service, const std::string& id) {
+  for (int i = 0; i < 3000; ++i) {
+    const std::string state = service.job(id).body.value("state", "");
+    if (state != "queued" && state != "running") return state;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return "timeout";
+}
+
+// The service's API from several threads while jobs run and the configuration reloads:
+// run under TSan in tools/test (label concurrency).
+TEST(LabService, ApiCallsFromManyThreadsWhileJobsRunAndTheConfigReloads) {
+  ServiceOptions options;
+  options.state_dir = fresh_dir("concurrency");
+  options.queue_capacity = 4;
+  LabService service(config::default_robot_config(), config::default_lab_config(), options);
+  service.start();
+  std::atomic<bool> done{false};
+  std::atomic<int> reads{0};
+  std::vector<std::thread> readers;
+  for (int t = 0; t < 3; ++t)
+    readers.emplace_back([&] {
+      while (!done.load()) {
+        (void)service.status();
+        (void)service.metrics();
+        (void)service.heartbeat();
+        (void)service.driver_faulted();
+        (void)service.status_line();
+        reads.fetch_add(1);
+      }
+    });
+  auto events = service.events().subscribe();
+  const ApiAnswer first = service.submit(
+      R"({"protocol": [{"station": "storage", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
+  ASSERT_EQ(first.status, 202) << first.body.dump();
+  const ApiAnswer second = service.submit(
+      R"({"protocol": [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
+  ASSERT_EQ(second.status, 202) << second.body.dump();
+  EXPECT_EQ(wait_for_end(service, first.body["id"]), "done");
+  service.request_reload();
+  EXPECT_EQ(wait_for_end(service, second.body["id"]), "done");
+  const ApiAnswer bad = service.submit(R"({"protocol": [{"station": "nowhere", "action": "pick"}]})");
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_EQ(bad.body["error"]["field"], "protocol[0].station");
+  done.store(true);
+  for (auto& r : readers) r.join();
+  EXPECT_GT(reads.load(), 10);
+  EXPECT_EQ(service.status()["custody"]["plate_at"], "plate_sealer");
+  {
+    const std::lock_guard lock(events->mutex);
+    EXPECT_FALSE(events->queue.empty());
+  }
+  service.events().unsubscribe(events);
+  service.stop(15);
+  EXPECT_EQ(service.state(), ServiceState::kStopped);
+}
+
+}  // namespace
+}  // namespace platehand::app
