@@ -292,21 +292,40 @@ def case_fault():
     code, text = svc.request("POST", "/api/v1/jobs", {"protocol": SHORT})
     if code != 409 or json.loads(text)["error"]["code"] != "faulted":
         fail("a faulted service must refuse jobs until the fault is acknowledged: %d %s" % (code, text))
+    failed_id = job["id"]
+    code, text = svc.request("POST", "/api/v1/jobs/%s/resume" % failed_id, {})
+    if code != 409 or json.loads(text)["error"]["code"] != "faulted":
+        fail("resume before the ack must be refused: %d %s" % (code, text))
+    code, text = svc.request("POST", "/api/v1/reset", {})
+    if code != 409:
+        fail("reset before the ack must be refused: %d %s" % (code, text))
     # The client: ack, then a job followed to its end.
     token = os.path.join(svc.state_dir, "api-token")
     ack = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "--token-file", token, "ack", "--json"],
                          capture_output=True, text=True, timeout=30)
     if ack.returncode != 0 or svc.get("/api/v1/status")["state"] != "idle":
         fail("ctl ack: %d %s %s" % (ack.returncode, ack.stdout, ack.stderr))
+    reset = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "--token-file", token, "reset"], capture_output=True,
+                           text=True, timeout=30)
+    if reset.returncode != 0:
+        fail("ctl reset after the ack: %s %s" % (reset.stdout, reset.stderr))
+    # Resume: the failed pick and the place after it, now that the camera sees again.
+    code, text = svc.request("POST", "/api/v1/jobs/%s/resume" % failed_id, {})
+    if code != 202:
+        fail("resume after the ack: %d %s" % (code, text))
+    resumed = wait_job(svc, json.loads(text)["id"])
+    if resumed["state"] != "done" or [s["action"] for s in resumed["runs"][0]["steps"]] != ["pick", "place"]:
+        fail("the resumed job: %s" % resumed)
     run = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "--token-file", token, "submit", "--protocol",
-                          "storage:pick,plate_sealer:place", "--wait"], capture_output=True, text=True, timeout=120)
+                          "plate_sealer:pick,plate_sealer:place", "--wait"], capture_output=True, text=True, timeout=120)
     if run.returncode != 0 or "done" not in run.stdout:
         fail("ctl submit --wait after the ack: %d %s %s" % (run.returncode, run.stdout, run.stderr))
     status = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "status"], capture_output=True, text=True, timeout=30)
     if status.returncode != 0 or "plate: plate_sealer" not in status.stdout:
         fail("ctl status: %s %s" % (status.stdout, status.stderr))
     svc.stop()
-    print("fault: SafeStop faulted the service (%s), jobs refused until ctl ack, then ran" % st["fault"]["cause"])
+    print("fault: SafeStop faulted the service (%s); jobs, resume and reset refused until ctl ack; then reset, "
+          "resume and a new job ran" % st["fault"]["cause"])
 
 
 def journal_plate(path):

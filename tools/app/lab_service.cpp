@@ -209,12 +209,14 @@ void LabService::controller_main() {
   auto last_stall_check = std::chrono::steady_clock::now();
   while (!stop_requested_.load()) {
     std::shared_ptr<Job> job;
-    bool reload = false;
+    bool reload = false, reset = false;
     {
       std::unique_lock lock(mutex_);
       reload = reload_requested_;
       reload_requested_ = false;
-      if (!reload && !queue_.empty() && fault_acknowledged_) {
+      reset = reset_requested_ && !reload;
+      reset_requested_ = false;
+      if (!reload && !reset && !queue_.empty() && fault_acknowledged_) {
         job = queue_.front();
         queue_.pop_front();
         current_ = job;
@@ -223,6 +225,16 @@ void LabService::controller_main() {
     try {
       if (reload) {
         do_reload();
+        continue;
+      }
+      if (reset) {
+        {
+          const std::lock_guard monitor(monitor_mutex_);
+          session_.reset();  // every driver deactivated and shut down...
+          build_session();   // ...then configured and activated again
+        }
+        log(LogLevel::kInfo, "reset: every driver brought down and up again");
+        events_.publish("reset", {{"ok", true}});
         continue;
       }
       if (job) {
@@ -248,7 +260,7 @@ void LabService::controller_main() {
       session_->idle(tick_s);
       std::unique_lock lock(mutex_);
       work_.wait_for(lock, std::chrono::milliseconds(10), [&] {
-        return stop_requested_.load() || reload_requested_ || (!queue_.empty() && fault_acknowledged_);
+        return stop_requested_.load() || reload_requested_ || reset_requested_ || (!queue_.empty() && fault_acknowledged_);
       });
     } catch (const rt::LoopStalled& e) {
       loop_stalled_.store(true);
@@ -628,6 +640,89 @@ ApiAnswer LabService::acknowledge_fault() {
   work_.notify_all();
   events_.publish("fault", {{"acknowledged", true}});
   return {200, {{"acknowledged", true}}};
+}
+
+ApiAnswer LabService::resume_job(const std::string& id) {
+  std::shared_ptr<Job> resumed;
+  {
+    const std::lock_guard lock(mutex_);
+    const auto it = jobs_.find(id);
+    if (it == jobs_.end()) return {404, {{"error", {{"code", "not_found"}, {"message", "no job '" + id + "'"}}}}};
+    const Job& old = *it->second;
+    if (old.state != "failed" && old.state != "aborted" && old.state != "interrupted")
+      return {409, {{"error", {{"code", "not_resumable"}, {"message", "job '" + id + "' is " + old.state +
+                                                                          "; only failed, aborted or interrupted jobs resume"}}}}};
+    if (!fault_acknowledged_)
+      return {409, {{"error", {{"code", "faulted"}, {"message", "acknowledge the fault first: " + fault_cause_}}}}};
+    if (queue_.size() >= options_.queue_capacity)
+      return {429, {{"error", {{"code", "queue_full"}, {"message", "the queue is full"}}}}};
+    // What is left: the last run from its failed (or next) step, then the runs not started.
+    std::size_t done_steps = 0;
+    if (!old.records.empty()) {
+      const RunRecord& last = old.records.back();
+      for (const auto& s : last.steps) done_steps += s.ok ? 1 : 0;
+    }
+    auto job = std::make_shared<Job>();
+    job->protocol_name = "resume of " + id;
+    job->strategy = old.strategy;
+    job->steps.assign(old.steps.begin() + static_cast<long>(std::min(done_steps, old.steps.size())), old.steps.end());
+    const int runs_left = old.runs - static_cast<int>(old.records.size());
+    if (job->steps.empty() && runs_left <= 0)
+      return {409, {{"error", {{"code", "nothing_left"}, {"message", "job '" + id + "' left nothing undone"}}}}};
+    if (!job->steps.empty() && !current_ && queue_.empty()) {
+      const std::string conflict = custody_conflict(job->steps);
+      if (!conflict.empty())
+        return {409, {{"error", {{"code", "custody_conflict"},
+                                 {"message", conflict + "; resolve the custody first (POST /api/v1/custody/resolve)"}}}}};
+    }
+    const bool partial_run = !job->steps.empty();
+    if (!partial_run) {  // the last run had finished: the remaining runs only
+      job->steps = old.steps;
+      job->runs = runs_left;
+    } else {
+      // The rest of the interrupted run as one job, then the runs not started as another.
+      job->runs = 1;
+      if (runs_left > 0 && queue_.size() + 2 > options_.queue_capacity)
+        return {429, {{"error", {{"code", "queue_full"}, {"message", "resuming needs two queue places"}}}}};
+    }
+    job->id = "job-" + std::to_string(next_job_++);
+    job->submitted_unix = unix_now();
+    jobs_[job->id] = job;
+    job_order_.push_back(job->id);
+    queue_.push_back(job);
+    resumed = job;
+    if (partial_run && runs_left > 0) {
+      auto rest = std::make_shared<Job>();
+      rest->protocol_name = "resume of " + id;
+      rest->strategy = old.strategy;
+      rest->steps = old.steps;
+      rest->runs = runs_left;
+      rest->id = "job-" + std::to_string(next_job_++);
+      rest->submitted_unix = unix_now();
+      jobs_[rest->id] = rest;
+      job_order_.push_back(rest->id);
+      queue_.push_back(rest);
+    }
+  }
+  work_.notify_all();
+  events_.publish("job", {{"id", resumed->id}, {"state", "queued"}, {"resumes", id}});
+  log(LogLevel::kInfo, "job " + id + " resumed as " + resumed->id + " (" + std::to_string(resumed->steps.size()) + " steps)");
+  return {202, {{"id", resumed->id}, {"state", "queued"}, {"resumes", id}, {"href", "/api/v1/jobs/" + resumed->id}}};
+}
+
+ApiAnswer LabService::reset() {
+  {
+    const std::lock_guard lock(mutex_);
+    if (!fault_acknowledged_)
+      return {409, {{"error", {{"code", "faulted"}, {"message", "acknowledge the fault first: " + fault_cause_}}}}};
+    if (loop_stalled_.load())
+      return {409, {{"error", {{"code", "loop_stalled"}, {"message", "the RT loop is stuck; only a restart clears it"}}}}};
+    if (current_ || !queue_.empty())
+      return {409, {{"error", {{"code", "busy"}, {"message", "a job is running or queued"}}}}};
+    reset_requested_ = true;
+  }
+  work_.notify_all();
+  return {202, {{"reset", "requested"}}};
 }
 
 ApiAnswer LabService::resolve_custody(const std::string& text) {

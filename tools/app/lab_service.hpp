@@ -88,6 +88,11 @@ class LabService {
   ApiAnswer job(const std::string& id);
   ApiAnswer abort_job(const std::string& id);
   ApiAnswer acknowledge_fault();
+  // After an acknowledged fault: `resume` queues what a failed, aborted or interrupted job
+  // left undone (its failed step onward, then its remaining runs); `reset` brings every
+  // driver down and up again (a fresh session, the same configuration) between jobs.
+  ApiAnswer resume_job(const std::string& id);
+  ApiAnswer reset();
   ApiAnswer resolve_custody(const std::string& body);
   nlohmann::json status();
   std::string metrics();
@@ -147,6 +152,7 @@ class LabService {
   bool fault_acknowledged_ = true;
   std::string reload_error_;
   bool reload_requested_ = false;
+  bool reset_requested_ = false;
   std::string current_station_, current_action_, current_state_;
   int current_run_ = 0;
   std::map<std::string, std::uint64_t> placements_by_outcome_, recoveries_by_kind_, jobs_by_state_;

@@ -24,6 +24,8 @@ constexpr const char* kHelp =
     "  watch [--job ID]            the event stream; with --job, until that job ends\n"
     "  abort ID                    stop a job (the motion under way ends, R1 parks, R2 keeps the plate)\n"
     "  ack                         acknowledge a fault\n"
+    "  resume ID                   after an ack: queue what a failed or interrupted job left undone\n"
+    "  reset                       after an ack: bring every driver down and up again\n"
     "  resolve --plate-at WHERE    tell the service where the plate is (an instrument, R2 or none)\n"
     "  Defaults: --url http://127.0.0.1:8080, --token-file $STATE_DIRECTORY/api-token or state/api-token,\n"
     "  --protocol cmc, --runs 1, --strategy CV+TF.\n"
@@ -185,6 +187,19 @@ int cmd_ctl(const Argv& argv) {
     if (!r) no_service(t, r.error());
     return print_answer(r, json, "ack");
   }
+  if (command == "resume") {
+    need_token();
+    if (positional.empty()) throw UsageError("ctl resume needs an ID");
+    const auto r = client.Post("/api/v1/jobs/" + positional + "/resume", headers(t), "", "application/json");
+    if (!r) no_service(t, r.error());
+    return print_answer(r, json, "resume");
+  }
+  if (command == "reset") {
+    need_token();
+    const auto r = client.Post("/api/v1/reset", headers(t), "", "application/json");
+    if (!r) no_service(t, r.error());
+    return print_answer(r, json, "reset");
+  }
   if (command == "resolve") {
     need_token();
     if (!args.has("--plate-at")) throw UsageError("ctl resolve needs --plate-at WHERE");
@@ -231,7 +246,7 @@ int cmd_ctl(const Argv& argv) {
     if (!r && r.error() != httplib::Error::Canceled) no_service(t, r.error());
     return code;
   }
-  throw UsageError("unknown ctl command '" + command + "' (status, submit, job, watch, abort, ack, resolve)");
+  throw UsageError("unknown ctl command '" + command + "' (status, submit, job, watch, abort, ack, resume, reset, resolve)");
 }
 
 }  // namespace platehand::tools

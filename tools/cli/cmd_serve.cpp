@@ -52,7 +52,8 @@ constexpr const char* kHelp =
     "  Tests only: --test-stall-rt-after S blocks R1's driver in read() S seconds after start;\n"
     "  --test-marker-never-visible makes jobs end in SafeStop until a fault is acknowledged.\n"
     "  API: GET /api/v1/status, POST /api/v1/jobs, GET /api/v1/jobs/ID, POST /api/v1/jobs/ID/abort,\n"
-    "  POST /api/v1/fault/ack, POST /api/v1/custody/resolve, GET /api/v1/events (SSE), GET /metrics, GET /.\n";
+    "  POST /api/v1/fault/ack, POST /api/v1/jobs/ID/resume, POST /api/v1/reset, POST /api/v1/custody/resolve,\n"
+    "  GET /api/v1/events (SSE), GET /metrics, GET /.\n";
 
 std::atomic<bool> g_journal_stream{false};
 std::mutex g_log_mutex;
@@ -190,6 +191,12 @@ int cmd_serve(const Argv& argv) {
   });
   server.Post("/api/v1/fault/ack", [&](const httplib::Request& req, httplib::Response& res) {
     if (authorized(req, res)) answer(res, service.acknowledge_fault());
+  });
+  server.Post(R"(/api/v1/jobs/([A-Za-z0-9_-]+)/resume)", [&](const httplib::Request& req, httplib::Response& res) {
+    if (authorized(req, res)) answer(res, service.resume_job(req.matches[1]));
+  });
+  server.Post("/api/v1/reset", [&](const httplib::Request& req, httplib::Response& res) {
+    if (authorized(req, res)) answer(res, service.reset());
   });
   server.Post("/api/v1/custody/resolve", [&](const httplib::Request& req, httplib::Response& res) {
     if (authorized(req, res)) answer(res, service.resolve_custody(req.body));
