@@ -16,6 +16,13 @@ double unix_now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
+// An API refusal: the HTTP status and {"error": {code, message[, field]}}.
+ApiAnswer api_error(int status, const std::string& code, const std::string& message, const std::string& field = {}) {
+  nlohmann::json e = {{"code", code}, {"message", message}};
+  if (!field.empty()) e["field"] = field;
+  return {status, {{"error", e}}};
+}
+
 // Prometheus text helpers.
 void counter(std::ostringstream& out, const std::string& name, const std::string& help, double value,
              const std::string& labels = {}) {
@@ -339,10 +346,12 @@ ApiAnswer LabService::submit(const std::string& text) {
   try {
     body = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception&) {
-    return {400, {{"error", {{"code", "bad_json"}, {"message", "the body is not valid JSON"}}}}};
+    return api_error(400, "bad_json", "the body is not valid JSON");
   }
   auto bad = [](const std::string& field, const std::string& message) {
-    return ApiAnswer{400, {{"error", {{"code", "bad_request"}, {"field", field}, {"message", message}}}}};
+    ApiAnswer a = api_error(400, "bad_request", message);
+    a.body["error"]["field"] = field;  // always named, empty for the body as a whole
+    return a;
   };
   if (!body.is_object()) return bad("", "the body must be a JSON object");
   for (const auto& [key, value] : body.items())
@@ -386,13 +395,13 @@ ApiAnswer LabService::submit(const std::string& text) {
     const nlohmann::json strategy = body.value("strategy", nlohmann::json("CV+TF"));
     if (!strategy.is_string() || !fsm::parse_strategy(strategy.get<std::string>().c_str(), job->strategy))
       return bad("strategy", "must be VL, CV or CV+TF");
-    if (stop_requested_.load()) return {503, {{"error", {{"code", "stopping"}, {"message", "the service is stopping"}}}}};
+    if (stop_requested_.load()) return api_error(503, "stopping", "the service is stopping");
     if (!fault_acknowledged_)
-      return {409, {{"error", {{"code", "faulted"}, {"message", "a fault is not acknowledged: " + fault_cause_ +
-                                                                   " (POST /api/v1/fault/ack)"}}}}};
+      return api_error(409, "faulted", "a fault is not acknowledged: " + fault_cause_ +
+                                                                   " (POST /api/v1/fault/ack)");
     if (queue_.size() >= options_.queue_capacity)
-      return {429, {{"error", {{"code", "queue_full"}, {"message", "the queue holds " + std::to_string(queue_.size()) +
-                                                                      " jobs, its limit"}}}}};
+      return api_error(429, "queue_full", "the queue holds " + std::to_string(queue_.size()) +
+                                                                      " jobs, its limit");
     // Custody: the first run must start where the plate is believed to be (later runs
     // start from a fresh plate in storage, as `run --runs N` does).
     if (queue_.empty() && !current_) {
@@ -603,14 +612,14 @@ nlohmann::json LabService::job_json(const Job& job) const {
 ApiAnswer LabService::job(const std::string& id) {
   const std::lock_guard lock(mutex_);
   const auto it = jobs_.find(id);
-  if (it == jobs_.end()) return {404, {{"error", {{"code", "not_found"}, {"message", "no job '" + id + "'"}}}}};
+  if (it == jobs_.end()) return api_error(404, "not_found", "no job '" + id + "'");
   return {200, job_json(*it->second)};
 }
 
 ApiAnswer LabService::abort_job(const std::string& id) {
   const std::lock_guard lock(mutex_);
   const auto it = jobs_.find(id);
-  if (it == jobs_.end()) return {404, {{"error", {{"code", "not_found"}, {"message", "no job '" + id + "'"}}}}};
+  if (it == jobs_.end()) return api_error(404, "not_found", "no job '" + id + "'");
   Job& job = *it->second;
   if (job.state == "queued") {
     std::erase_if(queue_, [&](const auto& q) { return q->id == id; });
@@ -622,7 +631,7 @@ ApiAnswer LabService::abort_job(const std::string& id) {
     job.abort.store(15);  // the executor ends the motion under way and parks R1; R2 keeps the plate
     return {202, {{"id", id}, {"state", "aborting"}}};
   }
-  return {409, {{"error", {{"code", "finished"}, {"message", "job '" + id + "' already ended: " + job.state}}}}};
+  return api_error(409, "finished", "job '" + id + "' already ended: " + job.state);
 }
 
 ApiAnswer LabService::acknowledge_fault() {
@@ -630,7 +639,7 @@ ApiAnswer LabService::acknowledge_fault() {
     const std::lock_guard lock(mutex_);
     if (fault_acknowledged_) return {200, {{"acknowledged", true}, {"fault", nullptr}}};
     if (loop_stalled_.load())
-      return {409, {{"error", {{"code", "loop_stalled"}, {"message", "the RT loop is stuck; only a restart clears it"}}}}};
+      return api_error(409, "loop_stalled", "the RT loop is stuck; only a restart clears it");
     fault_acknowledged_ = true;
     options_.test_marker_never_visible = false;  // the operator cleared what caused it (the next job reads it)
     log(LogLevel::kInfo, "fault acknowledged: " + fault_cause_);
@@ -647,15 +656,15 @@ ApiAnswer LabService::resume_job(const std::string& id) {
   {
     const std::lock_guard lock(mutex_);
     const auto it = jobs_.find(id);
-    if (it == jobs_.end()) return {404, {{"error", {{"code", "not_found"}, {"message", "no job '" + id + "'"}}}}};
+    if (it == jobs_.end()) return api_error(404, "not_found", "no job '" + id + "'");
     const Job& old = *it->second;
     if (old.state != "failed" && old.state != "aborted" && old.state != "interrupted")
-      return {409, {{"error", {{"code", "not_resumable"}, {"message", "job '" + id + "' is " + old.state +
-                                                                          "; only failed, aborted or interrupted jobs resume"}}}}};
+      return api_error(409, "not_resumable", "job '" + id + "' is " + old.state +
+                                                                          "; only failed, aborted or interrupted jobs resume");
     if (!fault_acknowledged_)
-      return {409, {{"error", {{"code", "faulted"}, {"message", "acknowledge the fault first: " + fault_cause_}}}}};
+      return api_error(409, "faulted", "acknowledge the fault first: " + fault_cause_);
     if (queue_.size() >= options_.queue_capacity)
-      return {429, {{"error", {{"code", "queue_full"}, {"message", "the queue is full"}}}}};
+      return api_error(429, "queue_full", "the queue is full");
     // What is left: the last run from its failed (or next) step, then the runs not started.
     std::size_t done_steps = 0;
     if (!old.records.empty()) {
@@ -668,7 +677,7 @@ ApiAnswer LabService::resume_job(const std::string& id) {
     job->steps.assign(old.steps.begin() + static_cast<long>(std::min(done_steps, old.steps.size())), old.steps.end());
     const int runs_left = old.runs - static_cast<int>(old.records.size());
     if (job->steps.empty() && runs_left <= 0)
-      return {409, {{"error", {{"code", "nothing_left"}, {"message", "job '" + id + "' left nothing undone"}}}}};
+      return api_error(409, "nothing_left", "job '" + id + "' left nothing undone");
     if (!job->steps.empty() && !current_ && queue_.empty()) {
       const std::string conflict = custody_conflict(job->steps);
       if (!conflict.empty())
@@ -683,7 +692,7 @@ ApiAnswer LabService::resume_job(const std::string& id) {
       // The rest of the interrupted run as one job, then the runs not started as another.
       job->runs = 1;
       if (runs_left > 0 && queue_.size() + 2 > options_.queue_capacity)
-        return {429, {{"error", {{"code", "queue_full"}, {"message", "resuming needs two queue places"}}}}};
+        return api_error(429, "queue_full", "resuming needs two queue places");
     }
     job->id = "job-" + std::to_string(next_job_++);
     job->submitted_unix = unix_now();
@@ -714,11 +723,11 @@ ApiAnswer LabService::reset() {
   {
     const std::lock_guard lock(mutex_);
     if (!fault_acknowledged_)
-      return {409, {{"error", {{"code", "faulted"}, {"message", "acknowledge the fault first: " + fault_cause_}}}}};
+      return api_error(409, "faulted", "acknowledge the fault first: " + fault_cause_);
     if (loop_stalled_.load())
-      return {409, {{"error", {{"code", "loop_stalled"}, {"message", "the RT loop is stuck; only a restart clears it"}}}}};
+      return api_error(409, "loop_stalled", "the RT loop is stuck; only a restart clears it");
     if (current_ || !queue_.empty())
-      return {409, {{"error", {{"code", "busy"}, {"message", "a job is running or queued"}}}}};
+      return api_error(409, "busy", "a job is running or queued");
     reset_requested_ = true;
   }
   work_.notify_all();
@@ -730,17 +739,16 @@ ApiAnswer LabService::resolve_custody(const std::string& text) {
   try {
     body = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception&) {
-    return {400, {{"error", {{"code", "bad_json"}, {"message", "the body is not valid JSON"}}}}};
+    return api_error(400, "bad_json", "the body is not valid JSON");
   }
   if (!body.is_object() || !body.contains("plate_at") || !body["plate_at"].is_string())
-    return {400, {{"error", {{"code", "bad_request"}, {"field", "plate_at"},
-                             {"message", "give {\"plate_at\": an instrument, \"R2\" or \"none\"}"}}}}};
+    return api_error(400, "bad_request", "give {\"plate_at\": an instrument, \"R2\" or \"none\"}", "plate_at");
   const std::string at = body["plate_at"].get<std::string>();
   const std::lock_guard lock(mutex_);
   bool known = at == "R2" || at == "none";
   for (const auto& i : lab_.instruments) known = known || i.name == at;
-  if (!known) return {400, {{"error", {{"code", "bad_request"}, {"field", "plate_at"}, {"message", "unknown place '" + at + "'"}}}}};
-  if (current_) return {409, {{"error", {{"code", "busy"}, {"message", "a job is running"}}}}};
+  if (!known) return api_error(400, "bad_request", "unknown place '" + at + "'", "plate_at");
+  if (current_) return api_error(409, "busy", "a job is running");
   CustodyRecord r;
   r.event = "resolved";
   r.plate_at = at;

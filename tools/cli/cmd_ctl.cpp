@@ -174,39 +174,24 @@ int cmd_ctl(const Argv& argv) {
     if (!r) no_service(t, r.error());
     return print_answer(r, json, "job");
   }
-  if (command == "abort") {
+  // Every mutating command: the token, one POST, the answer printed.
+  auto post = [&](const std::string& path, const std::string& body) {
     need_token();
-    if (positional.empty()) throw UsageError("ctl abort needs an ID");
-    const auto r = client.Post("/api/v1/jobs/" + positional + "/abort", headers(t), "", "application/json");
+    const auto r = client.Post(path, headers(t), body, "application/json");
     if (!r) no_service(t, r.error());
-    return print_answer(r, json, "abort");
-  }
-  if (command == "ack") {
-    need_token();
-    const auto r = client.Post("/api/v1/fault/ack", headers(t), "", "application/json");
-    if (!r) no_service(t, r.error());
-    return print_answer(r, json, "ack");
-  }
-  if (command == "resume") {
-    need_token();
-    if (positional.empty()) throw UsageError("ctl resume needs an ID");
-    const auto r = client.Post("/api/v1/jobs/" + positional + "/resume", headers(t), "", "application/json");
-    if (!r) no_service(t, r.error());
-    return print_answer(r, json, "resume");
-  }
-  if (command == "reset") {
-    need_token();
-    const auto r = client.Post("/api/v1/reset", headers(t), "", "application/json");
-    if (!r) no_service(t, r.error());
-    return print_answer(r, json, "reset");
-  }
+    return print_answer(r, json, command.c_str());
+  };
+  auto job_id = [&] {
+    if (positional.empty()) throw UsageError("ctl " + command + " needs an ID");
+    return positional;
+  };
+  if (command == "abort") return post("/api/v1/jobs/" + job_id() + "/abort", "");
+  if (command == "ack") return post("/api/v1/fault/ack", "");
+  if (command == "resume") return post("/api/v1/jobs/" + job_id() + "/resume", "");
+  if (command == "reset") return post("/api/v1/reset", "");
   if (command == "resolve") {
-    need_token();
     if (!args.has("--plate-at")) throw UsageError("ctl resolve needs --plate-at WHERE");
-    const auto r = client.Post("/api/v1/custody/resolve", headers(t), nlohmann::json{{"plate_at", args.text("--plate-at", "")}}.dump(),
-                               "application/json");
-    if (!r) no_service(t, r.error());
-    return print_answer(r, json, "resolve");
+    return post("/api/v1/custody/resolve", nlohmann::json{{"plate_at", args.text("--plate-at", "")}}.dump());
   }
   if (command == "watch") {
     const std::string job = args.text("--job", "");
