@@ -1,6 +1,7 @@
 add_subdirectory(can)
 add_subdirectory(robotous_rft)
 add_subdirectory(canopen_gripper)
+add_subdirectory(abb_egm)
 add_subdirectory(sim)
 if(PLATEHAND_BUILD_VISION)
   add_subdirectory(sim_camera)

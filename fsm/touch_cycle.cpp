@@ -48,6 +48,7 @@ hal::ReturnType TouchCycle::update(const rt::CycleTime&) noexcept {
 }
 
 hal::ReturnType TouchCycle::write(const rt::CycleTime& time) noexcept {
+  outputs_.command.impedance.measured_wrench_base = inputs_.wrench_base;
   if (arm_.write(time.info(), outputs_.command) != hal::ReturnType::kOk) ++write_errors_;
   if (outputs_.zero_force_torque && force_torque_.request_bias() != hal::ReturnType::kOk) ++write_errors_;
   return hal::ReturnType::kOk;

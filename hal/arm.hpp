@@ -29,6 +29,10 @@ struct CartesianImpedanceTarget {
   Vector6d stiffness = Vector6d::Zero();  // [N/m x3; N m/rad x3]
   Vector6d damping = Vector6d::Zero();    // [N s/m x3; N m s/rad x3]
   double force_limit_n = 15.0;            // spring force saturates here
+  // The wrench the F/T stream measured this cycle, on the tool, in the base frame. A
+  // driver whose robot takes positions only (ABB EGM) realises the impedance as an
+  // admittance against it; a robot with its own impedance controller ignores it.
+  Vector6d measured_wrench_base = Vector6d::Zero();
 };
 
 struct ArmCommand {

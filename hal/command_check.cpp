@@ -41,7 +41,8 @@ CommandCheck check_arm_command(const ArmCommand& command, const ArmCommand* prev
     if (p.max_linear_speed_mps <= 0.0 || p.max_angular_speed_radps <= 0.0) return CommandCheck::kBadLimit;
   } else {
     const auto& i = command.impedance;
-    if (!i.stiffness.allFinite() || !i.damping.allFinite() || !std::isfinite(i.force_limit_n))
+    if (!i.stiffness.allFinite() || !i.damping.allFinite() || !std::isfinite(i.force_limit_n) ||
+        !i.measured_wrench_base.allFinite())
       return CommandCheck::kNonFinite;
     if ((i.stiffness.array() < 0.0).any() || (i.damping.array() < 0.0).any())
       return CommandCheck::kNegativeGain;

@@ -23,6 +23,11 @@ class CommandBuffer {
   LatestMailbox<T> box_;
 };
 
+// Newest device sample, a driver's non-RT I/O thread -> RT (the same mailbox as a
+// command: the RT side sees only the latest complete sample).
+template <typename T>
+using SampleBuffer = CommandBuffer<T>;
+
 // Newest state, RT -> non-RT.
 template <typename T>
 class StateBuffer {

@@ -43,6 +43,10 @@ add_test(NAME interop.python_can
           ${CMAKE_CURRENT_SOURCE_DIR}/drivers/can/python_can_interop.py --platehand $<TARGET_FILE:platehand>)
 set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 
+# ABB EGM against the simulated robot controller over loopback UDP (real clock).
+platehand_test(egm_test drivers/abb_egm/egm_test.cpp
+  LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto LABELS unit)
+
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp

@@ -14,3 +14,7 @@ target_link_libraries(platehand_drivers_sim PUBLIC platehand_hal platehand_rt pl
 # Device sides of the CAN devices, answering from the simulated world.
 target_sources(platehand_drivers_sim PRIVATE rft_device.cpp cia402_drive.cpp)
 target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_robotous_rft platehand_drivers_canopen_gripper)
+
+# The device side of ABB EGM: a simulated robot controller streaming the cell's arm.
+target_sources(platehand_drivers_sim PRIVATE egm_robot.cpp)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_abb_egm)

@@ -1,5 +1,5 @@
 # libFuzzer targets for every wire decoder (clang only: tools/build fuzz; tools/fuzz runs them).
-foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line)
+foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line fuzz_egm_message)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -9,3 +9,4 @@ target_link_libraries(fuzz_rft_reply PRIVATE platehand_drivers_robotous_rft)
 target_link_libraries(fuzz_canopen PRIVATE platehand_drivers_canopen_gripper)
 target_link_libraries(fuzz_udp_datagram PRIVATE platehand_drivers_can)
 target_link_libraries(fuzz_candump_line PRIVATE platehand_drivers_can)
+target_link_libraries(fuzz_egm_message PRIVATE platehand_drivers_abb_egm)

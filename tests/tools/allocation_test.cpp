@@ -3,6 +3,8 @@
 // a cycle of each CAN driver with its device side: bus send/receive, frame encode/decode,
 // RFT reply assembly, CANopen PDO/heartbeat handling and the set-point handshake.
 #include <atomic>
+#include <chrono>
+#include <thread>
 #include <cstdlib>
 #include <new>
 
@@ -10,10 +12,12 @@
 
 #include "drivers/sim/sim_params.hpp"
 #include "config/robot_config.hpp"
+#include "drivers/abb_egm/egm_driver.hpp"
 #include "drivers/can/candump_log.hpp"
 #include "drivers/can/udp_multicast_protocol.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/egm_robot.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "geometry/se3.hpp"
@@ -23,16 +27,21 @@
 namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<std::size_t> g_allocations{0};
+// Counts on this thread only: for drivers whose own non-RT I/O thread allocates freely.
+thread_local bool t_counting_this_thread = false;
+bool counting() noexcept { return t_counting_this_thread || g_counting.load(std::memory_order_relaxed); }
 }  // namespace
 
+// These replacements pair malloc with free by design; GCC cannot see that through them.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (counting()) g_allocations.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) { return operator new(n); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (counting()) g_allocations.fetch_add(1, std::memory_order_relaxed);
   return std::malloc(n == 0 ? 1 : n);
 }
 void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
@@ -226,6 +235,48 @@ TEST(Allocation, ControllerCycleWithSceneEditsAllocatesNothing) {
   EXPECT_EQ(releases, 1);
   EXPECT_EQ(cell.box_count(), 2u);
   EXPECT_EQ(g_allocations.load(), 0u) << "over 3000 controller cycles";
+}
+
+TEST(Allocation, EgmArmReadAndWriteAllocateNothing) {
+  // The RT side of the EGM driver (mailboxes, command check, admittance) against the
+  // simulated controller over loopback; the I/O thread's protobuf work is not counted.
+  rt::MonotonicClock clock;
+  drivers::sim::SimCell cell(drivers::sim::default_cell_params());
+  drivers::abb_egm::EgmParams p;
+  p.listen_address = "127.0.0.1";
+  p.port = 0;
+  p.io_priority = 0;
+  drivers::abb_egm::EgmArmDriver driver(p, clock);
+  ASSERT_EQ(driver.configure(), hal::CallbackReturn::kSuccess) << driver.last_error();
+  drivers::sim::SimEgmRobotParams rp;
+  rp.sensor_port = driver.bound_port();
+  drivers::sim::SimEgmRobot robot(cell, drivers::sim::ArmId::kR1, rp);
+  driver.set_bring_up_pump([&] {
+    cell.advance_arm(drivers::sim::ArmId::kR1, clock.now_ns());
+    robot.poll(clock.now_ns());
+  });
+  ASSERT_EQ(driver.activate(), hal::CallbackReturn::kSuccess) << driver.last_error();
+  hal::ArmState state;
+  hal::ArmCommand command;
+  command.mode = hal::ArmMode::kImpedance;
+  command.impedance.stiffness.setConstant(800);
+  command.impedance.damping.setConstant(40);
+  std::uint64_t fresh = 0, last = 0;
+  for (int i = 0; i < 600; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const std::int64_t now = clock.now_ns();
+    cell.advance_arm(drivers::sim::ArmId::kR1, now);
+    robot.poll(now);
+    t_counting_this_thread = i >= 100;  // after a warm-up
+    (void)driver.read(hal::CycleInfo{now, 1'000'000}, state);
+    if (i == 0) command.impedance.T_base_tcp = state.T_base_tcp;
+    (void)driver.write(hal::CycleInfo{now, 1'000'000}, command);
+    t_counting_this_thread = false;
+    if (state.header.sequence != last) ++fresh;
+    last = state.header.sequence;
+  }
+  EXPECT_GT(fresh, 50u) << "the stream ran";
+  EXPECT_EQ(g_allocations.load(), 0u);
 }
 
 }  // namespace

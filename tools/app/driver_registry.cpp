@@ -4,11 +4,13 @@
 
 #include <unistd.h>
 
+#include "drivers/abb_egm/egm_driver.hpp"
 #include "drivers/can/can_bus.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/opencv_camera/camera_params.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/egm_robot.hpp"
 #include "drivers/sim/rft_device.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "drivers/sim/sim_params.hpp"
@@ -86,6 +88,58 @@ class GripperWithSimPeer final
   }
 };
 
+// An EGM arm whose robot controller is the simulated one, in this process: each read()
+// advances the cell's arm to the cycle, lets the controller receive and stream, then
+// reads what the driver's I/O thread has received. Real clock only (UDP timing).
+class EgmWithSimController final : public hal::ArmInterface {
+ public:
+  EgmWithSimController(std::unique_ptr<drivers::abb_egm::EgmArmDriver> driver, drivers::sim::SimCell& cell,
+                       drivers::sim::ArmId arm, const rt::Clock& clock)
+      : driver_(std::move(driver)), cell_(cell), arm_(arm), clock_(clock) {
+    driver_->set_bring_up_pump([this] { pump(clock_.now_ns()); });
+  }
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept override {
+    pump(cycle.now_ns);
+    return driver_->read(cycle, state);
+  }
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept override {
+    return driver_->write(cycle, command);
+  }
+  const std::string& last_error() const noexcept { return driver_->last_error(); }
+
+ private:
+  void pump(std::int64_t now_ns) noexcept {
+    cell_.advance_arm(arm_, now_ns);
+    // The simulated controller's protobuf allocates: this is the world's work, not the
+    // controller's, and only with peer: sim. A failing socket shows as a stale stream.
+    try {
+      if (robot_) robot_->poll(now_ns);
+    } catch (...) {
+    }
+  }
+  hal::CallbackReturn on_configure() override {
+    const hal::CallbackReturn r = driver_->configure();
+    if (r != hal::CallbackReturn::kSuccess) return r;
+    drivers::sim::SimEgmRobotParams p;
+    p.sensor_port = driver_->bound_port();
+    p.seed = cell_.params().seed;
+    robot_ = std::make_unique<drivers::sim::SimEgmRobot>(cell_, arm_, p);
+    return r;
+  }
+  hal::CallbackReturn on_activate() override { return driver_->activate(); }
+  hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
+  hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
+  std::unique_ptr<drivers::abb_egm::EgmArmDriver> driver_;
+  std::unique_ptr<drivers::sim::SimEgmRobot> robot_;
+  drivers::sim::SimCell& cell_;
+  drivers::sim::ArmId arm_;
+  const rt::Clock& clock_;
+};
+
+int default_egm_port(const std::string& device) {
+  return device == "r2" ? drivers::abb_egm::kDefaultPortRob2 : drivers::abb_egm::kDefaultPortRob1;
+}
+
 std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d, const std::string& spec) {
   try {
     return drivers::can::open_can_bus(spec);
@@ -97,6 +151,7 @@ std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d,
 }  // namespace
 
 std::string driver_types_for(const std::string& device) {
+  if (device == "r1" || device == "r2") return "sim, abb_egm";
   if (device == "r1_ft") return "sim, robotous_rft";
   if (device == "r2_gripper") return "sim, canopen_402";
   if (device == "camera") return "sim, v4l2, images";
@@ -112,6 +167,12 @@ void check_driver_config(const RobotConfig& c) {
     const std::string device = name;
     if (d->type == "sim") {
       require_no_params(*d);
+    } else if ((device == "r1" || device == "r2") && d->type == "abb_egm") {
+      (void)drivers::abb_egm::parse_egm_params(d->params_reader(), default_egm_port(device));
+      if (d->peer == "sim" && c.loop.clock != config::ClockKind::kReal)
+        throw config::ConfigError(d->file, d->path + ".peer",
+                                  "abb_egm with peer: sim talks UDP to the simulated controller in real time: it needs "
+                                  "loop.clock: real");
     } else if (device == "r1_ft" && d->type == "robotous_rft") {
       (void)drivers::robotous_rft::parse_rft_params(d->params_reader());
     } else if (device == "r2_gripper" && d->type == "canopen_402") {
@@ -158,6 +219,45 @@ std::int64_t force_torque_stale_after_ns(const RobotConfig& c) {
   if (c.drivers.r1_ft.type == "robotous_rft")
     return static_cast<std::int64_t>(drivers::robotous_rft::parse_rft_params(c.drivers.r1_ft.params_reader()).stale_after_ms * 1e6);
   return c.loop.stale_after_ns;
+}
+
+std::int64_t arm_stale_after_ns(const RobotConfig& c) {
+  std::int64_t worst = c.loop.stale_after_ns;
+  for (const auto* d : {&c.drivers.r1, &c.drivers.r2})
+    if (d->type == "abb_egm")
+      worst = std::max(worst, static_cast<std::int64_t>(
+                                  drivers::abb_egm::parse_egm_params(d->params_reader(), drivers::abb_egm::kDefaultPortRob1)
+                                      .stale_after_ms *
+                                  1e6));
+  return worst;
+}
+
+std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::sim::SimCell& cell, drivers::sim::ArmId arm,
+                                            const rt::Clock& clock) {
+  const std::string device = arm == drivers::sim::ArmId::kR1 ? "r1" : "r2";
+  const DeviceDriverConfig& d = arm == drivers::sim::ArmId::kR1 ? config.drivers.r1 : config.drivers.r2;
+  if (d.type == "sim") {
+    auto a = std::make_unique<drivers::sim::SimArmDriver>(cell, arm, clock);
+    bring_up(*a, device + " (sim)", [] { return std::string("the simulated arm refused"); });
+    return a;
+  }
+  if (d.type != "abb_egm") unknown_type(d, device);
+  auto params = drivers::abb_egm::parse_egm_params(d.params_reader(), default_egm_port(device));
+  if (d.peer == "sim") {
+    // The simulated controller is ours: loopback, a free port, no clash with a real one.
+    params.listen_address = "127.0.0.1";
+    params.port = 0;
+    auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
+    auto out = std::make_unique<EgmWithSimController>(std::move(driver), cell, arm, clock);
+    EgmWithSimController* raw = out.get();
+    bring_up(*out, device + " (abb_egm, simulated controller)", [raw] { return raw->last_error(); });
+    return out;
+  }
+  auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
+  drivers::abb_egm::EgmArmDriver* raw = driver.get();
+  bring_up(*driver, device + " (abb_egm on UDP " + params.listen_address + ":" + std::to_string(params.port) + ")",
+           [raw] { return raw->last_error(); });
+  return driver;
 }
 
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfig& config, drivers::sim::SimCell& cell,

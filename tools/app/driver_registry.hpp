@@ -8,6 +8,7 @@
 
 #include "config/robot_config.hpp"
 #include "drivers/sim/sim_cell.hpp"
+#include "hal/arm.hpp"
 #include "hal/force_torque.hpp"
 #include "hal/gripper.hpp"
 #include "rt/clock.hpp"
@@ -33,6 +34,15 @@ class DeviceBringUpError : public std::runtime_error {
 // How old an F/T sample may be before the stream counts as stale: a bus sensor's own
 // `stale_after_ms`, else the loop's.
 std::int64_t force_torque_stale_after_ns(const config::RobotConfig& config);
+
+// How old an arm sample may be before the stream counts as stale: the older of the two
+// arm drivers' limits (EGM's `stale_after_ms`, 3 of its 4 ms cycles), else the loop's.
+std::int64_t arm_stale_after_ns(const config::RobotConfig& config);
+
+// An arm (R1 or R2), configured and activated. With `type: abb_egm, peer: sim` the
+// simulated controller (drivers/sim/egm_robot) answers over loopback UDP from this process.
+std::unique_ptr<hal::ArmInterface> make_arm(const config::RobotConfig& config, drivers::sim::SimCell& cell,
+                                            drivers::sim::ArmId arm, const rt::Clock& clock);
 
 // R1's wrist force/torque sensor, configured and activated.
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,

@@ -46,10 +46,8 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   cell.set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
 
   // Drivers, as robot.yaml's drivers: chooses them.
-  r1_ = std::make_unique<drivers::sim::SimArmDriver>(cell, drivers::sim::ArmId::kR1, *clock_);
-  r2_ = std::make_unique<drivers::sim::SimArmDriver>(cell, drivers::sim::ArmId::kR2, *clock_);
-  bring_up_sim(*r1_, "r1 (sim)");
-  bring_up_sim(*r2_, "r2 (sim)");
+  r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_);
+  r2_ = make_arm(robot_, cell, drivers::sim::ArmId::kR2, *clock_);
   r1_ft_ = make_r1_force_torque(robot_, cell, *clock_);
   r1_gripper_ = make_r1_gripper(robot_, cell);
   gripper_ = make_r2_gripper(robot_, cell, *clock_);
@@ -84,7 +82,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   r2_limits.max_speed_mps = 0.10;  // carrying a plate: gentle
   cycle_ = std::make_unique<fsm::ControllerCycle>(*r1_, *r1_ft_, *r1_gripper_, *r2_, *gripper_, robot_.touch.params,
                                                   robot_.touch.params.transfer_limits, r2_limits,
-                                                  robot_.loop.stale_after_ns, force_torque_stale_after_ns(robot_));
+                                                  arm_stale_after_ns(robot_), force_torque_stale_after_ns(robot_));
   hal::GripperCommand open;
   open.width_m = 0.105;
   cycle_->set_initial_gripper_command(open);

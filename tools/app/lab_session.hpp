@@ -50,7 +50,10 @@ class LabSession {
   // Lets loop time pass with nothing requested (an idle service): under the virtual clock
   // it grants `seconds` of cycles, under the real clock it just waits.
   void idle(double seconds);
-  void block_r1_reads(bool blocked) noexcept { r1_->set_read_blocked(blocked); }  // tests: a stuck driver
+  // Tests: a stuck driver (the simulated arm only).
+  void block_r1_reads(bool blocked) noexcept {
+    if (auto* sim = dynamic_cast<drivers::sim::SimArmDriver*>(r1_.get())) sim->set_read_blocked(blocked);
+  }
   fsm::ControllerCycle& controller_cycle() noexcept { return *cycle_; }
   rt::RtLoopThread& loop_thread() noexcept { return *loop_; }
   StepRecord do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress = {});
@@ -86,7 +89,7 @@ class LabSession {
   config::LabConfig lab_;
   std::unique_ptr<rt::Clock> clock_;
   std::unique_ptr<drivers::sim::SimWorld> world_;
-  std::unique_ptr<drivers::sim::SimArmDriver> r1_, r2_;
+  std::unique_ptr<hal::ArmInterface> r1_, r2_;
   std::unique_ptr<hal::ForceTorqueInterface> r1_ft_;
   std::unique_ptr<hal::GripperInterface> r1_gripper_;  // holds the probe tool
   std::unique_ptr<hal::GripperInterface> gripper_;

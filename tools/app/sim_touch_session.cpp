@@ -25,6 +25,12 @@ TouchRig::TouchRig(const config::RobotConfig& config, std::uint64_t seed, rt::Cl
   drivers::sim::SimCellParams params = drivers::sim::parse_sim_params(config).cell;
   params.seed = seed;
   cell = std::make_unique<drivers::sim::SimCell>(params);
+  // The harness places the arm by hand between trials (SceneEdit kArmPose), which no
+  // real controller allows: these sessions drive the simulated arm only.
+  if (config.drivers.r1.type != "sim")
+    throw config::ConfigError(config.drivers.r1.file, config.drivers.r1.path + ".type",
+                              "probe and the touch evals place the simulated arm by hand between trials; they need "
+                              "type: sim (an abb_egm arm is exercised by `platehand run`)");
   arm = std::make_unique<drivers::sim::SimArmDriver>(*cell, drivers::sim::ArmId::kR1, clock);
   if (arm->configure() != hal::CallbackReturn::kSuccess || arm->activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("sim arm R1 failed to activate");

@@ -21,6 +21,7 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand run [--lab FILE] [--config FILE] [--runs N] [--seed S] [--strategy VL|CV|CV+TF] [--json] [--quiet]\n"
+    "                    [--trace FILE]\n"
     "  Runs the lab's protocol (built-in: the CMC protocol storage -> pipetting station (Run) ->\n"
     "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab. The RT loop runs\n"
     "  on its own thread for the whole session, on robot.yaml's loop.clock (virtual: lockstep, faster than\n"
@@ -29,6 +30,8 @@ constexpr const char* kHelp =
     "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n"
     "  SIGINT or SIGTERM: the motion under way ends, R1 parks, R2 keeps the plate, the partial summary (or\n"
     "  JSON) is printed and the exit code is 130 or 143.\n"
+    "  --trace FILE writes the executor's trace (every state change, touch, solve and recovery, with its\n"
+    "  loop time) when the session ends.\n"
     "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF.\n";
 }  // namespace
 
@@ -77,7 +80,12 @@ void check_protocol_custody(const config::LabConfig& lab) {
 
 int cmd_run(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy"});
+  const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy", "--trace"});
+  std::FILE* trace_file = nullptr;
+  if (args.has("--trace")) {
+    trace_file = std::fopen(args.text("--trace", "").c_str(), "w");
+    if (trace_file == nullptr) throw UsageError("--trace: cannot write '" + args.text("--trace", "") + "'");
+  }
   const config::RobotConfig robot =
       app::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
@@ -115,6 +123,10 @@ int cmd_run(const Argv& argv) {
   }
   if (tty && !quiet) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (trace_file != nullptr) {
+    for (const std::string& line : session.trace()) std::fprintf(trace_file, "%s\n", line.c_str());
+    std::fclose(trace_file);
+  }
   LoopReport loop;
   loop.real_clock = session.real_clock();
   loop.period_ms = static_cast<double>(robot.loop.period_ns) * 1e-6;

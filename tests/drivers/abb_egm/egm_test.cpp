@@ -1,0 +1,492 @@
+// ABB EGM: the codec (units, every refusal), the params, and the driver against the
+// simulated robot controller over loopback UDP on the real clock.
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <random>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "config/yaml_reader.hpp"
+#include "drivers/abb_egm/egm_codec.hpp"
+#include "drivers/abb_egm/egm_driver.hpp"
+#include "drivers/sim/egm_robot.hpp"
+#include "drivers/sim/sim_drivers.hpp"
+#include "fsm/touch_cycle.hpp"
+#include "hal/stream_monitor.hpp"
+#include "rt/clock.hpp"
+#include "egm.pb.h"
+
+namespace platehand::drivers::abb_egm {
+namespace {
+
+Eigen::Isometry3d pose(double x, double y, double z, double angle_z = 0.0) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(angle_z, Eigen::Vector3d::UnitZ()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+
+std::vector<std::uint8_t> bytes_of(const google::protobuf::MessageLite& m) {
+  std::vector<std::uint8_t> out(m.ByteSizeLong());
+  m.SerializeToArray(out.data(), static_cast<int>(out.size()));
+  return out;
+}
+
+abb::egm::EgmRobot valid_robot_message() {
+  abb::egm::EgmRobot m;
+  m.mutable_header()->set_seqno(7);
+  m.mutable_header()->set_tm(1234);
+  m.mutable_header()->set_mtype(abb::egm::EgmHeader::MSGTYPE_DATA);
+  auto* c = m.mutable_feedback()->mutable_cartesian();
+  c->mutable_pos()->set_x(300.0);
+  c->mutable_pos()->set_y(-20.0);
+  c->mutable_pos()->set_z(450.0);
+  c->mutable_orient()->set_u0(0.0);
+  c->mutable_orient()->set_u1(1.0);
+  c->mutable_orient()->set_u2(0.0);
+  c->mutable_orient()->set_u3(0.0);
+  return m;
+}
+
+TEST(EgmCodec, RobotFeedbackIsReadInMetresRadiansAndItsStates) {
+  abb::egm::EgmRobot m = valid_robot_message();
+  for (double j : {10.0, -20.0, 30.0, 0.0, 90.0, -180.0}) m.mutable_feedback()->mutable_joints()->add_joints(j);
+  m.mutable_feedback()->mutable_time()->set_sec(12);
+  m.mutable_feedback()->mutable_time()->set_usec(500000);
+  m.mutable_motorstate()->set_state(abb::egm::EgmMotorState::MOTORS_ON);
+  m.mutable_mcistate()->set_state(abb::egm::EgmMCIState::MCI_RUNNING);
+  m.mutable_rapidexecstate()->set_state(abb::egm::EgmRapidCtrlExecState::RAPID_RUNNING);
+  m.mutable_measuredforce()->set_fcactive(true);
+  for (double f : {1.0, 2.0, 3.0, 0.1, 0.2, 0.3}) m.mutable_measuredforce()->add_force(f);
+  const auto b = bytes_of(m);
+  EgmCodec codec;
+  RobotFeedback f;
+  ASSERT_EQ(codec.decode_robot(b.data(), b.size(), f), DecodeError::kOk);
+  EXPECT_EQ(f.seqno, 7u);
+  EXPECT_EQ(f.tm_ms, 1234u);
+  EXPECT_NEAR(f.T_base_tcp.translation().x(), 0.300, 1e-12);
+  EXPECT_NEAR(f.T_base_tcp.translation().y(), -0.020, 1e-12);
+  EXPECT_TRUE(f.T_base_tcp.linear().isApprox(pose(0, 0, 0).linear(), 1e-12));
+  ASSERT_EQ(f.joint_count, 6u);
+  EXPECT_NEAR(f.joints_rad[4], M_PI / 2, 1e-12);
+  EXPECT_NEAR(f.feedback_time_s, 12.5, 1e-9);
+  EXPECT_EQ(f.motors, MotorState::kOn);
+  EXPECT_EQ(f.mci, MciState::kRunning);
+  EXPECT_EQ(f.rapid, RapidExecState::kRunning);
+  EXPECT_TRUE(f.force_control_active);
+  ASSERT_EQ(f.measured_force_count, 6u);
+  EXPECT_DOUBLE_EQ(f.measured_force[2], 3.0);
+}
+
+TEST(EgmCodec, TheMeasuredForceUsesTheRobotWare7FieldNumbers) {
+  // fcActive = 1 (varint), force = 2 (doubles): hand-built bytes, not our own encoder.
+  abb::egm::EgmMeasuredForce f;
+  f.set_fcactive(true);
+  f.add_force(1.5);
+  const auto b = bytes_of(f);
+  ASSERT_GE(b.size(), 2u);
+  EXPECT_EQ(b[0], 0x08);  // field 1, wire type 0
+  EXPECT_EQ(b[1], 0x01);
+  EXPECT_EQ(b[2], 0x11);  // field 2, wire type 1 (64-bit)
+}
+
+TEST(EgmCodec, SensorTargetRoundTripsInMillimetresAndDegrees) {
+  EgmCodec codec;
+  SensorTarget t;
+  t.seqno = 3;
+  t.tm_ms = 99;
+  t.T_base_tcp = pose(0.31, 0.02, 0.44, 0.3);
+  t.has_speed_ref = true;
+  t.speed_ref << 0.01, -0.02, 0.0, 0.0, 0.0, 0.1;
+  std::array<std::uint8_t, kMaxDatagramBytes> buf{};
+  const std::size_t n = codec.encode_sensor(t, buf.data(), buf.size());
+  ASSERT_GT(n, 0u);
+  abb::egm::EgmSensor m;
+  ASSERT_TRUE(m.ParseFromArray(buf.data(), static_cast<int>(n)));
+  EXPECT_EQ(m.header().mtype(), abb::egm::EgmHeader::MSGTYPE_CORRECTION);
+  EXPECT_NEAR(m.planned().cartesian().pos().x(), 310.0, 1e-9);
+  EXPECT_NEAR(m.speedref().cartesians().value(1), -20.0, 1e-9);
+  EXPECT_NEAR(m.speedref().cartesians().value(5), 0.1 * 180 / M_PI, 1e-9);
+  SensorTarget back;
+  ASSERT_EQ(codec.decode_sensor(buf.data(), n, back), DecodeError::kOk);
+  EXPECT_TRUE(back.T_base_tcp.isApprox(t.T_base_tcp, 1e-12));
+  EXPECT_TRUE(back.speed_ref.isApprox(t.speed_ref, 1e-12));
+  EXPECT_EQ(codec.encode_sensor(t, buf.data(), 8), 0u) << "a buffer too small is refused, not overrun";
+}
+
+TEST(EgmCodec, EveryBadDatagramIsRefusedWithItsReason) {
+  EgmCodec codec;
+  RobotFeedback f;
+  auto decode = [&](const abb::egm::EgmRobot& m) {
+    const auto b = bytes_of(m);
+    return codec.decode_robot(b.data(), b.size(), f);
+  };
+  const std::uint8_t garbage[] = {0xff, 0xff, 0xff, 0xff, 0x0f};
+  EXPECT_EQ(codec.decode_robot(garbage, sizeof garbage, f), DecodeError::kNotProtobuf);
+  EXPECT_EQ(codec.decode_robot(nullptr, 0, f), DecodeError::kNoHeader);
+  std::vector<std::uint8_t> huge(kMaxDatagramBytes + 1, 0);
+  EXPECT_EQ(codec.decode_robot(huge.data(), huge.size(), f), DecodeError::kTooLarge);
+  abb::egm::EgmRobot m = valid_robot_message();
+  m.mutable_header()->set_mtype(abb::egm::EgmHeader::MSGTYPE_CORRECTION);
+  EXPECT_EQ(decode(m), DecodeError::kWrongMessageType);
+  m = valid_robot_message();
+  m.mutable_feedback()->mutable_cartesian()->clear_orient();
+  EXPECT_EQ(decode(m), DecodeError::kNoPose);
+  m = valid_robot_message();
+  m.mutable_feedback()->mutable_cartesian()->mutable_pos()->set_z(std::nan(""));
+  EXPECT_EQ(decode(m), DecodeError::kNonFinite);
+  m = valid_robot_message();
+  m.mutable_feedback()->mutable_cartesian()->mutable_orient()->set_u1(0.5);
+  EXPECT_EQ(decode(m), DecodeError::kBadQuaternion);
+  m = valid_robot_message();
+  m.mutable_feedback()->mutable_cartesian()->mutable_pos()->set_x(2e5);
+  EXPECT_EQ(decode(m), DecodeError::kOutOfRange);
+  m = valid_robot_message();
+  for (int i = 0; i < 8; ++i) m.mutable_feedback()->mutable_joints()->add_joints(0.0);
+  EXPECT_EQ(decode(m), DecodeError::kTooManyValues);
+  m = valid_robot_message();
+  m.mutable_feedback()->mutable_time()->set_sec(1);
+  m.mutable_feedback()->mutable_time()->set_usec(2'000'000);
+  EXPECT_EQ(decode(m), DecodeError::kOutOfRange);
+  m = valid_robot_message();
+  m.mutable_header()->clear_seqno();
+  EXPECT_EQ(decode(m), DecodeError::kNoHeader);
+  // A refused datagram leaves the output alone.
+  f.seqno = 4242;
+  m = valid_robot_message();
+  m.mutable_feedback()->mutable_cartesian()->mutable_pos()->set_y(INFINITY);
+  EXPECT_EQ(decode(m), DecodeError::kNonFinite);
+  EXPECT_EQ(f.seqno, 4242u);
+  // Euler angles win over the quaternion, as the manual says.
+  m = valid_robot_message();
+  auto* e = m.mutable_feedback()->mutable_cartesian()->mutable_euler();
+  e->set_x(0.0);
+  e->set_y(0.0);
+  e->set_z(90.0);
+  ASSERT_EQ(decode(m), DecodeError::kOk);
+  EXPECT_NEAR(f.T_base_tcp.linear()(1, 0), 1.0, 1e-12);
+}
+
+TEST(EgmCodec, SensorMessagesAreCheckedToo) {
+  EgmCodec codec;
+  SensorTarget t;
+  abb::egm::EgmSensor m;
+  m.mutable_header()->set_seqno(1);
+  m.mutable_header()->set_mtype(abb::egm::EgmHeader::MSGTYPE_DATA);
+  auto b = bytes_of(m);
+  EXPECT_EQ(codec.decode_sensor(b.data(), b.size(), t), DecodeError::kWrongMessageType);
+  m.mutable_header()->set_mtype(abb::egm::EgmHeader::MSGTYPE_CORRECTION);
+  b = bytes_of(m);
+  EXPECT_EQ(codec.decode_sensor(b.data(), b.size(), t), DecodeError::kNoPose);
+  auto* c = m.mutable_planned()->mutable_cartesian();
+  c->mutable_pos()->set_x(0);
+  c->mutable_pos()->set_y(0);
+  c->mutable_pos()->set_z(0);
+  c->mutable_orient()->set_u0(1);
+  c->mutable_orient()->set_u1(0);
+  c->mutable_orient()->set_u2(0);
+  c->mutable_orient()->set_u3(0);
+  for (int i = 0; i < 6; ++i) m.mutable_speedref()->mutable_cartesians()->add_value(i == 0 ? 1e5 : 0.0);
+  b = bytes_of(m);
+  EXPECT_EQ(codec.decode_sensor(b.data(), b.size(), t), DecodeError::kOutOfRange) << "100 m/s is no speed reference";
+}
+
+TEST(EgmCodec, RandomBytesNeverCrashAndNeverDecodeIntoNonFiniteValues) {
+  EgmCodec codec;
+  std::mt19937 rng(5);
+  const auto valid = bytes_of(valid_robot_message());
+  int accepted = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    std::vector<std::uint8_t> b = valid;
+    const int flips = 1 + static_cast<int>(rng() % 4);
+    for (int i = 0; i < flips; ++i) b[rng() % b.size()] = static_cast<std::uint8_t>(rng());
+    if (rng() % 3 == 0) b.resize(rng() % (b.size() + 1));
+    RobotFeedback f;
+    if (codec.decode_robot(b.data(), b.size(), f) == DecodeError::kOk) {
+      ++accepted;
+      ASSERT_TRUE(f.T_base_tcp.matrix().allFinite());
+      ASSERT_NEAR(f.T_base_tcp.linear().determinant(), 1.0, 1e-9);
+    }
+  }
+  EXPECT_GT(accepted, 0);
+}
+
+config::YamlReader params_yaml(const std::string& text) { return config::YamlReader::from_text(text, "robot.yaml"); }
+
+TEST(EgmParams, BadValuesNameTheirKey) {
+  auto message = [](const std::string& text) {
+    try {
+      (void)parse_egm_params(params_yaml(text), 6510);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("port: 70000").find("port"), std::string::npos);
+  EXPECT_NE(message("listen_address: robot.local").find("listen_address"), std::string::npos);
+  EXPECT_NE(message("stale_after_ms: 1").find("stale_after_ms"), std::string::npos);
+  EXPECT_NE(message("admittance_mass_kg: 0").find("admittance_mass_kg"), std::string::npos);
+  EXPECT_NE(message("velocity_filter_hz: 500").find("velocity_filter_hz"), std::string::npos);
+  EXPECT_NE(message("prot: 6510").find("prot"), std::string::npos);
+  EXPECT_EQ(parse_egm_params(params_yaml("{}"), 6511).port, 6511);
+}
+
+// The cell, the simulated controller and the driver on one thread at 1 kHz, real clock.
+class EgmLoopback : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sim::SimCellParams p = sim::default_cell_params();
+    p.r1.noise.force_sigma_n = 0.0;  // the arm's own noise stays: the controller's feedback carries it
+    cell_ = std::make_unique<sim::SimCell>(p);
+    EgmParams params;
+    params.listen_address = "127.0.0.1";
+    params.port = 0;  // the OS picks; the controller is told below
+    driver_ = std::make_unique<EgmArmDriver>(params, clock_);
+    ASSERT_EQ(driver_->configure(), hal::CallbackReturn::kSuccess) << driver_->last_error();
+    sim::SimEgmRobotParams rp;
+    rp.sensor_port = driver_->bound_port();
+    rp.comm_timeout_s = 0.3;
+    robot_ = std::make_unique<sim::SimEgmRobot>(*cell_, sim::ArmId::kR1, rp);
+  }
+  void start_at(const Eigen::Isometry3d& T) {
+    cell_->set_arm_pose(sim::ArmId::kR1, T, clock_.now_ns());
+    std::thread pump([this] { tick_for(0.3, nullptr); });
+    const hal::CallbackReturn r = driver_->activate();
+    pump.join();
+    ASSERT_EQ(r, hal::CallbackReturn::kSuccess) << driver_->last_error();
+  }
+  // One 1 ms tick: world, controller, then the HAL read and write as the RT loop does.
+  void tick(const std::function<hal::ArmCommand(const hal::ArmState&)>& command) {
+    next_ += std::chrono::milliseconds(1);
+    std::this_thread::sleep_until(next_);
+    const std::int64_t now = clock_.now_ns();
+    cell_->advance_arm(sim::ArmId::kR1, now);
+    robot_->poll(now);
+    if (!command) return;
+    hal::CycleInfo info{now, 1'000'000};
+    last_read_ = driver_->read(info, state_);
+    const hal::ArmCommand c = command(state_);
+    last_write_ = driver_->write(info, c);
+  }
+  // A straight position move at 150 mm/s from the last feedback pose.
+  void move_to(const Eigen::Isometry3d& goal) {
+    const Eigen::Isometry3d from = state_.T_base_tcp;
+    const double length = (goal.translation() - from.translation()).norm();
+    int i = 0;
+    tick_for(length / 0.15 + 0.3, [&](const hal::ArmState&) {
+      const double frac = std::min(1.0, ++i * 1e-3 * 0.15 / std::max(length, 1e-9));
+      hal::ArmCommand c;
+      c.mode = hal::ArmMode::kPosition;
+      c.position.T_base_tcp = goal;
+      c.position.T_base_tcp.translation() = from.translation() + frac * (goal.translation() - from.translation());
+      return c;
+    });
+  }
+  void tick_for(double seconds, const std::function<hal::ArmCommand(const hal::ArmState&)>& command) {
+    if (next_.time_since_epoch().count() == 0) next_ = std::chrono::steady_clock::now();
+    for (int i = 0; i < static_cast<int>(seconds * 1000); ++i) tick(command);
+  }
+  rt::MonotonicClock clock_;
+  std::unique_ptr<sim::SimCell> cell_;
+  std::unique_ptr<EgmArmDriver> driver_;
+  std::unique_ptr<sim::SimEgmRobot> robot_;
+  hal::ArmState state_;
+  hal::ReturnType last_read_ = hal::ReturnType::kOk, last_write_ = hal::ReturnType::kOk;
+  std::chrono::steady_clock::time_point next_{};
+};
+
+TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle) {
+  const Eigen::Isometry3d start = pose(0.30, 0.0, 0.45);
+  start_at(start);
+  Eigen::Isometry3d goal = start;
+  goal.translation() += Eigen::Vector3d(0.02, -0.01, 0.005);
+  int fresh = 0, cycles = 0;
+  std::uint64_t last_sequence = 0;
+  double peak_speed = 0.0;
+  tick_for(0.8, [&](const hal::ArmState& s) {
+    ++cycles;
+    if (s.header.sequence != last_sequence) ++fresh;
+    last_sequence = s.header.sequence;
+    peak_speed = std::max(peak_speed, s.tcp_twist.head<3>().norm());
+    hal::ArmCommand c;
+    c.mode = hal::ArmMode::kPosition;
+    // A ramp at 50 mm/s, as a trajectory would give.
+    const Eigen::Vector3d d = goal.translation() - c.position.T_base_tcp.translation();
+    (void)d;
+    const double t = cycles * 1e-3;
+    const double frac = std::min(1.0, t * 0.05 / 0.0229);
+    c.position.T_base_tcp = start;
+    c.position.T_base_tcp.translation() = start.translation() + frac * (goal.translation() - start.translation());
+    return c;
+  });
+  EXPECT_EQ(last_read_, hal::ReturnType::kOk);
+  EXPECT_EQ(last_write_, hal::ReturnType::kOk);
+  EXPECT_LT((state_.T_base_tcp.translation() - goal.translation()).norm(), 0.5e-3);
+  EXPECT_NEAR(static_cast<double>(fresh) / cycles, 0.25, 0.06) << "EGM's 250 Hz under a 1 kHz loop";
+  EXPECT_GT(peak_speed, 0.03) << "velocity is estimated from feedback";
+  EXPECT_LT(peak_speed, 0.08);
+  EXPECT_GT(robot_->round_trip().count(), 100u);
+  EXPECT_EQ(robot_->counters().bad_messages, 0u);
+  EXPECT_EQ(driver_->counters().lost.load(), 0u);
+}
+
+TEST_F(EgmLoopback, DroppedPacketsMakeTheStreamStaleAndAreCountedAsLost) {
+  const Eigen::Isometry3d start = pose(0.30, 0.0, 0.45);
+  start_at(start);
+  hal::StreamMonitor monitor(static_cast<std::int64_t>(driver_->params().stale_after_ms * 1e6));
+  auto hold = [&](const hal::ArmState&) {
+    hal::ArmCommand c;
+    c.mode = hal::ArmMode::kPosition;
+    c.position.T_base_tcp = start;
+    return c;
+  };
+  int stale = 0;
+  auto watch = [&](const hal::ArmState& s) {
+    if (monitor.check(s.header, clock_.now_ns()) == hal::SampleFreshness::kStale) ++stale;
+    return hold(s);
+  };
+  tick_for(0.1, watch);
+  EXPECT_EQ(stale, 0) << "a sample every 4 ms is never stale at 12 ms";
+  robot_->drop_until(clock_.now_ns() + 50'000'000);  // 50 ms of lost EgmRobot
+  tick_for(0.1, watch);
+  EXPECT_GE(stale, 30);
+  EXPECT_LE(stale, 45);
+  EXPECT_GE(driver_->counters().lost.load(), 10u);
+}
+
+TEST_F(EgmLoopback, ImpedanceIsRealisedAsAnAdmittanceThatStopsAtTheContact) {
+  // Above the cell's box, an impedance target 10 mm into it, the wrench from the cell's
+  // wrist sensor: the arm comes to rest on the face with the spring's force.
+  const sim::OrientedBox& box = cell_->box(0);
+  const Eigen::Isometry3d T_base_world = cell_->arm_params(sim::ArmId::kR1).T_world_base.inverse();
+  const Eigen::Vector3d above = T_base_world * (box.T_world_box * Eigen::Vector3d(0, 0, box.half_extents_m.z() + 0.006));
+  Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
+  start.translation() = above;
+  start_at(start);
+  const double face_z = above.z() - 0.006 + 0.005;  // probe sphere radius 5 mm above the face
+  double min_z = 1e9, speed_at_end = 0.0, peak_down = 0.0;
+  bool settled_in_band = false;
+  tick_for(1.5, [&](const hal::ArmState& s) {
+    hal::ForceTorqueState ft;
+    cell_->sample_force_torque(sim::ArmId::kR1, ft);
+    hal::ArmCommand c;
+    c.mode = hal::ArmMode::kImpedance;
+    c.impedance.T_base_tcp = start;
+    c.impedance.T_base_tcp.translation().z() -= 0.010;
+    c.impedance.stiffness << 800, 800, 800, 50, 50, 50;
+    c.impedance.damping << 40, 40, 40, 2, 2, 2;
+    c.impedance.measured_wrench_base.head<3>() = s.T_base_tcp.linear() * ft.wrench_sensor.head<3>();
+    min_z = std::min(min_z, s.T_base_tcp.translation().z());
+    peak_down = std::max(peak_down, -s.tcp_twist.z());
+    // The detector's test: armed above 60 % of the approach speed, then inside 10 % of it.
+    if (peak_down > 5e-3 && std::abs(s.tcp_twist.z()) < 0.1 * peak_down && cell_->arm_truth(sim::ArmId::kR1).in_contact)
+      settled_in_band = true;
+    speed_at_end = s.tcp_twist.head<3>().norm();
+    return c;
+  });
+  const sim::ArmTruth& x = cell_->arm_truth(sim::ArmId::kR1);
+  EXPECT_TRUE(x.in_contact);
+  EXPECT_TRUE(settled_in_band) << "the approach velocity falls to zero at the contact; peak " << peak_down;
+  EXPECT_LT(speed_at_end, 2e-3);
+  // The admittance spring (800 N/m) in series with the controller's servo (3000 N/m),
+  // 9 mm past the face: 800 * 3000 / 3800 * 9 mm.
+  EXPECT_NEAR(x.contact_force_base_n.z(), 800.0 * 3000.0 / 3800.0 * 0.009, 0.3) << "the springs' force, held on the face";
+  EXPECT_GT(min_z, face_z - 0.3e-3) << "no deep dig into the instrument";
+}
+
+TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
+  const sim::OrientedBox& box = cell_->box(0);
+  const Eigen::Isometry3d T_base_world = cell_->arm_params(sim::ArmId::kR1).T_world_base.inverse();
+  const double radius = cell_->arm_params(sim::ArmId::kR1).probe_sphere_radius_m;
+  for (const Eigen::Vector3d& normal_box : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, -1, 0)}) {
+    SCOPED_TRACE(normal_box.transpose());
+    const Eigen::Vector3d face_box = normal_box.cwiseProduct(box.half_extents_m) + Eigen::Vector3d(0.01, 0.005, 0.0).cwiseProduct(
+                                                                                        Eigen::Vector3d::Ones() - normal_box.cwiseAbs());
+    const Eigen::Vector3d face_base = T_base_world * (box.T_world_box * face_box);
+    const Eigen::Vector3d n_base = T_base_world.linear() * box.T_world_box.linear() * normal_box;
+    Eigen::Isometry3d standoff = pose(0, 0, 0);
+    standoff.translation() = face_base + n_base * (radius + 0.008);
+    Eigen::Isometry3d above = standoff;
+    above.translation().z() = std::max(standoff.translation().z(), face_base.z()) + 0.03;
+    if (!driver_->is_active()) start_at(above);
+    else move_to(above);
+    sim::SimForceTorqueDriver ft(*cell_, sim::ArmId::kR1);
+    ASSERT_EQ(ft.configure(), hal::CallbackReturn::kSuccess);
+    ASSERT_EQ(ft.activate(), hal::CallbackReturn::kSuccess);
+    fsm::TouchParams params;
+    fsm::TouchCycle touch(*driver_, ft, params, static_cast<std::int64_t>(driver_->params().stale_after_ms * 1e6), 5'000'000);
+    fsm::TouchRequest request;
+    request.T_base_standoff = standoff;
+    request.approach_direction_base = -n_base;
+    touch.request_touch(request);
+    bool finished = false;
+    std::uint64_t cycle = 0;
+    for (int i = 0; i < 6000 && !finished; ++i) {
+      tick(nullptr);
+      rt::CycleTime time;
+      time.cycle = cycle++;
+      time.now_ns = clock_.now_ns();
+      time.deadline_ns = time.now_ns;
+      time.period_ns = 1'000'000;
+      time.dt_s = 1e-3;
+      (void)touch.read(time);
+      (void)touch.update(time);
+      (void)touch.write(time);
+      finished = touch.last_outputs().finished;
+    }
+    ASSERT_TRUE(finished);
+    const fsm::TouchResult& r = touch.routine().result();
+    ASSERT_TRUE(r.has_contact) << fsm::to_string(r.failure);
+    const double error = (r.contact_point_base - face_base).dot(n_base) - radius;
+    EXPECT_LT(std::abs(error), 0.1e-3) << "contact error " << error * 1e3 << " mm";
+    std::printf("contact error %.4f mm\n", error * 1e3);
+  }
+}
+
+TEST_F(EgmLoopback, WhenThePcStopsAnsweringTheControllerEndsTheSessionAndBrakes) {
+  start_at(pose(0.30, 0.0, 0.45));
+  tick_for(0.05, [](const hal::ArmState& s) {
+    hal::ArmCommand c;
+    c.mode = hal::ArmMode::kPosition;
+    c.position.T_base_tcp = s.T_base_tcp;
+    return c;
+  });
+  ASSERT_TRUE(robot_->guided());
+  ASSERT_EQ(driver_->deactivate(), hal::CallbackReturn::kSuccess);
+  tick_for(0.5, nullptr);
+  EXPECT_FALSE(robot_->session_running());
+  EXPECT_EQ(robot_->counters().comm_timeouts, 1u);
+  EXPECT_LT(cell_->arm_truth(sim::ArmId::kR1).velocity_base_mps.norm(), 1e-9);
+}
+
+TEST(EgmDriver, ActivationWithoutAControllerFailsNamingThePort) {
+  rt::MonotonicClock clock;
+  EgmParams params;
+  params.listen_address = "127.0.0.1";
+  params.port = 0;
+  params.session_timeout_ms = 100;
+  EgmArmDriver driver(params, clock);
+  ASSERT_EQ(driver.configure(), hal::CallbackReturn::kSuccess);
+  EXPECT_NE(driver.activate(), hal::CallbackReturn::kSuccess);
+  EXPECT_NE(driver.last_error().find(std::to_string(driver.bound_port())), std::string::npos) << driver.last_error();
+  EXPECT_NE(driver.last_error().find("EGMRunPose"), std::string::npos);
+}
+
+TEST(EgmDriver, APortInUseIsAConfigureErrorThatSaysSo) {
+  rt::MonotonicClock clock;
+  EgmParams params;
+  params.listen_address = "127.0.0.1";
+  params.port = 0;
+  EgmArmDriver first(params, clock);
+  ASSERT_EQ(first.configure(), hal::CallbackReturn::kSuccess);
+  params.port = first.bound_port();
+  EgmArmDriver second(params, clock);
+  EXPECT_NE(second.configure(), hal::CallbackReturn::kSuccess);
+  EXPECT_NE(second.last_error().find("in use"), std::string::npos) << second.last_error();
+}
+
+}  // namespace
+}  // namespace platehand::drivers::abb_egm
