@@ -165,7 +165,7 @@ LabConfig parse_lab(const YamlReader& root) {
   }
   std::set<std::string> station_names;
   for (const YamlReader& r : root.sequence("stations")) {
-    r.only_keys({"name", "waypoint", "vl_marker", "instrument"});
+    r.only_keys({"name", "waypoint", "vl_marker", "instrument", "navigate_mission", "dock_mission"});
     StationConfig s;
     s.name = r.text("name");
     const YamlReader w = r.child("waypoint");
@@ -174,6 +174,11 @@ LabConfig parse_lab(const YamlReader& root) {
     s.T_map_waypoint = geometry::make_pose_rpy(xy[0] * kMm, xy[1] * kMm, 0, 0, 0, geometry::deg_to_rad(w.number_or("yaw_deg", 0)));
     s.vl_marker = r.text("vl_marker");
     s.instrument = r.text("instrument");
+    // A base that drives by named missions (MiR): these names, else the station's and the marker's.
+    s.navigate_mission = r.text_or("navigate_mission", s.name);
+    s.dock_mission = r.text_or("dock_mission", s.vl_marker);
+    if (s.navigate_mission.empty()) r.fail("navigate_mission", "must not be empty");
+    if (s.dock_mission.empty()) r.fail("dock_mission", "must not be empty");
     if (!names.count(s.instrument)) r.fail("instrument", "unknown instrument '" + s.instrument + "'");
     if (!station_names.insert(s.name).second) r.fail("name", "duplicate station name '" + s.name + "'");
     lab.stations.push_back(s);

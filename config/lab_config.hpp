@@ -45,6 +45,8 @@ struct StationConfig {
   Eigen::Isometry3d T_map_waypoint = Eigen::Isometry3d::Identity();  // where the base parks
   std::string vl_marker;
   std::string instrument;
+  std::string navigate_mission;  // the base's mission that drives here (MiR); default: the station's name
+  std::string dock_mission;      // the base's mission that docks at vl_marker; default: the marker's name
 };
 
 struct BaseConfig {

@@ -21,6 +21,9 @@ enum class GripperFault : std::uint8_t {
   kUnexpectedNmtState,  // the device left operational by itself (reset, stop)
   kBusOff,              // the bus under it is off
   kSafety,              // a safety input or limit tripped
+  kConnectionLost,      // the link to the device is down (TCP closed or refused)
+  kTimeout,             // the device stopped answering within its response timeout
+  kDeviceException,     // the device refused a request (a Modbus exception; device_error_code says which)
 };
 const char* to_string(GripperFault fault) noexcept;
 
@@ -32,7 +35,7 @@ struct GripperState {
   bool busy = false;
   bool fault = false;
   GripperFault fault_cause = GripperFault::kNone;
-  std::uint16_t device_error_code = 0;  // e.g. the CiA 301 EMCY / 0x603F code
+  std::uint16_t device_error_code = 0;  // e.g. the CiA 301 EMCY / 0x603F code, a Modbus exception code, safety bits
 };
 
 class GripperInterface : public LifecycleComponent {

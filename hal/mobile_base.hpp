@@ -3,6 +3,8 @@
 // navigation to a named waypoint, or docking at a VL marker) and returns at once;
 // motion() reports progress until it ends. The base's pose estimate carries its own
 // error bound (SLAM about +-50 mm, docked at a VL marker about +-10 mm, study 2.1).
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <string_view>
 
@@ -21,7 +23,14 @@ const char* to_string(BaseRequestStatus status) noexcept;
 struct BaseMotion {
   BaseMotionState state = BaseMotionState::kIdle;
   std::uint64_t request = 0;            // counts requests; motion() is about the newest
-  std::int64_t expected_end_ns = 0;     // the base's estimate of its arrival (0: unknown)
+  std::int64_t expected_end_ns = 0;     // the base's estimate of its arrival, or when to look again (0: unknown)
+  std::array<char, 120> failure{};      // kFailed: why, as the base said it (NUL-terminated; empty if it did not)
+  void set_failure(std::string_view why) noexcept {
+    const std::size_t n = std::min(why.size(), failure.size() - 1);
+    for (std::size_t i = 0; i < n; ++i) failure[i] = why[i];
+    failure[n] = '\0';
+  }
+  const char* failure_text() const noexcept { return failure.data(); }
 };
 
 struct BasePoseEstimate {

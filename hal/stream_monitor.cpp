@@ -61,6 +61,9 @@ const char* to_string(GripperFault fault) noexcept {
     case GripperFault::kUnexpectedNmtState: return "unexpected_nmt_state";
     case GripperFault::kBusOff: return "bus_off";
     case GripperFault::kSafety: return "safety";
+    case GripperFault::kConnectionLost: return "connection_lost";
+    case GripperFault::kTimeout: return "timeout";
+    case GripperFault::kDeviceException: return "device_exception";
   }
   return "?";
 }

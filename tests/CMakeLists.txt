@@ -47,6 +47,14 @@ set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 platehand_test(egm_test drivers/abb_egm/egm_test.cpp
   LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto LABELS unit)
 
+# OnRobot grippers: libmodbus client against the simulated Compute Box's libmodbus server.
+platehand_test(onrobot_test drivers/onrobot/onrobot_test.cpp
+  LIBS platehand_drivers_sim platehand_drivers_onrobot LABELS unit)
+
+# MiR REST: cpp-httplib client against the simulated MiR's cpp-httplib server.
+platehand_test(mir_test drivers/mir/mir_test.cpp
+  LIBS platehand_drivers_sim platehand_drivers_mir LABELS unit)
+
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp

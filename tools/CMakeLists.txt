@@ -9,7 +9,7 @@ add_library(platehand_app STATIC
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
+target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_onrobot platehand_drivers_mir platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
                                            platehand_geometry_marker platehand_drivers_sim_camera platehand_drivers_opencv_camera
                                            platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
 

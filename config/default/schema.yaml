@@ -123,5 +123,7 @@ lab:
   - {key: "stations[].waypoint.yaw_deg", type: number, unit: deg, min: -360, max: 360, meaning: "base heading at the waypoint"}
   - {key: "stations[].vl_marker", type: text, meaning: "the docking marker's name"}
   - {key: "stations[].instrument", type: text, meaning: "the instrument at this station"}
+  - {key: "stations[].navigate_mission", type: text, meaning: "a mission-driven base (drivers.base: mir): the mission that drives here; default the station's name"}
+  - {key: "stations[].dock_mission", type: text, meaning: "a mission-driven base: the mission that docks at vl_marker; default the marker's name"}
   - {key: "protocol[].station", type: text, meaning: "a station name"}
   - {key: "protocol[].action", type: choice, choices: [pick, place, run], meaning: "what R2 and the instrument do there"}

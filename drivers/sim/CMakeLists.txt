@@ -18,3 +18,13 @@ target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_robotous_rf
 # The device side of ABB EGM: a simulated robot controller streaming the cell's arm.
 target_sources(platehand_drivers_sim PRIVATE egm_robot.cpp)
 target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_abb_egm)
+
+# The device side of the OnRobot grippers: a simulated Compute Box (libmodbus server).
+target_sources(platehand_drivers_sim PRIVATE onrobot_device.cpp)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_onrobot)
+
+# The device side of the MiR REST API (cpp-httplib server).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_sources(platehand_drivers_sim PRIVATE mir_device.cpp)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_mir PkgConfig::HTTPLIB)

@@ -171,6 +171,7 @@ bool StationExecutor::wait_for_base(std::string& error) {
     if (m.state == hal::BaseMotionState::kArrived) return true;
     if (m.state != hal::BaseMotionState::kMoving) {
       error = std::string("the base's motion ended ") + hal::to_string(m.state);
+      if (m.failure_text()[0] != '\0') error += std::string(": ") + m.failure_text();
       return false;
     }
     // The arms hold while it drives; look again when the base expects to be there.

@@ -1,5 +1,5 @@
 # libFuzzer targets for every wire decoder (clang only: tools/build fuzz; tools/fuzz runs them).
-foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line fuzz_egm_message)
+foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line fuzz_egm_message fuzz_onrobot_status fuzz_mir_json)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -10,3 +10,5 @@ target_link_libraries(fuzz_canopen PRIVATE platehand_drivers_canopen_gripper)
 target_link_libraries(fuzz_udp_datagram PRIVATE platehand_drivers_can)
 target_link_libraries(fuzz_candump_line PRIVATE platehand_drivers_can)
 target_link_libraries(fuzz_egm_message PRIVATE platehand_drivers_abb_egm)
+target_link_libraries(fuzz_onrobot_status PRIVATE platehand_drivers_onrobot_codec)
+target_link_libraries(fuzz_mir_json PRIVATE platehand_drivers_mir_json)

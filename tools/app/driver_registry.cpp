@@ -1,16 +1,21 @@
 #include "tools/app/driver_registry.hpp"
 
 #include <filesystem>
+#include <functional>
 
 #include <unistd.h>
 
 #include "drivers/abb_egm/egm_driver.hpp"
 #include "drivers/can/can_bus.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
+#include "drivers/mir/mir_driver.hpp"
+#include "drivers/onrobot/onrobot_driver.hpp"
 #include "drivers/opencv_camera/camera_params.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
 #include "drivers/sim/egm_robot.hpp"
+#include "drivers/sim/mir_device.hpp"
+#include "drivers/sim/onrobot_device.hpp"
 #include "drivers/sim/rft_device.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "drivers/sim/sim_params.hpp"
@@ -136,6 +141,116 @@ class EgmWithSimController final : public hal::ArmInterface {
   const rt::Clock& clock_;
 };
 
+// An OnRobot gripper whose Compute Box is the simulated one, in this process: each read()
+// lets the box latch commands into the cell and refresh its registers first.
+class OnRobotWithSimBox final : public hal::GripperInterface {
+ public:
+  OnRobotWithSimBox(drivers::onrobot::OnRobotParams params, drivers::sim::SimCell& cell, drivers::sim::OnRobotFingers fingers,
+                    const rt::Clock& clock)
+      : cell_(cell), fingers_(fingers), clock_(clock) {
+    drivers::sim::SimOnRobotParams box;
+    box.model = params.model;
+    box.fingers = fingers;
+    box.unit_id = params.unit_id;
+    box_ = std::make_unique<drivers::sim::SimOnRobotComputeBox>(cell_, box);
+    params.host = "127.0.0.1";
+    params.port = box_->bound_port();
+    driver_ = std::make_unique<drivers::onrobot::OnRobotGripperDriver>(params, clock_);
+  }
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
+    box_->poll(cycle.now_ns);
+    return driver_->read(cycle, state);
+  }
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
+    return driver_->write(cycle, command);
+  }
+  const std::string& last_error() const noexcept { return driver_->last_error(); }
+
+ private:
+  hal::CallbackReturn on_configure() override {
+    box_->poll(clock_.now_ns());
+    return driver_->configure();
+  }
+  hal::CallbackReturn on_activate() override { return driver_->activate(); }
+  hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
+  hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
+  drivers::sim::SimCell& cell_;
+  drivers::sim::OnRobotFingers fingers_;
+  const rt::Clock& clock_;
+  std::unique_ptr<drivers::sim::SimOnRobotComputeBox> box_;
+  std::unique_ptr<drivers::onrobot::OnRobotGripperDriver> driver_;
+};
+
+std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d, const std::string& device,
+                                                    drivers::sim::SimCell& cell, drivers::sim::OnRobotFingers fingers,
+                                                    const rt::Clock& clock) {
+  const auto params = drivers::onrobot::parse_onrobot_params(d.params_reader());
+  const std::string label = device + " (onrobot " + drivers::onrobot::to_string(params.model) + ")";
+  if (d.peer == "sim") {
+    std::unique_ptr<OnRobotWithSimBox> g;
+    try {
+      g = std::make_unique<OnRobotWithSimBox>(params, cell, fingers, clock);
+    } catch (const std::exception& e) {
+      throw DeviceBringUpError(label + ": " + e.what());
+    }
+    OnRobotWithSimBox* raw = g.get();
+    bring_up(*g, label, [raw] { return raw->last_error(); });
+    return g;
+  }
+  auto g = std::make_unique<drivers::onrobot::OnRobotGripperDriver>(params, clock);
+  drivers::onrobot::OnRobotGripperDriver* raw = g.get();
+  bring_up(*g, label + " at " + params.host + ":" + std::to_string(params.port), [raw] { return raw->last_error(); });
+  return g;
+}
+
+// A MiR whose robot is the simulated one, in this process: every call lets it start and
+// finish missions on the simulated base first, on the caller's thread (the executor's,
+// which owns the simulated base), so it is deterministic even on the virtual clock.
+class MirWithSimRobot final : public hal::MobileBaseInterface {
+ public:
+  MirWithSimRobot(drivers::mir::MirParams params, hal::MobileBaseInterface& base,
+                  const std::vector<config::StationConfig>& stations, const rt::Clock& clock) {
+    drivers::sim::SimMirParams robot;
+    robot.user = params.user;
+    robot.password = params.password;
+    mir_ = std::make_unique<drivers::sim::SimMir>(base, stations, robot);
+    params.host = "127.0.0.1";
+    params.port = mir_->bound_port();
+    driver_ = std::make_unique<drivers::mir::MirBaseDriver>(params, stations, clock);
+  }
+  hal::BaseRequestStatus navigate_to(std::string_view w) override {
+    const auto r = driver_->navigate_to(w);
+    mir_->poll();
+    return r;
+  }
+  hal::BaseRequestStatus dock_at(std::string_view m) override {
+    const auto r = driver_->dock_at(m);
+    mir_->poll();
+    return r;
+  }
+  hal::BaseMotion motion() override {
+    mir_->poll();
+    return driver_->motion();
+  }
+  hal::BasePoseEstimate pose_estimate() override {
+    mir_->poll();
+    return driver_->pose_estimate();
+  }
+  const std::string& last_error() const noexcept { return driver_->last_error(); }
+
+ private:
+  hal::CallbackReturn on_configure() override { return driver_->configure(); }
+  hal::CallbackReturn on_activate() override { return driver_->activate(); }
+  hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
+  hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
+  std::unique_ptr<drivers::sim::SimMir> mir_;
+  std::unique_ptr<drivers::mir::MirBaseDriver> driver_;
+};
+
+std::string config_dir(const DeviceDriverConfig& d) {
+  return d.file.empty() || d.file == "<built-in>" ? std::string() : std::filesystem::path(d.file).parent_path().string();
+}
+
 int default_egm_port(const std::string& device) {
   return device == "r2" ? drivers::abb_egm::kDefaultPortRob2 : drivers::abb_egm::kDefaultPortRob1;
 }
@@ -152,8 +267,10 @@ std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d,
 
 std::string driver_types_for(const std::string& device) {
   if (device == "r1" || device == "r2") return "sim, abb_egm";
+  if (device == "base") return "sim, mir";
   if (device == "r1_ft") return "sim, robotous_rft";
-  if (device == "r2_gripper") return "sim, canopen_402";
+  if (device == "r2_gripper") return "sim, canopen_402, onrobot";
+  if (device == "r1_gripper") return "sim, onrobot";
   if (device == "camera") return "sim, v4l2, images";
   return "sim";
 }
@@ -173,6 +290,14 @@ void check_driver_config(const RobotConfig& c) {
         throw config::ConfigError(d->file, d->path + ".peer",
                                   "abb_egm with peer: sim talks UDP to the simulated controller in real time: it needs "
                                   "loop.clock: real");
+    } else if ((device == "r1_gripper" || device == "r2_gripper") && d->type == "onrobot") {
+      (void)drivers::onrobot::parse_onrobot_params(d->params_reader());
+      if (d->peer == "sim" && c.loop.clock != config::ClockKind::kReal)
+        throw config::ConfigError(d->file, d->path + ".peer",
+                                  "onrobot with peer: sim talks Modbus TCP to the simulated Compute Box in real time: it "
+                                  "needs loop.clock: real");
+    } else if (device == "base" && d->type == "mir") {
+      (void)drivers::mir::parse_mir_params(d->params_reader(), config_dir(*d));
     } else if (device == "r1_ft" && d->type == "robotous_rft") {
       (void)drivers::robotous_rft::parse_rft_params(d->params_reader());
     } else if (device == "r2_gripper" && d->type == "canopen_402") {
@@ -219,6 +344,32 @@ std::int64_t force_torque_stale_after_ns(const RobotConfig& c) {
   if (c.drivers.r1_ft.type == "robotous_rft")
     return static_cast<std::int64_t>(drivers::robotous_rft::parse_rft_params(c.drivers.r1_ft.params_reader()).stale_after_ms * 1e6);
   return c.loop.stale_after_ns;
+}
+
+std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, const config::LabConfig& lab,
+                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock) {
+  const DeviceDriverConfig& d = config.drivers.base;
+  if (d.type == "sim") return nullptr;
+  if (d.type != "mir") unknown_type(d, "base");
+  const auto params = drivers::mir::parse_mir_params(d.params_reader(), config_dir(d));
+  std::unique_ptr<hal::MobileBaseInterface> out;
+  std::string label;
+  std::function<std::string()> why;
+  if (d.peer == "sim") {
+    auto m = std::make_unique<MirWithSimRobot>(params, simulated_base, lab.stations, clock);
+    MirWithSimRobot* raw = m.get();
+    why = [raw] { return raw->last_error(); };
+    label = "base (mir, simulated robot)";
+    out = std::move(m);
+  } else {
+    auto m = std::make_unique<drivers::mir::MirBaseDriver>(params, lab.stations, clock);
+    drivers::mir::MirBaseDriver* raw = m.get();
+    why = [raw] { return raw->last_error(); };
+    label = "base (mir at " + params.host + ":" + std::to_string(params.port) + ")";
+    out = std::move(m);
+  }
+  bring_up(*out, label, why);
+  return out;
 }
 
 std::int64_t arm_stale_after_ns(const RobotConfig& c) {
@@ -286,8 +437,10 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
   return out;
 }
 
-std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell& cell) {
+std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,
+                                                       const rt::Clock& clock) {
   const DeviceDriverConfig& d = config.drivers.r1_gripper;
+  if (d.type == "onrobot") return make_onrobot(d, "r1_gripper", cell, drivers::sim::OnRobotFingers::kR1ToolGripper, clock);
   if (d.type != "sim") unknown_type(d, "r1_gripper");
   auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(cell);
   bring_up(*g, "r1_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
@@ -302,6 +455,7 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
     bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
     return g;
   }
+  if (d.type == "onrobot") return make_onrobot(d, "r2_gripper", cell, drivers::sim::OnRobotFingers::kR2PlateGripper, clock);
   if (d.type != "canopen_402") unknown_type(d, "r2_gripper");
   const auto params = drivers::canopen::parse_gripper_params(d.params_reader());
   auto driver = std::make_unique<drivers::canopen::GripperDriver>(params, clock);

@@ -6,11 +6,13 @@
 #include <memory>
 #include <string>
 
+#include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/sim/sim_cell.hpp"
 #include "hal/arm.hpp"
 #include "hal/force_torque.hpp"
 #include "hal/gripper.hpp"
+#include "hal/mobile_base.hpp"
 #include "rt/clock.hpp"
 
 namespace platehand::app {
@@ -44,11 +46,18 @@ std::int64_t arm_stale_after_ns(const config::RobotConfig& config);
 std::unique_ptr<hal::ArmInterface> make_arm(const config::RobotConfig& config, drivers::sim::SimCell& cell,
                                             drivers::sim::ArmId arm, const rt::Clock& clock);
 
+// The mobile base when it is not `sim` (nullptr for sim: the caller's simulated base is
+// the driver). With `type: mir, peer: sim` the simulated MiR serves the REST API over
+// loopback and drives `simulated_base`.
+std::unique_ptr<hal::MobileBaseInterface> make_base(const config::RobotConfig& config, const config::LabConfig& lab,
+                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock);
+
 // R1's wrist force/torque sensor, configured and activated.
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,
                                                                 drivers::sim::SimCell& cell, const rt::Clock& clock);
 // R1's gripper holding the probe tool, configured and activated.
-std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell);
+std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
+                                                       const rt::Clock& clock);
 // R2's plate gripper, configured and activated.
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
                                                        const rt::Clock& clock);

@@ -49,7 +49,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_);
   r2_ = make_arm(robot_, cell, drivers::sim::ArmId::kR2, *clock_);
   r1_ft_ = make_r1_force_torque(robot_, cell, *clock_);
-  r1_gripper_ = make_r1_gripper(robot_, cell);
+  r1_gripper_ = make_r1_gripper(robot_, cell, *clock_);
   gripper_ = make_r2_gripper(robot_, cell, *clock_);
   const config::DeviceDriverConfig& cam = robot_.drivers.camera;
   if (cam.type == "sim") {
@@ -69,6 +69,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   if (!camera_->is_active()) bring_up_sim(*camera_, "camera (sim)");
   base_ = std::make_unique<drivers::sim::SimMobileBase>(*world_);
   bring_up_sim(*base_, "base (sim)");
+  base_driver_ = make_base(robot_, lab_, *base_, *clock_);  // drivers.base: mir drives the simulated base over REST
   fsm::executor::ExecutorDevices devices;
   for (const auto& i : lab_.instruments) {
     auto d = std::make_unique<drivers::sim::SimInstrumentDriver>(*world_, i.name, i.kind);
@@ -93,7 +94,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
 
   devices.link = link_.get();
   devices.camera = camera_.get();
-  devices.base = base_.get();
+  devices.base = base_driver_ ? base_driver_.get() : static_cast<hal::MobileBaseInterface*>(base_.get());
   executor_ = std::make_unique<fsm::executor::StationExecutor>(robot_, lab_, devices, strategy);
   executor_->hooks().before_touch = [this](const geometry::PlannedTouch& t) {
     world_->clear_debris();

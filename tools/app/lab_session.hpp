@@ -95,6 +95,7 @@ class LabSession {
   std::unique_ptr<hal::GripperInterface> gripper_;
   std::unique_ptr<hal::CameraInterface> camera_;
   std::unique_ptr<drivers::sim::SimMobileBase> base_;
+  std::unique_ptr<hal::MobileBaseInterface> base_driver_;  // when drivers.base is not sim
   std::map<std::string, std::unique_ptr<drivers::sim::SimInstrumentDriver>> instruments_;
   std::unique_ptr<fsm::ControllerCycle> cycle_;
   std::unique_ptr<rt::RtLoopThread> loop_;

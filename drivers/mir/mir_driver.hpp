@@ -1,0 +1,68 @@
+#pragma once
+// hal::MobileBaseInterface over a MiR 250's REST API (cpp-httplib, nlohmann-json). All
+// of it is non-RT: the executor calls it from its own thread.
+//   configure: GET /status (reachable, credentials accepted), GET /missions, and every
+//              station's navigate and dock mission (lab.yaml) must exist on the robot.
+//   activate:  refuses a robot with errors (they are named); PUT /status Ready.
+//   navigate_to / dock_at: POST /mission_queue with the station's mission; motion()
+//              polls GET /mission_queue/{id} (at most every poll_period_ms) until Done or
+//              Aborted, or deletes the queue after mission_timeout_s.
+//   deactivate: a running mission is deleted and the robot paused.
+// The pose estimate is /status's position, with the bound of how it got there: SLAM
+// after a drive, the VL marker's after a dock (study 2.1).
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "config/lab_config.hpp"
+#include "drivers/mir/mir_json.hpp"
+#include "drivers/mir/mir_params.hpp"
+#include "hal/mobile_base.hpp"
+#include "rt/clock.hpp"
+
+namespace platehand::drivers::mir {
+
+class MirBaseDriver final : public hal::MobileBaseInterface {
+ public:
+  MirBaseDriver(const MirParams& params, std::vector<config::StationConfig> stations, const rt::Clock& clock);
+  ~MirBaseDriver() override;
+
+  hal::BaseRequestStatus navigate_to(std::string_view waypoint_name) override;
+  hal::BaseRequestStatus dock_at(std::string_view vl_marker_name) override;
+  hal::BaseMotion motion() override;
+  hal::BasePoseEstimate pose_estimate() override;
+
+  const std::string& last_error() const noexcept { return last_error_; }
+  std::uint64_t failed_requests() const noexcept { return failed_requests_; }
+
+ private:
+  struct Http;
+  hal::CallbackReturn on_configure() override;
+  hal::CallbackReturn on_activate() override;
+  hal::CallbackReturn on_deactivate() override;
+  // One request; false (and last_error_) on a transport error, a non-2xx answer or a body
+  // the decoder refuses.
+  bool request(const char* method, const std::string& path, const std::string& body, std::string& answer);
+  bool refresh_status();
+  hal::BaseRequestStatus start(const std::string& mission_name, bool dock);
+  void fail(const std::string& why);
+
+  MirParams params_;
+  std::vector<config::StationConfig> stations_;
+  const rt::Clock& clock_;
+  std::unique_ptr<Http> http_;
+  std::string auth_;
+  std::map<std::string, std::string> guid_by_name_;
+  hal::BaseMotion motion_;
+  hal::BasePoseEstimate estimate_;
+  long queue_id_ = -1;
+  bool docking_ = false;
+  std::int64_t started_ns_ = 0, next_poll_ns_ = 0;
+  std::string mission_name_;
+  std::string last_error_;
+  std::uint64_t failed_requests_ = 0;
+};
+
+}  // namespace platehand::drivers::mir
