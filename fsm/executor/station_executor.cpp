@@ -102,16 +102,29 @@ bool StationExecutor::assume_plate_in_gripper() {
 
 Pose StationExecutor::T_world_map_believed() { return base_.pose_estimate().T_map_base.inverse(); }
 
+// A stream that went stale for a moment (a late packet burst on a network arm) stops the
+// move where it is; the arm holds. Once the stream is back the move is planned again from
+// where the arm stands. A stream that stays dead fails the move after the retries.
+constexpr int kStaleMoveRetries = 2;
+constexpr double kStaleRetryHoldS = 0.1;
+
+bool StationExecutor::move_with_retries(const char* arm, const std::function<MoveStatus()>& move) {
+  for (int attempt = 0;; ++attempt) {
+    const MoveStatus s = move();
+    if (s == MoveStatus::kArrived) return true;
+    const bool retry = s == MoveStatus::kStaleStream && attempt < kStaleMoveRetries;
+    log(std::string(arm) + " move ended " + to_string(s) + (retry ? ", trying it again" : ""));
+    if (!retry) return false;
+    link_.hold_for(kStaleRetryHoldS);
+  }
+}
+
 bool StationExecutor::move_r1(const Pose& goal, double tolerance_m) {
-  const MoveStatus s = link_.move_r1(goal, tolerance_m);
-  if (s != MoveStatus::kArrived) log(std::string("R1 move ended ") + to_string(s));
-  return s == MoveStatus::kArrived;
+  return move_with_retries("R1", [&] { return link_.move_r1(goal, tolerance_m); });
 }
 
 bool StationExecutor::move_r2(const Pose& goal, double tolerance_m) {
-  const MoveStatus s = link_.move_r2(goal, tolerance_m);
-  if (s != MoveStatus::kArrived) log(std::string("R2 move ended ") + to_string(s));
-  return s == MoveStatus::kArrived;
+  return move_with_retries("R2", [&] { return link_.move_r2(goal, tolerance_m); });
 }
 
 bool StationExecutor::move_r1_safely(const Pose& T_world_tcp) {

@@ -99,6 +99,7 @@ class StationExecutor {
   // R2's TCP targets for the visit's handover (approach, insertion, handover, retreat).
   geometry::HandoverPoses r2_handover_tcp_targets(const Visit& v) const;
 
+  bool move_with_retries(const char* arm, const std::function<fsm::MoveStatus()>& move);
   bool move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m);
   bool move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m);
   bool move_r1_safely(const Eigen::Isometry3d& T_world_tcp);

@@ -47,7 +47,9 @@ TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
                                           "vision.calibration_file",
                                           "cv_tf_docks",
                                           "instruments[].touch_boxes",
-                                          "instruments[].box_mm"};
+                                          "instruments[].box_mm",
+                                          "stations[].navigate_mission",
+                                          "stations[].dock_mission"};
   for (const char* document : {"robot", "lab"}) {
     for (const SchemaEntry& e : schema(document)) {
       if (!optional.count(e.key)) {

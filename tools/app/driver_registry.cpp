@@ -28,6 +28,42 @@ namespace {
 using config::DeviceDriverConfig;
 using config::RobotConfig;
 
+nlohmann::json latency_us(const rt::LatencyHistogram& h) {
+  return {{"count", h.count()},
+          {"p50", static_cast<double>(h.quantile_ns(0.5)) * 1e-3},
+          {"p99", static_cast<double>(h.quantile_ns(0.99)) * 1e-3},
+          {"max", static_cast<double>(h.max_ns()) * 1e-3}};
+}
+
+nlohmann::json egm_counters(const drivers::abb_egm::EgmArmDriver& d) {
+  const auto& c = d.counters();
+  std::uint64_t decode_errors = 0;
+  for (const auto& e : c.decode_errors) decode_errors += e.load();
+  return {{"type", "abb_egm"},
+          {"received", c.received.load()},
+          {"lost", c.lost.load()},
+          {"decode_errors", decode_errors},
+          {"replies_sent", c.replies_sent.load()},
+          {"send_failures", c.send_failures.load()},
+          {"not_running", c.not_running.load()},
+          {"rejected_commands", c.rejected_commands},
+          {"io_priority_refused", d.io_priority_refused()},
+          {"reply_latency_us", latency_us(d.reply_latency())}};
+}
+
+nlohmann::json onrobot_counters(const drivers::onrobot::OnRobotGripperDriver& d) {
+  const auto& c = d.counters();
+  return {{"type", "onrobot"},
+          {"model", drivers::onrobot::to_string(d.params().model)},
+          {"status_reads", c.status_reads.load()},
+          {"commands_written", c.commands_written.load()},
+          {"timeouts", c.timeouts.load()},
+          {"exceptions", c.exceptions.load()},
+          {"disconnects", c.disconnects.load()},
+          {"bad_status", c.bad_status.load()},
+          {"rejected_commands", c.rejected_commands}};
+}
+
 [[noreturn]] void unknown_type(const DeviceDriverConfig& d, const std::string& device) {
   throw config::ConfigError(d.file, d.path + ".type",
                             "unknown driver type '" + d.type + "' (available: " + driver_types_for(device) + ")");
@@ -111,6 +147,8 @@ class EgmWithSimController final : public hal::ArmInterface {
     return driver_->write(cycle, command);
   }
   const std::string& last_error() const noexcept { return driver_->last_error(); }
+  const drivers::abb_egm::EgmArmDriver& driver() const noexcept { return *driver_; }
+  const drivers::sim::SimEgmRobot* robot() const noexcept { return robot_.get(); }
 
  private:
   void pump(std::int64_t now_ns) noexcept {
@@ -165,6 +203,7 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
     return driver_->write(cycle, command);
   }
   const std::string& last_error() const noexcept { return driver_->last_error(); }
+  const drivers::onrobot::OnRobotGripperDriver& driver() const noexcept { return *driver_; }
 
  private:
   hal::CallbackReturn on_configure() override {
@@ -183,7 +222,7 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
 
 std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d, const std::string& device,
                                                     drivers::sim::SimCell& cell, drivers::sim::OnRobotFingers fingers,
-                                                    const rt::Clock& clock) {
+                                                    const rt::Clock& clock, DriverReport* report) {
   const auto params = drivers::onrobot::parse_onrobot_params(d.params_reader());
   const std::string label = device + " (onrobot " + drivers::onrobot::to_string(params.model) + ")";
   if (d.peer == "sim") {
@@ -195,11 +234,13 @@ std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d,
     }
     OnRobotWithSimBox* raw = g.get();
     bring_up(*g, label, [raw] { return raw->last_error(); });
+    if (report) report->add(device, [raw] { return onrobot_counters(raw->driver()); });
     return g;
   }
   auto g = std::make_unique<drivers::onrobot::OnRobotGripperDriver>(params, clock);
   drivers::onrobot::OnRobotGripperDriver* raw = g.get();
   bring_up(*g, label + " at " + params.host + ":" + std::to_string(params.port), [raw] { return raw->last_error(); });
+  if (report) report->add(device, [raw] { return onrobot_counters(*raw); });
   return g;
 }
 
@@ -237,6 +278,7 @@ class MirWithSimRobot final : public hal::MobileBaseInterface {
     return driver_->pose_estimate();
   }
   const std::string& last_error() const noexcept { return driver_->last_error(); }
+  const drivers::mir::MirBaseDriver& driver() const noexcept { return *driver_; }
 
  private:
   hal::CallbackReturn on_configure() override { return driver_->configure(); }
@@ -347,7 +389,8 @@ std::int64_t force_torque_stale_after_ns(const RobotConfig& c) {
 }
 
 std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, const config::LabConfig& lab,
-                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock) {
+                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock,
+                                                    DriverReport* report) {
   const DeviceDriverConfig& d = config.drivers.base;
   if (d.type == "sim") return nullptr;
   if (d.type != "mir") unknown_type(d, "base");
@@ -359,12 +402,15 @@ std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, c
     auto m = std::make_unique<MirWithSimRobot>(params, simulated_base, lab.stations, clock);
     MirWithSimRobot* raw = m.get();
     why = [raw] { return raw->last_error(); };
+    if (report)
+      report->add("base", [raw] { return nlohmann::json{{"type", "mir"}, {"failed_requests", raw->driver().failed_requests()}}; });
     label = "base (mir, simulated robot)";
     out = std::move(m);
   } else {
     auto m = std::make_unique<drivers::mir::MirBaseDriver>(params, lab.stations, clock);
     drivers::mir::MirBaseDriver* raw = m.get();
     why = [raw] { return raw->last_error(); };
+    if (report) report->add("base", [raw] { return nlohmann::json{{"type", "mir"}, {"failed_requests", raw->failed_requests()}}; });
     label = "base (mir at " + params.host + ":" + std::to_string(params.port) + ")";
     out = std::move(m);
   }
@@ -384,7 +430,7 @@ std::int64_t arm_stale_after_ns(const RobotConfig& c) {
 }
 
 std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::sim::SimCell& cell, drivers::sim::ArmId arm,
-                                            const rt::Clock& clock) {
+                                            const rt::Clock& clock, DriverReport* report) {
   const std::string device = arm == drivers::sim::ArmId::kR1 ? "r1" : "r2";
   const DeviceDriverConfig& d = arm == drivers::sim::ArmId::kR1 ? config.drivers.r1 : config.drivers.r2;
   if (d.type == "sim") {
@@ -402,12 +448,23 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
     auto out = std::make_unique<EgmWithSimController>(std::move(driver), cell, arm, clock);
     EgmWithSimController* raw = out.get();
     bring_up(*out, device + " (abb_egm, simulated controller)", [raw] { return raw->last_error(); });
+    if (report)
+      report->add(device, [raw] {
+        nlohmann::json j = egm_counters(raw->driver());
+        // What the controller side saw: EgmRobot sent to its EgmSensor answer, by kernel stamps.
+        if (raw->robot()) {
+          j["round_trip_us"] = latency_us(raw->robot()->round_trip());
+          j["controller_comm_timeouts"] = raw->robot()->counters().comm_timeouts;
+        }
+        return j;
+      });
     return out;
   }
   auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
   drivers::abb_egm::EgmArmDriver* raw = driver.get();
   bring_up(*driver, device + " (abb_egm on UDP " + params.listen_address + ":" + std::to_string(params.port) + ")",
            [raw] { return raw->last_error(); });
+  if (report) report->add(device, [raw] { return egm_counters(*raw); });
   return driver;
 }
 
@@ -438,9 +495,10 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
 }
 
 std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,
-                                                       const rt::Clock& clock) {
+                                                       const rt::Clock& clock, DriverReport* report) {
   const DeviceDriverConfig& d = config.drivers.r1_gripper;
-  if (d.type == "onrobot") return make_onrobot(d, "r1_gripper", cell, drivers::sim::OnRobotFingers::kR1ToolGripper, clock);
+  if (d.type == "onrobot")
+    return make_onrobot(d, "r1_gripper", cell, drivers::sim::OnRobotFingers::kR1ToolGripper, clock, report);
   if (d.type != "sim") unknown_type(d, "r1_gripper");
   auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(cell);
   bring_up(*g, "r1_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
@@ -448,14 +506,15 @@ std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config
 }
 
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,
-                                                       const rt::Clock& clock) {
+                                                       const rt::Clock& clock, DriverReport* report) {
   const DeviceDriverConfig& d = config.drivers.r2_gripper;
   if (d.type == "sim") {
     auto g = std::make_unique<drivers::sim::SimGripperDriver>(cell);
     bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
     return g;
   }
-  if (d.type == "onrobot") return make_onrobot(d, "r2_gripper", cell, drivers::sim::OnRobotFingers::kR2PlateGripper, clock);
+  if (d.type == "onrobot")
+    return make_onrobot(d, "r2_gripper", cell, drivers::sim::OnRobotFingers::kR2PlateGripper, clock, report);
   if (d.type != "canopen_402") unknown_type(d, "r2_gripper");
   const auto params = drivers::canopen::parse_gripper_params(d.params_reader());
   auto driver = std::make_unique<drivers::canopen::GripperDriver>(params, clock);

@@ -3,7 +3,12 @@
 // `drivers.<device>.type` to a driver, has that driver parse its own params, and, for a
 // bus driver whose `peer` is `sim`, attaches the simulated world's device side to the
 // same bus so the world answers over the real protocol. Non-RT.
+#include <functional>
 #include <memory>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "config/lab_config.hpp"
@@ -16,6 +21,24 @@
 #include "rt/clock.hpp"
 
 namespace platehand::app {
+
+// What the network drivers counted (packets, losses, faults, latencies), for the run's
+// report. Read it after the drivers are deactivated: their I/O threads write it.
+class DriverReport {
+ public:
+  void add(const std::string& device, std::function<nlohmann::json()> snapshot) {
+    entries_.emplace_back(device, std::move(snapshot));
+  }
+  nlohmann::json snapshot() const {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [device, f] : entries_) j[device] = f();
+    return j;
+  }
+  bool empty() const noexcept { return entries_.empty(); }
+
+ private:
+  std::vector<std::pair<std::string, std::function<nlohmann::json()>>> entries_;
+};
 
 // Types accepted per device, for messages and docs.
 std::string driver_types_for(const std::string& device);
@@ -44,22 +67,23 @@ std::int64_t arm_stale_after_ns(const config::RobotConfig& config);
 // An arm (R1 or R2), configured and activated. With `type: abb_egm, peer: sim` the
 // simulated controller (drivers/sim/egm_robot) answers over loopback UDP from this process.
 std::unique_ptr<hal::ArmInterface> make_arm(const config::RobotConfig& config, drivers::sim::SimCell& cell,
-                                            drivers::sim::ArmId arm, const rt::Clock& clock);
+                                            drivers::sim::ArmId arm, const rt::Clock& clock, DriverReport* report = nullptr);
 
 // The mobile base when it is not `sim` (nullptr for sim: the caller's simulated base is
 // the driver). With `type: mir, peer: sim` the simulated MiR serves the REST API over
 // loopback and drives `simulated_base`.
 std::unique_ptr<hal::MobileBaseInterface> make_base(const config::RobotConfig& config, const config::LabConfig& lab,
-                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock);
+                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock,
+                                                    DriverReport* report = nullptr);
 
 // R1's wrist force/torque sensor, configured and activated.
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,
                                                                 drivers::sim::SimCell& cell, const rt::Clock& clock);
 // R1's gripper holding the probe tool, configured and activated.
 std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
-                                                       const rt::Clock& clock);
+                                                       const rt::Clock& clock, DriverReport* report = nullptr);
 // R2's plate gripper, configured and activated.
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
-                                                       const rt::Clock& clock);
+                                                       const rt::Clock& clock, DriverReport* report = nullptr);
 
 }  // namespace platehand::app

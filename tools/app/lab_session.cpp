@@ -46,11 +46,11 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   cell.set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
 
   // Drivers, as robot.yaml's drivers: chooses them.
-  r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_);
-  r2_ = make_arm(robot_, cell, drivers::sim::ArmId::kR2, *clock_);
+  r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_, &driver_report_);
+  r2_ = make_arm(robot_, cell, drivers::sim::ArmId::kR2, *clock_, &driver_report_);
   r1_ft_ = make_r1_force_torque(robot_, cell, *clock_);
-  r1_gripper_ = make_r1_gripper(robot_, cell, *clock_);
-  gripper_ = make_r2_gripper(robot_, cell, *clock_);
+  r1_gripper_ = make_r1_gripper(robot_, cell, *clock_, &driver_report_);
+  gripper_ = make_r2_gripper(robot_, cell, *clock_, &driver_report_);
   const config::DeviceDriverConfig& cam = robot_.drivers.camera;
   if (cam.type == "sim") {
     camera_ = std::make_unique<drivers::sim_camera::SimCameraDriver>(*world_, robot_.vision.dictionary, seed);
@@ -69,7 +69,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   if (!camera_->is_active()) bring_up_sim(*camera_, "camera (sim)");
   base_ = std::make_unique<drivers::sim::SimMobileBase>(*world_);
   bring_up_sim(*base_, "base (sim)");
-  base_driver_ = make_base(robot_, lab_, *base_, *clock_);  // drivers.base: mir drives the simulated base over REST
+  base_driver_ = make_base(robot_, lab_, *base_, *clock_, &driver_report_);  // drivers.base: mir drives the simulated base over REST
   fsm::executor::ExecutorDevices devices;
   for (const auto& i : lab_.instruments) {
     auto d = std::make_unique<drivers::sim::SimInstrumentDriver>(*world_, i.name, i.kind);
@@ -117,6 +117,17 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
 LabSession::~LabSession() {
   executor_.reset();
   if (loop_) loop_->stop();
+}
+
+nlohmann::json LabSession::stop_and_report_drivers() {
+  if (loop_) loop_->stop();
+  // Their I/O threads end here, so what they counted can be read.
+  for (hal::LifecycleComponent* c : {static_cast<hal::LifecycleComponent*>(r1_.get()), static_cast<hal::LifecycleComponent*>(r2_.get()),
+                                     static_cast<hal::LifecycleComponent*>(r1_gripper_.get()),
+                                     static_cast<hal::LifecycleComponent*>(gripper_.get()),
+                                     static_cast<hal::LifecycleComponent*>(base_driver_.get())})
+    if (c != nullptr && c->is_active()) (void)c->deactivate();
+  return driver_report_.snapshot();
 }
 
 void LabSession::apply_fault_script() {

@@ -19,6 +19,7 @@
 #include "fsm/executor/station_executor.hpp"
 #include "rt/clock.hpp"
 #include "rt/loop_thread.hpp"
+#include "tools/app/driver_registry.hpp"
 
 namespace platehand::app {
 
@@ -39,6 +40,11 @@ class LabSession {
  public:
   LabSession(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed, fsm::Strategy strategy);
   ~LabSession();  // stops the RT thread
+
+  // The end of a session: the RT thread stops, the drivers are deactivated (their I/O
+  // threads end), and what the network drivers counted is returned, per device (empty
+  // for an all-sim session). Nothing may be run afterwards.
+  nlohmann::json stop_and_report_drivers();
 
   // A run of the lab's protocol; each placement is judged by the referee, and a step
   // whose plate did not score 1 fails.
@@ -101,6 +107,7 @@ class LabSession {
   std::unique_ptr<rt::RtLoopThread> loop_;
   std::unique_ptr<fsm::executor::ControllerLink> link_;
   std::unique_ptr<fsm::executor::StationExecutor> executor_;
+  DriverReport driver_report_;  // after the drivers, so destroyed first: its entries point at them
   FaultScript faults_;
   std::size_t placements_judged_ = 0;
   int touches_seen_ = 0;

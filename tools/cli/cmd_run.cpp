@@ -78,6 +78,37 @@ void check_protocol_custody(const config::LabConfig& lab) {
   }
 }
 
+namespace {
+// One line per network driver: what crossed its wire and what went wrong on it.
+void print_driver_summary(const nlohmann::json& drivers) {
+  for (const auto& [device, d] : drivers.items()) {
+    const std::string type = d.value("type", "");
+    if (type == "abb_egm") {
+      std::printf("  %-10s EGM: %llu received, %llu lost, %llu undecodable; reply p99 %.0f us", device.c_str(),
+                  static_cast<unsigned long long>(d["received"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(d["lost"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(d["decode_errors"].get<std::uint64_t>()),
+                  d["reply_latency_us"]["p99"].get<double>());
+      if (d.contains("round_trip_us"))
+        std::printf(", round trip p50 %.0f p99 %.0f max %.0f us", d["round_trip_us"]["p50"].get<double>(),
+                    d["round_trip_us"]["p99"].get<double>(), d["round_trip_us"]["max"].get<double>());
+      std::printf("\n");
+    } else if (type == "onrobot") {
+      std::printf("  %-10s Modbus (%s): %llu status reads, %llu commands, %llu timeouts, %llu exceptions, %llu disconnects\n",
+                  device.c_str(), d["model"].get<std::string>().c_str(),
+                  static_cast<unsigned long long>(d["status_reads"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(d["commands_written"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(d["timeouts"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(d["exceptions"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(d["disconnects"].get<std::uint64_t>()));
+    } else if (type == "mir") {
+      std::printf("  %-10s MiR REST: %llu failed requests\n", device.c_str(),
+                  static_cast<unsigned long long>(d["failed_requests"].get<std::uint64_t>()));
+    }
+  }
+}
+}  // namespace
+
 int cmd_run(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy", "--trace"});
@@ -133,14 +164,17 @@ int cmd_run(const Argv& argv) {
   loop.stats = session.loop_stats();
   loop.failed_cycles = session.failed_cycles();
   loop.setup = session.rt_setup_report();
+  const nlohmann::json drivers = session.stop_and_report_drivers();
   nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
   report["loop"] = loop_json(loop);
+  if (!drivers.empty()) report["drivers"] = drivers;
   if (StopSignalScope::received()) report["interrupted_by_signal"] = StopSignalScope::received();
   if (json) {
     std::cout << report.dump(2) << std::endl;
   } else {
     print_run_summary(records, completed, runs, session.sim_time_s(), wall_s);
     print_loop_summary(loop);
+    print_driver_summary(drivers);
   }
   if (StopSignalScope::received()) {
     std::fprintf(stderr, "platehand run: stopped by signal %d after %ld of %ld runs; the arms are parked%s\n",
