@@ -45,15 +45,15 @@ set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 
 # ABB EGM against the simulated robot controller over loopback UDP (real clock).
 platehand_test(egm_test drivers/abb_egm/egm_test.cpp
-  LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto LABELS unit)
+  LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto LABELS network)
 
 # OnRobot grippers: libmodbus client against the simulated Compute Box's libmodbus server.
 platehand_test(onrobot_test drivers/onrobot/onrobot_test.cpp
-  LIBS platehand_drivers_sim platehand_drivers_onrobot LABELS unit)
+  LIBS platehand_drivers_sim platehand_drivers_onrobot LABELS network)
 
 # MiR REST: cpp-httplib client against the simulated MiR's cpp-httplib server.
 platehand_test(mir_test drivers/mir/mir_test.cpp
-  LIBS platehand_drivers_sim platehand_drivers_mir LABELS unit)
+  LIBS platehand_drivers_sim platehand_drivers_mir LABELS network)
 
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
@@ -88,7 +88,10 @@ foreach(check localize evals run run_real_clock vision can config wires)
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
 endforeach()
-set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can cli.config cli.wires PROPERTIES LABELS "cli")
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can cli.config PROPERTIES LABELS "cli")
+# Two minutes of real-clock lab over three protocols: the release suite runs it, the
+# sanitizer builds (whose drivers' own tests do run) leave it out.
+set_tests_properties(cli.wires PROPERTIES LABELS "cli;slow")
 
 # The boot service end to end (tests/tools/serve_test.py, Debian's /usr/bin/python3 with
 # python3-prometheus-client; the page case drives Debian's chromium). The page case keeps

@@ -120,7 +120,7 @@ void SimEgmRobot::poll(std::int64_t now_ns) {
   const auto cycle_ns = static_cast<std::int64_t>(params_.cycle_s * 1e9);
   while (next_send_ns_ <= now_ns) next_send_ns_ += cycle_ns;  // a late poll skips, as a controller would not
   if (session_stopped_) return;  // the EGM instruction ended: no more EgmRobot
-  if (now_ns < drop_until_ns_) {
+  if (now_ns < drop_until_ns_.load()) {
     ++counters_.dropped;
     ++seqno_;  // lost on the wire: the PC sees the gap
     return;

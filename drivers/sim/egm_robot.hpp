@@ -9,6 +9,7 @@
 // tracks the planned path, against an instrument it presses with servo stiffness times
 // the overshoot, which is what the wrist sensor then reads. Protocol: drivers/abb_egm/egm_protocol.hpp.
 // Non-RT (protobuf allocates); poll() expects the cell already advanced to now_ns.
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -57,8 +58,8 @@ class SimEgmRobot {
 
   // Faults (tests, HIL): send nothing until `until_ns` (the PC sees a stale stream);
   // report motors off (the arm stops and the PC must not expect it to follow).
-  void drop_until(std::int64_t until_ns) noexcept { drop_until_ns_ = until_ns; }
-  void set_motors_off(bool off) noexcept { motors_off_ = off; }
+  void drop_until(std::int64_t until_ns) noexcept { drop_until_ns_.store(until_ns); }  // any thread
+  void set_motors_off(bool off) noexcept { motors_off_.store(off); }  // any thread
   // RAPID restarts EGMRunPose after a CommTimeout (an operator's restart).
   void restart_session() noexcept { session_stopped_ = false; }
 
@@ -79,11 +80,11 @@ class SimEgmRobot {
   int bound_port_ = 0;
   std::int64_t next_send_ns_ = -1;
   std::int64_t last_target_ns_ = 0;
-  std::int64_t drop_until_ns_ = 0;
+  std::atomic<std::int64_t> drop_until_ns_{0};
   std::int64_t last_send_realtime_ns_ = 0;
   bool awaiting_reply_ = false;
   bool have_target_ = false;
-  bool motors_off_ = false;
+  std::atomic<bool> motors_off_{false};
   bool session_stopped_ = false;
   std::uint32_t seqno_ = 0;
   std::int64_t start_ns_ = 0;

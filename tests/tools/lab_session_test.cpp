@@ -84,6 +84,31 @@ TEST_F(LabSessionTest, UnrecoverableEndsInASafeStateWithTheCause) {
   EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
 }
 
+TEST_F(LabSessionTest, AnAbortedMirMissionStopsSafelyNamingTheRobotsReason) {
+  // The base over MiR's REST API, answered by the simulated MiR in this process.
+  config::RobotConfig r = robot;
+  r.drivers.base.type = "mir";
+  r.drivers.base.params = YAML::Load("{user: platehand, password: platehand}");
+  LabSession s(r, lab, 8, fsm::Strategy::kCvTf);
+  s.give_plate_to_r2();
+  s.faults().abort_next_base_mission = true;
+  const StepRecord place = s.do_step(place_sealer, 0);
+  EXPECT_FALSE(place.ok);
+  EXPECT_EQ(place.outcome, "safe_stop");
+  EXPECT_NE(place.error.find("aborted by the MiR"), std::string::npos) << place.error;
+  EXPECT_NE(place.error.find("path blocked"), std::string::npos) << place.error;
+  EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
+  // The next mission runs: the step can be done again.
+  const StepRecord again = s.do_step(place_sealer, 0);
+  EXPECT_TRUE(again.ok) << again.error;
+}
+
+TEST_F(LabSessionTest, AWireFaultOnASimulatedDeviceIsRefused) {
+  LabSession s(robot, lab, 8, fsm::Strategy::kCvTf);
+  s.faults().abort_next_base_mission = true;  // drivers.base is sim: there is no MiR to abort
+  EXPECT_THROW(s.do_step(pick_storage, 0), std::logic_error);
+}
+
 TEST_F(LabSessionTest, NoTouchWithoutTheProbeToolInR1sGripper) {
   LabSession s(robot, lab, 9, fsm::Strategy::kCvTf);
   s.world().drop_probe_tool();

@@ -149,6 +149,7 @@ class EgmWithSimController final : public hal::ArmInterface {
   const std::string& last_error() const noexcept { return driver_->last_error(); }
   const drivers::abb_egm::EgmArmDriver& driver() const noexcept { return *driver_; }
   const drivers::sim::SimEgmRobot* robot() const noexcept { return robot_.get(); }
+  drivers::sim::SimEgmRobot* robot() noexcept { return robot_.get(); }
 
  private:
   void pump(std::int64_t now_ns) noexcept {
@@ -204,6 +205,7 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
   }
   const std::string& last_error() const noexcept { return driver_->last_error(); }
   const drivers::onrobot::OnRobotGripperDriver& driver() const noexcept { return *driver_; }
+  drivers::sim::SimOnRobotComputeBox& box() noexcept { return *box_; }
 
  private:
   hal::CallbackReturn on_configure() override {
@@ -235,6 +237,7 @@ std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d,
     OnRobotWithSimBox* raw = g.get();
     bring_up(*g, label, [raw] { return raw->last_error(); });
     if (report) report->add(device, [raw] { return onrobot_counters(raw->driver()); });
+    if (report && device == "r2_gripper") report->sim_faults.stall_r2_gripper_ms = [raw](int ms) { raw->box().stall_for_ms(ms); };
     return g;
   }
   auto g = std::make_unique<drivers::onrobot::OnRobotGripperDriver>(params, clock);
@@ -279,6 +282,7 @@ class MirWithSimRobot final : public hal::MobileBaseInterface {
   }
   const std::string& last_error() const noexcept { return driver_->last_error(); }
   const drivers::mir::MirBaseDriver& driver() const noexcept { return *driver_; }
+  drivers::sim::SimMir& robot() noexcept { return *mir_; }
 
  private:
   hal::CallbackReturn on_configure() override { return driver_->configure(); }
@@ -402,8 +406,10 @@ std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, c
     auto m = std::make_unique<MirWithSimRobot>(params, simulated_base, lab.stations, clock);
     MirWithSimRobot* raw = m.get();
     why = [raw] { return raw->last_error(); };
-    if (report)
+    if (report) {
       report->add("base", [raw] { return nlohmann::json{{"type", "mir"}, {"failed_requests", raw->driver().failed_requests()}}; });
+      report->sim_faults.abort_next_base_mission = [raw] { raw->robot().abort_next_mission(); };
+    }
     label = "base (mir, simulated robot)";
     out = std::move(m);
   } else {
@@ -458,6 +464,10 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
         }
         return j;
       });
+    if (report && arm == drivers::sim::ArmId::kR1)
+      report->sim_faults.drop_r1_egm_until = [raw](std::int64_t until_ns) {
+        if (auto* r = raw->robot()) r->drop_until(until_ns);
+      };
     return out;
   }
   auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);

@@ -36,6 +36,15 @@ class DriverReport {
   }
   bool empty() const noexcept { return entries_.empty(); }
 
+  // For a device whose simulated side runs in this process (peer: sim), the hooks the
+  // referee scripts its faults through; empty where there is none.
+  struct SimPeerFaults {
+    std::function<void()> abort_next_base_mission;                // MiR: the next mission is aborted
+    std::function<void(std::int64_t until_ns)> drop_r1_egm_until;  // EGM: R1's controller sends nothing until then
+    std::function<void(int ms)> stall_r2_gripper_ms;               // Modbus: R2's Compute Box answers nothing for ms
+  };
+  SimPeerFaults sim_faults;
+
  private:
   std::vector<std::pair<std::string, std::function<nlohmann::json()>>> entries_;
 };

@@ -131,6 +131,25 @@ nlohmann::json LabSession::stop_and_report_drivers() {
 }
 
 void LabSession::apply_fault_script() {
+  const DriverReport::SimPeerFaults& wire = driver_report_.sim_faults;
+  auto need = [](bool present, const char* what) {
+    if (!present) throw std::logic_error(std::string("fault script: ") + what + " needs that device's simulated side in this process (peer: sim)");
+  };
+  if (faults_.abort_next_base_mission) {
+    need(static_cast<bool>(wire.abort_next_base_mission), "abort_next_base_mission (drivers.base: mir)");
+    wire.abort_next_base_mission();
+    faults_.abort_next_base_mission = false;
+  }
+  if (faults_.drop_r1_egm_ms > 0.0) {
+    need(static_cast<bool>(wire.drop_r1_egm_until), "drop_r1_egm_ms (drivers.r1: abb_egm)");
+    wire.drop_r1_egm_until(clock_->now_ns() + static_cast<std::int64_t>(faults_.drop_r1_egm_ms * 1e6));
+    faults_.drop_r1_egm_ms = 0.0;
+  }
+  if (faults_.stall_r2_gripper_ms > 0) {
+    need(static_cast<bool>(wire.stall_r2_gripper_ms), "stall_r2_gripper_ms (drivers.r2_gripper: onrobot)");
+    wire.stall_r2_gripper_ms(faults_.stall_r2_gripper_ms);
+    faults_.stall_r2_gripper_ms = 0;
+  }
   world_->faults().hide_marker_frames += faults_.hide_marker_frames;
   faults_.hide_marker_frames = 0;
   world_->faults().marker_never_visible = faults_.marker_never_visible;

@@ -34,6 +34,11 @@ struct FaultScript {
   int false_contacts = 0;            // the next N touches hit debris 3 mm before the face
   std::vector<int> false_contact_touches;  // ...or these touches (counted from 0 over the session)
   bool marker_never_visible = false; // unrecoverable
+  // Faults on the wires, for devices whose simulated side runs in this process (peer: sim);
+  // a fault whose device is not one is a std::logic_error at the next step.
+  bool abort_next_base_mission = false;  // MiR: the next mission is aborted
+  double drop_r1_egm_ms = 0.0;           // EGM: R1's controller sends nothing for this long (real clock)
+  int stall_r2_gripper_ms = 0;           // Modbus: R2's Compute Box answers nothing for this long (real clock)
 };
 
 class LabSession {

@@ -117,8 +117,9 @@ TEST(OnRobotParams, BadValuesNameTheirKey) {
 // the driver on the test's thread, as the RT loop would call it.
 class OnRobotLoopback : public ::testing::Test {
  protected:
-  void start(Model model, sim::OnRobotFingers fingers, Model driver_model) {
+  void start(Model model, sim::OnRobotFingers fingers, Model driver_model, double object_width_m = 0.0) {
     cell_ = std::make_unique<sim::SimCell>(sim::default_cell_params());
+    cell_->set_object_between_fingers(object_width_m);  // before the world thread owns the cell
     sim::SimOnRobotParams p;
     p.model = model;
     p.fingers = fingers;
@@ -165,14 +166,14 @@ class OnRobotLoopback : public ::testing::Test {
 };
 
 TEST_F(OnRobotLoopback, TheRg2ClosesOnThePlateAndReportsTheGrip) {
-  start(Model::kRg2, sim::OnRobotFingers::kR2PlateGripper, Model::kRg2);
+  start(Model::kRg2, sim::OnRobotFingers::kR2PlateGripper, Model::kRg2, 0.08548);  // a plate between the fingers
   ASSERT_EQ(driver_->configure(), hal::CallbackReturn::kSuccess) << driver_->last_error();
   ASSERT_EQ(driver_->activate(), hal::CallbackReturn::kSuccess) << driver_->last_error();
   hal::GripperCommand open;
   open.width_m = 0.105;
   hal::GripperState s = run(open, 2.0, [](const hal::GripperState& g) { return std::abs(g.width_m - 0.105) < 0.2e-3; });
   EXPECT_NEAR(s.width_m, 0.105, 0.3e-3);
-  cell_->set_object_between_fingers(0.08548);
+  EXPECT_FALSE(s.grip_detected) << "open, the fingers are clear of the plate";
   hal::GripperCommand grip;
   grip.width_m = 0.075;
   grip.force_n = 20.0;
