@@ -213,7 +213,6 @@ void LabService::do_reload() {
 
 void LabService::controller_main() {
   const double tick_s = 0.010;
-  auto last_stall_check = std::chrono::steady_clock::now();
   while (!stop_requested_.load()) {
     std::shared_ptr<Job> job;
     bool reload = false, reset = false;
@@ -298,7 +297,6 @@ void LabService::controller_main() {
       events_.publish("fault", {{"cause", e.what()}});
       set_state(ServiceState::kFaulted);
     }
-    (void)last_stall_check;
   }
 }
 
