@@ -324,11 +324,11 @@ elseif(SCRIPT STREQUAL "wires")
   file(WRITE ${B}/egm_probe.yaml "loop: {clock: real}\ndrivers: {r1: {type: abb_egm, peer: sim}}\n")
   run_expect(3 probe --config ${B}/egm_probe.yaml --trials 1)
   expect_contains("${LAST_ERR}" "drivers.r1.type")
-  # No controller on the port: activation fails naming the port and what RAPID must run.
-  file(WRITE ${B}/egm_absent.yaml "loop: {clock: real}\ndrivers: {r1: {type: abb_egm, peer: external, params: {listen_address: 127.0.0.1, port: 36510, session_timeout_ms: 200}}}\n")
-  run_expect(3 run --config ${B}/egm_absent.yaml --quiet)
-  expect_contains("${LAST_ERR}" "36510")
-  expect_contains("${LAST_ERR}" "EGMRunPose")
+  # A real arm with a simulated sensor on it: refused, naming the device.
+  file(WRITE ${B}/real_arm_sim_ft.yaml "loop: {clock: real}\ndrivers: {r1: {type: abb_egm, peer: external, params: {port: 36510}}}\n")
+  run_expect(3 config check --config ${B}/real_arm_sim_ft.yaml)
+  expect_contains("${LAST_ERR}" "drivers.r1_ft.type")
+  expect_contains("${LAST_ERR}" "real arm")
   # The MiR over REST on the virtual clock: the whole CMC protocol, deterministic.
   file(WRITE ${B}/mir.yaml "drivers: {base: {type: mir, peer: sim, params: {user: platehand, password: platehand}}}\n")
   run_expect(0 run --config ${B}/mir.yaml --json --quiet)

@@ -354,6 +354,22 @@ void check_driver_config(const RobotConfig& c) {
       unknown_type(*d, device);
     }
   }
+  // A real arm carries its own sensor, gripper and camera: their simulated versions would
+  // follow the simulated arm, which stands still, and report a world the arm is not in.
+  auto real = [](const DeviceDriverConfig& d) { return d.type != "sim" && d.peer == "external"; };
+  auto on_real_arm = [&](const DeviceDriverConfig& arm, const char* arm_name, std::initializer_list<const DeviceDriverConfig*> parts) {
+    if (!(arm.type != "sim" && arm.peer == "external")) return;
+    for (const DeviceDriverConfig* part : parts) {
+      const bool camera_source = part == &c.drivers.camera && (part->type == "v4l2" || part->type == "images");
+      if (real(*part) || camera_source) continue;
+      throw config::ConfigError(part->file, part->path + (part->type == "sim" ? ".type" : ".peer"),
+                                std::string("drivers.") + arm_name + " is a real arm (" + arm.type +
+                                    ", peer: external), so this device must be the real one on it too: a simulated one "
+                                    "follows the simulated arm, not the real arm");
+    }
+  };
+  on_real_arm(c.drivers.r1, "r1", {&c.drivers.r1_ft, &c.drivers.r1_gripper, &c.drivers.camera});
+  on_real_arm(c.drivers.r2, "r2", {&c.drivers.r2_gripper});
 }
 
 config::RobotConfig load_robot_config_checked(const std::string& path) {
