@@ -31,7 +31,7 @@ sockaddr_in address(const std::string& host, int port) {
 
 SimEgmRobot::SimEgmRobot(SimCell& cell, ArmId arm, const SimEgmRobotParams& params)
     : cell_(cell), arm_(arm), params_(params), rng_(params.seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(arm)) {
-  (void)address(params_.sensor_address, params_.sensor_port);
+  sensor_addr_ = address(params_.sensor_address, params_.sensor_port);  // once: poll() sends to it every 4 ms
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (fd_ < 0) throw std::runtime_error(std::string("simulated EGM controller: socket: ") + std::strerror(errno));
   const int on = 1;
@@ -154,9 +154,8 @@ void SimEgmRobot::poll(std::int64_t now_ns) {
   f.mci_convergence_met = have_target_ && (s.T_base_tcp.translation() - target_.translation()).norm() < 0.5e-3;
   std::array<std::uint8_t, abb_egm::kMaxDatagramBytes> out{};
   const std::size_t bytes = codec_.encode_robot(f, out.data(), out.size());
-  const sockaddr_in to = address(params_.sensor_address, params_.sensor_port);
-  if (bytes == 0 ||
-      ::sendto(fd_, out.data(), bytes, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to) != static_cast<ssize_t>(bytes)) {
+  if (bytes == 0 || ::sendto(fd_, out.data(), bytes, 0, reinterpret_cast<const sockaddr*>(&sensor_addr_), sizeof sensor_addr_) !=
+                        static_cast<ssize_t>(bytes)) {
     ++counters_.send_failures;
     return;
   }

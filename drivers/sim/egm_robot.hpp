@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <memory>
 #include <random>
+
+#include <netinet/in.h>
 #include <string>
 
 #include "drivers/abb_egm/egm_codec.hpp"
@@ -77,6 +79,7 @@ class SimEgmRobot {
   SimEgmRobotParams params_;
   abb_egm::EgmCodec codec_;
   int fd_ = -1;
+  sockaddr_in sensor_addr_{};
   int bound_port_ = 0;
   std::int64_t next_send_ns_ = -1;
   std::int64_t last_target_ns_ = 0;

@@ -38,14 +38,9 @@ SimOnRobotComputeBox::SimOnRobotComputeBox(SimCell& cell, const SimOnRobotParams
   socklen_t len = sizeof a;
   ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len);
   bound_port_ = ntohs(a.sin_port);
-  // The stroke a 2FG7 reports: 1..73 mm external (assumed from the datasheet's class).
   onrobot::DeviceStatus s;
-  s.min_width_m = 0.001;
-  s.max_width_m = params_.model == onrobot::Model::kRg2 ? onrobot::rg2::kMaxWidthM : 0.073;
   s.width_m = params_.fingers == OnRobotFingers::kR1ToolGripper ? SimCell::kToolBlockWidthM : cell_.gripper_true_width_m();
-  const onrobot::RegisterBlock b = onrobot::encode_status(params_.model, s);
-  for (int i = 0; i < onrobot::status_block_count(params_.model); ++i)
-    map_->tab_registers[onrobot::status_block_start(params_.model) + i] = b[static_cast<std::size_t>(i)];
+  write_status(s);
   server_ = std::thread([this] { serve(); });
 }
 
@@ -118,6 +113,11 @@ void SimOnRobotComputeBox::poll(std::int64_t now_ns) noexcept {
   s.busy = g.busy;
   s.grip_detected = g.grip_detected;
   s.safety_bits = safety_bits_.load();
+  write_status(s);
+}
+
+void SimOnRobotComputeBox::write_status(onrobot::DeviceStatus s) noexcept {
+  // The stroke a 2FG7 reports: 1..73 mm external (assumed from the datasheet's class).
   s.min_width_m = 0.001;
   s.max_width_m = params_.model == onrobot::Model::kRg2 ? onrobot::rg2::kMaxWidthM : 0.073;
   const onrobot::RegisterBlock b = onrobot::encode_status(params_.model, s);

@@ -54,6 +54,7 @@ class SimOnRobotComputeBox {
  private:
   static std::int64_t now_ms() noexcept;
   void serve();
+  void write_status(onrobot::DeviceStatus status) noexcept;  // with the mutex held (or before the server runs)
   SimCell& cell_;
   SimOnRobotParams params_;
   modbus_t* ctx_ = nullptr;

@@ -186,7 +186,7 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
  public:
   OnRobotWithSimBox(drivers::onrobot::OnRobotParams params, drivers::sim::SimCell& cell, drivers::sim::OnRobotFingers fingers,
                     const rt::Clock& clock)
-      : cell_(cell), fingers_(fingers), clock_(clock) {
+      : cell_(cell), clock_(clock) {
     drivers::sim::SimOnRobotParams box;
     box.model = params.model;
     box.fingers = fingers;
@@ -216,7 +216,6 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
   hal::CallbackReturn on_deactivate() override { return driver_->deactivate(); }
   hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
   drivers::sim::SimCell& cell_;
-  drivers::sim::OnRobotFingers fingers_;
   const rt::Clock& clock_;
   std::unique_ptr<drivers::sim::SimOnRobotComputeBox> box_;
   std::unique_ptr<drivers::onrobot::OnRobotGripperDriver> driver_;

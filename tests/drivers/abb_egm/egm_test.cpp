@@ -314,8 +314,6 @@ TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle
     hal::ArmCommand c;
     c.mode = hal::ArmMode::kPosition;
     // A ramp at 50 mm/s, as a trajectory would give.
-    const Eigen::Vector3d d = goal.translation() - c.position.T_base_tcp.translation();
-    (void)d;
     const double t = cycles * 1e-3;
     const double frac = std::min(1.0, t * 0.05 / 0.0229);
     c.position.T_base_tcp = start;
