@@ -55,6 +55,13 @@ platehand_test(onrobot_test drivers/onrobot/onrobot_test.cpp
 platehand_test(mir_test drivers/mir/mir_test.cpp
   LIBS platehand_drivers_sim platehand_drivers_mir LABELS network)
 
+if(PLATEHAND_BUILD_VISION)
+  # The HIL wires of ours: the instrument interface and the wrist camera as MJPEG, over loopback.
+  platehand_test(hil_wires_test drivers/hil_instrument/hil_test.cpp
+    LIBS platehand_drivers_sim platehand_drivers_hil_instrument platehand_drivers_sim_camera platehand_drivers_opencv_camera
+    LABELS network)
+endif()
+
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp
@@ -92,6 +99,16 @@ set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli
 # Two minutes of real-clock lab over three protocols: the release suite runs it, the
 # sanitizer builds (whose drivers' own tests do run) leave it out.
 set_tests_properties(cli.wires PROPERTIES LABELS "cli;slow")
+
+# Hardware in the loop end to end: platehand hil serving the world on every wire, platehand
+# run driving it from another process, each case in a network namespace of its own.
+foreach(case e2e recover mir_abort ft_stop gripper kill)
+  add_test(NAME hil.${case}
+           COMMAND unshare -n ${CMAKE_CURRENT_SOURCE_DIR}/tools/in_netns.sh /usr/bin/python3
+                   ${CMAKE_CURRENT_SOURCE_DIR}/tools/hil_test.py $<TARGET_FILE:platehand> ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/hil_${case} ${case})
+  set_tests_properties(hil.${case} PROPERTIES LABELS "hil;slow" TIMEOUT 400)
+endforeach()
 
 # The boot service end to end (tests/tools/serve_test.py, Debian's /usr/bin/python3 with
 # python3-prometheus-client; the page case drives Debian's chromium). The page case keeps

@@ -6,10 +6,11 @@ add_library(platehand_app STATIC
   app/driver_registry.cpp
   app/custody_journal.cpp
   app/lab_service.cpp
+  app/hil_world.cpp
   cli/args.cpp
 )
 target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_onrobot platehand_drivers_mir platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
+target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_onrobot platehand_drivers_mir platehand_drivers_hil_instrument platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
                                            platehand_geometry_marker platehand_drivers_sim_camera platehand_drivers_opencv_camera
                                            platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
@@ -48,6 +49,7 @@ add_executable(platehand
   cli/cmd_gripper.cpp
   cli/cmd_sim_can_device.cpp
   cli/cmd_eval_can_stream.cpp
+  cli/cmd_hil.cpp
 )
 target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs

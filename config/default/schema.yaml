@@ -59,6 +59,20 @@ robot:
   - {key: "sim.boxes[].name", type: text, meaning: "a free-standing box in the cell (eval and probe targets)"}
   - {key: "sim.boxes[].size_mm", type: numbers, length: 3, unit: mm, above: 0, max: 10000, meaning: "box size"}
   - {key: "sim.boxes[].pose_in_world", type: pose, meaning: "box centre pose in the world (mobile base) frame"}
+  - {key: sim.hil.bind_address, type: text, meaning: "platehand hil: the address every device server listens on (default 127.0.0.1)"}
+  - {key: sim.hil.controller_address, type: text, meaning: "platehand hil: where the controller's EGM drivers listen (the robot controller sends there; default 127.0.0.1)"}
+  - {key: sim.hil.egm_r1_port, type: integer, min: 1, max: 65535, meaning: "platehand hil: the controller's UDP port for R1's EGM (default 6510)"}
+  - {key: sim.hil.egm_r2_port, type: integer, min: 1, max: 65535, meaning: "platehand hil: the controller's UDP port for R2's EGM (default 6511)"}
+  - {key: sim.hil.ft_bus, type: text, meaning: "platehand hil: the CAN bus spec R1's RFT answers on (default udp:239.74.163.2:43113; socketcan:IFACE where the kernel has CAN)"}
+  - {key: sim.hil.r1_gripper_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: Modbus TCP port of R1's 2FG7 Compute Box (0: the OS picks; the written robot.yaml says which)"}
+  - {key: sim.hil.r2_gripper_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: Modbus TCP port of R2's RG2 Compute Box (0: the OS picks)"}
+  - {key: sim.hil.camera_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: HTTP port of the wrist camera's MJPEG stream (0: the OS picks)"}
+  - {key: sim.hil.camera_fps, type: number, unit: Hz, above: 0, max: 120, meaning: "platehand hil: frames per second of the MJPEG stream (default 15)"}
+  - {key: sim.hil.mir_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: HTTP port of the MiR REST API (0: the OS picks)"}
+  - {key: sim.hil.instruments_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: HTTP port of the HIL instrument interface (0: the OS picks)"}
+  - {key: sim.hil.mir_user, type: text, meaning: "platehand hil: the MiR web-interface user it accepts (default platehand)"}
+  - {key: sim.hil.mir_password, type: text, meaning: "platehand hil: that user's password (default platehand)"}
+  - {key: sim.hil.controller_stale_after_ms, type: number, unit: ms, min: 4, max: 200, meaning: "platehand hil: the stale limit its written robot.yaml gives the controller's EGM and RFT streams (default 50: both processes share this machine's cores)"}
   - {key: touch.approach_speed_mm_s, type: number, unit: mm/s, above: 0, max: 100, meaning: "probe approach speed; faster, the probe hits before the detector stops it (probe --speed has the same bound)"}
   - {key: touch.max_travel_mm, type: number, unit: mm, above: 0, max: 200, meaning: "travel past the planned contact before a touch is a miss"}
   - {key: touch.standoff_mm, type: number, unit: mm, above: 0, max: 200, meaning: "start of each touch before the planned contact"}

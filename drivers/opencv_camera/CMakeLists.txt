@@ -1,5 +1,5 @@
 # OpenCV camera sources (V4L2, video file, image folder) and the capture thread. Non-RT.
-add_library(platehand_drivers_opencv_camera STATIC frame_source.cpp capture_thread.cpp camera_params.cpp)
+add_library(platehand_drivers_opencv_camera STATIC frame_source.cpp capture_thread.cpp camera_params.cpp stream_camera.cpp)
 target_include_directories(platehand_drivers_opencv_camera PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(platehand_drivers_opencv_camera SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(platehand_drivers_opencv_camera PUBLIC platehand_hal platehand_rt platehand_config_reader opencv_core opencv_imgproc

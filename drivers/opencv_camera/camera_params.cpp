@@ -12,6 +12,15 @@ CameraParams parse_camera_params(const std::string& type, bool peer_given, const
   if (type == "v4l2") {
     p.only_keys({"device", "width", "height", "fps"});
     out.spec = "v4l2:" + p.text_or("device", "/dev/video0");
+  } else if (type == "stream") {
+    p.only_keys({"url", "width", "height", "fps", "reconnect_ms"});
+    if (!p.has("url")) p.fail("url", "must give the camera's MJPEG stream, http://HOST:PORT/PATH");
+    const std::string url = p.text("url");
+    if (url.rfind("http://", 0) != 0 && url.rfind("https://", 0) != 0)
+      p.fail("url", "must be an http:// or https:// URL, got '" + url + "'");
+    out.spec = "stream:" + url;
+    out.reconnect_ms = p.positive_or("reconnect_ms", out.reconnect_ms);
+    if (out.reconnect_ms < 10.0 || out.reconnect_ms > 60000.0) p.fail("reconnect_ms", "must be 10..60000 ms");
   } else {
     p.only_keys({"folder", "width", "height", "fps"});
     out.spec = "images:" + p.text("folder");

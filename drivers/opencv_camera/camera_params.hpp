@@ -8,12 +8,14 @@
 namespace platehand::drivers::opencv_camera {
 
 struct CameraParams {
-  std::string spec;  // for make_frame_source: "v4l2:DEVICE" or "images:FOLDER"
+  std::string spec;  // "v4l2:DEVICE" or "images:FOLDER" (make_frame_source), or "stream:URL" (StreamCamera)
   int width = 640, height = 480;
   double fps = 30.0;
+  double reconnect_ms = 500.0;  // stream only
 };
 
-// `type`: v4l2 (params device [/dev/video0], width, height, fps) or images (folder, ...).
+// `type`: v4l2 (params device [/dev/video0], width, height, fps), images (folder, ...) or
+// stream (url, width, height, fps, reconnect_ms).
 CameraParams parse_camera_params(const std::string& type, bool peer_given, const config::YamlReader& params);
 
 }  // namespace platehand::drivers::opencv_camera

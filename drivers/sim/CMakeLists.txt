@@ -28,3 +28,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 target_sources(platehand_drivers_sim PRIVATE mir_device.cpp)
 target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_mir PkgConfig::HTTPLIB)
+
+# The device side of the HIL instrument interface (cpp-httplib server).
+target_sources(platehand_drivers_sim PRIVATE instrument_server.cpp)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_hil_instrument_json)

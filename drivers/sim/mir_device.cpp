@@ -1,5 +1,6 @@
 #include "drivers/sim/mir_device.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -33,6 +34,8 @@ SimMir::SimMir(hal::MobileBaseInterface& base, const std::vector<config::Station
   if (bound_port_ <= 0)
     throw std::runtime_error("simulated MiR: cannot listen on " + params_.bind_address + ":" + std::to_string(params_.port));
   thread_ = std::thread([this] { server_->http.listen_after_bind(); });
+  // httplib's stop() before the listen loop runs would be lost, and the join would hang.
+  for (int ms = 0; ms < 5000 && !server_->http.is_running(); ++ms) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   poll();
 }
 

@@ -8,6 +8,7 @@
 #include "drivers/abb_egm/egm_driver.hpp"
 #include "drivers/can/can_bus.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
+#include "drivers/hil_instrument/hil_instrument_params.hpp"
 #include "drivers/mir/mir_driver.hpp"
 #include "drivers/onrobot/onrobot_driver.hpp"
 #include "drivers/opencv_camera/camera_params.hpp"
@@ -62,6 +63,13 @@ nlohmann::json onrobot_counters(const drivers::onrobot::OnRobotGripperDriver& d)
           {"disconnects", c.disconnects.load()},
           {"bad_status", c.bad_status.load()},
           {"rejected_commands", c.rejected_commands}};
+}
+
+// The cell a simulated device stands on; a process without a world has none to give.
+drivers::sim::SimCell& need_world(drivers::sim::SimCell* cell, const std::string& device) {
+  if (cell == nullptr)
+    throw std::logic_error(device + ": a simulated device needs the world in this process, and it has none (drivers.instruments: hil)");
+  return *cell;
 }
 
 [[noreturn]] void unknown_type(const DeviceDriverConfig& d, const std::string& device) {
@@ -222,14 +230,14 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
 };
 
 std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d, const std::string& device,
-                                                    drivers::sim::SimCell& cell, drivers::sim::OnRobotFingers fingers,
+                                                    drivers::sim::SimCell* cell, drivers::sim::OnRobotFingers fingers,
                                                     const rt::Clock& clock, DriverReport* report) {
   const auto params = drivers::onrobot::parse_onrobot_params(d.params_reader());
   const std::string label = device + " (onrobot " + drivers::onrobot::to_string(params.model) + ")";
   if (d.peer == "sim") {
     std::unique_ptr<OnRobotWithSimBox> g;
     try {
-      g = std::make_unique<OnRobotWithSimBox>(params, cell, fingers, clock);
+      g = std::make_unique<OnRobotWithSimBox>(params, need_world(cell, label), fingers, clock);
     } catch (const std::exception& e) {
       throw DeviceBringUpError(label + ": " + e.what());
     }
@@ -316,7 +324,8 @@ std::string driver_types_for(const std::string& device) {
   if (device == "r1_ft") return "sim, robotous_rft";
   if (device == "r2_gripper") return "sim, canopen_402, onrobot";
   if (device == "r1_gripper") return "sim, onrobot";
-  if (device == "camera") return "sim, v4l2, images";
+  if (device == "camera") return "sim, v4l2, images, stream";
+  if (device == "instruments") return "sim, hil";
   return "sim";
 }
 
@@ -347,7 +356,12 @@ void check_driver_config(const RobotConfig& c) {
       (void)drivers::robotous_rft::parse_rft_params(d->params_reader());
     } else if (device == "r2_gripper" && d->type == "canopen_402") {
       (void)drivers::canopen::parse_gripper_params(d->params_reader());
-    } else if (device == "camera" && (d->type == "v4l2" || d->type == "images")) {
+    } else if (device == "instruments" && d->type == "hil") {
+      (void)drivers::hil_instrument::parse_hil_instrument_params(d->params_reader());
+      if (d->peer != "external")
+        throw config::ConfigError(d->file, d->path + ".peer",
+                                  "hil instruments are platehand hil's (another process): the peer is external");
+    } else if (device == "camera" && (d->type == "v4l2" || d->type == "images" || d->type == "stream")) {
       (void)drivers::opencv_camera::parse_camera_params(d->type, d->peer_given, d->params_reader());
     } else {
       unknown_type(*d, device);
@@ -359,7 +373,7 @@ void check_driver_config(const RobotConfig& c) {
   auto on_real_arm = [&](const DeviceDriverConfig& arm, const char* arm_name, std::initializer_list<const DeviceDriverConfig*> parts) {
     if (!(arm.type != "sim" && arm.peer == "external")) return;
     for (const DeviceDriverConfig* part : parts) {
-      const bool camera_source = part == &c.drivers.camera && (part->type == "v4l2" || part->type == "images");
+      const bool camera_source = part == &c.drivers.camera && part->type != "sim";  // a frame source: no peer
       if (real(*part) || camera_source) continue;
       throw config::ConfigError(part->file, part->path + (part->type == "sim" ? ".type" : ".peer"),
                                 std::string("drivers.") + arm_name + " is a real arm (" + arm.type +
@@ -369,7 +383,27 @@ void check_driver_config(const RobotConfig& c) {
   };
   on_real_arm(c.drivers.r1, "r1", {&c.drivers.r1_ft, &c.drivers.r1_gripper, &c.drivers.camera});
   on_real_arm(c.drivers.r2, "r2", {&c.drivers.r2_gripper});
+
+  // The world in another process (platehand hil): no device may be simulated here, or it
+  // would stand in a world this process does not have.
+  if (world_is_remote(c)) {
+    if (c.loop.clock != config::ClockKind::kReal)
+      throw config::ConfigError(c.source, "loop.clock",
+                                "drivers.instruments is hil: the world runs in real time in platehand hil, so the loop "
+                                "needs clock: real");
+    for (const auto& [d, name] : devices) {
+      if (d == &c.drivers.instruments) continue;
+      const bool camera_source = d == &c.drivers.camera && d->type != "sim";
+      if (camera_source || (d->type != "sim" && d->peer == "external")) continue;
+      throw config::ConfigError(d->file, d->path + (d->type == "sim" ? ".type" : ".peer"),
+                                std::string("drivers.instruments is hil, so the world is platehand hil's and this "
+                                            "process has none: ") +
+                                    name + " must reach it over its wire (peer: external), not be simulated here");
+    }
+  }
 }
+
+bool world_is_remote(const RobotConfig& c) { return c.drivers.instruments.type == "hil"; }
 
 config::RobotConfig load_robot_config_checked(const std::string& path) {
   config::RobotConfig c = path.empty() ? config::default_robot_config() : config::load_robot_config(path);
@@ -408,7 +442,7 @@ std::int64_t force_torque_stale_after_ns(const RobotConfig& c) {
 }
 
 std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, const config::LabConfig& lab,
-                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock,
+                                                    hal::MobileBaseInterface* simulated_base, const rt::Clock& clock,
                                                     DriverReport* report) {
   const DeviceDriverConfig& d = config.drivers.base;
   if (d.type == "sim") return nullptr;
@@ -418,7 +452,8 @@ std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, c
   std::string label;
   std::function<std::string()> why;
   if (d.peer == "sim") {
-    auto m = std::make_unique<MirWithSimRobot>(params, simulated_base, lab.stations, clock);
+    if (simulated_base == nullptr) throw std::logic_error("base (mir, peer: sim): this process has no simulated world");
+    auto m = std::make_unique<MirWithSimRobot>(params, *simulated_base, lab.stations, clock);
     MirWithSimRobot* raw = m.get();
     why = [raw] { return raw->last_error(); };
     if (report) {
@@ -450,12 +485,12 @@ std::int64_t arm_stale_after_ns(const RobotConfig& c) {
   return worst;
 }
 
-std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::sim::SimCell& cell, drivers::sim::ArmId arm,
+std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::sim::SimCell* cell, drivers::sim::ArmId arm,
                                             const rt::Clock& clock, DriverReport* report) {
   const std::string device = arm == drivers::sim::ArmId::kR1 ? "r1" : "r2";
   const DeviceDriverConfig& d = arm == drivers::sim::ArmId::kR1 ? config.drivers.r1 : config.drivers.r2;
   if (d.type == "sim") {
-    auto a = std::make_unique<drivers::sim::SimArmDriver>(cell, arm, clock);
+    auto a = std::make_unique<drivers::sim::SimArmDriver>(need_world(cell, device + " (sim)"), arm, clock);
     bring_up(*a, device + " (sim)", [] { return std::string("the simulated arm refused"); });
     return a;
   }
@@ -466,7 +501,7 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
     params.listen_address = "127.0.0.1";
     params.port = 0;
     auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
-    auto out = std::make_unique<EgmWithSimController>(std::move(driver), cell, arm, clock);
+    auto out = std::make_unique<EgmWithSimController>(std::move(driver), need_world(cell, device + " (abb_egm, peer: sim)"), arm, clock);
     EgmWithSimController* raw = out.get();
     bring_up(*out, device + " (abb_egm, simulated controller)", [raw] { return raw->last_error(); });
     if (report)
@@ -493,11 +528,11 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
   return driver;
 }
 
-std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfig& config, drivers::sim::SimCell& cell,
+std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfig& config, drivers::sim::SimCell* cell,
                                                                 const rt::Clock& clock) {
   const DeviceDriverConfig& d = config.drivers.r1_ft;
   if (d.type == "sim") {
-    auto ft = std::make_unique<drivers::sim::SimForceTorqueDriver>(cell, drivers::sim::ArmId::kR1);
+    auto ft = std::make_unique<drivers::sim::SimForceTorqueDriver>(need_world(cell, "r1_ft (sim)"), drivers::sim::ArmId::kR1);
     bring_up(*ft, "r1_ft (sim)", [] { return std::string("the simulated sensor refused"); });
     return ft;
   }
@@ -510,7 +545,8 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
     drivers::sim::SimRftDeviceParams device;
     device.ids = params.ids;
     device.scale = params.scale;
-    auto peer = std::make_unique<drivers::sim::SimRftDevice>(cell, drivers::sim::ArmId::kR1, open_peer_bus(d, params.bus), device);
+    auto peer = std::make_unique<drivers::sim::SimRftDevice>(need_world(cell, "r1_ft (robotous_rft, peer: sim)"), drivers::sim::ArmId::kR1,
+                                                             open_peer_bus(d, params.bus), device);
     out = std::make_unique<RftWithSimPeer>(std::move(driver), std::move(peer), clock);
   } else {
     out = std::move(driver);
@@ -519,22 +555,22 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
   return out;
 }
 
-std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,
+std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell* cell,
                                                        const rt::Clock& clock, DriverReport* report) {
   const DeviceDriverConfig& d = config.drivers.r1_gripper;
   if (d.type == "onrobot")
     return make_onrobot(d, "r1_gripper", cell, drivers::sim::OnRobotFingers::kR1ToolGripper, clock, report);
   if (d.type != "sim") unknown_type(d, "r1_gripper");
-  auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(cell);
+  auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(need_world(cell, "r1_gripper (sim)"));
   bring_up(*g, "r1_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
   return g;
 }
 
-std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config, drivers::sim::SimCell& cell,
+std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config, drivers::sim::SimCell* cell,
                                                        const rt::Clock& clock, DriverReport* report) {
   const DeviceDriverConfig& d = config.drivers.r2_gripper;
   if (d.type == "sim") {
-    auto g = std::make_unique<drivers::sim::SimGripperDriver>(cell);
+    auto g = std::make_unique<drivers::sim::SimGripperDriver>(need_world(cell, "r2_gripper (sim)"));
     bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
     return g;
   }
@@ -550,7 +586,8 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
     device.node = params.node;
     device.counts_per_mm = params.counts_per_mm;
     device.rated_force_n = params.rated_force_n;
-    auto peer = std::make_unique<drivers::sim::SimCia402Drive>(cell, open_peer_bus(d, params.bus), device);
+    auto peer = std::make_unique<drivers::sim::SimCia402Drive>(need_world(cell, "r2_gripper (canopen_402, peer: sim)"),
+                                                              open_peer_bus(d, params.bus), device);
     out = std::make_unique<GripperWithSimPeer>(std::move(driver), std::move(peer), clock);
   } else {
     out = std::move(driver);

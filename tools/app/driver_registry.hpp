@@ -73,26 +73,34 @@ std::int64_t force_torque_stale_after_ns(const config::RobotConfig& config);
 // arm drivers' limits (EGM's `stale_after_ms`, 3 of its 4 ms cycles), else the loop's.
 std::int64_t arm_stale_after_ns(const config::RobotConfig& config);
 
+// The make_* functions take the simulated cell (and base) the sim drivers and in-process
+// device sides (peer: sim) stand on; nullptr when this process has no world
+// (drivers.instruments: hil, where every device is external): asking for a simulated
+// device then is a std::logic_error (check_driver_config refuses such a config first).
+
+// True when the world is another process's (`platehand hil`): drivers.instruments is hil.
+bool world_is_remote(const config::RobotConfig& config);
+
 // An arm (R1 or R2), configured and activated. With `type: abb_egm, peer: sim` the
 // simulated controller (drivers/sim/egm_robot) answers over loopback UDP from this process.
-std::unique_ptr<hal::ArmInterface> make_arm(const config::RobotConfig& config, drivers::sim::SimCell& cell,
+std::unique_ptr<hal::ArmInterface> make_arm(const config::RobotConfig& config, drivers::sim::SimCell* cell,
                                             drivers::sim::ArmId arm, const rt::Clock& clock, DriverReport* report = nullptr);
 
 // The mobile base when it is not `sim` (nullptr for sim: the caller's simulated base is
 // the driver). With `type: mir, peer: sim` the simulated MiR serves the REST API over
 // loopback and drives `simulated_base`.
 std::unique_ptr<hal::MobileBaseInterface> make_base(const config::RobotConfig& config, const config::LabConfig& lab,
-                                                    hal::MobileBaseInterface& simulated_base, const rt::Clock& clock,
+                                                    hal::MobileBaseInterface* simulated_base, const rt::Clock& clock,
                                                     DriverReport* report = nullptr);
 
 // R1's wrist force/torque sensor, configured and activated.
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,
-                                                                drivers::sim::SimCell& cell, const rt::Clock& clock);
+                                                                drivers::sim::SimCell* cell, const rt::Clock& clock);
 // R1's gripper holding the probe tool, configured and activated.
-std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
+std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell* cell,
                                                        const rt::Clock& clock, DriverReport* report = nullptr);
 // R2's plate gripper, configured and activated.
-std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell& cell,
+std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell* cell,
                                                        const rt::Clock& clock, DriverReport* report = nullptr);
 
 }  // namespace platehand::app

@@ -7,7 +7,9 @@
 #include <opencv2/core/utility.hpp>
 
 #include "drivers/opencv_camera/camera_params.hpp"
+#include "drivers/hil_instrument/hil_instrument_driver.hpp"
 #include "drivers/opencv_camera/frame_source.hpp"
+#include "drivers/opencv_camera/stream_camera.hpp"
 #include "drivers/sim_camera/sim_camera_driver.hpp"
 #include "geometry/se3.hpp"
 #include "tools/app/driver_registry.hpp"
@@ -38,12 +40,17 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   cv::setNumThreads(0);
   if (robot_.loop.clock == config::ClockKind::kReal) clock_ = std::make_unique<rt::MonotonicClock>();
   else clock_ = std::make_unique<rt::VirtualClock>(0);
-  world_ = std::make_unique<drivers::sim::SimWorld>(drivers::sim::parse_sim_params(robot_), lab_, seed, *clock_);
-  drivers::sim::SimCell& cell = world_->cell();
-  // Arms at home before the loop starts (the world's initial state).
-  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  cell.set_arm_pose(drivers::sim::ArmId::kR1, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
-  cell.set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
+  // With drivers.instruments: hil the world (and its referee) is platehand hil's, in
+  // another process: this one has none, and every driver reaches that world over its wire.
+  drivers::sim::SimCell* cell = nullptr;
+  if (!world_is_remote(robot_)) {
+    world_ = std::make_unique<drivers::sim::SimWorld>(drivers::sim::parse_sim_params(robot_), lab_, seed, *clock_);
+    cell = &world_->cell();
+    // Arms at home before the loop starts (the world's initial state).
+    const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    cell->set_arm_pose(drivers::sim::ArmId::kR1, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
+    cell->set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
+  }
 
   // Drivers, as robot.yaml's drivers: chooses them.
   r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_, &driver_report_);
@@ -53,7 +60,26 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   gripper_ = make_r2_gripper(robot_, cell, *clock_, &driver_report_);
   const config::DeviceDriverConfig& cam = robot_.drivers.camera;
   if (cam.type == "sim") {
-    camera_ = std::make_unique<drivers::sim_camera::SimCameraDriver>(*world_, robot_.vision.dictionary, seed);
+    camera_ = std::make_unique<drivers::sim_camera::SimCameraDriver>(need_world("camera (sim)"), robot_.vision.dictionary, seed);
+  } else if (cam.type == "stream") {
+    const auto p = drivers::opencv_camera::parse_camera_params(cam.type, cam.peer_given, cam.params_reader());
+    drivers::opencv_camera::StreamCameraConfig sc;
+    sc.url = p.spec.substr(std::string("stream:").size());
+    sc.width = p.width;
+    sc.height = p.height;
+    sc.reconnect_ms = p.reconnect_ms;
+    auto stream = std::make_unique<drivers::opencv_camera::StreamCamera>(sc);
+    stream->set_intrinsics(robot_.vision.camera);
+    if (stream->configure() != hal::CallbackReturn::kSuccess || stream->activate() != hal::CallbackReturn::kSuccess)
+      throw DeviceBringUpError("camera (stream " + sc.url + "): " + stream->error());
+    drivers::opencv_camera::StreamCamera* raw = stream.get();
+    driver_report_.add("camera", [raw] {
+      return nlohmann::json{{"type", "stream"},
+                            {"frames_received", raw->frames_received()},
+                            {"reconnects", raw->reconnects()},
+                            {"capture_timeouts", raw->capture_timeouts()}};
+    });
+    camera_ = std::move(stream);
   } else {
     const auto p = drivers::opencv_camera::parse_camera_params(cam.type, cam.peer_given, cam.params_reader());
     auto source = drivers::opencv_camera::make_frame_source(p.spec, p.width, p.height, p.fps);
@@ -67,13 +93,28 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     camera_ = std::move(source);
   }
   if (!camera_->is_active()) bring_up_sim(*camera_, "camera (sim)");
-  base_ = std::make_unique<drivers::sim::SimMobileBase>(*world_);
-  bring_up_sim(*base_, "base (sim)");
-  base_driver_ = make_base(robot_, lab_, *base_, *clock_, &driver_report_);  // drivers.base: mir drives the simulated base over REST
+  if (world_) {
+    base_ = std::make_unique<drivers::sim::SimMobileBase>(*world_);
+    bring_up_sim(*base_, "base (sim)");
+  }
+  base_driver_ = make_base(robot_, lab_, base_.get(), *clock_, &driver_report_);  // drivers.base: mir (over REST)
   fsm::executor::ExecutorDevices devices;
   for (const auto& i : lab_.instruments) {
-    auto d = std::make_unique<drivers::sim::SimInstrumentDriver>(*world_, i.name, i.kind);
-    bring_up_sim(*d, "instrument " + i.name + " (sim)");
+    std::unique_ptr<hal::InstrumentInterface> d;
+    if (world_) {
+      d = std::make_unique<drivers::sim::SimInstrumentDriver>(*world_, i.name, i.kind);
+      bring_up_sim(*d, "instrument " + i.name + " (sim)");
+    } else {
+      const auto params = drivers::hil_instrument::parse_hil_instrument_params(robot_.drivers.instruments.params_reader());
+      auto h = std::make_unique<drivers::hil_instrument::HilInstrumentDriver>(params, i.name, *clock_);
+      drivers::hil_instrument::HilInstrumentDriver* raw = h.get();
+      if (h->configure() != hal::CallbackReturn::kSuccess || h->activate() != hal::CallbackReturn::kSuccess)
+        throw DeviceBringUpError("instrument " + i.name + " (hil at " + params.host + ":" + std::to_string(params.port) +
+                                 "): " + raw->last_error());
+      driver_report_.add("instrument " + i.name,
+                         [raw] { return nlohmann::json{{"type", "hil"}, {"failed_requests", raw->failed_requests()}}; });
+      d = std::move(h);
+    }
     devices.instruments[i.name] = d.get();
     instruments_[i.name] = std::move(d);
   }
@@ -96,6 +137,17 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   devices.camera = camera_.get();
   devices.base = base_driver_ ? base_driver_.get() : static_cast<hal::MobileBaseInterface*>(base_.get());
   executor_ = std::make_unique<fsm::executor::StationExecutor>(robot_, lab_, devices, strategy);
+  if (world_) install_referee_hooks();
+  // The plate starts in storage: the world puts it there (platehand hil does the same).
+  for (const auto& i : lab_.instruments)
+    if (i.kind == config::InstrumentKind::kStorage) {
+      put_plate_in(i.name);
+      break;
+    }
+  link_->hold_for(0.05);
+}
+
+void LabSession::install_referee_hooks() {
   executor_->hooks().before_touch = [this](const geometry::PlannedTouch& t) {
     world_->clear_debris();
     const int touch_index = touches_seen_++;
@@ -106,12 +158,12 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     world_->place_debris_before(t.point_ref, t.outward_normal_ref);
   };
   executor_->hooks().after_touches = [this] { world_->clear_debris(); };
-  for (const auto& i : lab_.instruments)
-    if (i.kind == config::InstrumentKind::kStorage) {
-      put_plate_in(i.name);
-      break;
-    }
-  link_->hold_for(0.05);
+}
+
+drivers::sim::SimWorld& LabSession::need_world(const char* what) {
+  if (!world_)
+    throw std::logic_error(std::string(what) + ": the world is platehand hil's (drivers.instruments: hil), not this process's");
+  return *world_;
 }
 
 LabSession::~LabSession() {
@@ -125,8 +177,11 @@ nlohmann::json LabSession::stop_and_report_drivers() {
   for (hal::LifecycleComponent* c : {static_cast<hal::LifecycleComponent*>(r1_.get()), static_cast<hal::LifecycleComponent*>(r2_.get()),
                                      static_cast<hal::LifecycleComponent*>(r1_gripper_.get()),
                                      static_cast<hal::LifecycleComponent*>(gripper_.get()),
-                                     static_cast<hal::LifecycleComponent*>(base_driver_.get())})
+                                     static_cast<hal::LifecycleComponent*>(base_driver_.get()),
+                                     static_cast<hal::LifecycleComponent*>(camera_.get())})
     if (c != nullptr && c->is_active()) (void)c->deactivate();
+  for (auto& [name, d] : instruments_)
+    if (d->is_active()) (void)d->deactivate();
   return driver_report_.snapshot();
 }
 
@@ -150,36 +205,43 @@ void LabSession::apply_fault_script() {
     wire.stall_r2_gripper_ms(faults_.stall_r2_gripper_ms);
     faults_.stall_r2_gripper_ms = 0;
   }
+  if (!world_) {
+    if (faults_.hide_marker_frames > 0 || faults_.marker_never_visible || faults_.false_contacts > 0 ||
+        !faults_.false_contact_touches.empty())
+      throw std::logic_error("fault script: world faults need the world in this process (platehand hil has its own --faults)");
+    return;
+  }
   world_->faults().hide_marker_frames += faults_.hide_marker_frames;
   faults_.hide_marker_frames = 0;
   world_->faults().marker_never_visible = faults_.marker_never_visible;
 }
 
 void LabSession::set_instrument_pose(const std::string& name, const Eigen::Isometry3d& T_map_inst) {
-  world_->set_instrument_pose(name, T_map_inst);
+  need_world("set_instrument_pose").set_instrument_pose(name, T_map_inst);
 }
 
 void LabSession::teach_vl_handover(const std::string& name) {
-  executor_->teach_vl_handover(name, world_->T_map_instrument(name));
+  executor_->teach_vl_handover(name, need_world("teach_vl_handover").T_map_instrument(name));
 }
 
 void LabSession::put_plate_in(const std::string& name) {
-  world_->put_plate_in(name);
+  if (world_) world_->put_plate_in(name);  // else platehand hil's world put it there at its start
   executor_->assume_plate_in(name);
 }
 
 void LabSession::give_plate_to_r2() {
   // Fingers closing, then the plate between them (as an operator hands it over).
-  world_->put_plate_in_r2();
+  need_world("give_plate_to_r2").put_plate_in_r2();
   if (!executor_->assume_plate_in_gripper()) throw std::runtime_error("fixture: R2 did not grip the plate it was given");
 }
 
 void LabSession::remove_plate() {
-  world_->remove_plate();
+  need_world("remove_plate").remove_plate();
   executor_->assume_no_plate();
 }
 
 void LabSession::judge(StepRecord& rec) {
+  if (!world_) return;  // no referee here: platehand hil's judges (score stays -1)
   const auto placements = world_->placements();
   if (rec.action != "place") {
     placements_judged_ = placements.size();
@@ -222,7 +284,7 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
 RunRecord LabSession::run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress,
                                const std::function<void(const StepRecord&)>& after_step) {
   apply_fault_script();
-  if (!executor_->plate_in_gripper() && world_->plate_location().empty() && !steps.empty() &&
+  if (world_ && !executor_->plate_in_gripper() && world_->plate_location().empty() && !steps.empty() &&
       steps.front().action == config::StepAction::kPick)
     for (const auto& i : lab_.instruments)
       if (i.kind == config::InstrumentKind::kStorage) {
@@ -239,7 +301,7 @@ void LabSession::idle(double seconds) { link_->hold_for(seconds); }
 
 RunRecord LabSession::run_protocol(int run_index, const ProgressFn& progress) {
   apply_fault_script();
-  if (!executor_->plate_in_gripper() && world_->plate_location().empty())
+  if (world_ && !executor_->plate_in_gripper() && world_->plate_location().empty())
     for (const auto& i : lab_.instruments)
       if (i.kind == config::InstrumentKind::kStorage) {
         put_plate_in(i.name);  // a fresh plate in storage for each run

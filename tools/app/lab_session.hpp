@@ -1,9 +1,11 @@
 #pragma once
-// The simulated lab, composed: the world (drivers/sim) and its drivers chosen by
+// The lab, composed: the simulated world (drivers/sim) and its drivers chosen by
 // robot.yaml's drivers:, the RT thread running the controller cycle from activation to
 // shutdown, and the station executor (fsm/executor) on top. This is also where the
 // referee sits for run, experiments and tests: it judges each placement from the
-// world's truth and scripts faults. The executor sees none of it. Non-RT.
+// world's truth and scripts faults. The executor sees none of it. With
+// drivers.instruments: hil the world and its referee are another process's (platehand
+// hil) and this one has neither: placements are not judged here (score -1). Non-RT.
 #include <functional>
 #include <map>
 #include <memory>
@@ -72,7 +74,7 @@ class LabSession {
   // Experiments and tests (the referee's fixtures).
   void set_instrument_pose(const std::string& instrument, const Eigen::Isometry3d& T_map_inst);
   void teach_vl_handover(const std::string& instrument);  // the operator teaches it where it really stands
-  Eigen::Isometry3d instrument_pose(const std::string& instrument) { return world_->T_map_instrument(instrument); }
+  Eigen::Isometry3d instrument_pose(const std::string& instrument) { return need_world("instrument_pose").T_map_instrument(instrument); }
   void put_plate_in(const std::string& instrument);
   void give_plate_to_r2();
   void remove_plate();
@@ -86,7 +88,9 @@ class LabSession {
   void set_strategy(fsm::Strategy s) noexcept { executor_->set_strategy(s); }
   bool plate_in_gripper() const noexcept { return executor_->plate_in_gripper(); }
   const config::LabConfig& lab() const noexcept { return lab_; }
-  drivers::sim::SimWorld& world() noexcept { return *world_; }
+  // The referee's world; a std::logic_error when it is platehand hil's (drivers.instruments: hil).
+  drivers::sim::SimWorld& world() { return need_world("world"); }
+  bool has_world() const noexcept { return world_ != nullptr; }
   // The RT thread's statistics so far, and whether it ran on the real clock.
   rt::CycleStatsSummary loop_stats() { return loop_->stats_summary(); }
   bool real_clock() const noexcept { return !clock_->is_virtual(); }
@@ -95,11 +99,13 @@ class LabSession {
  private:
   void judge(StepRecord& rec);
   void apply_fault_script();
+  void install_referee_hooks();
+  drivers::sim::SimWorld& need_world(const char* what);
 
   config::RobotConfig robot_;
   config::LabConfig lab_;
   std::unique_ptr<rt::Clock> clock_;
-  std::unique_ptr<drivers::sim::SimWorld> world_;
+  std::unique_ptr<drivers::sim::SimWorld> world_;  // none when the world is platehand hil's
   std::unique_ptr<hal::ArmInterface> r1_, r2_;
   std::unique_ptr<hal::ForceTorqueInterface> r1_ft_;
   std::unique_ptr<hal::GripperInterface> r1_gripper_;  // holds the probe tool
@@ -107,7 +113,7 @@ class LabSession {
   std::unique_ptr<hal::CameraInterface> camera_;
   std::unique_ptr<drivers::sim::SimMobileBase> base_;
   std::unique_ptr<hal::MobileBaseInterface> base_driver_;  // when drivers.base is not sim
-  std::map<std::string, std::unique_ptr<drivers::sim::SimInstrumentDriver>> instruments_;
+  std::map<std::string, std::unique_ptr<hal::InstrumentInterface>> instruments_;
   std::unique_ptr<fsm::ControllerCycle> cycle_;
   std::unique_ptr<rt::RtLoopThread> loop_;
   std::unique_ptr<fsm::executor::ControllerLink> link_;

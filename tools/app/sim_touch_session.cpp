@@ -34,7 +34,7 @@ TouchRig::TouchRig(const config::RobotConfig& config, std::uint64_t seed, rt::Cl
   arm = std::make_unique<drivers::sim::SimArmDriver>(*cell, drivers::sim::ArmId::kR1, clock);
   if (arm->configure() != hal::CallbackReturn::kSuccess || arm->activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("sim arm R1 failed to activate");
-  force_torque = make_r1_force_torque(config, *cell, clock);
+  force_torque = make_r1_force_torque(config, cell.get(), clock);
   touch_cycle = std::make_unique<fsm::TouchCycle>(*arm, *force_torque, config.touch.params, config.loop.stale_after_ns,
                                                   force_torque_stale_after_ns(config));
   loop = std::make_unique<rt::FixedRateLoop>(clock, config.loop.period_ns);

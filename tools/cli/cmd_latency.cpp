@@ -181,7 +181,7 @@ int cmd_latency(const Argv& argv) {
   if (arm.configure() != hal::CallbackReturn::kSuccess || arm.activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("the simulated arm R1 did not activate");
   // The configured wrist sensor: a bus driver's frames then cross the real transport per cycle.
-  const std::unique_ptr<hal::ForceTorqueInterface> ft = app::make_r1_force_torque(cfg, cell, clock);
+  const std::unique_ptr<hal::ForceTorqueInterface> ft = app::make_r1_force_torque(cfg, &cell, clock);
   fsm::TouchCycle touch(arm, *ft, cfg.touch.params, cfg.loop.stale_after_ns, app::force_torque_stale_after_ns(cfg));
   const auto& box = cell.box(0);
   const Eigen::Isometry3d T_base_world = cell.arm_params(drivers::sim::ArmId::kR1).T_world_base.inverse();

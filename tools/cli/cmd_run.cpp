@@ -30,6 +30,8 @@ constexpr const char* kHelp =
     "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n"
     "  SIGINT or SIGTERM: the motion under way ends, R1 parks, R2 keeps the plate, the partial summary (or\n"
     "  JSON) is printed and the exit code is 130 or 143.\n"
+    "  With drivers.instruments: hil (a robot.yaml from `platehand hil --write-robot`) the world is another\n"
+    "  process's: every device is reached over its wire and that process's referee scores the placements.\n"
     "  --trace FILE writes the executor's trace (every state change, touch, solve and recovery, with its\n"
     "  loop time) when the session ends.\n"
     "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF.\n";
@@ -168,6 +170,7 @@ int cmd_run(const Argv& argv) {
   nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
   report["loop"] = loop_json(loop);
   if (!drivers.empty()) report["drivers"] = drivers;
+  report["judged_here"] = session.has_world();  // false: platehand hil's referee judges
   if (StopSignalScope::received()) report["interrupted_by_signal"] = StopSignalScope::received();
   if (json) {
     std::cout << report.dump(2) << std::endl;
@@ -175,6 +178,8 @@ int cmd_run(const Argv& argv) {
     print_run_summary(records, completed, runs, session.sim_time_s(), wall_s);
     print_loop_summary(loop);
     print_driver_summary(drivers);
+    if (!session.has_world())
+      std::printf("  no referee in this process: platehand hil judges the placements (its report, at its end)\n");
   }
   if (StopSignalScope::received()) {
     std::fprintf(stderr, "platehand run: stopped by signal %d after %ld of %ld runs; the arms are parked%s\n",

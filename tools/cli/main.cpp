@@ -40,6 +40,8 @@ const Command kCommands[] = {
     {"ft", "bring up a Robotous RFT force/torque sensor on a CAN bus and show its wrench", platehand::tools::cmd_ft},
     {"gripper", "bring up a CiA 402 gripper drive on CANopen and move it", platehand::tools::cmd_gripper},
     {"serve", "the boot service: drivers up, the RT loop cycling, jobs over an HTTP API", platehand::tools::cmd_serve},
+    {"hil", "hardware in the loop: the simulated world in its own process, every device on its real wire",
+     platehand::tools::cmd_hil},
     {"ctl", "client of serve's API: status, submit, job, watch, abort, ack, resume, reset, resolve", platehand::tools::cmd_ctl},
     {"config", "print the effective configuration, check it, or print its schema", platehand::tools::cmd_config},
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},

@@ -415,13 +415,10 @@ TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
     ASSERT_EQ(ft.configure(), hal::CallbackReturn::kSuccess);
     ASSERT_EQ(ft.activate(), hal::CallbackReturn::kSuccess);
     fsm::TouchParams params;
-    // This test's 1 kHz loop is the test thread: under a sanitizer it can miss ticks for
-    // longer than 3 EGM cycles, which is not what it tests (staleness has its own test).
-#ifdef PLATEHAND_SANITIZED
+    // This test's 1 kHz loop is the test thread, not an RT one: on a loaded machine (or
+    // under a sanitizer) it can miss ticks for longer than 3 EGM cycles, which is not what
+    // it tests (staleness has its own test).
     const std::int64_t stale_ns = 100'000'000;
-#else
-    const std::int64_t stale_ns = static_cast<std::int64_t>(driver_->params().stale_after_ms * 1e6);
-#endif
     fsm::TouchCycle touch(*driver_, ft, params, stale_ns, stale_ns);
     fsm::TouchRequest request;
     request.T_base_standoff = standoff;

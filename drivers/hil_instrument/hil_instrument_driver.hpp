@@ -1,0 +1,49 @@
+#pragma once
+// One instrument of `platehand hil`'s world, reached over the HIL instrument interface
+// (hil_instrument_protocol.hpp) with cpp-httplib. Each call is one blocking request on the
+// caller's (the executor's job) thread. A request that fails or an answer that does not
+// decode is InstrumentError::kCommunication, with last_error() saying why, and is counted.
+// Non-RT.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "drivers/hil_instrument/hil_instrument_params.hpp"
+#include "hal/instrument.hpp"
+#include "rt/clock.hpp"
+
+namespace platehand::drivers::hil_instrument {
+
+class HilInstrumentDriver final : public hal::InstrumentInterface {
+ public:
+  HilInstrumentDriver(const HilInstrumentParams& params, std::string instrument, const rt::Clock& clock);
+  ~HilInstrumentDriver() override;
+
+  hal::InstrumentError prepare_for_input() override { return call("prepare_for_input"); }
+  hal::InstrumentError labware_delivered() override { return call("labware_delivered"); }
+  hal::InstrumentError start_run() override { return call("start_run"); }
+  hal::InstrumentError prepare_for_output() override { return call("prepare_for_output"); }
+  hal::InstrumentError labware_removed() override { return call("labware_removed"); }
+  hal::InstrumentError report_fault() override { return call("report_fault"); }
+  hal::InstrumentStatus status() override;
+
+  const std::string& last_error() const noexcept { return last_error_; }
+  std::uint64_t failed_requests() const noexcept { return failed_requests_; }
+
+ private:
+  struct Http;
+  // configure: the server must list this instrument.
+  hal::CallbackReturn on_configure() override;
+  hal::CallbackReturn on_cleanup() override;
+  hal::InstrumentError call(const char* name);
+  bool request(bool post, const std::string& path, std::string& answer);
+
+  HilInstrumentParams params_;
+  std::string instrument_;
+  const rt::Clock& clock_;
+  std::unique_ptr<Http> http_;
+  std::string last_error_;
+  std::uint64_t failed_requests_ = 0;
+};
+
+}  // namespace platehand::drivers::hil_instrument

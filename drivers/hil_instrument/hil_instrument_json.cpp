@@ -1,0 +1,106 @@
+#include "drivers/hil_instrument/hil_instrument_json.hpp"
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+namespace platehand::drivers::hil_instrument {
+
+namespace {
+std::optional<nlohmann::json> parse_object(const std::string& body, std::string& why) {
+  nlohmann::json j = nlohmann::json::parse(body, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) {
+    why = "the body is not JSON";
+    return std::nullopt;
+  }
+  if (!j.is_object()) {
+    why = "the body is not a JSON object";
+    return std::nullopt;
+  }
+  return j;
+}
+}  // namespace
+
+std::optional<hal::InstrumentState> state_from_string(const std::string& text) noexcept {
+  for (auto s : {hal::InstrumentState::kIdle, hal::InstrumentState::kReadyForInput, hal::InstrumentState::kLoaded,
+                 hal::InstrumentState::kRunning, hal::InstrumentState::kReadyForOutput, hal::InstrumentState::kFault})
+    if (text == hal::to_string(s)) return s;
+  return std::nullopt;
+}
+
+std::optional<hal::InstrumentError> error_from_string(const std::string& text) noexcept {
+  for (auto e : {hal::InstrumentError::kNone, hal::InstrumentError::kWrongState, hal::InstrumentError::kNoLabware,
+                 hal::InstrumentError::kCommunication})
+    if (text == hal::to_string(e)) return e;
+  return std::nullopt;
+}
+
+std::string encode_status(const hal::InstrumentStatus& s, double busy_remaining_ms) {
+  return nlohmann::json{{"state", hal::to_string(s.state)},
+                        {"busy", s.busy},
+                        {"busy_remaining_ms", std::max(0.0, busy_remaining_ms)},
+                        {"last_error", hal::to_string(s.last_error)}}
+      .dump();
+}
+
+std::string encode_call_answer(hal::InstrumentError error) { return nlohmann::json{{"error", hal::to_string(error)}}.dump(); }
+
+std::optional<WireStatus> decode_status(const std::string& body, std::string& why) {
+  const auto j = parse_object(body, why);
+  if (!j) return std::nullopt;
+  WireStatus out;
+  const auto state = j->find("state");
+  if (state == j->end() || !state->is_string()) {
+    why = "state: missing or not a string";
+    return std::nullopt;
+  }
+  const auto s = state_from_string(state->get<std::string>());
+  if (!s) {
+    why = "state: unknown state '" + state->get<std::string>() + "'";
+    return std::nullopt;
+  }
+  out.status.state = *s;
+  const auto busy = j->find("busy");
+  if (busy == j->end() || !busy->is_boolean()) {
+    why = "busy: missing or not a boolean";
+    return std::nullopt;
+  }
+  out.status.busy = busy->get<bool>();
+  const auto remaining = j->find("busy_remaining_ms");
+  if (remaining == j->end() || !remaining->is_number()) {
+    why = "busy_remaining_ms: missing or not a number";
+    return std::nullopt;
+  }
+  out.busy_remaining_ms = remaining->get<double>();
+  if (!std::isfinite(out.busy_remaining_ms) || out.busy_remaining_ms < 0.0 || out.busy_remaining_ms > 86'400'000.0) {
+    why = "busy_remaining_ms: must be 0..86400000";
+    return std::nullopt;
+  }
+  const auto error = j->find("last_error");
+  if (error == j->end() || !error->is_string()) {
+    why = "last_error: missing or not a string";
+    return std::nullopt;
+  }
+  const auto e = error_from_string(error->get<std::string>());
+  if (!e) {
+    why = "last_error: unknown error '" + error->get<std::string>() + "'";
+    return std::nullopt;
+  }
+  out.status.last_error = *e;
+  return out;
+}
+
+std::optional<hal::InstrumentError> decode_call_answer(const std::string& body, std::string& why) {
+  const auto j = parse_object(body, why);
+  if (!j) return std::nullopt;
+  const auto error = j->find("error");
+  if (error == j->end() || !error->is_string()) {
+    why = "error: missing or not a string";
+    return std::nullopt;
+  }
+  const auto e = error_from_string(error->get<std::string>());
+  if (!e) why = "error: unknown error '" + error->get<std::string>() + "'";
+  return e;
+}
+
+}  // namespace platehand::drivers::hil_instrument

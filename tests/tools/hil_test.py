@@ -1,0 +1,184 @@
+#!/usr/bin/python3
+"""End-to-end hardware-in-the-loop tests, run by CTest inside a network namespace of their own
+(tests/tools/in_netns.sh: loopback with a multicast route, so the udp: CAN bus works and the
+EGM ports never clash between cases): `platehand hil` serves the simulated world on every wire,
+`platehand run` drives it from another process over loopback on the real clock, and the HIL
+referee scores the placement.
+
+usage: hil_test.py PLATEHAND SOURCE_DIR WORKDIR CASE
+  e2e        one pick, one place: completes, the placement scores 1 by the referee
+  recover    the same with faults the controller rides through (EGM packets dropped, a camera
+             freeze, the sealer moved between visits): completes, scores 1
+  mir_abort  the MiR aborts the drive to the sealer with R2 holding the plate: a safe stop naming
+             the MiR's reason, R2 keeps the plate
+  ft_stop    the F/T stream stops for good mid-protocol: a safe stop naming the stale stream
+  gripper    R2's Compute Box stops answering during the place: a safe stop naming the Modbus
+             timeout, or a recovery; either way named
+  kill       platehand hil killed (SIGKILL) mid-touch: the controller stops safely and reports it
+"""
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+PLATEHAND, SOURCE, WORK, CASE = sys.argv[1:5]
+os.makedirs(WORK, exist_ok=True)
+
+
+def fail(msg):
+    print("FAIL: " + msg, file=sys.stderr)
+    sys.exit(1)
+
+
+def short_lab():
+    lab = open(os.path.join(SOURCE, "config", "default", "lab.yaml")).read()
+    lab = re.sub(r"\nprotocol:.*$", "\nprotocol:\n  - {station: storage, action: pick}\n"
+                 "  - {station: plate_sealer, action: place}\n", lab, flags=re.S)
+    path = os.path.join(WORK, "short_lab.yaml")
+    open(path, "w").write(lab)
+    return path
+
+
+class Hil:
+    def __init__(self, lab, faults=None):
+        self.robot = os.path.join(WORK, "robot.yaml")
+        if os.path.exists(self.robot):
+            os.remove(self.robot)
+        args = [PLATEHAND, "hil", "--lab", lab, "--write-robot", self.robot, "--json", "--seed", "1"]
+        if faults:
+            path = os.path.join(WORK, "faults.yaml")
+            open(path, "w").write(faults)
+            args += ["--faults", path]
+        self.err = open(os.path.join(WORK, "hil.stderr"), "w")
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self.err, text=True)
+        end = time.time() + 30
+        while not os.path.exists(self.robot):
+            if self.proc.poll() is not None:
+                fail("platehand hil exited with %s:\n%s" % (self.proc.returncode, open(self.err.name).read()))
+            if time.time() > end:
+                fail("platehand hil wrote no robot.yaml within 30 s")
+            time.sleep(0.05)
+
+    def stop(self):
+        self.proc.send_signal(signal.SIGINT)
+        out, _ = self.proc.communicate(timeout=30)
+        try:
+            return self.proc.returncode, json.loads(out)
+        except ValueError:
+            fail("platehand hil's report is not JSON:\n" + out + open(self.err.name).read())
+
+
+def run_controller(robot, lab, watch=None):
+    """platehand run against the HIL world; `watch(line, proc)` sees each progress line."""
+    args = [PLATEHAND, "run", "--config", robot, "--lab", lab, "--json", "--trace", os.path.join(WORK, "trace.txt")]
+    err_path = os.path.join(WORK, "run.stderr")
+    with open(err_path, "w") as err:
+        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        lines = []
+        for line in proc.stderr:
+            err.write(line)
+            lines.append(line)
+            if watch:
+                watch(line, proc)
+        out = proc.stdout.read()
+        proc.wait(timeout=60)
+    try:
+        report = json.loads(out)
+    except ValueError:
+        fail("platehand run printed no JSON (exit %s):\n%s%s" % (proc.returncode, out, "".join(lines[-30:])))
+    return proc.returncode, report, "".join(lines)
+
+
+def placement_score(hil_report):
+    p = hil_report["placements"]
+    if len(p) != 1 or p[0]["instrument"] != "plate_sealer":
+        fail("the referee saw %s, not one placement at plate_sealer" % p)
+    return p[0]["score"]
+
+
+def summary(run_report, hil_report):
+    loop = run_report["loop"]
+    d = run_report.get("drivers", {})
+    print("controller loop: missed %s of %s cycles; EGM R1 received %s lost %s; referee: %s; faults fired: %s" % (
+        loop.get("missed_cycles"), loop.get("cycles"), d.get("r1", {}).get("received"), d.get("r1", {}).get("lost"),
+        [(p["instrument"], p["score"], round(p["dx_mm"], 2), round(p["dy_mm"], 2)) for p in hil_report["placements"]],
+        hil_report["faults_fired"]))
+    rt = hil_report["devices"]["r1"]["round_trip_us"]
+    print("EGM round trip R1 (hil side): p50 %.0f p99 %.0f max %.0f us" % (rt["p50"], rt["p99"], rt["max"]))
+
+
+def expect_completed(faults=None):
+    lab = short_lab()
+    hil = Hil(lab, faults)
+    code, report, err = run_controller(hil.robot, lab)
+    hil_code, hil_report = hil.stop()
+    summary(report, hil_report)
+    if code != 0 or report.get("completed") != 1:
+        fail("the run did not complete (exit %s):\n%s" % (code, err[-3000:]))
+    if placement_score(hil_report) < 1.0 or hil_code != 0:
+        fail("the referee scored %s (hil exit %s)" % (hil_report["placements"], hil_code))
+    return report, hil_report, err
+
+
+def expect_safe_stop(faults, cause_words):
+    lab = short_lab()
+    hil = Hil(lab, faults)
+    code, report, err = run_controller(hil.robot, lab)
+    hil_code, hil_report = hil.stop()
+    summary(report, hil_report)
+    if code != 1 or report.get("completed") != 0:
+        fail("expected a failed run (exit 1), got exit %s:\n%s" % (code, err[-3000:]))
+    failure = report["runs"][0].get("failure", "")
+    for w in cause_words:
+        if w not in failure:
+            fail("the failure does not name '%s': %s" % (w, failure))
+    if hil_report["plate_location"] != "R2":
+        fail("after the safe stop the plate is at '%s', not in R2" % hil_report["plate_location"])
+    print("safe stop: " + failure)
+    return report, hil_report
+
+
+if CASE == "e2e":
+    expect_completed()
+elif CASE == "recover":
+    _, hil_report, err = expect_completed(
+        "faults:\n"
+        "  - {at_s: 3, egm_drop: {arm: r1, ms: 40}}\n"
+        "  - {on: storage.prepare_for_output, camera_freeze: {ms: 400}}\n"
+        "  - {on: storage.labware_removed, instrument_moved: {instrument: plate_sealer, dx_mm: 3, dy_mm: -2, dyaw_deg: 0.5}}\n")
+    if len(hil_report["faults_fired"]) != 3:
+        fail("not every fault fired: %s" % hil_report["faults_fired"])
+elif CASE == "mir_abort":
+    expect_safe_stop("faults:\n  - {on: storage.labware_removed, mir_abort: {}}\n", ["abort"])
+elif CASE == "ft_stop":
+    expect_safe_stop("faults:\n  - {on: storage.labware_removed, ft_stop: {ms: 0}}\n", ["stale"])
+elif CASE == "gripper":
+    expect_safe_stop("faults:\n  - {on: plate_sealer.prepare_for_input, gripper_timeout: {arm: r2, ms: 60000}}\n",
+                     ["r2_gripper"])
+elif CASE == "kill":
+    lab = short_lab()
+    hil = Hil(lab)
+    killed = {}
+
+    def watch(line, proc):
+        # The first touch of the sealer: R2 holds the plate, R1 probes the faces.
+        if not killed and "plate_sealer" in line and "Touch" in line:
+            time.sleep(0.5)
+            hil.proc.kill()
+            killed["t"] = time.monotonic()
+
+    code, report, err = run_controller(hil.robot, lab, watch)
+    stopped = time.monotonic()
+    if not killed:
+        fail("the run never reached the sealer's touch step:\n" + err[-3000:])
+    failure = report["runs"][0].get("failure", "")
+    print("killed platehand hil mid-touch; the controller exited %s %.2f s later: %s" % (
+        code, stopped - killed["t"], failure))
+    if code != 1 or "stale" not in failure:
+        fail("the controller did not stop naming a stale stream (exit %s): %s" % (code, failure))
+else:
+    fail("unknown case " + CASE)
+print("ok: " + CASE)

@@ -1,0 +1,494 @@
+#include "tools/app/hil_world.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <yaml-cpp/yaml.h>
+
+#include "config/yaml_reader.hpp"
+#include "drivers/can/can_bus.hpp"
+#include "drivers/robotous_rft/rft_params.hpp"
+#include "drivers/sim/egm_robot.hpp"
+#include "drivers/sim/instrument_server.hpp"
+#include "drivers/sim/mir_device.hpp"
+#include "drivers/sim/onrobot_device.hpp"
+#include "drivers/sim/rft_device.hpp"
+#include "drivers/sim/sim_lab_drivers.hpp"
+#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/sim_world.hpp"
+#include "drivers/sim_camera/mjpeg_server.hpp"
+#include "geometry/se3.hpp"
+
+namespace platehand::app {
+
+namespace {
+int tcp_port(const config::YamlReader& r, const char* key, int fallback) {
+  const long port = r.integer_or(key, fallback);
+  if (port < 0 || port > 65535) r.fail(key, "must be a TCP port 1..65535 (or 0: the OS picks one), got " + std::to_string(port));
+  return static_cast<int>(port);
+}
+int udp_port(const config::YamlReader& r, const char* key, int fallback) {
+  const long port = r.integer_or(key, fallback);
+  if (port < 1 || port > 65535) r.fail(key, "must be a UDP port 1..65535, got " + std::to_string(port));
+  return static_cast<int>(port);
+}
+bool has_instrument(const config::LabConfig& lab, const std::string& name) {
+  for (const auto& i : lab.instruments)
+    if (i.name == name) return true;
+  return false;
+}
+nlohmann::json latency_us(const rt::LatencyHistogram& h) {
+  return {{"count", h.count()},
+          {"p50", static_cast<double>(h.quantile_ns(0.5)) * 1e-3},
+          {"p99", static_cast<double>(h.quantile_ns(0.99)) * 1e-3},
+          {"max", static_cast<double>(h.max_ns()) * 1e-3}};
+}
+}  // namespace
+
+HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
+  HilEndpoints e;
+  const config::YamlReader sim(robot.sim.node, robot.sim.file, robot.sim.path);
+  const config::YamlReader h = sim.child_or_empty("hil");
+  h.only_keys({"bind_address", "controller_address", "egm_r1_port", "egm_r2_port", "ft_bus", "r1_gripper_port",
+               "r2_gripper_port", "camera_port", "camera_fps", "mir_port", "instruments_port", "mir_user", "mir_password",
+               "controller_stale_after_ms"});
+  e.bind_address = h.text_or("bind_address", e.bind_address);
+  e.controller_address = h.text_or("controller_address", e.controller_address);
+  e.egm_r1_port = udp_port(h, "egm_r1_port", e.egm_r1_port);
+  e.egm_r2_port = udp_port(h, "egm_r2_port", e.egm_r2_port);
+  if (e.egm_r1_port == e.egm_r2_port) h.fail("egm_r2_port", "must differ from egm_r1_port");
+  e.ft_bus = h.text_or("ft_bus", e.ft_bus);
+  e.r1_gripper_port = tcp_port(h, "r1_gripper_port", e.r1_gripper_port);
+  e.r2_gripper_port = tcp_port(h, "r2_gripper_port", e.r2_gripper_port);
+  e.camera_port = tcp_port(h, "camera_port", e.camera_port);
+  e.camera_fps = h.positive_or("camera_fps", e.camera_fps);
+  if (e.camera_fps > 120.0) h.fail("camera_fps", "must be at most 120");
+  e.mir_port = tcp_port(h, "mir_port", e.mir_port);
+  e.instruments_port = tcp_port(h, "instruments_port", e.instruments_port);
+  e.mir_user = h.text_or("mir_user", e.mir_user);
+  e.mir_password = h.text_or("mir_password", e.mir_password);
+  if (e.mir_user.empty()) h.fail("mir_user", "must not be empty");
+  e.controller_stale_after_ms = h.positive_or("controller_stale_after_ms", e.controller_stale_after_ms);
+  if (e.controller_stale_after_ms < 4.0 || e.controller_stale_after_ms > 200.0)
+    h.fail("controller_stale_after_ms", "must be 4..200 ms (the EGM driver's range)");
+  return e;
+}
+
+std::vector<HilFault> load_hil_faults(const std::string& path, const config::LabConfig& lab) {
+  const config::YamlReader root = config::YamlReader::from_file(path);
+  root.only_keys({"faults"});
+  std::vector<HilFault> out;
+  for (const config::YamlReader& f : root.sequence("faults")) {
+    HilFault x;
+    f.only_keys({"at_s", "on", "nth", "egm_drop", "ft_stop", "gripper_timeout", "camera_freeze", "instrument_moved",
+                 "mir_abort"});
+    if (f.has("at_s") == f.has("on")) f.fail("at_s", "give exactly one trigger: at_s (seconds) or on (INSTRUMENT.CALL)");
+    if (f.has("at_s")) {
+      x.at_s = f.number("at_s");
+      if (!(x.at_s >= 0.0) || x.at_s > 86400.0) f.fail("at_s", "must be 0..86400 s");
+    } else {
+      const std::string on = f.text("on");
+      const auto dot = on.find('.');
+      if (dot == std::string::npos) f.fail("on", "must be INSTRUMENT.CALL, e.g. plate_sealer.prepare_for_input");
+      x.on_instrument = on.substr(0, dot);
+      x.on_call = on.substr(dot + 1);
+      if (!has_instrument(lab, x.on_instrument)) f.fail("on", "the lab has no instrument '" + x.on_instrument + "'");
+      static const char* kCalls[] = {"prepare_for_input", "labware_delivered", "start_run", "prepare_for_output",
+                                     "labware_removed", "report_fault"};
+      bool known = false;
+      for (const char* c : kCalls) known = known || x.on_call == c;
+      if (!known)
+        f.fail("on", "unknown call '" + x.on_call +
+                         "' (prepare_for_input, labware_delivered, start_run, prepare_for_output, labware_removed, "
+                         "report_fault)");
+      const long nth = f.integer_or("nth", 1);
+      if (nth < 1 || nth > 1000) f.fail("nth", "must be 1..1000");
+      x.nth = static_cast<int>(nth);
+    }
+    int kinds = 0;
+    for (const char* k : {"egm_drop", "ft_stop", "gripper_timeout", "camera_freeze", "instrument_moved", "mir_abort"})
+      kinds += f.has(k) ? 1 : 0;
+    if (kinds != 1)
+      f.fail("egm_drop", "give exactly one fault: egm_drop, ft_stop, gripper_timeout, camera_freeze, instrument_moved or mir_abort");
+    auto arm_of = [](const config::YamlReader& r) {
+      const std::string arm = r.text_or("arm", "r1");
+      if (arm != "r1" && arm != "r2") r.fail("arm", "must be r1 or r2, got '" + arm + "'");
+      return arm;
+    };
+    auto ms_of = [](const config::YamlReader& r, bool zero_ok) {
+      const double ms = zero_ok ? r.non_negative_or("ms", 0.0) : r.positive("ms");
+      if (ms > 3'600'000.0) r.fail("ms", "must be at most 3600000 (an hour)");
+      return ms;
+    };
+    if (f.has("egm_drop")) {
+      const auto r = f.child("egm_drop");
+      r.only_keys({"arm", "ms"});
+      x.kind = HilFault::Kind::kEgmDrop;
+      x.arm = arm_of(r);
+      x.ms = ms_of(r, false);
+      x.label = "egm_drop " + x.arm + " " + std::to_string(static_cast<long>(x.ms)) + " ms";
+    } else if (f.has("ft_stop")) {
+      const auto r = f.child("ft_stop");
+      r.only_keys({"ms"});
+      x.kind = HilFault::Kind::kFtStop;
+      x.ms = ms_of(r, true);
+      x.label = x.ms > 0 ? "ft_stop " + std::to_string(static_cast<long>(x.ms)) + " ms" : "ft_stop for good";
+    } else if (f.has("gripper_timeout")) {
+      const auto r = f.child("gripper_timeout");
+      r.only_keys({"arm", "ms"});
+      x.kind = HilFault::Kind::kGripperTimeout;
+      x.arm = r.text_or("arm", "r2");
+      if (x.arm != "r1" && x.arm != "r2") r.fail("arm", "must be r1 or r2, got '" + x.arm + "'");
+      x.ms = ms_of(r, false);
+      x.label = "gripper_timeout " + x.arm + " " + std::to_string(static_cast<long>(x.ms)) + " ms";
+    } else if (f.has("camera_freeze")) {
+      const auto r = f.child("camera_freeze");
+      r.only_keys({"ms"});
+      x.kind = HilFault::Kind::kCameraFreeze;
+      x.ms = ms_of(r, false);
+      x.label = "camera_freeze " + std::to_string(static_cast<long>(x.ms)) + " ms";
+    } else if (f.has("instrument_moved")) {
+      const auto r = f.child("instrument_moved");
+      r.only_keys({"instrument", "dx_mm", "dy_mm", "dyaw_deg"});
+      x.kind = HilFault::Kind::kInstrumentMoved;
+      x.instrument = r.text("instrument");
+      if (!has_instrument(lab, x.instrument)) r.fail("instrument", "the lab has no instrument '" + x.instrument + "'");
+      x.dx_mm = r.number_or("dx_mm", 0.0);
+      x.dy_mm = r.number_or("dy_mm", 0.0);
+      x.dyaw_deg = r.number_or("dyaw_deg", 0.0);
+      if (std::abs(x.dx_mm) > 500 || std::abs(x.dy_mm) > 500) r.fail("dx_mm", "a move of at most 500 mm");
+      if (std::abs(x.dyaw_deg) > 90) r.fail("dyaw_deg", "a turn of at most 90 degrees");
+      std::ostringstream o;
+      o << "instrument_moved " << x.instrument << " by (" << x.dx_mm << ", " << x.dy_mm << ") mm, " << x.dyaw_deg << " deg";
+      x.label = o.str();
+    } else {
+      f.child_or_empty("mir_abort").only_keys({});
+      x.kind = HilFault::Kind::kMirAbort;
+      x.label = "mir_abort (the next mission)";
+    }
+    x.label += x.at_s >= 0 ? " at " + std::to_string(x.at_s) + " s"
+                           : " on " + x.on_instrument + "." + x.on_call + " #" + std::to_string(x.nth);
+    out.push_back(x);
+  }
+  return out;
+}
+
+struct HilWorld::Devices {
+  std::unique_ptr<drivers::sim::SimEgmRobot> egm_r1, egm_r2;
+  std::unique_ptr<drivers::sim::SimRftDevice> rft;
+  std::unique_ptr<drivers::sim::SimOnRobotComputeBox> r1_box, r2_box;
+  std::unique_ptr<drivers::sim::SimMobileBase> base;
+  std::unique_ptr<drivers::sim::SimMir> mir;
+  std::unique_ptr<drivers::sim::SimInstrumentServer> instruments;
+  std::unique_ptr<drivers::sim_camera::MjpegServer> camera;
+};
+
+// The world thread's cycle: the arms to now, then every device side that touches the cell.
+class HilWorld::WorldCycle final : public rt::LockstepParticipant {
+ public:
+  WorldCycle(drivers::sim::SimCell& cell, Devices& d) : cell_(cell), d_(d) {}
+  hal::ReturnType read(const rt::CycleTime& t) noexcept override {
+    const std::int64_t now = t.now_ns;
+    cell_.advance_arm(drivers::sim::ArmId::kR1, now);
+    cell_.advance_arm(drivers::sim::ArmId::kR2, now);
+    // The simulated controllers' protobuf allocates: this is the world's thread, not the
+    // controller's. A failing socket shows on the controller's side as a stale stream.
+    try {
+      d_.egm_r1->poll(now);
+      d_.egm_r2->poll(now);
+    } catch (...) {
+      ++egm_errors_;
+    }
+    if (session_start_ns.load(std::memory_order_relaxed) < 0 && d_.egm_r1->guided())
+      session_start_ns.store(now, std::memory_order_relaxed);
+    const std::int64_t silent_until = ft_silent_until_ns.load(std::memory_order_relaxed);
+    d_.rft->set_silent(silent_until < 0 || now < silent_until);
+    if (silent_until >= 0 && now >= silent_until) ft_silent_until_ns.store(0, std::memory_order_relaxed);
+    d_.rft->poll(now);
+    d_.r1_box->poll(now);
+    d_.r2_box->poll(now);
+    return hal::ReturnType::kOk;
+  }
+  hal::ReturnType update(const rt::CycleTime&) noexcept override { return hal::ReturnType::kOk; }
+  hal::ReturnType write(const rt::CycleTime&) noexcept override { return hal::ReturnType::kOk; }
+  std::uint32_t last_cycle_events() const noexcept override { return 0; }
+
+  std::atomic<std::int64_t> session_start_ns{-1};
+  // The F/T stream is silent until then; -1: for good; 0: streaming.
+  std::atomic<std::int64_t> ft_silent_until_ns{0};
+  std::uint64_t egm_errors() const noexcept { return egm_errors_.load(); }
+
+ private:
+  drivers::sim::SimCell& cell_;
+  Devices& d_;
+  std::atomic<std::uint64_t> egm_errors_{0};
+};
+
+HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed,
+                   const HilEndpoints& endpoints, std::vector<HilFault> faults)
+    : robot_(robot), lab_(lab), endpoints_(endpoints), devices_(std::make_unique<Devices>()), faults_(std::move(faults)) {
+  world_ = std::make_unique<drivers::sim::SimWorld>(drivers::sim::parse_sim_params(robot_), lab_, seed, clock_);
+  drivers::sim::SimCell& cell = world_->cell();
+  // The arms at home and a plate in storage: the state a controller's session starts from.
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (auto arm : {drivers::sim::ArmId::kR1, drivers::sim::ArmId::kR2})
+    cell.set_arm_pose(arm, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_.now_ns());
+  for (const auto& i : lab_.instruments)
+    if (i.kind == config::InstrumentKind::kStorage) {
+      world_->put_plate_in(i.name);
+      break;
+    }
+
+  Devices& d = *devices_;
+  auto egm = [&](drivers::sim::ArmId arm, int port) {
+    drivers::sim::SimEgmRobotParams p;
+    p.sensor_address = endpoints_.controller_address;
+    p.sensor_port = port;
+    p.bind_address = endpoints_.bind_address;
+    p.seed = seed + (arm == drivers::sim::ArmId::kR1 ? 1 : 2);
+    return std::make_unique<drivers::sim::SimEgmRobot>(cell, arm, p);
+  };
+  d.egm_r1 = egm(drivers::sim::ArmId::kR1, endpoints_.egm_r1_port);
+  d.egm_r2 = egm(drivers::sim::ArmId::kR2, endpoints_.egm_r2_port);
+  {
+    drivers::sim::SimRftDeviceParams p;  // the sensor's factory ids and scale, as the driver's defaults
+    std::unique_ptr<drivers::can::CanBus> bus;
+    try {
+      bus = drivers::can::open_can_bus(endpoints_.ft_bus);
+    } catch (const drivers::can::BusError& e) {
+      throw std::runtime_error(std::string("sim.hil.ft_bus: ") + e.what());
+    }
+    d.rft = std::make_unique<drivers::sim::SimRftDevice>(cell, drivers::sim::ArmId::kR1, std::move(bus), p);
+  }
+  auto box = [&](drivers::onrobot::Model model, drivers::sim::OnRobotFingers fingers, int port) {
+    drivers::sim::SimOnRobotParams p;
+    p.model = model;
+    p.fingers = fingers;
+    p.bind_address = endpoints_.bind_address;
+    p.port = port;
+    return std::make_unique<drivers::sim::SimOnRobotComputeBox>(cell, p);
+  };
+  d.r1_box = box(drivers::onrobot::Model::k2fg7, drivers::sim::OnRobotFingers::kR1ToolGripper, endpoints_.r1_gripper_port);
+  d.r2_box = box(drivers::onrobot::Model::kRg2, drivers::sim::OnRobotFingers::kR2PlateGripper, endpoints_.r2_gripper_port);
+  d.base = std::make_unique<drivers::sim::SimMobileBase>(*world_);
+  if (d.base->configure() != hal::CallbackReturn::kSuccess || d.base->activate() != hal::CallbackReturn::kSuccess)
+    throw std::runtime_error("the simulated base refused to activate");
+  {
+    drivers::sim::SimMirParams p;
+    p.bind_address = endpoints_.bind_address;
+    p.port = endpoints_.mir_port;
+    p.user = endpoints_.mir_user;
+    p.password = endpoints_.mir_password;
+    d.mir = std::make_unique<drivers::sim::SimMir>(*d.base, lab_.stations, p);
+  }
+  {
+    drivers::sim::SimInstrumentServerParams p;
+    p.bind_address = endpoints_.bind_address;
+    p.port = endpoints_.instruments_port;
+    d.instruments = std::make_unique<drivers::sim::SimInstrumentServer>(*world_, p);
+    d.instruments->set_call_observer([this](const std::string& i, const std::string& c) { on_instrument_call(i, c); });
+  }
+  {
+    drivers::sim_camera::MjpegServerParams p;
+    p.bind_address = endpoints_.bind_address;
+    p.port = endpoints_.camera_port;
+    p.fps = endpoints_.camera_fps;
+    d.camera = std::make_unique<drivers::sim_camera::MjpegServer>(*world_, robot_.vision.dictionary, seed, p);
+  }
+
+  cycle_ = std::make_unique<WorldCycle>(cell, d);
+  loop_ = std::make_unique<rt::RtLoopThread>(clock_, 1'000'000, *cycle_, robot_.rt);
+  loop_->start();
+}
+
+HilWorld::~HilWorld() {
+  stop();
+  devices_.reset();  // servers close before the world they serve
+}
+
+void HilWorld::stop() {
+  if (loop_) loop_->stop();
+}
+
+bool HilWorld::controller_connected() const noexcept { return cycle_->session_start_ns.load() >= 0; }
+
+void HilWorld::on_instrument_call(const std::string& instrument, const std::string& call) {
+  std::lock_guard lock(calls_mutex_);
+  pending_calls_.emplace_back(instrument, call);
+}
+
+void HilWorld::fire(HilFault& f) {
+  f.fired = true;
+  const std::int64_t now = clock_.now_ns();
+  const auto until = now + static_cast<std::int64_t>(f.ms * 1e6);
+  Devices& d = *devices_;
+  switch (f.kind) {
+    case HilFault::Kind::kEgmDrop:
+      (f.arm == "r1" ? d.egm_r1 : d.egm_r2)->drop_until(until);
+      break;
+    case HilFault::Kind::kFtStop:
+      cycle_->ft_silent_until_ns.store(f.ms > 0 ? until : -1);
+      break;
+    case HilFault::Kind::kGripperTimeout:
+      (f.arm == "r1" ? d.r1_box : d.r2_box)->stall_for_ms(static_cast<int>(f.ms));
+      break;
+    case HilFault::Kind::kCameraFreeze:
+      d.camera->freeze_until(until);
+      break;
+    case HilFault::Kind::kInstrumentMoved: {
+      const Eigen::Isometry3d delta = geometry::make_pose(
+          Eigen::AngleAxisd(geometry::deg_to_rad(f.dyaw_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+          Eigen::Vector3d(f.dx_mm * 1e-3, f.dy_mm * 1e-3, 0.0));
+      world_->set_instrument_pose(f.instrument, world_->T_map_instrument(f.instrument) * delta);
+      break;
+    }
+    case HilFault::Kind::kMirAbort:
+      d.mir->abort_next_mission();
+      break;
+  }
+  const double t = session_start_ns_ >= 0 ? static_cast<double>(now - session_start_ns_) * 1e-9 : 0.0;
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(3);
+  o << "t=" << t << " s: " << f.label;
+  fired_.push_back(o.str());
+}
+
+void HilWorld::tick() {
+  devices_->mir->poll();
+  if (session_start_ns_ < 0) session_start_ns_ = cycle_->session_start_ns.load();
+  std::vector<std::pair<std::string, std::string>> calls;
+  {
+    std::lock_guard lock(calls_mutex_);
+    calls.swap(pending_calls_);
+  }
+  for (const auto& [instrument, call] : calls) {
+    const int n = ++call_counts_[instrument + "." + call];
+    for (HilFault& f : faults_)
+      if (!f.fired && f.at_s < 0 && f.on_instrument == instrument && f.on_call == call && f.nth == n) fire(f);
+  }
+  if (session_start_ns_ >= 0) {
+    const double t = static_cast<double>(clock_.now_ns() - session_start_ns_) * 1e-9;
+    for (HilFault& f : faults_)
+      if (!f.fired && f.at_s >= 0 && t >= f.at_s) fire(f);
+  }
+}
+
+std::vector<std::string> HilWorld::endpoint_lines() const {
+  const Devices& d = *devices_;
+  const std::string host = endpoints_.bind_address;
+  auto tcp = [&](int port) { return host + ":" + std::to_string(port); };
+  return {
+      "r1          EGM (UDP)       robot controller sends from " + tcp(d.egm_r1->bound_port()) + " to " +
+          endpoints_.controller_address + ":" + std::to_string(endpoints_.egm_r1_port),
+      "r2          EGM (UDP)       robot controller sends from " + tcp(d.egm_r2->bound_port()) + " to " +
+          endpoints_.controller_address + ":" + std::to_string(endpoints_.egm_r2_port),
+      "r1_ft       RFT on CAN      " + endpoints_.ft_bus,
+      "r1_gripper  Modbus TCP      " + tcp(d.r1_box->bound_port()) + " (2FG7, unit 65)",
+      "r2_gripper  Modbus TCP      " + tcp(d.r2_box->bound_port()) + " (RG2, unit 65)",
+      "camera      MJPEG (HTTP)    http://" + tcp(d.camera->bound_port()) + "/wrist.mjpg",
+      "base        MiR REST        http://" + tcp(d.mir->bound_port()) + "/api/v2.0.0 (user " + endpoints_.mir_user + ")",
+      "instruments HIL JSON        http://" + tcp(d.instruments->bound_port()) + "/hil/v1/instruments",
+  };
+}
+
+std::string HilWorld::controller_robot_yaml(const std::string& base_robot_yaml) const {
+  YAML::Node root = base_robot_yaml.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::LoadFile(base_robot_yaml);
+  if (!root.IsMap()) throw std::runtime_error(base_robot_yaml + ": not a YAML map");
+  root.remove("sim");  // the world's truth is not the controller's
+  root["loop"]["clock"] = "real";
+  const Devices& d = *devices_;
+  const std::string host = endpoints_.bind_address == "0.0.0.0" ? "127.0.0.1" : endpoints_.bind_address;
+  YAML::Node drivers(YAML::NodeType::Map);
+  auto external = [](const char* type) {
+    YAML::Node n(YAML::NodeType::Map);
+    n["type"] = type;
+    n["peer"] = "external";
+    return n;
+  };
+  YAML::Node r1 = external("abb_egm"), r2 = external("abb_egm");
+  r1["params"]["listen_address"] = endpoints_.controller_address;
+  r1["params"]["port"] = endpoints_.egm_r1_port;
+  r1["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
+  r2["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
+  r2["params"]["listen_address"] = endpoints_.controller_address;
+  r2["params"]["port"] = endpoints_.egm_r2_port;
+  YAML::Node ft = external("robotous_rft");
+  ft["params"]["bus"] = endpoints_.ft_bus;
+  ft["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
+  YAML::Node g1 = external("onrobot"), g2 = external("onrobot");
+  g1["params"]["model"] = "2fg7";
+  g1["params"]["host"] = host;
+  g1["params"]["port"] = d.r1_box->bound_port();
+  g2["params"]["model"] = "rg2";
+  g2["params"]["host"] = host;
+  g2["params"]["port"] = d.r2_box->bound_port();
+  YAML::Node cam(YAML::NodeType::Map);
+  cam["type"] = "stream";
+  cam["params"]["url"] = "http://" + host + ":" + std::to_string(d.camera->bound_port()) + "/wrist.mjpg";
+  cam["params"]["width"] = robot_.vision.camera.width_px;
+  cam["params"]["height"] = robot_.vision.camera.height_px;
+  YAML::Node base = external("mir");
+  base["params"]["host"] = host;
+  base["params"]["port"] = d.mir->bound_port();
+  base["params"]["user"] = endpoints_.mir_user;
+  base["params"]["password"] = endpoints_.mir_password;
+  YAML::Node inst = external("hil");
+  inst["params"]["host"] = host;
+  inst["params"]["port"] = d.instruments->bound_port();
+  drivers["r1"] = r1;
+  drivers["r1_ft"] = ft;
+  drivers["r1_gripper"] = g1;
+  drivers["r2"] = r2;
+  drivers["r2_gripper"] = g2;
+  drivers["camera"] = cam;
+  drivers["base"] = base;
+  drivers["instruments"] = inst;
+  root["drivers"] = drivers;
+  YAML::Emitter out;
+  out << root;
+  return std::string("# Written by platehand hil: this robot.yaml drives its simulated world over the wires.\n") +
+         out.c_str() + "\n";
+}
+
+nlohmann::json HilWorld::report() {
+  nlohmann::json placements = nlohmann::json::array();
+  for (const auto& p : world_->placements()) {
+    const auto& o = p.outcome;
+    placements.push_back({{"instrument", p.instrument},
+                          {"score", o.score},
+                          {"outcome", o.label()},
+                          {"dx_mm", o.dx_m * 1e3},
+                          {"dy_mm", o.dy_m * 1e3},
+                          {"dyaw_deg", geometry::rad_to_deg(o.dyaw_rad)},
+                          {"reason", o.reason}});
+  }
+  const Devices& d = *devices_;
+  auto egm = [](const drivers::sim::SimEgmRobot& r) {
+    const auto& c = r.counters();
+    return nlohmann::json{{"sent", c.sent},
+                          {"targets", c.targets},
+                          {"dropped", c.dropped},
+                          {"bad_messages", c.bad_messages},
+                          {"comm_timeouts", c.comm_timeouts},
+                          {"round_trip_us", latency_us(r.round_trip())}};
+  };
+  const auto stats = loop_->stats_summary();
+  nlohmann::json j;
+  j["placements"] = placements;
+  j["plate_location"] = world_->plate_location();
+  j["faults_fired"] = fired_;
+  j["world_loop"] = {{"cycles", stats.cycles}, {"missed_cycles", stats.missed_cycles}, {"longest_gap_us", stats.longest_gap_us}};
+  j["devices"] = {{"r1", egm(*d.egm_r1)},
+                  {"r2", egm(*d.egm_r2)},
+                  {"r1_ft", {{"samples_sent", d.rft->counters().samples_sent}, {"commands", d.rft->counters().commands}}},
+                  {"r1_gripper", {{"requests", d.r1_box->requests()}, {"commands", d.r1_box->commands()}}},
+                  {"r2_gripper", {{"requests", d.r2_box->requests()}, {"commands", d.r2_box->commands()}}},
+                  {"camera", {{"frames_sent", d.camera->frames_sent()}, {"clients", d.camera->clients()}}},
+                  {"base", {{"requests", d.mir->requests()}}},
+                  {"instruments", {{"requests", d.instruments->requests()}, {"calls", d.instruments->calls()}}}};
+  return j;
+}
+
+}  // namespace platehand::app
