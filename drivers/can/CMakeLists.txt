@@ -4,6 +4,7 @@
 find_path(MSGPACK_CXX_INCLUDE_DIR msgpack.hpp REQUIRED)
 add_library(platehand_drivers_can STATIC
   can_bus.cpp
+  error_frames.cpp
   socketcan_bus.cpp
   udp_multicast_protocol.cpp
   udp_multicast_bus.cpp

@@ -41,6 +41,11 @@ struct BusCounters {
   std::uint64_t record_drops = 0;      // frames the recorder could not keep up with
 };
 
+// RT. An error frame's effect on the controller's state and counters, as SocketCAN
+// reports it (linux/can/error.h): bus-off, restarted, protocol and controller errors.
+// Shared by every transport that carries error frames (socketcan, python-can's udp).
+void account_error_frame(const CanFrame& frame, BusState& state, BusCounters& counters) noexcept;
+
 class BusError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

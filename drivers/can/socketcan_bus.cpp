@@ -109,29 +109,7 @@ SendStatus SocketCanBus::send(const CanFrame& frame) noexcept {
   return (e == ENETDOWN || state_ == BusState::kBusOff) ? SendStatus::kBusOff : SendStatus::kError;
 }
 
-void SocketCanBus::account_error_frame(const CanFrame& f) noexcept {
-  ++counters_.error_frames;
-  if (f.id & CAN_ERR_BUSOFF) {
-    ++counters_.bus_off;
-    state_ = BusState::kBusOff;
-  }
-  if (f.id & CAN_ERR_RESTARTED) {
-    ++counters_.restarted;
-    state_ = BusState::kActive;
-  }
-  if (f.id & CAN_ERR_PROT) ++counters_.protocol_errors;
-  if (f.id & CAN_ERR_CRTL) {
-    ++counters_.controller_errors;
-    const std::uint8_t c = f.data[1];
-    if (c & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) {
-      if (state_ != BusState::kBusOff) state_ = BusState::kErrorPassive;
-    } else if (c & (CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING)) {
-      if (state_ == BusState::kActive) state_ = BusState::kErrorWarning;
-    } else if (c & CAN_ERR_CRTL_ACTIVE) {
-      if (state_ != BusState::kBusOff) state_ = BusState::kActive;
-    }
-  }
-}
+void SocketCanBus::account_error_frame(const CanFrame& f) noexcept { can::account_error_frame(f, state_, counters_); }
 
 std::size_t SocketCanBus::receive(std::span<CanFrame> out) noexcept {
   std::size_t count = 0;

@@ -160,7 +160,8 @@ UdpMulticastBus::~UdpMulticastBus() {
 void UdpMulticastBus::set_receive_filter(std::span<const std::uint32_t> ids) { filter_.assign(ids); }
 
 SendStatus UdpMulticastBus::send(const CanFrame& frame) noexcept {
-  if (!is_valid(frame) || frame.error) return SendStatus::kInvalidFrame;
+  // python-can's format carries error frames: a simulated controller reports bus-off so.
+  if (!is_valid(frame)) return SendStatus::kInvalidFrame;
   char buf[udp_wire::kMaxDatagramBytes];
   const std::size_t n = udp_wire::encode(frame, static_cast<double>(realtime_now_ns()) * 1e-9, buf);
   if (n == 0) return SendStatus::kInvalidFrame;
@@ -215,7 +216,7 @@ std::size_t UdpMulticastBus::receive(std::span<CanFrame> out) noexcept {
     if (!filter_.passes(f)) continue;
     f.stamp_ns = read_receive_control(msg).stamp_ns;
     f.source_stamp_ns = static_cast<std::int64_t>(sender_stamp * 1e9);
-    if (f.error) ++counters_.error_frames;
+    if (f.error) account_error_frame(f, state_, counters_);
     ++counters_.rx_frames;
     out[count++] = f;
   }

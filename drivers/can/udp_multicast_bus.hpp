@@ -37,7 +37,8 @@ class UdpMulticastBus final : public CanBus {
   [[nodiscard]] SendStatus send(const CanFrame& frame) noexcept override;
   [[nodiscard]] std::size_t receive(std::span<CanFrame> out) noexcept override;
   void wait_readable(std::int64_t timeout_ns) override;
-  BusState state() const noexcept override { return BusState::kActive; }
+  // From the error frames the peers send (a simulated controller's bus-off and restart).
+  BusState state() const noexcept override { return state_; }
   const BusCounters& counters() const noexcept override { return counters_; }
   const std::string& spec() const noexcept override { return spec_; }
   const std::string& channel() const noexcept override { return channel_; }
@@ -54,6 +55,7 @@ class UdpMulticastBus final : public CanBus {
   IdFilter filter_;
   udp_wire::Decoder decoder_;
   BusCounters counters_;
+  BusState state_ = BusState::kActive;
 };
 
 }  // namespace platehand::drivers::can

@@ -53,6 +53,7 @@ struct StationExecutor::Visit {
   std::array<bool, 3> retouch_faces{};
   std::array<int, 3> face_retries{};
   std::string error;
+  std::string last_fault;  // the last recoverable failure, for the cause of a safe stop after retries
 };
 
 StationExecutor::StationExecutor(const config::RobotConfig& robot, const config::LabConfig& lab,
@@ -371,7 +372,8 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
   }
   const geometry::LocalizationResult& r = v.touch.result;
   if (v.touch.touch_failure != TouchFailure::kNone) {
-    log(std::string("touch failed: ") + to_string(v.touch.touch_failure) + " on face " + std::to_string(v.touch.failed_face));
+    v.last_fault = std::string("touch failed: ") + to_string(v.touch.touch_failure) + " on face " + std::to_string(v.touch.failed_face);
+    log(v.last_fault);
     v.retouch_faces[static_cast<std::size_t>(std::max(1, v.touch.failed_face) - 1)] = true;
     v.touch.touch_failure = TouchFailure::kNone;
     return StationEvent::kTouchRetry;
@@ -456,6 +458,15 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
   }
   link_.command_gripper(open_command());
   link_.hold_for(0.4);
+  // The plate is let go only when the gripper says it opened: a faulted or silent gripper
+  // (a Modbus timeout, a lost link) still holds it, and custody stays with R2.
+  if (const hal::GripperState gs = link_.status().gripper; gs.fault || gs.grip_detected) {
+    v.error = gs.fault ? std::string("R2's gripper is faulted (") + hal::to_string(gs.fault_cause) + ") at the release in " +
+                             v.inst->name + ": the plate is taken to be still in R2"
+                       : "R2's gripper did not open at the release in " + v.inst->name + ": it still reports the plate gripped";
+    (void)device.report_fault();
+    return StationEvent::kStepFailed;
+  }
   plate_held_ = false;
   plate_location_ = v.inst->name;
   rec.outcome = "placed";
@@ -611,7 +622,8 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
     job_safe_stop(v, rec);
     rec.ok = false;
     if (v.error.empty())
-      v.error = std::string("unrecoverable in ") + to_string(memory.safe_stop_state) + ": " + to_string(memory.safe_stop_cause);
+      v.error = std::string("unrecoverable in ") + to_string(memory.safe_stop_state) + ": " + to_string(memory.safe_stop_cause) +
+                (v.last_fault.empty() ? "" : " (last: " + v.last_fault + ")");
   } else {
     rec.ok = v.error.empty();
   }

@@ -1,5 +1,6 @@
 # libFuzzer targets for every wire decoder (clang only: tools/build fuzz; tools/fuzz runs them).
-foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line fuzz_egm_message fuzz_onrobot_status fuzz_mir_json)
+foreach(target fuzz_rft_reply fuzz_canopen fuzz_udp_datagram fuzz_candump_line fuzz_egm_message fuzz_onrobot_status fuzz_mir_json
+               fuzz_hil_instrument_json)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -12,3 +13,4 @@ target_link_libraries(fuzz_candump_line PRIVATE platehand_drivers_can)
 target_link_libraries(fuzz_egm_message PRIVATE platehand_drivers_abb_egm)
 target_link_libraries(fuzz_onrobot_status PRIVATE platehand_drivers_onrobot_codec)
 target_link_libraries(fuzz_mir_json PRIVATE platehand_drivers_mir_json)
+target_link_libraries(fuzz_hil_instrument_json PRIVATE platehand_drivers_hil_instrument_json)

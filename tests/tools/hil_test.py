@@ -7,14 +7,15 @@ referee scores the placement.
 
 usage: hil_test.py PLATEHAND SOURCE_DIR WORKDIR CASE
   e2e        one pick, one place: completes, the placement scores 1 by the referee
-  recover    the same with faults the controller rides through (EGM packets dropped, a camera
-             freeze, the sealer moved between visits): completes, scores 1
+  recover    the same with faults the controller rides through (a CAN bus-off mid-touch, R2's EGM
+             packets dropped, a camera freeze, the sealer moved between visits): completes, scores 1
   mir_abort  the MiR aborts the drive to the sealer with R2 holding the plate: a safe stop naming
              the MiR's reason, R2 keeps the plate
-  ft_stop    the F/T stream stops for good mid-protocol: a safe stop naming the stale stream
-  gripper    R2's Compute Box stops answering during the place: a safe stop naming the Modbus
-             timeout, or a recovery; either way named
-  kill       platehand hil killed (SIGKILL) mid-touch: the controller stops safely and reports it
+  ft_stop    the F/T stream stops for good mid-touch: a safe stop naming the stale stream
+  gripper    R2's Compute Box stops answering before the place: the release is not taken for done, a
+             safe stop names the gripper's timeout, R2 keeps the plate
+  kill       platehand hil killed (SIGKILL) mid-touch: the controller stops safely, naming the lost
+             stream or device; the trace gives the loop times
 """
 import json
 import os
@@ -123,7 +124,7 @@ def expect_completed(faults=None):
     return report, hil_report, err
 
 
-def expect_safe_stop(faults, cause_words):
+def expect_safe_stop(faults, cause_words, plate_at="R2"):
     lab = short_lab()
     hil = Hil(lab, faults)
     code, report, err = run_controller(hil.robot, lab)
@@ -135,8 +136,8 @@ def expect_safe_stop(faults, cause_words):
     for w in cause_words:
         if w not in failure:
             fail("the failure does not name '%s': %s" % (w, failure))
-    if hil_report["plate_location"] != "R2":
-        fail("after the safe stop the plate is at '%s', not in R2" % hil_report["plate_location"])
+    if hil_report["plate_location"] != plate_at:
+        fail("after the safe stop the plate is at '%s', not %s" % (hil_report["plate_location"], plate_at))
     print("safe stop: " + failure)
     return report, hil_report
 
@@ -144,28 +145,34 @@ def expect_safe_stop(faults, cause_words):
 if CASE == "e2e":
     expect_completed()
 elif CASE == "recover":
+    # Loop times of the clean run (seed 1): storage touches 13-41 s, the retract with the
+    # plate 46-51 s, the sealer's marker views 80-84 s.
     _, hil_report, err = expect_completed(
         "faults:\n"
-        "  - {at_s: 3, egm_drop: {arm: r1, ms: 40}}\n"
-        "  - {on: storage.prepare_for_output, camera_freeze: {ms: 400}}\n"
-        "  - {on: storage.labware_removed, instrument_moved: {instrument: plate_sealer, dx_mm: 3, dy_mm: -2, dyaw_deg: 0.5}}\n")
-    if len(hil_report["faults_fired"]) != 3:
+        "  - {at_s: 25, can_bus_off: {ms: 300}}\n"
+        "  - {at_s: 48, egm_drop: {arm: r2, ms: 150}}\n"
+        "  - {at_s: 81, camera_freeze: {ms: 1500}}\n"
+        "  - {on: plate_storage.labware_removed, instrument_moved: {instrument: plate_sealer, dx_mm: 3, dy_mm: -2, dyaw_deg: 0.5}}\n")
+    if len(hil_report["faults_fired"]) != 4:
         fail("not every fault fired: %s" % hil_report["faults_fired"])
+    trace = open(os.path.join(WORK, "trace.txt")).read().splitlines()
+    print("recoveries in the trace: %s" % [l for l in trace if "again" in l or "not found" in l or "search" in l])
 elif CASE == "mir_abort":
-    expect_safe_stop("faults:\n  - {on: storage.labware_removed, mir_abort: {}}\n", ["abort"])
+    expect_safe_stop("faults:\n  - {on: plate_storage.labware_removed, mir_abort: {}}\n", ["abort"])
 elif CASE == "ft_stop":
-    expect_safe_stop("faults:\n  - {on: storage.labware_removed, ft_stop: {ms: 0}}\n", ["stale"])
+    # Mid-touch at the storage (touches 13-41 s): no plate in R2 yet, it stays in storage.
+    expect_safe_stop("faults:\n  - {at_s: 20, ft_stop: {ms: 0}}\n", ["stale"], plate_at="plate_storage")
 elif CASE == "gripper":
     expect_safe_stop("faults:\n  - {on: plate_sealer.prepare_for_input, gripper_timeout: {arm: r2, ms: 60000}}\n",
-                     ["r2_gripper"])
+                     ["R2's gripper is faulted (timeout)"])
 elif CASE == "kill":
     lab = short_lab()
     hil = Hil(lab)
     killed = {}
 
     def watch(line, proc):
-        # The first touch of the sealer: R2 holds the plate, R1 probes the faces.
-        if not killed and "plate_sealer" in line and "Touch" in line:
+        # The first touch, at the storage: R1 probes the faces.
+        if not killed and "storage" in line and "Touch" in line:
             time.sleep(0.5)
             hil.proc.kill()
             killed["t"] = time.monotonic()
@@ -175,10 +182,15 @@ elif CASE == "kill":
     if not killed:
         fail("the run never reached the sealer's touch step:\n" + err[-3000:])
     failure = report["runs"][0].get("failure", "")
-    print("killed platehand hil mid-touch; the controller exited %s %.2f s later: %s" % (
-        code, stopped - killed["t"], failure))
-    if code != 1 or "stale" not in failure:
-        fail("the controller did not stop naming a stale stream (exit %s): %s" % (code, failure))
+    trace = open(os.path.join(WORK, "trace.txt")).read().splitlines()
+    first_stale = next((l for l in trace if "stale_stream" in l), "")
+    safe_stop = next((l for l in trace if "SAFE STOP" in l), "")
+    print("killed platehand hil mid-touch; the controller exited %s %.2f s later: %s" % (code, stopped - killed["t"], failure))
+    print("trace (loop time, s): first '%s'; then '%s'" % (first_stale, safe_stop))
+    if code != 1 or not ("stale" in failure or "connection_lost" in failure):
+        fail("the controller did not stop naming the lost devices (exit %s): %s" % (code, failure))
+    if not safe_stop:
+        fail("no safe stop in the trace")
 else:
     fail("unknown case " + CASE)
 print("ok: " + CASE)

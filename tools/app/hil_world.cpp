@@ -81,8 +81,8 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
   std::vector<HilFault> out;
   for (const config::YamlReader& f : root.sequence("faults")) {
     HilFault x;
-    f.only_keys({"at_s", "on", "nth", "egm_drop", "ft_stop", "gripper_timeout", "camera_freeze", "instrument_moved",
-                 "mir_abort"});
+    f.only_keys({"at_s", "on", "nth", "egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze",
+                 "instrument_moved", "mir_abort"});
     if (f.has("at_s") == f.has("on")) f.fail("at_s", "give exactly one trigger: at_s (seconds) or on (INSTRUMENT.CALL)");
     if (f.has("at_s")) {
       x.at_s = f.number("at_s");
@@ -107,10 +107,12 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       x.nth = static_cast<int>(nth);
     }
     int kinds = 0;
-    for (const char* k : {"egm_drop", "ft_stop", "gripper_timeout", "camera_freeze", "instrument_moved", "mir_abort"})
+    for (const char* k : {"egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze", "instrument_moved", "mir_abort"})
       kinds += f.has(k) ? 1 : 0;
     if (kinds != 1)
-      f.fail("egm_drop", "give exactly one fault: egm_drop, ft_stop, gripper_timeout, camera_freeze, instrument_moved or mir_abort");
+      f.fail("egm_drop",
+             "give exactly one fault: egm_drop, ft_stop, can_bus_off, gripper_timeout, camera_freeze, instrument_moved or "
+             "mir_abort");
     auto arm_of = [](const config::YamlReader& r) {
       const std::string arm = r.text_or("arm", "r1");
       if (arm != "r1" && arm != "r2") r.fail("arm", "must be r1 or r2, got '" + arm + "'");
@@ -134,6 +136,12 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       x.kind = HilFault::Kind::kFtStop;
       x.ms = ms_of(r, true);
       x.label = x.ms > 0 ? "ft_stop " + std::to_string(static_cast<long>(x.ms)) + " ms" : "ft_stop for good";
+    } else if (f.has("can_bus_off")) {
+      const auto r = f.child("can_bus_off");
+      r.only_keys({"ms"});
+      x.kind = HilFault::Kind::kCanBusOff;
+      x.ms = ms_of(r, false);
+      x.label = "can_bus_off " + std::to_string(static_cast<long>(x.ms)) + " ms";
     } else if (f.has("gripper_timeout")) {
       const auto r = f.child("gripper_timeout");
       r.only_keys({"arm", "ms"});
@@ -203,8 +211,17 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
     if (session_start_ns.load(std::memory_order_relaxed) < 0 && d_.egm_r1->guided())
       session_start_ns.store(now, std::memory_order_relaxed);
     const std::int64_t silent_until = ft_silent_until_ns.load(std::memory_order_relaxed);
-    d_.rft->set_silent(silent_until < 0 || now < silent_until);
-    if (silent_until >= 0 && now >= silent_until) ft_silent_until_ns.store(0, std::memory_order_relaxed);
+    if (silent_until >= 0 && silent_until != 0 && now >= silent_until) ft_silent_until_ns.store(0, std::memory_order_relaxed);
+    // A bus-off: the controller says so on the bus (an error frame, as SocketCAN reports
+    // it), nothing crosses it until the restart, then it says restarted.
+    const std::int64_t off_until = bus_off_until_ns.load(std::memory_order_relaxed);
+    const bool bus_off = off_until > 0 && now < off_until;
+    if (bus_off && !bus_off_reported_) bus_off_reported_ = send_error_frame(kBusOffFlag);
+    if (!bus_off && bus_off_reported_) {
+      bus_off_reported_ = !send_error_frame(kRestartedFlag);
+      bus_off_until_ns.store(0, std::memory_order_relaxed);
+    }
+    d_.rft->set_silent(silent_until < 0 || (silent_until > 0 && now < silent_until) || bus_off);
     d_.rft->poll(now);
     d_.r1_box->poll(now);
     d_.r2_box->poll(now);
@@ -217,9 +234,21 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   std::atomic<std::int64_t> session_start_ns{-1};
   // The F/T stream is silent until then; -1: for good; 0: streaming.
   std::atomic<std::int64_t> ft_silent_until_ns{0};
+  // The CAN bus is off until then (0: on).
+  std::atomic<std::int64_t> bus_off_until_ns{0};
   std::uint64_t egm_errors() const noexcept { return egm_errors_.load(); }
 
  private:
+  static constexpr std::uint32_t kBusOffFlag = 0x40;     // linux/can/error.h CAN_ERR_BUSOFF
+  static constexpr std::uint32_t kRestartedFlag = 0x100;  // CAN_ERR_RESTARTED
+  bool send_error_frame(std::uint32_t flag) noexcept {
+    drivers::can::CanFrame f;
+    f.id = flag;
+    f.error = true;
+    f.dlc = 8;
+    return d_.rft->bus().send(f) == drivers::can::SendStatus::kOk;
+  }
+  bool bus_off_reported_ = false;
   drivers::sim::SimCell& cell_;
   Devices& d_;
   std::atomic<std::uint64_t> egm_errors_{0};
@@ -329,6 +358,9 @@ void HilWorld::fire(HilFault& f) {
       break;
     case HilFault::Kind::kFtStop:
       cycle_->ft_silent_until_ns.store(f.ms > 0 ? until : -1);
+      break;
+    case HilFault::Kind::kCanBusOff:
+      cycle_->bus_off_until_ns.store(until);
       break;
     case HilFault::Kind::kGripperTimeout:
       (f.arm == "r1" ? d.r1_box : d.r2_box)->stall_for_ms(static_cast<int>(f.ms));

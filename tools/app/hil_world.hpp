@@ -66,13 +66,13 @@ HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot);
 // One scripted fault. Triggers: `at_s` seconds after R1's EGM session began (the
 // controller's first answer), or `on: INSTRUMENT.CALL` (the nth such call, from 1).
 struct HilFault {
-  enum class Kind : std::uint8_t { kEgmDrop, kFtStop, kGripperTimeout, kCameraFreeze, kInstrumentMoved, kMirAbort };
+  enum class Kind : std::uint8_t { kEgmDrop, kFtStop, kCanBusOff, kGripperTimeout, kCameraFreeze, kInstrumentMoved, kMirAbort };
   Kind kind = Kind::kEgmDrop;
   double at_s = -1.0;
   std::string on_instrument, on_call;
   int nth = 1;
   std::string arm = "r1";      // egm_drop; gripper_timeout: r1 or r2
-  double ms = 0.0;             // egm_drop, ft_stop (0: for good), gripper_timeout, camera_freeze
+  double ms = 0.0;             // egm_drop, ft_stop (0: for good), can_bus_off, gripper_timeout, camera_freeze
   std::string instrument;      // instrument_moved
   double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;
   std::string label;           // as written, for the report

@@ -102,5 +102,28 @@ TEST(LogReplayBus, RecordedPaceIsKept) {
   EXPECT_EQ(bus->receive(frames), 1u);
 }
 
+// Error frames change the controller's state as SocketCAN reports it, whichever transport
+// carried them (socketcan, or python-can's udp from a simulated controller).
+TEST(ErrorFrames, BusOffAndRestartAreAccountedAsSocketCanReportsThem) {
+  BusState state = BusState::kActive;
+  BusCounters counters;
+  CanFrame f;
+  f.error = true;
+  f.dlc = 8;
+  f.id = 0x40;  // CAN_ERR_BUSOFF
+  account_error_frame(f, state, counters);
+  EXPECT_EQ(state, BusState::kBusOff);
+  EXPECT_EQ(counters.bus_off, 1u);
+  f.id = 0x04;  // CAN_ERR_CRTL, passive: not out of bus-off by itself
+  f.data[1] = 0x10;
+  account_error_frame(f, state, counters);
+  EXPECT_EQ(state, BusState::kBusOff);
+  f.id = 0x100;  // CAN_ERR_RESTARTED
+  account_error_frame(f, state, counters);
+  EXPECT_EQ(state, BusState::kActive);
+  EXPECT_EQ(counters.restarted, 1u);
+  EXPECT_EQ(counters.error_frames, 3u);
+}
+
 }  // namespace
 }  // namespace platehand::drivers::can
