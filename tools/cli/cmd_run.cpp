@@ -125,6 +125,9 @@ int cmd_run(const Argv& argv) {
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   check_protocol_custody(lab);
   const long runs = args.integer("--runs", 1, 1, 1000);
+  if (runs > 1 && app::world_is_remote(robot))
+    throw UsageError("--runs: with drivers.instruments: hil the plate is platehand hil's, which starts one run's plate "
+                     "in storage; run once per platehand hil");
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
   const fsm::Strategy strategy = parse_strategy_arg(args, fsm::Strategy::kCvTf);
   const bool json = args.flag("--json"), quiet = args.flag("--quiet");
