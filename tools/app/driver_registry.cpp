@@ -29,13 +29,6 @@ namespace {
 using config::DeviceDriverConfig;
 using config::RobotConfig;
 
-nlohmann::json latency_us(const rt::LatencyHistogram& h) {
-  return {{"count", h.count()},
-          {"p50", static_cast<double>(h.quantile_ns(0.5)) * 1e-3},
-          {"p99", static_cast<double>(h.quantile_ns(0.99)) * 1e-3},
-          {"max", static_cast<double>(h.max_ns()) * 1e-3}};
-}
-
 nlohmann::json egm_counters(const drivers::abb_egm::EgmArmDriver& d) {
   const auto& c = d.counters();
   std::uint64_t decode_errors = 0;
@@ -317,6 +310,13 @@ std::unique_ptr<drivers::can::CanBus> open_peer_bus(const DeviceDriverConfig& d,
 }
 
 }  // namespace
+
+nlohmann::json latency_us(const rt::LatencyHistogram& h) {
+  return {{"count", h.count()},
+          {"p50", static_cast<double>(h.quantile_ns(0.5)) * 1e-3},
+          {"p99", static_cast<double>(h.quantile_ns(0.99)) * 1e-3},
+          {"max", static_cast<double>(h.max_ns()) * 1e-3}};
+}
 
 std::string driver_types_for(const std::string& device) {
   if (device == "r1" || device == "r2") return "sim, abb_egm";

@@ -19,6 +19,7 @@
 #include "hal/gripper.hpp"
 #include "hal/mobile_base.hpp"
 #include "rt/clock.hpp"
+#include "rt/cycle_stats.hpp"
 
 namespace platehand::app {
 
@@ -48,6 +49,9 @@ class DriverReport {
  private:
   std::vector<std::pair<std::string, std::function<nlohmann::json()>>> entries_;
 };
+
+// A latency histogram as JSON, in microseconds: count, p50, p99, max.
+nlohmann::json latency_us(const rt::LatencyHistogram& histogram);
 
 // Types accepted per device, for messages and docs.
 std::string driver_types_for(const std::string& device);

@@ -19,6 +19,7 @@
 #include "drivers/sim/sim_world.hpp"
 #include "drivers/sim_camera/mjpeg_server.hpp"
 #include "geometry/se3.hpp"
+#include "tools/app/driver_registry.hpp"
 
 namespace platehand::app {
 
@@ -37,12 +38,6 @@ bool has_instrument(const config::LabConfig& lab, const std::string& name) {
   for (const auto& i : lab.instruments)
     if (i.name == name) return true;
   return false;
-}
-nlohmann::json latency_us(const rt::LatencyHistogram& h) {
-  return {{"count", h.count()},
-          {"p50", static_cast<double>(h.quantile_ns(0.5)) * 1e-3},
-          {"p99", static_cast<double>(h.quantile_ns(0.99)) * 1e-3},
-          {"max", static_cast<double>(h.max_ns()) * 1e-3}};
 }
 }  // namespace
 
