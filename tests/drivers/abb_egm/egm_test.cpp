@@ -306,6 +306,7 @@ TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle
   int fresh = 0, cycles = 0;
   std::uint64_t last_sequence = 0;
   double peak_speed = 0.0;
+  const std::int64_t t0_ns = clock_.now_ns();
   tick_for(0.8, [&](const hal::ArmState& s) {
     ++cycles;
     if (s.header.sequence != last_sequence) ++fresh;
@@ -313,8 +314,9 @@ TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle
     peak_speed = std::max(peak_speed, s.tcp_twist.head<3>().norm());
     hal::ArmCommand c;
     c.mode = hal::ArmMode::kPosition;
-    // A ramp at 50 mm/s, as a trajectory would give.
-    const double t = cycles * 1e-3;
+    // A ramp at 50 mm/s, as a trajectory would give, on the clock the robot runs on: a
+    // ramp by cycle count runs faster than 50 mm/s after the test thread misses ticks.
+    const double t = static_cast<double>(clock_.now_ns() - t0_ns) * 1e-9;
     const double frac = std::min(1.0, t * 0.05 / 0.0229);
     c.position.T_base_tcp = start;
     c.position.T_base_tcp.translation() = start.translation() + frac * (goal.translation() - start.translation());
