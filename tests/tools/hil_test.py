@@ -111,12 +111,18 @@ def summary(run_report, hil_report):
     print("EGM round trip R1 (hil side): p50 %.0f p99 %.0f max %.0f us" % (rt["p50"], rt["p99"], rt["max"]))
 
 
-def expect_completed(faults=None):
+def run_case(faults):
+    """platehand run against a fresh platehand hil on the short lab; both reports."""
     lab = short_lab()
     hil = Hil(lab, faults)
     code, report, err = run_controller(hil.robot, lab)
     hil_code, hil_report = hil.stop()
     summary(report, hil_report)
+    return code, report, err, hil_code, hil_report
+
+
+def expect_completed(faults=None):
+    code, report, err, hil_code, hil_report = run_case(faults)
     if code != 0 or report.get("completed") != 1:
         fail("the run did not complete (exit %s):\n%s" % (code, err[-3000:]))
     if placement_score(hil_report) < 1.0 or hil_code != 0:
@@ -125,11 +131,7 @@ def expect_completed(faults=None):
 
 
 def expect_safe_stop(faults, cause_words, plate_at="R2"):
-    lab = short_lab()
-    hil = Hil(lab, faults)
-    code, report, err = run_controller(hil.robot, lab)
-    hil_code, hil_report = hil.stop()
-    summary(report, hil_report)
+    code, report, err, _, hil_report = run_case(faults)
     if code != 1 or report.get("completed") != 0:
         fail("expected a failed run (exit 1), got exit %s:\n%s" % (code, err[-3000:]))
     failure = report["runs"][0].get("failure", "")

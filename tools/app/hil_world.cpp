@@ -4,6 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <linux/can/error.h>
 #include <yaml-cpp/yaml.h>
 
 #include "config/yaml_reader.hpp"
@@ -206,14 +207,13 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
     if (session_start_ns.load(std::memory_order_relaxed) < 0 && d_.egm_r1->guided())
       session_start_ns.store(now, std::memory_order_relaxed);
     const std::int64_t silent_until = ft_silent_until_ns.load(std::memory_order_relaxed);
-    if (silent_until >= 0 && silent_until != 0 && now >= silent_until) ft_silent_until_ns.store(0, std::memory_order_relaxed);
     // A bus-off: the controller says so on the bus (an error frame, as SocketCAN reports
     // it), nothing crosses it until the restart, then it says restarted.
     const std::int64_t off_until = bus_off_until_ns.load(std::memory_order_relaxed);
     const bool bus_off = off_until > 0 && now < off_until;
-    if (bus_off && !bus_off_reported_) bus_off_reported_ = send_error_frame(kBusOffFlag);
+    if (bus_off && !bus_off_reported_) bus_off_reported_ = send_error_frame(CAN_ERR_BUSOFF);
     if (!bus_off && bus_off_reported_) {
-      bus_off_reported_ = !send_error_frame(kRestartedFlag);
+      bus_off_reported_ = !send_error_frame(CAN_ERR_RESTARTED);
       bus_off_until_ns.store(0, std::memory_order_relaxed);
     }
     d_.rft->set_silent(silent_until < 0 || (silent_until > 0 && now < silent_until) || bus_off);
@@ -227,15 +227,13 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   std::uint32_t last_cycle_events() const noexcept override { return 0; }
 
   std::atomic<std::int64_t> session_start_ns{-1};
-  // The F/T stream is silent until then; -1: for good; 0: streaming.
+  // The F/T stream is silent until then; -1: for good; 0 or past: streaming.
   std::atomic<std::int64_t> ft_silent_until_ns{0};
   // The CAN bus is off until then (0: on).
   std::atomic<std::int64_t> bus_off_until_ns{0};
   std::uint64_t egm_errors() const noexcept { return egm_errors_.load(); }
 
  private:
-  static constexpr std::uint32_t kBusOffFlag = 0x40;     // linux/can/error.h CAN_ERR_BUSOFF
-  static constexpr std::uint32_t kRestartedFlag = 0x100;  // CAN_ERR_RESTARTED
   bool send_error_frame(std::uint32_t flag) noexcept {
     drivers::can::CanFrame f;
     f.id = flag;
