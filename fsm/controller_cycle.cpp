@@ -98,6 +98,12 @@ hal::ReturnType ControllerCycle::write(const rt::CycleTime& time) noexcept {
   status_.r2_move = r2_mover_.status();
   status_.r1_state = r1_touching_ ? r1_touch_.last_state() : r1_mover_.last_state();
   status_.r2_state = r2_mover_.last_state();
+  if (const hal::ArmState& r1 = status_.r1_state; r1.header.sequence != r1_history_sequence_) {
+    r1_history_sequence_ = r1.header.sequence;
+    const Eigen::Quaterniond q(r1.T_base_tcp.linear());
+    const Eigen::Vector3d p = r1.T_base_tcp.translation();
+    r1_pose_history_.push_from_rt(r1.header.stamp_ns, ToolPoseWords{{p.x(), p.y(), p.z()}, {q.w(), q.x(), q.y(), q.z()}});
+  }
   status_.gripper_sequence = command_.gripper_sequence;
   status_.cycle = time.cycle;
   status_.now_ns = time.now_ns;

@@ -12,6 +12,7 @@
 #include "hal/gripper.hpp"
 #include "rt/handoff.hpp"
 #include "rt/loop_thread.hpp"
+#include "rt/stamped_history.hpp"
 
 namespace platehand::fsm {
 
@@ -57,6 +58,15 @@ struct ControllerStatus {
   std::uint64_t gripper_read_errors = 0, r1_gripper_read_errors = 0;
 };
 
+// R1's measured tool pose (R1 base frame) as plain words, for the pose history.
+struct ToolPoseWords {
+  double position_m[3];
+  double quaternion_wxyz[4];
+};
+// Enough for a camera's latency: 1 s of samples at 1 kHz, 4 s at EGM's 250 Hz.
+inline constexpr std::size_t kR1PoseHistoryCapacity = 1024;
+using R1PoseHistory = rt::StampedHistory<ToolPoseWords, kR1PoseHistoryCapacity>;
+
 enum ControllerEvent : std::uint32_t {
   kEventR1Finished = 1u << 0,
   kEventR2Finished = 1u << 1,
@@ -81,6 +91,9 @@ class ControllerCycle final : public rt::LockstepParticipant {
   // The same status for a second non-RT reader (monitoring), so it never shares a reader
   // side with the executor's link.
   rt::StateBuffer<ControllerStatus>& monitor() noexcept { return monitor_out_; }
+  // Every new R1 arm sample, by its acquisition stamp: the non-RT side looks up where
+  // R1 was when a camera frame was exposed.
+  const R1PoseHistory& r1_pose_history() const noexcept { return r1_pose_history_; }
   // The gripper command written before the first request arrives.
   void set_initial_gripper_command(const hal::GripperCommand& command) noexcept { command_.gripper = command; }
 
@@ -93,6 +106,8 @@ class ControllerCycle final : public rt::LockstepParticipant {
   rt::CommandBuffer<ControllerCommand> commands_;
   rt::StateBuffer<ControllerStatus> status_out_;
   rt::StateBuffer<ControllerStatus> monitor_out_;
+  R1PoseHistory r1_pose_history_;
+  std::uint64_t r1_history_sequence_ = 0;  // RT-owned: the last R1 sample pushed
   ControllerCommand command_;   // RT-owned copy of the newest command
   ControllerStatus status_;     // RT-owned
   bool r1_touching_ = false;

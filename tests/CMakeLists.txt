@@ -16,7 +16,7 @@ platehand_test(hal_test hal/lifecycle_test.cpp hal/stream_monitor_test.cpp hal/c
 platehand_test(rt_test rt/clock_test.cpp rt/loop_test.cpp rt/cycle_stats_test.cpp rt/rt_setup_test.cpp
   LIBS platehand_rt LABELS unit)
 # Lock-free hand-off and the threaded log: the TSan build runs these.
-platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.cpp rt/rt_log_test.cpp
+platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.cpp rt/stamped_history_test.cpp rt/rt_log_test.cpp
   rt/loop_thread_test.cpp LIBS platehand_rt LABELS concurrency)
 # The RT thread under the executor's link (real and virtual clock); TSan runs these too.
 platehand_test(executor_test fsm/executor_test.cpp
@@ -57,7 +57,7 @@ platehand_test(mir_test drivers/mir/mir_test.cpp
 
 if(PLATEHAND_BUILD_VISION)
   # The HIL wires of ours: the instrument interface and the wrist camera as MJPEG, over loopback.
-  platehand_test(hil_wires_test drivers/hil_instrument/hil_test.cpp
+  platehand_test(hil_wires_test drivers/hil_instrument/hil_test.cpp drivers/opencv_camera/frame_stamp_test.cpp
     LIBS platehand_drivers_sim platehand_drivers_hil_instrument platehand_drivers_sim_camera platehand_drivers_opencv_camera
     LABELS network)
 endif()
@@ -95,9 +95,13 @@ foreach(check localize evals run run_real_clock vision can config wires)
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
 endforeach()
-set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.run cli.run_real_clock cli.vision cli.can cli.config PROPERTIES LABELS "cli")
-# Two minutes of real-clock lab over three protocols: the release suite runs it, the
-# sanitizer builds (whose drivers' own tests do run) leave it out.
+set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli.config PROPERTIES LABELS "cli")
+# Whole protocols through the binary: under ASan each takes 1-4 minutes (cli.run 222 s),
+# and the code they drive is the lab, executor and driver code whose own tests ASan runs.
+# The release suite runs them; the sanitizer stage leaves out the label "scenario".
+set_tests_properties(cli.run cli.run_real_clock cli.vision cli.can PROPERTIES LABELS "cli;scenario")
+# A real-clock pick and place over the wires: the release suite runs it, the sanitizer
+# builds (whose drivers' own tests do run) leave it out.
 set_tests_properties(cli.wires PROPERTIES LABELS "cli;slow")
 
 # Hardware in the loop end to end: platehand hil serving the world on every wire, platehand
@@ -119,6 +123,8 @@ foreach(case notify stall api custody torn page fault)
                    ${CMAKE_CURRENT_BINARY_DIR}/serve_${case} ${case})
   set_tests_properties(serve.${case} PROPERTIES LABELS "service" TIMEOUT 300)
 endforeach()
+# The whole API and the browser page: 100+ s each under ASan (see "scenario" above).
+set_tests_properties(serve.api serve.page PROPERTIES LABELS "service;scenario")
 find_program(SYSTEMD_ANALYZE systemd-analyze)
 if(SYSTEMD_ANALYZE)
   add_test(NAME serve.unit_verifies COMMAND ${SYSTEMD_ANALYZE} verify ${CMAKE_BINARY_DIR}/tools/verify/platehand.service)

@@ -1,5 +1,6 @@
 #include "drivers/abb_egm/egm_driver.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -235,6 +236,9 @@ hal::ReturnType EgmArmDriver::write(const hal::CycleInfo& cycle, const hal::ArmC
     return hal::ReturnType::kError;  // the previous target stays: hold, never pass garbage on
   }
   const double dt = static_cast<double>(cycle.period_ns) * 1e-9;
+  // speedRef is the target's real rate: after missed cycles the caller's trajectory moved
+  // on by several periods, and dividing by one would send several times the speed.
+  const double dt_velocity = have_last_ ? std::clamp(dt_since, 0.5 * dt, 20.0 * dt) : dt;
   const Eigen::Vector3d previous = target_.T_base_tcp.translation();
   switch (command.mode) {
     case hal::ArmMode::kIdle:
@@ -244,8 +248,9 @@ hal::ReturnType EgmArmDriver::write(const hal::CycleInfo& cycle, const hal::ArmC
       break;
     case hal::ArmMode::kPosition: {
       target_.T_base_tcp = command.position.T_base_tcp;
-      const Eigen::Vector3d v = dt > 0.0 ? Eigen::Vector3d((target_.T_base_tcp.translation() - previous) / dt)
-                                         : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d v = dt_velocity > 0.0
+                                    ? Eigen::Vector3d((target_.T_base_tcp.translation() - previous) / dt_velocity)
+                                    : Eigen::Vector3d::Zero();
       target_.velocity.head<3>() = v;
       target_.velocity.tail<3>().setZero();
       admittance_velocity_ = v;  // a switch to impedance starts from this motion, without a jump
@@ -260,7 +265,8 @@ hal::ReturnType EgmArmDriver::write(const hal::CycleInfo& cycle, const hal::ArmC
       if (spring_n > imp.force_limit_n) spring *= imp.force_limit_n / spring_n;
       const Eigen::Vector3d force = spring - imp.damping.head<3>().cwiseProduct(admittance_velocity_) +
                                     imp.measured_wrench_base.head<3>();
-      // Semi-implicit Euler: stable for the touch routine's gains at 1 kHz (w dt << 1).
+      // Semi-implicit Euler at the nominal period: stable for the touch routine's gains at
+      // 1 kHz (w dt << 1); after a missed cycle the admittance lags real time, never jumps.
       admittance_velocity_ += force / params_.admittance_mass_kg * dt;
       target_.T_base_tcp.translation() = x + admittance_velocity_ * dt;
       target_.T_base_tcp.linear() = imp.T_base_tcp.linear();

@@ -13,7 +13,7 @@ CameraParams parse_camera_params(const std::string& type, bool peer_given, const
     p.only_keys({"device", "width", "height", "fps"});
     out.spec = "v4l2:" + p.text_or("device", "/dev/video0");
   } else if (type == "stream") {
-    p.only_keys({"url", "width", "height", "fps", "reconnect_ms"});
+    p.only_keys({"url", "width", "height", "fps", "reconnect_ms", "capture_time"});
     if (!p.has("url")) p.fail("url", "must give the camera's MJPEG stream, http://HOST:PORT/PATH");
     const std::string url = p.text("url");
     if (url.rfind("http://", 0) != 0 && url.rfind("https://", 0) != 0)
@@ -21,6 +21,11 @@ CameraParams parse_camera_params(const std::string& type, bool peer_given, const
     out.spec = "stream:" + url;
     out.reconnect_ms = p.positive_or("reconnect_ms", out.reconnect_ms);
     if (out.reconnect_ms < 10.0 || out.reconnect_ms > 60000.0) p.fail("reconnect_ms", "must be 10..60000 ms");
+    const std::string capture_time = p.text_or("capture_time", "arrival");
+    if (capture_time != "arrival" && capture_time != "embedded")
+      p.fail("capture_time", "must be arrival (stamped when the frame arrives) or embedded (the stamp the camera wrote "
+                             "into the frame, as platehand hil does), got '" + capture_time + "'");
+    out.embedded_capture_time = capture_time == "embedded";
   } else {
     p.only_keys({"folder", "width", "height", "fps"});
     out.spec = "images:" + p.text("folder");

@@ -12,10 +12,11 @@ struct CameraParams {
   int width = 640, height = 480;
   double fps = 30.0;
   double reconnect_ms = 500.0;  // stream only
+  bool embedded_capture_time = false;  // stream only: `capture_time: embedded` (frame_stamp.hpp)
 };
 
 // `type`: v4l2 (params device [/dev/video0], width, height, fps), images (folder, ...) or
-// stream (url, width, height, fps, reconnect_ms).
+// stream (url, width, height, fps, reconnect_ms, capture_time [arrival | embedded]).
 CameraParams parse_camera_params(const std::string& type, bool peer_given, const config::YamlReader& params);
 
 }  // namespace platehand::drivers::opencv_camera

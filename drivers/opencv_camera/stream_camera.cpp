@@ -1,5 +1,7 @@
 #include "drivers/opencv_camera/stream_camera.hpp"
 
+#include "drivers/opencv_camera/frame_stamp.hpp"
+
 #include <chrono>
 
 #include <opencv2/imgproc.hpp>
@@ -12,6 +14,18 @@ struct StreamCamera::Capture {
 };
 
 namespace {
+std::optional<std::int64_t> stamp_of(const cv::Mat& grey) {
+  return read_capture_stamp(std::span<const std::uint8_t>(grey.data, grey.step[0] * grey.rows), grey.cols, grey.rows,
+                            static_cast<int>(grey.step[0]));
+}
+
+cv::Mat to_grey(const cv::Mat& image) {
+  cv::Mat grey;
+  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else image.convertTo(grey, CV_8U);
+  return grey;
+}
+
 bool open_stream(cv::VideoCapture& video, const StreamCameraConfig& c) {
   const std::vector<int> params = {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, static_cast<int>(c.open_timeout_ms),
                                    cv::CAP_PROP_READ_TIMEOUT_MSEC, static_cast<int>(c.open_timeout_ms)};
@@ -50,6 +64,12 @@ hal::CallbackReturn StreamCamera::on_configure() {
              " px frames, the params say " + std::to_string(config_.width) + "x" + std::to_string(config_.height);
     return hal::CallbackReturn::kFailure;
   }
+  if (config_.embedded_capture_time && !stamp_of(to_grey(first))) {
+    std::lock_guard lock(mutex_);
+    error_ = "capture_time is embedded but the first frame from " + config_.url +
+             " carries no capture stamp in its top rows (is it platehand hil's camera? otherwise use capture_time: arrival)";
+    return hal::CallbackReturn::kFailure;
+  }
   return hal::CallbackReturn::kSuccess;
 }
 
@@ -80,13 +100,24 @@ void StreamCamera::read_loop() {
       (void)open_stream(capture_->video, config_);
       continue;
     }
-    const std::int64_t stamp = clock_.now_ns();
-    if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-    else image.convertTo(grey, CV_8U);
+    const std::int64_t arrival = clock_.now_ns();
+    grey = to_grey(image);
+    std::int64_t stamp = arrival;
+    if (config_.embedded_capture_time) {
+      if (const std::optional<std::int64_t> captured = stamp_of(grey)) {
+        stamp = *captured;
+        transfer_ns_.store(arrival - stamp);
+        clear_capture_stamp(std::span<std::uint8_t>(grey.data, grey.step[0] * grey.rows), grey.cols, grey.rows,
+                            static_cast<int>(grey.step[0]));
+      } else {
+        ++unstamped_;
+      }
+    }
     {
       std::lock_guard lock(mutex_);
       cv::swap(newest_, grey);
       newest_stamp_ns_ = stamp;
+      newest_arrival_ns_ = arrival;
       ++newest_sequence_;
     }
     ++received_;
@@ -99,7 +130,7 @@ hal::ReturnType StreamCamera::capture(hal::CameraFrame& frame, std::int64_t time
   const std::int64_t asked_ns = clock_.now_ns();
   std::unique_lock lock(mutex_);
   const bool got = fresh_.wait_for(lock, std::chrono::nanoseconds(timeout_ns),
-                                   [&] { return newest_stamp_ns_ > asked_ns && !newest_.empty(); });
+                                   [&] { return newest_arrival_ns_ > asked_ns && !newest_.empty(); });
   if (!got) {
     ++timeouts_;
     return hal::ReturnType::kError;

@@ -5,10 +5,14 @@
 // A reader thread reads the stream continuously and keeps only the newest frame: the
 // stream is live, and a frame left queued in the socket while nobody asked would show
 // the arm where it was seconds ago. capture() waits for a frame that arrived after the
-// call began (the executor captures once R1 has settled), stamped with its arrival on
-// CLOCK_MONOTONIC. VideoCapture does not surface the parts' headers, so a capture time
-// the server sends there (X-Capture-Time-Ns from `platehand hil`) is not used; the
-// arrival stamp is late by the encode and transfer time, a few ms on a LAN.
+// call began (the executor captures once R1 has settled).
+//
+// The frame's stamp is its capture time when `capture_time: embedded`: the stamp the
+// camera wrote into the image's top rows (frame_stamp.hpp; `platehand hil` does), read
+// and then painted over before vision sees the frame. VideoCapture does not surface the
+// parts' headers, so `X-Capture-Time-Ns` cannot be used. With `capture_time: arrival`
+// (an ordinary IP camera) it is the arrival on CLOCK_MONOTONIC, late by the exposure,
+// encode and transfer time. Either way the executor looks up R1's pose at that stamp.
 // A broken stream is reopened every `reconnect_ms`; frames lost meanwhile are counted.
 #include <atomic>
 #include <condition_variable>
@@ -29,6 +33,7 @@ struct StreamCameraConfig {
   int width = 640, height = 480;
   double reconnect_ms = 500.0;
   double open_timeout_ms = 3000.0;
+  bool embedded_capture_time = false;  // the stamp is in the pixels (frame_stamp.hpp)
 };
 
 class StreamCamera final : public hal::CameraInterface {
@@ -42,6 +47,10 @@ class StreamCamera final : public hal::CameraInterface {
   std::uint64_t frames_received() const noexcept { return received_.load(); }
   std::uint64_t reconnects() const noexcept { return reconnects_.load(); }
   std::uint64_t capture_timeouts() const noexcept { return timeouts_.load(); }
+  // With embedded_capture_time: frames whose strip did not decode (stamped on arrival instead).
+  std::uint64_t frames_without_stamp() const noexcept { return unstamped_.load(); }
+  // The newest frame's arrival minus its embedded capture time (0 without one).
+  std::int64_t last_transfer_ns() const noexcept { return transfer_ns_.load(); }
 
  private:
   hal::CallbackReturn on_configure() override;   // opens the stream and waits for a first frame
@@ -57,11 +66,13 @@ class StreamCamera final : public hal::CameraInterface {
   mutable std::mutex mutex_;  // everything below
   std::condition_variable fresh_;
   cv::Mat newest_;            // grey
-  std::int64_t newest_stamp_ns_ = 0;
+  std::int64_t newest_stamp_ns_ = 0;    // capture time (embedded) or arrival
+  std::int64_t newest_arrival_ns_ = 0;
   std::uint64_t newest_sequence_ = 0;
   std::string error_;
   cv::Mat delivered_;         // the frame capture() handed out (valid until the next call)
-  std::atomic<std::uint64_t> received_{0}, reconnects_{0}, timeouts_{0};
+  std::atomic<std::uint64_t> received_{0}, reconnects_{0}, timeouts_{0}, unstamped_{0};
+  std::atomic<std::int64_t> transfer_ns_{0};
   struct Capture;
   std::unique_ptr<Capture> capture_;
 };

@@ -8,4 +8,5 @@ target_link_libraries(platehand_drivers_sim_camera PUBLIC platehand_geometry_mar
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 target_sources(platehand_drivers_sim_camera PRIVATE mjpeg_server.cpp)
-target_link_libraries(platehand_drivers_sim_camera PUBLIC opencv_imgcodecs PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(platehand_drivers_sim_camera PUBLIC opencv_imgcodecs PkgConfig::HTTPLIB Threads::Threads
+                                                           platehand_drivers_frame_stamp)

@@ -6,6 +6,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "drivers/opencv_camera/frame_stamp.hpp"
 #include "drivers/sim_camera/sim_camera_driver.hpp"
 #include "rt/clock.hpp"
 // Last: <resolv.h> under httplib defines `_res`, which Eigen's headers use as a name.
@@ -73,8 +74,13 @@ bool MjpegServer::render_jpeg(std::string& jpeg, std::int64_t& stamp_ns) {
   hal::CameraFrame frame;
   stamp_ns = monotonic_ns();
   if (camera_->capture(frame, 0) != hal::ReturnType::kOk) return false;
-  const cv::Mat view(frame.height_px, frame.width_px, CV_8UC1, const_cast<std::uint8_t*>(frame.pixels.data()),
-                     static_cast<std::size_t>(frame.stride_bytes));
+  cv::Mat view = cv::Mat(frame.height_px, frame.width_px, CV_8UC1, const_cast<std::uint8_t*>(frame.pixels.data()),
+                         static_cast<std::size_t>(frame.stride_bytes))
+                     .clone();
+  if (params_.embed_capture_time &&
+      !opencv_camera::embed_capture_stamp(std::span<std::uint8_t>(view.data, view.step[0] * view.rows), view.cols,
+                                          view.rows, static_cast<int>(view.step[0]), stamp_ns))
+    return false;
   std::vector<std::uint8_t> bytes;
   if (!cv::imencode(".jpg", view, bytes, {cv::IMWRITE_JPEG_QUALITY, params_.jpeg_quality})) return false;
   jpeg.assign(bytes.begin(), bytes.end());

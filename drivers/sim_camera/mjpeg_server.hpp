@@ -3,7 +3,9 @@
 // wrist camera served as an IP camera serves it, MJPEG over HTTP
 // (multipart/x-mixed-replace; every part image/jpeg with Content-Length). Each frame is
 // rendered when it is sent, from the world's true camera pose at that moment (R1's true
-// TCP and the true mount), and its part carries X-Capture-Time-Ns (CLOCK_MONOTONIC).
+// TCP and the true mount). Its capture time (CLOCK_MONOTONIC) is written into the image's
+// top rows (opencv_camera/frame_stamp.hpp), which VideoCapture keeps, and also sent as
+// the part's X-Capture-Time-Ns header for clients that read headers.
 // One HTTP thread per client renders its own frames. Non-RT.
 #include <atomic>
 #include <cstdint>
@@ -24,6 +26,7 @@ struct MjpegServerParams {
   std::string path = "/wrist.mjpg";
   double fps = 15.0;
   int jpeg_quality = 90;
+  bool embed_capture_time = true;  // write the capture stamp into the top rows (frame_stamp.hpp)
 };
 
 class MjpegServer {

@@ -1,12 +1,54 @@
 #include "fsm/executor/controller_link.hpp"
 
 #include <algorithm>
+#include <cstdio>
 
 namespace platehand::fsm::executor {
 
 void ControllerLink::advance_to(std::int64_t until_ns, std::uint32_t stop_events) {
   // At least one cycle, so a wait always makes progress.
   (void)loop_.advance_virtual(std::max(until_ns, now_ns() + loop_.period_ns()), stop_events);
+}
+
+namespace {
+Eigen::Isometry3d to_pose(const ToolPoseWords& w) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(w.quaternion_wxyz[0], w.quaternion_wxyz[1], w.quaternion_wxyz[2], w.quaternion_wxyz[3])
+                   .normalized()
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(w.position_m[0], w.position_m[1], w.position_m[2]);
+  return T;
+}
+std::string ms(std::int64_t ns) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f ms", static_cast<double>(ns) * 1e-6);
+  return text;
+}
+}  // namespace
+
+std::optional<Eigen::Isometry3d> ControllerLink::r1_tcp_at(std::int64_t stamp_ns, std::string& why) const {
+  rt::StampedSample<ToolPoseWords> before, after;
+  switch (cycle_.r1_pose_history().find_from_non_rt(stamp_ns, before, after)) {
+    case R1PoseHistory::Lookup::kEmpty:
+      why = "R1 has sent no pose yet";
+      return std::nullopt;
+    case R1PoseHistory::Lookup::kTooOld:
+      why = "the stamp is older than R1's pose history (" + ms(now_ns() - stamp_ns) + " before now)";
+      return std::nullopt;
+    case R1PoseHistory::Lookup::kTooNew:
+      if (stamp_ns - after.stamp_ns <= kPoseHoldNs) return to_pose(after.value);
+      why = "the stamp is " + ms(stamp_ns - after.stamp_ns) + " after R1's newest pose";
+      return std::nullopt;
+    case R1PoseHistory::Lookup::kFound:
+      break;
+  }
+  const Eigen::Isometry3d A = to_pose(before.value), B = to_pose(after.value);
+  if (after.stamp_ns == before.stamp_ns) return A;
+  const double s = static_cast<double>(stamp_ns - before.stamp_ns) / static_cast<double>(after.stamp_ns - before.stamp_ns);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(A.linear()).slerp(s, Eigen::Quaterniond(B.linear())).toRotationMatrix();
+  T.translation() = (1.0 - s) * A.translation() + s * B.translation();
+  return T;
 }
 
 MoveStatus ControllerLink::move_r1(const Eigen::Isometry3d& goal, double tolerance_m, double timeout_s) {

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cstdint>
 #include <future>
+#include <optional>
+#include <string>
 #include <thread>
 
 #include "fsm/controller_cycle.hpp"
@@ -52,6 +54,13 @@ class ControllerLink {
     refresh();
     return status_;
   }
+  // R1's tool pose (R1 base frame) at `stamp_ns` on the loop's clock, from the RT side's
+  // pose history: interpolated between the two arm samples around it, or the newest when
+  // `stamp_ns` is at most kPoseHoldNs past it (a frame exposed since the last sample).
+  // nullopt otherwise, and `why` says how far outside the history the stamp is: a camera
+  // stamping on another clock than the loop's shows up here.
+  static constexpr std::int64_t kPoseHoldNs = 20'000'000;
+  std::optional<Eigen::Isometry3d> r1_tcp_at(std::int64_t stamp_ns, std::string& why) const;
   std::int64_t now_ns() const noexcept { return loop_.clock().now_ns(); }
   // Seconds of loop time since this link was made (the session's clock for records).
   double now_s() const noexcept { return static_cast<double>(now_ns() - start_ns_) * 1e-9; }

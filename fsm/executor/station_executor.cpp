@@ -250,8 +250,17 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
       }
       const cv::Mat view(frame.height_px, frame.width_px, CV_8UC1, const_cast<std::uint8_t*>(frame.pixels.data()),
                          static_cast<std::size_t>(frame.stride_bytes));
+      // R1's pose when the frame was exposed, not when it reached us: a stream camera's
+      // frame is tens of ms old on arrival.
+      std::string why;
+      const std::optional<Pose> T_R1_0_tool = link_.r1_tcp_at(frame.header.stamp_ns, why);
+      if (!T_R1_0_tool) {
+        v.error = "camera frame " + std::to_string(frame.header.sequence) + " has no R1 pose at its exposure: " + why +
+                  " (does the camera stamp on the controller's clock?)";
+        return std::nullopt;
+      }
       frames.push_back(view.clone());
-      tool_poses.push_back(link_.status().r1_state.T_base_tcp);
+      tool_poses.push_back(*T_R1_0_tool);
     }
     return link_.run_job(
         jobs_,

@@ -97,5 +97,44 @@ TEST(ControllerLink, MovesAndHoldsThroughTheRtThread) {
   rig.loop.stop();
 }
 
+TEST(ControllerLink, R1sPoseAtAPastStampComesFromTheRtSidesHistory) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  rig.link.hold_for(0.05);
+  const Eigen::Isometry3d start = rig.link.status().r1_state.T_base_tcp;
+  const std::int64_t t_start = rig.link.now_ns();
+  Eigen::Isometry3d goal = start;
+  goal.translation().x() += 0.08;
+  ASSERT_EQ(rig.link.move_r1(goal, 0.0005), MoveStatus::kArrived);
+  const std::int64_t t_end = rig.link.now_ns();
+  ASSERT_LT(t_end - t_start, 900'000'000) << "the move must fit in the history";
+  std::string why;
+  // Along the move, the looked-up x grows with the stamp and stays between start and goal.
+  double previous_x = start.translation().x() - 1e-6;
+  int between = 0;
+  for (std::int64_t t = t_start; t <= t_end; t += (t_end - t_start) / 20) {
+    const auto T = rig.link.r1_tcp_at(t, why);
+    ASSERT_TRUE(T.has_value()) << why;
+    EXPECT_GE(T->translation().x(), previous_x - 1e-5);
+    EXPECT_LE(T->translation().x(), goal.translation().x() + 1e-3);
+    between += T->translation().x() > start.translation().x() + 0.01 && T->translation().x() < goal.translation().x() - 0.01;
+    previous_x = T->translation().x();
+  }
+  EXPECT_GT(between, 5) << "mid-move stamps give mid-move poses, not the pose now";
+  // Half way between two samples, the pose is half way between theirs.
+  const auto a = rig.link.r1_tcp_at(t_start + 300'000'000, why), b = rig.link.r1_tcp_at(t_start + 301'000'000, why),
+             mid = rig.link.r1_tcp_at(t_start + 300'500'000, why);
+  ASSERT_TRUE(a && b && mid);
+  EXPECT_NEAR(mid->translation().x(), 0.5 * (a->translation().x() + b->translation().x()), 1e-5);
+  // Outside the history: named, not a guess.
+  EXPECT_FALSE(rig.link.r1_tcp_at(t_end + 100'000'000, why).has_value());
+  EXPECT_NE(why.find("after R1's newest pose"), std::string::npos) << why;
+  EXPECT_TRUE(rig.link.r1_tcp_at(t_end + 5'000'000, why).has_value()) << "a frame newer than the last sample holds it";
+  rig.link.hold_for(1.5);
+  EXPECT_FALSE(rig.link.r1_tcp_at(t_start, why).has_value());
+  EXPECT_NE(why.find("older than R1's pose history"), std::string::npos) << why;
+  rig.loop.stop();
+}
+
 }  // namespace
 }  // namespace platehand::fsm::executor

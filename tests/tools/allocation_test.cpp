@@ -110,6 +110,18 @@ TEST(Allocation, TouchOverTheRftCanDriverAllocatesNothing) {
   touch_cycles_allocate_nothing(cfg);
 }
 
+TEST(Allocation, ThePoseHistoryAllocatesNothingWhenPushedOrRead) {
+  static fsm::R1PoseHistory history;  // 128 KB: not on the stack
+  rt::StampedSample<fsm::ToolPoseWords> before, after;
+  g_allocations = 0;
+  g_counting = true;
+  for (std::int64_t i = 1; i <= 3000; ++i) history.push_from_rt(i * 1'000'000, fsm::ToolPoseWords{{0.1, 0.2, 0.3}, {1, 0, 0, 0}});
+  const auto found = history.find_from_non_rt(2'500'500'000, before, after);
+  g_counting = false;
+  EXPECT_EQ(found, fsm::R1PoseHistory::Lookup::kFound);
+  EXPECT_EQ(g_allocations.load(), 0u);
+}
+
 TEST(Allocation, WireCodecsAllocateNothing) {
   namespace can = drivers::can;
   can::udp_wire::Decoder decoder;  // reserves its parse stack here

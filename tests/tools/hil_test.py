@@ -38,6 +38,9 @@ def short_lab():
     lab = open(os.path.join(SOURCE, "config", "default", "lab.yaml")).read()
     lab = re.sub(r"\nprotocol:.*$", "\nprotocol:\n  - {station: storage, action: pick}\n"
                  "  - {station: plate_sealer, action: place}\n", lab, flags=re.S)
+    # A quicker base than the MiR's (400 mm/s, 8 s docks): the wires and the recoveries are
+    # what these cases test, and every second of travel is a second of wall time.
+    lab = lab.replace("  speed_mm_s: 400\n", "  speed_mm_s: 1600\n").replace("  dock_time_s: 8\n", "  dock_time_s: 3\n")
     path = os.path.join(WORK, "short_lab.yaml")
     open(path, "w").write(lab)
     return path
@@ -109,6 +112,10 @@ def summary(run_report, hil_report):
         hil_report["faults_fired"]))
     rt = hil_report["devices"]["r1"]["round_trip_us"]
     print("EGM round trip R1 (hil side): p50 %.0f p99 %.0f max %.0f us" % (rt["p50"], rt["p99"], rt["max"]))
+    cam = d.get("camera", {})
+    print("camera: %s frames, capture time %s, %s without a stamp, last transfer %.1f ms" % (
+        cam.get("frames_received"), cam.get("capture_time"), cam.get("frames_without_stamp"),
+        cam.get("last_transfer_ms", 0.0)))
 
 
 def run_case(faults):
@@ -125,6 +132,9 @@ def expect_completed(faults=None):
     code, report, err, hil_code, hil_report = run_case(faults)
     if code != 0 or report.get("completed") != 1:
         fail("the run did not complete (exit %s):\n%s" % (code, err[-3000:]))
+    cam = report.get("drivers", {}).get("camera", {})
+    if cam.get("capture_time") != "embedded" or cam.get("frames_without_stamp") != 0:
+        fail("the frames did not all carry their capture time: %s" % cam)
     if placement_score(hil_report) < 1.0 or hil_code != 0:
         fail("the referee scored %s (hil exit %s)" % (hil_report["placements"], hil_code))
     return report, hil_report, err
@@ -147,13 +157,13 @@ def expect_safe_stop(faults, cause_words, plate_at="R2"):
 if CASE == "e2e":
     expect_completed()
 elif CASE == "recover":
-    # Loop times of the clean run (seed 1): storage touches 13-41 s, the retract with the
-    # plate 46-51 s, the sealer's marker views 80-84 s.
+    # Loop times of the clean run (seed 1): storage touches 9-36 s, the retract with the
+    # plate 41-46 s, the sealer's marker views 61-64 s.
     _, hil_report, err = expect_completed(
         "faults:\n"
-        "  - {at_s: 25, can_bus_off: {ms: 300}}\n"
-        "  - {at_s: 48, egm_drop: {arm: r2, ms: 150}}\n"
-        "  - {at_s: 81, camera_freeze: {ms: 1500}}\n"
+        "  - {at_s: 20, can_bus_off: {ms: 300}}\n"
+        "  - {at_s: 43, egm_drop: {arm: r2, ms: 150}}\n"
+        "  - {at_s: 61.5, camera_freeze: {ms: 1500}}\n"
         "  - {on: plate_storage.labware_removed, instrument_moved: {instrument: plate_sealer, dx_mm: 3, dy_mm: -2, dyaw_deg: 0.5}}\n")
     if len(hil_report["faults_fired"]) != 4:
         fail("not every fault fired: %s" % hil_report["faults_fired"])
@@ -162,7 +172,7 @@ elif CASE == "recover":
 elif CASE == "mir_abort":
     expect_safe_stop("faults:\n  - {on: plate_storage.labware_removed, mir_abort: {}}\n", ["abort"])
 elif CASE == "ft_stop":
-    # Mid-touch at the storage (touches 13-41 s): no plate in R2 yet, it stays in storage.
+    # Mid-touch at the storage (touches 9-36 s): no plate in R2 yet, it stays in storage.
     expect_safe_stop("faults:\n  - {at_s: 20, ft_stop: {ms: 0}}\n", ["stale"], plate_at="plate_storage")
 elif CASE == "gripper":
     expect_safe_stop("faults:\n  - {on: plate_sealer.prepare_for_input, gripper_timeout: {arm: r2, ms: 60000}}\n",

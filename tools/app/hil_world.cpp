@@ -454,6 +454,7 @@ std::string HilWorld::controller_robot_yaml(const std::string& base_robot_yaml) 
   cam["params"]["url"] = "http://" + host + ":" + std::to_string(d.camera->bound_port()) + "/wrist.mjpg";
   cam["params"]["width"] = robot_.vision.camera.width_px;
   cam["params"]["height"] = robot_.vision.camera.height_px;
+  cam["params"]["capture_time"] = "embedded";  // the MJPEG server writes each frame's capture time into it
   YAML::Node base = external("mir");
   base["params"]["host"] = host;
   base["params"]["port"] = d.mir->bound_port();

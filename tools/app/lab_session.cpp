@@ -68,16 +68,20 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     sc.width = p.width;
     sc.height = p.height;
     sc.reconnect_ms = p.reconnect_ms;
+    sc.embedded_capture_time = p.embedded_capture_time;
     auto stream = std::make_unique<drivers::opencv_camera::StreamCamera>(sc);
     stream->set_intrinsics(robot_.vision.camera);
     if (stream->configure() != hal::CallbackReturn::kSuccess || stream->activate() != hal::CallbackReturn::kSuccess)
       throw DeviceBringUpError("camera (stream " + sc.url + "): " + stream->error());
     drivers::opencv_camera::StreamCamera* raw = stream.get();
-    driver_report_.add("camera", [raw] {
+    driver_report_.add("camera", [raw, embedded = sc.embedded_capture_time] {
       return nlohmann::json{{"type", "stream"},
                             {"frames_received", raw->frames_received()},
                             {"reconnects", raw->reconnects()},
-                            {"capture_timeouts", raw->capture_timeouts()}};
+                            {"capture_timeouts", raw->capture_timeouts()},
+                            {"capture_time", embedded ? "embedded" : "arrival"},
+                            {"frames_without_stamp", raw->frames_without_stamp()},
+                            {"last_transfer_ms", static_cast<double>(raw->last_transfer_ns()) * 1e-6}};
     });
     camera_ = std::move(stream);
   } else {

@@ -2,6 +2,7 @@
 // field; the driver, a cpp-httplib client, against platehand hil's server over loopback, on
 // the world's own instruments) and the wrist camera as MJPEG over HTTP (the stream driver,
 // OpenCV's VideoCapture, against the simulated camera's server).
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -13,6 +14,7 @@
 #include "drivers/hil_instrument/hil_instrument_driver.hpp"
 #include "drivers/hil_instrument/hil_instrument_json.hpp"
 #include "drivers/opencv_camera/camera_params.hpp"
+#include "drivers/opencv_camera/frame_stamp.hpp"
 #include "drivers/opencv_camera/stream_camera.hpp"
 #include "drivers/sim/instrument_server.hpp"
 #include "drivers/sim/sim_params.hpp"
@@ -158,6 +160,43 @@ TEST_F(HilWorldFixture, TheWristCameraStreamsAsMjpegWithFreshFramesOnly) {
   EXPECT_EQ(camera.deactivate(), hal::CallbackReturn::kSuccess);
 }
 
+TEST_F(HilWorldFixture, AnEmbeddedCaptureTimeIsTheServersAndVisionNeverSeesItsStrip) {
+  sim_camera::MjpegServerParams mp;
+  mp.fps = 30.0;
+  sim_camera::MjpegServer server(world, robot.vision.dictionary, 1, mp);
+  opencv_camera::StreamCameraConfig c;
+  c.url = "http://127.0.0.1:" + std::to_string(server.bound_port()) + mp.path;
+  c.embedded_capture_time = true;
+  opencv_camera::StreamCamera camera(c);
+  ASSERT_EQ(camera.configure(), hal::CallbackReturn::kSuccess) << camera.error();
+  ASSERT_EQ(camera.activate(), hal::CallbackReturn::kSuccess);
+  for (int k = 0; k < 5; ++k) {
+    hal::CameraFrame frame;
+    const std::int64_t asked = clock.now_ns();
+    ASSERT_EQ(camera.capture(frame, 1'000'000'000), hal::ReturnType::kOk);
+    const std::int64_t returned = clock.now_ns();
+    // Rendered at most one frame period before the call, and before it arrived.
+    EXPECT_GT(frame.header.stamp_ns, asked - 2 * static_cast<std::int64_t>(1e9 / mp.fps));
+    EXPECT_LT(frame.header.stamp_ns, returned);
+    EXPECT_GE(camera.last_transfer_ns(), 0);
+    const int rows = opencv_camera::stamp_strip_rows(frame.width_px, frame.height_px);
+    ASSERT_GT(rows, 0);
+    const auto row = [&](int y) { return frame.pixels.subspan(static_cast<std::size_t>(y) * frame.stride_bytes, frame.width_px); };
+    for (int y = 0; y < rows; ++y) ASSERT_TRUE(std::equal(row(y).begin(), row(y).end(), row(rows).begin())) << y;
+  }
+  EXPECT_EQ(camera.frames_without_stamp(), 0u);
+  EXPECT_EQ(camera.deactivate(), hal::CallbackReturn::kSuccess);
+
+  // A camera that writes no stamp is refused at bring-up, not silently stamped on arrival.
+  sim_camera::MjpegServerParams plain = mp;
+  plain.embed_capture_time = false;
+  sim_camera::MjpegServer plain_server(world, robot.vision.dictionary, 1, plain);
+  c.url = "http://127.0.0.1:" + std::to_string(plain_server.bound_port()) + mp.path;
+  opencv_camera::StreamCamera unstamped(c);
+  EXPECT_EQ(unstamped.configure(), hal::CallbackReturn::kFailure);
+  EXPECT_NE(unstamped.error().find("no capture stamp"), std::string::npos) << unstamped.error();
+}
+
 TEST_F(HilWorldFixture, AStreamOfTheWrongSizeIsRefusedAtConfigure) {
   sim_camera::MjpegServer server(world, robot.vision.dictionary, 1, {});
   opencv_camera::StreamCameraConfig c;
@@ -182,6 +221,8 @@ TEST(StreamCameraParams, TheUrlIsRequiredAndMustBeHttp) {
   EXPECT_NE(refusal("{}").find("url"), std::string::npos);
   EXPECT_NE(refusal("{url: '/dev/video0'}").find("url"), std::string::npos);
   EXPECT_NE(refusal("{url: 'http://x', reconnect_ms: 1}").find("reconnect_ms"), std::string::npos);
+  EXPECT_EQ(refusal("{url: 'http://x', capture_time: embedded}"), "accepted");
+  EXPECT_NE(refusal("{url: 'http://x', capture_time: exposure}").find("capture_time"), std::string::npos);
 }
 
 }  // namespace
