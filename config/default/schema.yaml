@@ -65,6 +65,7 @@ robot:
   - {key: sim.hil.egm_r2_port, type: integer, min: 1, max: 65535, meaning: "platehand hil: the controller's UDP port for R2's EGM (default 6511)"}
   - {key: sim.hil.ft_bus, type: text, meaning: "platehand hil: the CAN bus spec R1's RFT answers on (default udp:239.74.163.2:43113; socketcan:IFACE where the kernel has CAN)"}
   - {key: sim.hil.r1_gripper_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: Modbus TCP port of R1's 2FG7 Compute Box (0: the OS picks; the written robot.yaml says which)"}
+  - {key: sim.hil.r2_gripper, type: choice, choices: [onrobot, canopen_402], meaning: "platehand hil: R2's gripper wire: onrobot (an RG2 behind a Compute Box, Modbus TCP, as in the study) or canopen_402 (a CiA 402 drive, node 1, on ft_bus)"}
   - {key: sim.hil.r2_gripper_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: Modbus TCP port of R2's RG2 Compute Box (0: the OS picks)"}
   - {key: sim.hil.camera_port, type: integer, min: 0, max: 65535, meaning: "platehand hil: HTTP port of the wrist camera's MJPEG stream (0: the OS picks)"}
   - {key: sim.hil.camera_fps, type: number, unit: Hz, above: 0, max: 120, meaning: "platehand hil: frames per second of the MJPEG stream (default 15)"}

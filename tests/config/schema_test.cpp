@@ -53,7 +53,7 @@ TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
                                           // platehand hil's endpoints: defaults in tools/app/hil_world.hpp
                                           "sim.hil.bind_address", "sim.hil.controller_address", "sim.hil.egm_r1_port",
                                           "sim.hil.egm_r2_port", "sim.hil.ft_bus", "sim.hil.r1_gripper_port",
-                                          "sim.hil.r2_gripper_port", "sim.hil.camera_port", "sim.hil.camera_fps",
+                                          "sim.hil.r2_gripper", "sim.hil.r2_gripper_port", "sim.hil.camera_port", "sim.hil.camera_fps",
                                           "sim.hil.mir_port", "sim.hil.instruments_port", "sim.hil.mir_user",
                                           "sim.hil.mir_password", "sim.hil.controller_stale_after_ms"};
   for (const char* document : {"robot", "lab"}) {

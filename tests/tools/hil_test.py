@@ -47,11 +47,15 @@ def short_lab():
 
 
 class Hil:
-    def __init__(self, lab, faults=None):
+    def __init__(self, lab, faults=None, config=None):
         self.robot = os.path.join(WORK, "robot.yaml")
         if os.path.exists(self.robot):
             os.remove(self.robot)
         args = [PLATEHAND, "hil", "--lab", lab, "--write-robot", self.robot, "--json", "--seed", "1"]
+        if config:
+            path = os.path.join(WORK, "hil_config.yaml")
+            open(path, "w").write(config)
+            args += ["--config", path]
         if faults:
             path = os.path.join(WORK, "faults.yaml")
             open(path, "w").write(faults)
@@ -118,18 +122,18 @@ def summary(run_report, hil_report):
         cam.get("last_transfer_ms", 0.0)))
 
 
-def run_case(faults):
+def run_case(faults, config=None):
     """platehand run against a fresh platehand hil on the short lab; both reports."""
     lab = short_lab()
-    hil = Hil(lab, faults)
+    hil = Hil(lab, faults, config)
     code, report, err = run_controller(hil.robot, lab)
     hil_code, hil_report = hil.stop()
     summary(report, hil_report)
     return code, report, err, hil_code, hil_report
 
 
-def expect_completed(faults=None):
-    code, report, err, hil_code, hil_report = run_case(faults)
+def expect_completed(faults=None, config=None):
+    code, report, err, hil_code, hil_report = run_case(faults, config)
     if code != 0 or report.get("completed") != 1:
         fail("the run did not complete (exit %s):\n%s" % (code, err[-3000:]))
     cam = report.get("drivers", {}).get("camera", {})
@@ -155,7 +159,13 @@ def expect_safe_stop(faults, cause_words, plate_at="R2"):
 
 
 if CASE == "e2e":
-    expect_completed()
+    # R2's gripper here is the CAN one (CiA 402 on the RFT's bus), so both CAN devices share
+    # one bus; the study's RG2 over Modbus is R2's in every other case.
+    _, hil_report, _ = expect_completed(config="sim: {hil: {r2_gripper: canopen_402}}\n")
+    g = hil_report["devices"]["r2_gripper"]
+    if g.get("wire") != "canopen_402" or g.get("rpdos", 0) == 0 or g.get("heartbeats_sent", 0) == 0:
+        fail("R2's CAN gripper was not driven over the bus: %s" % g)
+    print("R2's CiA 402 drive: %s" % g)
 elif CASE == "recover":
     # Loop times of the clean run (seed 1): storage touches 9-36 s, the retract with the
     # plate 41-46 s, the sealer's marker views 61-64 s.

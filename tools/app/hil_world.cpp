@@ -9,7 +9,9 @@
 
 #include "config/yaml_reader.hpp"
 #include "drivers/can/can_bus.hpp"
+#include "drivers/canopen_gripper/gripper_params.hpp"
 #include "drivers/robotous_rft/rft_params.hpp"
+#include "drivers/sim/cia402_drive.hpp"
 #include "drivers/sim/egm_robot.hpp"
 #include "drivers/sim/instrument_server.hpp"
 #include "drivers/sim/mir_device.hpp"
@@ -47,7 +49,7 @@ HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
   const config::YamlReader sim(robot.sim.node, robot.sim.file, robot.sim.path);
   const config::YamlReader h = sim.child_or_empty("hil");
   h.only_keys({"bind_address", "controller_address", "egm_r1_port", "egm_r2_port", "ft_bus", "r1_gripper_port",
-               "r2_gripper_port", "camera_port", "camera_fps", "mir_port", "instruments_port", "mir_user", "mir_password",
+               "r2_gripper_port", "r2_gripper", "camera_port", "camera_fps", "mir_port", "instruments_port", "mir_user", "mir_password",
                "controller_stale_after_ms"});
   e.bind_address = h.text_or("bind_address", e.bind_address);
   e.controller_address = h.text_or("controller_address", e.controller_address);
@@ -57,6 +59,9 @@ HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
   e.ft_bus = h.text_or("ft_bus", e.ft_bus);
   e.r1_gripper_port = tcp_port(h, "r1_gripper_port", e.r1_gripper_port);
   e.r2_gripper_port = tcp_port(h, "r2_gripper_port", e.r2_gripper_port);
+  e.r2_gripper = h.text_or("r2_gripper", e.r2_gripper);
+  if (e.r2_gripper != "onrobot" && e.r2_gripper != "canopen_402")
+    h.fail("r2_gripper", "must be onrobot (Modbus TCP) or canopen_402 (CiA 402 on ft_bus), got '" + e.r2_gripper + "'");
   e.camera_port = tcp_port(h, "camera_port", e.camera_port);
   e.camera_fps = h.positive_or("camera_fps", e.camera_fps);
   if (e.camera_fps > 120.0) h.fail("camera_fps", "must be at most 120");
@@ -181,7 +186,8 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
 struct HilWorld::Devices {
   std::unique_ptr<drivers::sim::SimEgmRobot> egm_r1, egm_r2;
   std::unique_ptr<drivers::sim::SimRftDevice> rft;
-  std::unique_ptr<drivers::sim::SimOnRobotComputeBox> r1_box, r2_box;
+  std::unique_ptr<drivers::sim::SimOnRobotComputeBox> r1_box, r2_box;  // r2_box: sim.hil.r2_gripper onrobot
+  std::unique_ptr<drivers::sim::SimCia402Drive> r2_drive;                 // ... or canopen_402
   std::unique_ptr<drivers::sim::SimMobileBase> base;
   std::unique_ptr<drivers::sim::SimMir> mir;
   std::unique_ptr<drivers::sim::SimInstrumentServer> instruments;
@@ -219,7 +225,12 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
     d_.rft->set_silent(silent_until < 0 || (silent_until > 0 && now < silent_until) || bus_off);
     d_.rft->poll(now);
     d_.r1_box->poll(now);
-    d_.r2_box->poll(now);
+    if (d_.r2_box) d_.r2_box->poll(now);
+    if (d_.r2_drive) {
+      const std::int64_t drive_silent_until = r2_drive_silent_until_ns.load(std::memory_order_relaxed);
+      d_.r2_drive->set_silent(bus_off || (drive_silent_until > 0 && now < drive_silent_until));
+      d_.r2_drive->poll(now);
+    }
     return hal::ReturnType::kOk;
   }
   hal::ReturnType update(const rt::CycleTime&) noexcept override { return hal::ReturnType::kOk; }
@@ -231,6 +242,8 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   std::atomic<std::int64_t> ft_silent_until_ns{0};
   // The CAN bus is off until then (0: on).
   std::atomic<std::int64_t> bus_off_until_ns{0};
+  // R2's CiA 402 drive answers nothing until then (gripper_timeout on the CAN gripper).
+  std::atomic<std::int64_t> r2_drive_silent_until_ns{0};
   std::uint64_t egm_errors() const noexcept { return egm_errors_.load(); }
 
  private:
@@ -292,7 +305,23 @@ HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& la
     return std::make_unique<drivers::sim::SimOnRobotComputeBox>(cell, p);
   };
   d.r1_box = box(drivers::onrobot::Model::k2fg7, drivers::sim::OnRobotFingers::kR1ToolGripper, endpoints_.r1_gripper_port);
-  d.r2_box = box(drivers::onrobot::Model::kRg2, drivers::sim::OnRobotFingers::kR2PlateGripper, endpoints_.r2_gripper_port);
+  if (endpoints_.r2_gripper == "onrobot") {
+    d.r2_box = box(drivers::onrobot::Model::kRg2, drivers::sim::OnRobotFingers::kR2PlateGripper, endpoints_.r2_gripper_port);
+  } else {
+    // The drive the canopen_402 driver's defaults expect, on the RFT's bus (its own handle).
+    const drivers::canopen::GripperParams expected = drivers::canopen::default_gripper_params();
+    drivers::sim::SimCia402Params p;
+    p.node = expected.node;
+    p.counts_per_mm = expected.counts_per_mm;
+    p.rated_force_n = expected.rated_force_n;
+    std::unique_ptr<drivers::can::CanBus> bus;
+    try {
+      bus = drivers::can::open_can_bus(endpoints_.ft_bus);
+    } catch (const drivers::can::BusError& e) {
+      throw std::runtime_error(std::string("sim.hil.ft_bus (R2's CAN gripper): ") + e.what());
+    }
+    d.r2_drive = std::make_unique<drivers::sim::SimCia402Drive>(cell, std::move(bus), p);
+  }
   d.base = std::make_unique<drivers::sim::SimMobileBase>(*world_);
   if (d.base->configure() != hal::CallbackReturn::kSuccess || d.base->activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("the simulated base refused to activate");
@@ -356,7 +385,8 @@ void HilWorld::fire(HilFault& f) {
       cycle_->bus_off_until_ns.store(until);
       break;
     case HilFault::Kind::kGripperTimeout:
-      (f.arm == "r1" ? d.r1_box : d.r2_box)->stall_for_ms(static_cast<int>(f.ms));
+      if (f.arm == "r2" && d.r2_drive) cycle_->r2_drive_silent_until_ns.store(until);  // no heartbeat, no PDOs
+      else (f.arm == "r1" ? d.r1_box : d.r2_box)->stall_for_ms(static_cast<int>(f.ms));
       break;
     case HilFault::Kind::kCameraFreeze:
       d.camera->freeze_until(until);
@@ -411,7 +441,8 @@ std::vector<std::string> HilWorld::endpoint_lines() const {
           endpoints_.controller_address + ":" + std::to_string(endpoints_.egm_r2_port),
       "r1_ft       RFT on CAN      " + endpoints_.ft_bus,
       "r1_gripper  Modbus TCP      " + tcp(d.r1_box->bound_port()) + " (2FG7, unit 65)",
-      "r2_gripper  Modbus TCP      " + tcp(d.r2_box->bound_port()) + " (RG2, unit 65)",
+      d.r2_box ? "r2_gripper  Modbus TCP      " + tcp(d.r2_box->bound_port()) + " (RG2, unit 65)"
+               : "r2_gripper  CiA 402 on CAN  " + endpoints_.ft_bus + " (node 1)",
       "camera      MJPEG (HTTP)    http://" + tcp(d.camera->bound_port()) + "/wrist.mjpg",
       "base        MiR REST        http://" + tcp(d.mir->bound_port()) + "/api/v2.0.0 (user " + endpoints_.mir_user + ")",
       "instruments HIL JSON        http://" + tcp(d.instruments->bound_port()) + "/hil/v1/instruments",
@@ -442,13 +473,20 @@ std::string HilWorld::controller_robot_yaml(const std::string& base_robot_yaml) 
   YAML::Node ft = external("robotous_rft");
   ft["params"]["bus"] = endpoints_.ft_bus;
   ft["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
-  YAML::Node g1 = external("onrobot"), g2 = external("onrobot");
+  YAML::Node g1 = external("onrobot");
   g1["params"]["model"] = "2fg7";
   g1["params"]["host"] = host;
   g1["params"]["port"] = d.r1_box->bound_port();
-  g2["params"]["model"] = "rg2";
-  g2["params"]["host"] = host;
-  g2["params"]["port"] = d.r2_box->bound_port();
+  YAML::Node g2;
+  if (d.r2_box) {
+    g2 = external("onrobot");
+    g2["params"]["model"] = "rg2";
+    g2["params"]["host"] = host;
+    g2["params"]["port"] = d.r2_box->bound_port();
+  } else {
+    g2 = external("canopen_402");
+    g2["params"]["bus"] = endpoints_.ft_bus;  // node 1 and the rest: the driver's defaults, as served
+  }
   YAML::Node cam(YAML::NodeType::Map);
   cam["type"] = "stream";
   cam["params"]["url"] = "http://" + host + ":" + std::to_string(d.camera->bound_port()) + "/wrist.mjpg";
@@ -500,6 +538,13 @@ nlohmann::json HilWorld::report() {
                           {"comm_timeouts", c.comm_timeouts},
                           {"round_trip_us", latency_us(r.round_trip())}};
   };
+  auto r2_gripper = [&d] {
+    if (d.r2_box) return nlohmann::json{{"wire", "onrobot"}, {"requests", d.r2_box->requests()}, {"commands", d.r2_box->commands()}};
+    const drivers::sim::SimCia402Counters& c = d.r2_drive->counters();
+    return nlohmann::json{{"wire", "canopen_402"}, {"sdo_requests", c.sdo_requests}, {"rpdos", c.rpdos},
+                          {"tpdos_sent", c.tpdos_sent},   {"heartbeats_sent", c.heartbeats_sent},
+                          {"bad_frames", c.bad_frames}};
+  };
   const auto stats = loop_->stats_summary();
   nlohmann::json j;
   j["placements"] = placements;
@@ -510,7 +555,7 @@ nlohmann::json HilWorld::report() {
                   {"r2", egm(*d.egm_r2)},
                   {"r1_ft", {{"samples_sent", d.rft->counters().samples_sent}, {"commands", d.rft->counters().commands}}},
                   {"r1_gripper", {{"requests", d.r1_box->requests()}, {"commands", d.r1_box->commands()}}},
-                  {"r2_gripper", {{"requests", d.r2_box->requests()}, {"commands", d.r2_box->commands()}}},
+                  {"r2_gripper", r2_gripper()},
                   {"camera", {{"frames_sent", d.camera->frames_sent()}, {"clients", d.camera->clients()}}},
                   {"base", {{"requests", d.mir->requests()}}},
                   {"instruments", {{"requests", d.instruments->requests()}, {"calls", d.instruments->calls()}}}};

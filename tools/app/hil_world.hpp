@@ -50,6 +50,9 @@ struct HilEndpoints {
   int egm_r1_port = 6510, egm_r2_port = 6511;    // ... and on which UDP ports
   std::string ft_bus = "udp:239.74.163.2:43113"; // R1's RFT: a CAN bus spec (udp: or socketcan:)
   int r1_gripper_port = 0, r2_gripper_port = 0;  // Modbus TCP of each Compute Box
+  // R2's gripper: "onrobot" (an RG2 behind a Compute Box, Modbus TCP, as in the study) or
+  // "canopen_402" (a CiA 402 drive on ft_bus, node 1, the canopen_402 driver's defaults).
+  std::string r2_gripper = "onrobot";
   int camera_port = 0;
   double camera_fps = 15.0;
   int mir_port = 0;
