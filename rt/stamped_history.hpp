@@ -3,9 +3,10 @@
 // at any moment by stamp: "where was R1 when this frame was exposed?". One writer (RT),
 // any number of readers; both ends are wait-free. The writer never waits for a reader:
 // each slot is a seqlock (Boehm, "Can seqlocks get along with programming language
-// memory models?", 2012) whose payload is relaxed atomic words, so a reader racing an
-// overwrite sees a changed sequence and treats that slot as gone, and no access is a data
-// race in the C++ model (ThreadSanitizer agrees).
+// memory models?", 2012, the variant with release/acquire payload words and no fences)
+// whose payload is atomic words, so a reader racing an overwrite sees a changed sequence
+// and treats that slot as gone, and no access is a data race in the C++ model
+// (ThreadSanitizer agrees).
 #include <array>
 #include <atomic>
 #include <cstddef>
@@ -39,11 +40,12 @@ class StampedHistory {
     Slot& s = slots_[pushed_ & (Capacity - 1)];
     const std::uint64_t seq = s.sequence.load(std::memory_order_relaxed);
     s.sequence.store(seq + 1, std::memory_order_relaxed);  // odd: being written
-    std::atomic_thread_fence(std::memory_order_release);
     std::array<std::uint64_t, kWords> words{};
     std::memcpy(words.data(), &value, sizeof(T));
-    s.stamp_ns.store(stamp_ns, std::memory_order_relaxed);
-    for (std::size_t i = 0; i < kWords; ++i) s.words[i].store(words[i], std::memory_order_relaxed);
+    // Release stores: none can become visible before the odd sequence above. (No
+    // atomic_thread_fence: GCC's ThreadSanitizer does not support fences.)
+    s.stamp_ns.store(stamp_ns, std::memory_order_release);
+    for (std::size_t i = 0; i < kWords; ++i) s.words[i].store(words[i], std::memory_order_release);
     s.sequence.store(seq + 2, std::memory_order_release);
     newest_stamp_ns_ = stamp_ns;
     ++pushed_;
@@ -98,9 +100,10 @@ class StampedHistory {
     const std::uint64_t seq_before = s.sequence.load(std::memory_order_acquire);
     if (seq_before != expected) return false;
     std::array<std::uint64_t, kWords> words{};
-    const std::int64_t stamp = s.stamp_ns.load(std::memory_order_relaxed);
-    for (std::size_t i = 0; i < kWords; ++i) words[i] = s.words[i].load(std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_acquire);
+    // Acquire loads: the sequence is read again after them, and a word a newer lap wrote
+    // brings that lap's odd sequence with it, so a torn read never passes the check.
+    const std::int64_t stamp = s.stamp_ns.load(std::memory_order_acquire);
+    for (std::size_t i = 0; i < kWords; ++i) words[i] = s.words[i].load(std::memory_order_acquire);
     if (s.sequence.load(std::memory_order_relaxed) != seq_before) return false;
     out.stamp_ns = stamp;
     std::memcpy(&out.value, words.data(), sizeof(T));
