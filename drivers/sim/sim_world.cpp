@@ -139,6 +139,11 @@ std::optional<SimWorld::MarkerInView> SimWorld::marker_in_view() {
   return m;
 }
 
+std::int64_t SimWorld::camera_clock_offset_ns() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return faults_.camera_clock_offset_ns;
+}
+
 bool SimWorld::take_hidden_frame() {
   std::lock_guard<std::mutex> lock(mutex_);
   if (faults_.marker_never_visible) return true;

@@ -39,6 +39,9 @@ struct PlacementRecord {
 struct WorldFaults {
   int hide_marker_frames = 0;         // the next N captured frames do not show the marker
   bool marker_never_visible = false;  // unrecoverable
+  // The camera stamps its frames on a clock this far from the controller's (a camera that
+  // keeps its own time): no frame then has an R1 pose at its exposure.
+  std::int64_t camera_clock_offset_ns = 0;
 };
 
 class SimWorld {
@@ -80,6 +83,7 @@ class SimWorld {
   std::string plate_location();                      // an instrument, "R2", "floor" or "" (none)
   std::vector<PlacementRecord> placements();         // every release, judged, in order
   WorldFaults& faults() noexcept { return faults_; }
+  std::int64_t camera_clock_offset_ns();
   // Debris 3 mm in front of the real face where a touch along -normal through
   // `point_world` would arrive (a scripted false early contact), and its removal.
   void place_debris_before(const Eigen::Vector3d& point_world, const Eigen::Vector3d& normal_world);

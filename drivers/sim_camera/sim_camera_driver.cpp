@@ -36,7 +36,7 @@ hal::ReturnType SimCameraDriver::capture(hal::CameraFrame& frame, std::int64_t) 
   renderer_.render(T_world_cam, planes, world_.scene_boxes(), image_);
   ++frames_;
   frame.header.sequence = frames_;
-  frame.header.stamp_ns = truth.t_ns;
+  frame.header.stamp_ns = truth.t_ns + world_.camera_clock_offset_ns();
   frame.intrinsics = intrinsics_;
   frame.width_px = image_.cols;
   frame.height_px = image_.rows;

@@ -141,6 +141,9 @@ def expect_completed(faults=None, config=None):
         fail("the frames did not all carry their capture time: %s" % cam)
     if placement_score(hil_report) < 1.0 or hil_code != 0:
         fail("the referee scored %s (hil exit %s)" % (hil_report["placements"], hil_code))
+    for arm in ("r1", "r2"):
+        if hil_report["devices"][arm].get("socket_errors") != 0:
+            fail("the hil side's EGM %s hit socket errors: %s" % (arm, hil_report["devices"][arm]))
     return report, hil_report, err
 
 

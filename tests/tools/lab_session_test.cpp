@@ -103,6 +103,19 @@ TEST_F(LabSessionTest, AnAbortedMirMissionStopsSafelyNamingTheRobotsReason) {
   EXPECT_TRUE(again.ok) << again.error;
 }
 
+TEST_F(LabSessionTest, ACameraOnAnotherClockFailsTheStepNamingTheClock) {
+  // A frame's stamp picks R1's pose at its exposure from the RT side's history; a camera
+  // keeping its own time (an hour ahead) matches none, and the step must say so, not look.
+  LabSession s(robot, lab, 8, fsm::Strategy::kCvTf);
+  s.give_plate_to_r2();
+  s.faults().camera_clock_offset_s = 3600.0;
+  const StepRecord place = s.do_step(place_sealer, 0);
+  EXPECT_FALSE(place.ok);
+  EXPECT_NE(place.error.find("no R1 pose at its exposure"), std::string::npos) << place.error;
+  EXPECT_NE(place.error.find("controller's clock"), std::string::npos) << place.error;
+  EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
+}
+
 TEST_F(LabSessionTest, AWireFaultOnASimulatedDeviceIsRefused) {
   LabSession s(robot, lab, 8, fsm::Strategy::kCvTf);
   s.faults().abort_next_base_mission = true;  // drivers.base is sim: there is no MiR to abort

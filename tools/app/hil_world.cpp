@@ -203,13 +203,10 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
     cell_.advance_arm(drivers::sim::ArmId::kR1, now);
     cell_.advance_arm(drivers::sim::ArmId::kR2, now);
     // The simulated controllers' protobuf allocates: this is the world's thread, not the
-    // controller's. A failing socket shows on the controller's side as a stale stream.
-    try {
-      d_.egm_r1->poll(now);
-      d_.egm_r2->poll(now);
-    } catch (...) {
-      ++egm_errors_;
-    }
+    // controller's. A failing socket shows on the controller's side as a stale stream; one
+    // arm's failure must not skip the other's poll, and the report counts each.
+    poll_egm(*d_.egm_r1, egm_errors_r1_, now);
+    poll_egm(*d_.egm_r2, egm_errors_r2_, now);
     if (session_start_ns.load(std::memory_order_relaxed) < 0 && d_.egm_r1->guided())
       session_start_ns.store(now, std::memory_order_relaxed);
     const std::int64_t silent_until = ft_silent_until_ns.load(std::memory_order_relaxed);
@@ -244,9 +241,18 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   std::atomic<std::int64_t> bus_off_until_ns{0};
   // R2's CiA 402 drive answers nothing until then (gripper_timeout on the CAN gripper).
   std::atomic<std::int64_t> r2_drive_silent_until_ns{0};
-  std::uint64_t egm_errors() const noexcept { return egm_errors_.load(); }
+  std::uint64_t egm_errors(drivers::sim::ArmId arm) const noexcept {
+    return (arm == drivers::sim::ArmId::kR1 ? egm_errors_r1_ : egm_errors_r2_).load(std::memory_order_relaxed);
+  }
 
  private:
+  static void poll_egm(drivers::sim::SimEgmRobot& robot, std::atomic<std::uint64_t>& errors, std::int64_t now) noexcept {
+    try {
+      robot.poll(now);
+    } catch (...) {
+      errors.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
   bool send_error_frame(std::uint32_t flag) noexcept {
     drivers::can::CanFrame f;
     f.id = flag;
@@ -257,7 +263,7 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   bool bus_off_reported_ = false;
   drivers::sim::SimCell& cell_;
   Devices& d_;
-  std::atomic<std::uint64_t> egm_errors_{0};
+  std::atomic<std::uint64_t> egm_errors_r1_{0}, egm_errors_r2_{0};
 };
 
 HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed,
@@ -529,13 +535,14 @@ nlohmann::json HilWorld::report() {
                           {"reason", o.reason}});
   }
   const Devices& d = *devices_;
-  auto egm = [](const drivers::sim::SimEgmRobot& r) {
+  auto egm = [this](const drivers::sim::SimEgmRobot& r, drivers::sim::ArmId arm) {
     const auto& c = r.counters();
     return nlohmann::json{{"sent", c.sent},
                           {"targets", c.targets},
                           {"dropped", c.dropped},
                           {"bad_messages", c.bad_messages},
                           {"comm_timeouts", c.comm_timeouts},
+                          {"socket_errors", cycle_->egm_errors(arm)},
                           {"round_trip_us", latency_us(r.round_trip())}};
   };
   auto r2_gripper = [&d] {
@@ -551,8 +558,8 @@ nlohmann::json HilWorld::report() {
   j["plate_location"] = world_->plate_location();
   j["faults_fired"] = fired_;
   j["world_loop"] = {{"cycles", stats.cycles}, {"missed_cycles", stats.missed_cycles}, {"longest_gap_us", stats.longest_gap_us}};
-  j["devices"] = {{"r1", egm(*d.egm_r1)},
-                  {"r2", egm(*d.egm_r2)},
+  j["devices"] = {{"r1", egm(*d.egm_r1, drivers::sim::ArmId::kR1)},
+                  {"r2", egm(*d.egm_r2, drivers::sim::ArmId::kR2)},
                   {"r1_ft", {{"samples_sent", d.rft->counters().samples_sent}, {"commands", d.rft->counters().commands}}},
                   {"r1_gripper", {{"requests", d.r1_box->requests()}, {"commands", d.r1_box->commands()}}},
                   {"r2_gripper", r2_gripper()},

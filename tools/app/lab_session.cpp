@@ -211,13 +211,14 @@ void LabSession::apply_fault_script() {
   }
   if (!world_) {
     if (faults_.hide_marker_frames > 0 || faults_.marker_never_visible || faults_.false_contacts > 0 ||
-        !faults_.false_contact_touches.empty())
+        !faults_.false_contact_touches.empty() || faults_.camera_clock_offset_s != 0.0)
       throw std::logic_error("fault script: world faults need the world in this process (platehand hil has its own --faults)");
     return;
   }
   world_->faults().hide_marker_frames += faults_.hide_marker_frames;
   faults_.hide_marker_frames = 0;
   world_->faults().marker_never_visible = faults_.marker_never_visible;
+  world_->faults().camera_clock_offset_ns = static_cast<std::int64_t>(faults_.camera_clock_offset_s * 1e9);
 }
 
 void LabSession::set_instrument_pose(const std::string& name, const Eigen::Isometry3d& T_map_inst) {

@@ -36,6 +36,7 @@ struct FaultScript {
   int false_contacts = 0;            // the next N touches hit debris 3 mm before the face
   std::vector<int> false_contact_touches;  // ...or these touches (counted from 0 over the session)
   bool marker_never_visible = false; // unrecoverable
+  double camera_clock_offset_s = 0.0; // the camera stamps frames on a clock this far off the controller's
   // Faults on the wires, for devices whose simulated side runs in this process (peer: sim);
   // a fault whose device is not one is a std::logic_error at the next step.
   bool abort_next_base_mission = false;  // MiR: the next mission is aborted

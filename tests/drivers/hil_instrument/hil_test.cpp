@@ -175,10 +175,13 @@ TEST_F(HilWorldFixture, AnEmbeddedCaptureTimeIsTheServersAndVisionNeverSeesItsSt
     const std::int64_t asked = clock.now_ns();
     ASSERT_EQ(camera.capture(frame, 1'000'000'000), hal::ReturnType::kOk);
     const std::int64_t returned = clock.now_ns();
-    // Rendered at most one frame period before the call, and before it arrived.
-    EXPECT_GT(frame.header.stamp_ns, asked - 2 * static_cast<std::int64_t>(1e9 / mp.fps));
+    // The server's render time, before the frame arrived (its transfer is not zero, as an
+    // arrival stamp's would be), and recent. The bound is loose: under ASan on two loaded
+    // cores render, encode and decode took over 2 frame periods (fresh clone, stop 18).
+    constexpr std::int64_t kRecentNs = 500'000'000;
+    EXPECT_GT(frame.header.stamp_ns, asked - kRecentNs);
     EXPECT_LT(frame.header.stamp_ns, returned);
-    EXPECT_GE(camera.last_transfer_ns(), 0);
+    EXPECT_GT(camera.last_transfer_ns(), 0);
     const int rows = opencv_camera::stamp_strip_rows(frame.width_px, frame.height_px);
     ASSERT_GT(rows, 0);
     const auto row = [&](int y) { return frame.pixels.subspan(static_cast<std::size_t>(y) * frame.stride_bytes, frame.width_px); };
