@@ -265,6 +265,10 @@ void GripperDriver::handle(const can::CanFrame& f) noexcept {
     nmt_state_ = hb;
     last_heartbeat_ns_ = clock_.now_ns();
     ++counters_.heartbeats;
+    if (heartbeat_lost_) {
+      heartbeat_lost_ = false;
+      ++counters_.heartbeats_resumed;
+    }
     return;
   }
   Emcy e;

@@ -6,7 +6,10 @@
 //                       position mode (0x6060) and check its display (0x6061).
 //   activate  (non-RT): NMT start, then shutdown -> switch on -> enable operation through
 //                       RPDO1, holding the current position.
-//   read      (RT):     TPDOs, heartbeat and EMCY; faults with their cause.
+//   read      (RT):     TPDOs, heartbeat and EMCY; faults with their cause. A heartbeat
+//                       timeout is a fault until the heartbeat resumes (CiA 301's
+//                       "resumed" event): the drive's NMT state and statusword, checked
+//                       every cycle, still catch a drive that rebooted or faulted meanwhile.
 //   write     (RT):     width -> target position, force -> max torque, speed -> profile
 //                       velocity, with the new-set-point handshake (bit 4 / bit 12).
 //   deactivate(non-RT): shutdown (the drive stops powering the fingers), NMT stop.
@@ -27,6 +30,7 @@ struct GripperCounters {
   std::uint64_t bad_pdos = 0;            // wrong DLC for the mapping
   std::uint64_t heartbeats = 0;
   std::uint64_t heartbeat_timeouts = 0;
+  std::uint64_t heartbeats_resumed = 0;  // a heartbeat after a timeout: the loss is cleared
   std::uint64_t emcy = 0;
   std::uint64_t rejected_commands = 0;
   std::uint64_t send_failures = 0;

@@ -114,6 +114,9 @@ def summary(run_report, hil_report):
         loop.get("missed_cycles"), loop.get("cycles"), d.get("r1", {}).get("received"), d.get("r1", {}).get("lost"),
         [(p["instrument"], p["score"], round(p["dx_mm"], 2), round(p["dy_mm"], 2)) for p in hil_report["placements"]],
         hil_report["faults_fired"]))
+    w = hil_report["world_loop"]
+    print("longest gap between cycles: controller %s ms, hil world %.1f ms (world missed %s of %s)" % (
+        loop.get("longest_gap_ms"), w["longest_gap_us"] / 1e3, w["missed_cycles"], w["cycles"]))
     rt = hil_report["devices"]["r1"]["round_trip_us"]
     print("EGM round trip R1 (hil side): p50 %.0f p99 %.0f max %.0f us" % (rt["p50"], rt["p99"], rt["max"]))
     cam = d.get("camera", {})
@@ -164,11 +167,12 @@ def expect_safe_stop(faults, cause_words, plate_at="R2"):
 if CASE == "e2e":
     # R2's gripper here is the CAN one (CiA 402 on the RFT's bus), so both CAN devices share
     # one bus; the study's RG2 over Modbus is R2's in every other case.
-    _, hil_report, _ = expect_completed(config="sim: {hil: {r2_gripper: canopen_402}}\n")
+    report, hil_report, _ = expect_completed(config="sim: {hil: {r2_gripper: canopen_402}}\n")
     g = hil_report["devices"]["r2_gripper"]
     if g.get("wire") != "canopen_402" or g.get("rpdos", 0) == 0 or g.get("heartbeats_sent", 0) == 0:
         fail("R2's CAN gripper was not driven over the bus: %s" % g)
     print("R2's CiA 402 drive: %s" % g)
+    print("R2's canopen_402 driver: %s" % report["drivers"].get("r2_gripper"))
 elif CASE == "recover":
     # Loop times of the clean run (seed 1): storage touches 9-36 s, the retract with the
     # plate 41-46 s, the sealer's marker views 61-64 s.

@@ -58,6 +58,20 @@ nlohmann::json onrobot_counters(const drivers::onrobot::OnRobotGripperDriver& d)
           {"rejected_commands", c.rejected_commands}};
 }
 
+nlohmann::json canopen_gripper_counters(const drivers::canopen::GripperDriver& d) {
+  const auto& c = d.counters();
+  return {{"type", "canopen_402"},
+          {"tpdos", c.tpdos},
+          {"bad_pdos", c.bad_pdos},
+          {"heartbeats", c.heartbeats},
+          {"heartbeat_timeouts", c.heartbeat_timeouts},
+          {"heartbeats_resumed", c.heartbeats_resumed},
+          {"emcy", c.emcy},
+          {"set_points", c.set_points},
+          {"send_failures", c.send_failures},
+          {"rejected_commands", c.rejected_commands}};
+}
+
 // The cell a simulated device stands on; a process without a world has none to give.
 drivers::sim::SimCell& need_world(drivers::sim::SimCell* cell, const std::string& device) {
   if (cell == nullptr)
@@ -593,6 +607,7 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
     out = std::move(driver);
   }
   bring_up(*out, "r2_gripper (canopen_402 on " + params.bus + ")", [raw] { return raw->last_error(); });
+  if (report) report->add("r2_gripper", [raw] { return canopen_gripper_counters(*raw); });
   return out;
 }
 

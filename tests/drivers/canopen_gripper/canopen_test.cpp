@@ -177,6 +177,12 @@ TEST(GripperDriver, MissedHeartbeatIsAFault) {
   EXPECT_TRUE(s.fault);
   EXPECT_EQ(s.fault_cause, hal::GripperFault::kHeartbeatLost);
   EXPECT_EQ(rig.driver->counters().heartbeat_timeouts, 1u);
+  // The heartbeat comes back (a drive that was only cut off): the loss clears, counted.
+  rig.drive->set_silent(false);
+  for (int i = 0; i < 200; ++i) s = rig.cycle(hold);
+  EXPECT_FALSE(s.fault) << hal::to_string(s.fault_cause);
+  EXPECT_EQ(rig.driver->counters().heartbeats_resumed, 1u);
+  EXPECT_EQ(rig.driver->counters().heartbeat_timeouts, 1u);
 }
 
 TEST(GripperDriver, BusOffIsAFaultNamedAsSuch) {
