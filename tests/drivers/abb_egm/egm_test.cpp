@@ -305,11 +305,21 @@ TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle
   goal.translation() += Eigen::Vector3d(0.02, -0.01, 0.005);
   int fresh = 0, cycles = 0;
   std::uint64_t last_sequence = 0;
-  double peak_speed = 0.0;
+  double peak_speed = 0.0, peak_differenced_speed = 0.0;
+  Eigen::Vector3d previous_position = start.translation();
+  std::int64_t previous_stamp_ns = -1;
   const std::int64_t t0_ns = clock_.now_ns();
   tick_for(0.8, [&](const hal::ArmState& s) {
     ++cycles;
-    if (s.header.sequence != last_sequence) ++fresh;
+    if (s.header.sequence != last_sequence) {
+      ++fresh;
+      // The feedback's own speed, from consecutive samples, for the estimate to follow.
+      const double dt = static_cast<double>(s.header.stamp_ns - previous_stamp_ns) * 1e-9;
+      if (previous_stamp_ns >= 0 && dt > 1e-3)
+        peak_differenced_speed = std::max(peak_differenced_speed, (s.T_base_tcp.translation() - previous_position).norm() / dt);
+      previous_position = s.T_base_tcp.translation();
+      previous_stamp_ns = s.header.stamp_ns;
+    }
     last_sequence = s.header.sequence;
     peak_speed = std::max(peak_speed, s.tcp_twist.head<3>().norm());
     hal::ArmCommand c;
@@ -327,7 +337,10 @@ TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle
   EXPECT_LT((state_.T_base_tcp.translation() - goal.translation()).norm(), 0.5e-3);
   EXPECT_NEAR(static_cast<double>(fresh) / cycles, 0.25, 0.06) << "EGM's 250 Hz under a 1 kHz loop";
   EXPECT_GT(peak_speed, 0.03) << "velocity is estimated from feedback";
-  EXPECT_LT(peak_speed, 0.08);
+  // The ramp is 50 mm/s, but when this thread misses ticks the target jumps and the arm
+  // really moves faster (83 mm/s once under ASan): bound the estimate by the feedback's
+  // own motion, not by the command.
+  EXPECT_LT(peak_speed, std::max(0.08, 1.25 * peak_differenced_speed)) << "differenced: " << peak_differenced_speed;
   EXPECT_GT(robot_->round_trip().count(), 100u);
   EXPECT_EQ(robot_->counters().bad_messages, 0u);
   EXPECT_EQ(driver_->counters().lost.load(), 0u);

@@ -151,10 +151,14 @@ TEST_F(HilWorldFixture, TheWristCameraStreamsAsMjpegWithFreshFramesOnly) {
   const std::uint64_t first = frame.header.sequence;
   ASSERT_EQ(camera.capture(frame, 1'000'000'000), hal::ReturnType::kOk);
   EXPECT_GT(frame.header.sequence, first);
-  // A frozen camera sends nothing: capture times out, counted.
-  server.freeze_until(clock.now_ns() + 600'000'000);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  EXPECT_EQ(camera.capture(frame, 200'000'000), hal::ReturnType::kError);
+  // A frozen camera sends nothing: capture times out, counted. A frame or two rendered
+  // before the freeze may still arrive (decoding is slow under TSan); then nothing does.
+  server.freeze_until(clock.now_ns() + 1'500'000'000);
+  int in_flight = 0;
+  hal::ReturnType frozen = hal::ReturnType::kOk;
+  while (in_flight <= 3 && (frozen = camera.capture(frame, 200'000'000)) == hal::ReturnType::kOk) ++in_flight;
+  EXPECT_EQ(frozen, hal::ReturnType::kError);
+  EXPECT_LE(in_flight, 2);
   EXPECT_EQ(camera.capture_timeouts(), 1u);
   ASSERT_EQ(camera.capture(frame, 2'000'000'000), hal::ReturnType::kOk);  // and comes back
   EXPECT_EQ(camera.deactivate(), hal::CallbackReturn::kSuccess);
