@@ -58,9 +58,9 @@ TEST(LabService, ApiCallsFromManyThreadsWhileJobsRunAndTheConfigReloads) {
   const ApiAnswer second = service.submit(
       R"({"protocol": [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
   ASSERT_EQ(second.status, 202) << second.body.dump();
-  EXPECT_EQ(wait_for_end(service, first.body["id"]), "done");
+  EXPECT_EQ(wait_for_end(service, first.body["id"]), "done") << service.job(first.body["id"]).body.dump();
   service.request_reload();
-  EXPECT_EQ(wait_for_end(service, second.body["id"]), "done");
+  EXPECT_EQ(wait_for_end(service, second.body["id"]), "done") << service.job(second.body["id"]).body.dump();
   const ApiAnswer bad = service.submit(R"({"protocol": [{"station": "nowhere", "action": "pick"}]})");
   EXPECT_EQ(bad.status, 400);
   EXPECT_EQ(bad.body["error"]["field"], "protocol[0].station");
