@@ -77,5 +77,36 @@ TEST(LabService, ApiCallsFromManyThreadsWhileJobsRunAndTheConfigReloads) {
   EXPECT_EQ(service.state(), ServiceState::kStopped);
 }
 
+// A reload (or restart) rebuilds the session and its simulated world: the new one must begin
+// where custody says the plate is, not in the lab file's storage. The first fresh-clone
+// failure of this came from a race: the reload landed before the next job started.
+TEST(LabService, AfterAReloadTheSessionBeginsWhereCustodySaysThePlateIs) {
+  ServiceOptions options;
+  options.state_dir = fresh_dir("reload_custody");
+  LabService service(config::default_robot_config(), config::default_lab_config(), options);
+  service.start();
+  const ApiAnswer first = service.submit(
+      R"({"protocol": [{"station": "storage", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
+  ASSERT_EQ(first.status, 202) << first.body.dump();
+  ASSERT_EQ(wait_for_end(service, first.body["id"]), "done") << service.job(first.body["id"]).body.dump();
+  auto events = service.events().subscribe();
+  service.request_reload();
+  bool reloaded = false;
+  for (int i = 0; i < 500 && !reloaded; ++i) {
+    {
+      const std::lock_guard lock(events->mutex);
+      for (const auto& e : events->queue) reloaded = reloaded || e.find("reload") != std::string::npos;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(reloaded);
+  service.events().unsubscribe(events);
+  const ApiAnswer second = service.submit(
+      R"({"protocol": [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
+  ASSERT_EQ(second.status, 202) << second.body.dump();
+  EXPECT_EQ(wait_for_end(service, second.body["id"]), "done") << service.job(second.body["id"]).body.dump();
+  service.stop(15);
+}
+
 }  // namespace
 }  // namespace platehand::app

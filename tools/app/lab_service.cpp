@@ -1,5 +1,6 @@
 #include "tools/app/lab_service.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -131,6 +132,26 @@ void LabService::set_state(ServiceState s) {
 
 void LabService::build_session() {
   session_ = std::make_unique<LabSession>(robot_, lab_, options_.seed, fsm::Strategy::kCvTf);
+  place_plate_where_custody_says();
+}
+
+void LabService::place_plate_where_custody_says() {
+  // A new session (start, reload, reset) begins where custody says the plate is, not where
+  // the lab file stores it: rebuilding the controller moved no plate. The simulated world
+  // is rebuilt with the session, so it is told too; platehand hil's world keeps its own.
+  // An operator's custody resolution lands here too (on the controller thread).
+  const std::string at = journal_->state().plate_at;
+  const bool instrument = std::any_of(lab_.instruments.begin(), lab_.instruments.end(),
+                                      [&](const config::InstrumentConfig& i) { return i.name == at; });
+  if (instrument) {
+    if (session_->has_world()) session_->remove_plate();
+    session_->put_plate_in(at);
+  } else if (at == "R2" && session_->has_world()) {
+    session_->remove_plate();
+    session_->give_plate_to_r2();
+  } else if (at == "none" && session_->has_world()) {
+    session_->remove_plate();
+  }
 }
 
 void LabService::start() {
@@ -215,24 +236,32 @@ void LabService::controller_main() {
   const double tick_s = 0.010;
   while (!stop_requested_.load()) {
     std::shared_ptr<Job> job;
-    bool reload = false, reset = false;
+    bool reload = false, reset = false, resolved = false;
     {
       std::unique_lock lock(mutex_);
+      resolved = custody_resolved_;
+      custody_resolved_ = false;
       reload = reload_requested_;
       reload_requested_ = false;
       reset = reset_requested_ && !reload;
       reset_requested_ = false;
-      if (!reload && !reset && !queue_.empty() && fault_acknowledged_) {
+      if (!resolved && !reload && !reset && !queue_.empty() && fault_acknowledged_) {
         job = queue_.front();
         queue_.pop_front();
         current_ = job;
       }
     }
     try {
+      if (resolved) {
+        const std::lock_guard monitor(monitor_mutex_);  // in do_reload's order
+        const std::lock_guard lock(mutex_);
+        place_plate_where_custody_says();
+      }
       if (reload) {
         do_reload();
         continue;
       }
+      if (resolved) continue;
       if (reset) {
         {
           const std::lock_guard monitor(monitor_mutex_);
@@ -266,7 +295,8 @@ void LabService::controller_main() {
       session_->idle(tick_s);
       std::unique_lock lock(mutex_);
       work_.wait_for(lock, std::chrono::milliseconds(10), [&] {
-        return stop_requested_.load() || reload_requested_ || reset_requested_ || (!queue_.empty() && fault_acknowledged_);
+        return stop_requested_.load() || reload_requested_ || reset_requested_ || custody_resolved_ ||
+               (!queue_.empty() && fault_acknowledged_);
       });
     } catch (const rt::LoopStalled& e) {
       loop_stalled_.store(true);
@@ -761,6 +791,8 @@ ApiAnswer LabService::resolve_custody(const std::string& text) {
     journal_locked(closed);
   }
   journal_locked(r);
+  custody_resolved_ = true;  // the controller thread tells the session before the next job
+  work_.notify_all();
   return {200, {{"plate_at", at}}};
 }
 

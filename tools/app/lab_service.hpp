@@ -126,6 +126,7 @@ class LabService {
   void journal_locked(CustodyRecord r);  // caller holds mutex_
   void do_reload();
   void build_session();
+  void place_plate_where_custody_says();  // controller thread (or before it starts)
   nlohmann::json job_json(const Job& job) const;  // under mutex_
   std::string custody_conflict(const std::vector<config::ProtocolStep>& steps) const;  // under mutex_
   std::string starting_plate_location() const;  // under mutex_
@@ -153,6 +154,7 @@ class LabService {
   std::string reload_error_;
   bool reload_requested_ = false;
   bool reset_requested_ = false;
+  bool custody_resolved_ = false;  // POST /custody/resolve: the session is told on the controller thread
   std::string current_station_, current_action_, current_state_;
   int current_run_ = 0;
   std::map<std::string, std::uint64_t> placements_by_outcome_, recoveries_by_kind_, jobs_by_state_;
