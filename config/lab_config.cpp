@@ -25,6 +25,11 @@ const InstrumentConfig& LabConfig::instrument(const std::string& name) const {
     if (i.name == name) return i;
   throw std::out_of_range("no instrument '" + name + "'");
 }
+bool LabConfig::has_instrument(const std::string& name) const noexcept {
+  for (const auto& i : instruments)
+    if (i.name == name) return true;
+  return false;
+}
 const StationConfig& LabConfig::station(const std::string& name) const {
   for (const auto& s : stations)
     if (s.name == name) return s;

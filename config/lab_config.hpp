@@ -77,7 +77,8 @@ struct LabConfig {
   // instruments (section 4.2); its mockup test (section 4.1) navigated CV+TF by SLAM alone.
   bool cv_tf_docks = true;
 
-  const InstrumentConfig& instrument(const std::string& name) const;
+  const InstrumentConfig& instrument(const std::string& name) const;  // std::out_of_range if none
+  bool has_instrument(const std::string& name) const noexcept;
   const StationConfig& station(const std::string& name) const;
 };
 

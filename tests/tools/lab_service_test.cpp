@@ -89,18 +89,8 @@ TEST(LabService, AfterAReloadTheSessionBeginsWhereCustodySaysThePlateIs) {
       R"({"protocol": [{"station": "storage", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
   ASSERT_EQ(first.status, 202) << first.body.dump();
   ASSERT_EQ(wait_for_end(service, first.body["id"]), "done") << service.job(first.body["id"]).body.dump();
-  auto events = service.events().subscribe();
+  // The controller takes a pending reload before a queued job: the job runs in the new session.
   service.request_reload();
-  bool reloaded = false;
-  for (int i = 0; i < 500 && !reloaded; ++i) {
-    {
-      const std::lock_guard lock(events->mutex);
-      for (const auto& e : events->queue) reloaded = reloaded || e.find("reload") != std::string::npos;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_TRUE(reloaded);
-  service.events().unsubscribe(events);
   const ApiAnswer second = service.submit(
       R"({"protocol": [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
   ASSERT_EQ(second.status, 202) << second.body.dump();

@@ -37,11 +37,6 @@ int udp_port(const config::YamlReader& r, const char* key, int fallback) {
   if (port < 1 || port > 65535) r.fail(key, "must be a UDP port 1..65535, got " + std::to_string(port));
   return static_cast<int>(port);
 }
-bool has_instrument(const config::LabConfig& lab, const std::string& name) {
-  for (const auto& i : lab.instruments)
-    if (i.name == name) return true;
-  return false;
-}
 }  // namespace
 
 HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
@@ -94,7 +89,7 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       if (dot == std::string::npos) f.fail("on", "must be INSTRUMENT.CALL, e.g. plate_sealer.prepare_for_input");
       x.on_instrument = on.substr(0, dot);
       x.on_call = on.substr(dot + 1);
-      if (!has_instrument(lab, x.on_instrument)) f.fail("on", "the lab has no instrument '" + x.on_instrument + "'");
+      if (!lab.has_instrument(x.on_instrument)) f.fail("on", "the lab has no instrument '" + x.on_instrument + "'");
       static const char* kCalls[] = {"prepare_for_input", "labware_delivered", "start_run", "prepare_for_output",
                                      "labware_removed", "report_fault"};
       bool known = false;
@@ -162,7 +157,7 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       r.only_keys({"instrument", "dx_mm", "dy_mm", "dyaw_deg"});
       x.kind = HilFault::Kind::kInstrumentMoved;
       x.instrument = r.text("instrument");
-      if (!has_instrument(lab, x.instrument)) r.fail("instrument", "the lab has no instrument '" + x.instrument + "'");
+      if (!lab.has_instrument(x.instrument)) r.fail("instrument", "the lab has no instrument '" + x.instrument + "'");
       x.dx_mm = r.number_or("dx_mm", 0.0);
       x.dy_mm = r.number_or("dy_mm", 0.0);
       x.dyaw_deg = r.number_or("dyaw_deg", 0.0);

@@ -1,6 +1,5 @@
 #include "tools/app/lab_service.hpp"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -141,9 +140,7 @@ void LabService::place_plate_where_custody_says() {
   // is rebuilt with the session, so it is told too; platehand hil's world keeps its own.
   // An operator's custody resolution lands here too (on the controller thread).
   const std::string at = journal_->state().plate_at;
-  const bool instrument = std::any_of(lab_.instruments.begin(), lab_.instruments.end(),
-                                      [&](const config::InstrumentConfig& i) { return i.name == at; });
-  if (instrument) {
+  if (lab_.has_instrument(at)) {
     if (session_->has_world()) session_->remove_plate();
     session_->put_plate_in(at);
   } else if (at == "R2" && session_->has_world()) {
@@ -245,14 +242,14 @@ void LabService::controller_main() {
       reload_requested_ = false;
       reset = reset_requested_ && !reload;
       reset_requested_ = false;
-      if (!resolved && !reload && !reset && !queue_.empty() && fault_acknowledged_) {
+      if (!reload && !reset && !queue_.empty() && fault_acknowledged_) {
         job = queue_.front();
         queue_.pop_front();
         current_ = job;
       }
     }
     try {
-      if (resolved) {
+      if (resolved) {  // before this iteration's job, reload or reset (which keep it)
         const std::lock_guard monitor(monitor_mutex_);  // in do_reload's order
         const std::lock_guard lock(mutex_);
         place_plate_where_custody_says();
@@ -261,10 +258,10 @@ void LabService::controller_main() {
         do_reload();
         continue;
       }
-      if (resolved) continue;
       if (reset) {
         {
           const std::lock_guard monitor(monitor_mutex_);
+          const std::lock_guard lock(mutex_);  // as in do_reload: the new session reads the custody
           session_.reset();  // every driver deactivated and shut down...
           build_session();   // ...then configured and activated again
         }
@@ -773,9 +770,7 @@ ApiAnswer LabService::resolve_custody(const std::string& text) {
     return api_error(400, "bad_request", "give {\"plate_at\": an instrument, \"R2\" or \"none\"}", "plate_at");
   const std::string at = body["plate_at"].get<std::string>();
   const std::lock_guard lock(mutex_);
-  bool known = at == "R2" || at == "none";
-  for (const auto& i : lab_.instruments) known = known || i.name == at;
-  if (!known) return api_error(400, "bad_request", "unknown place '" + at + "'", "plate_at");
+  if (at != "R2" && at != "none" && !lab_.has_instrument(at)) return api_error(400, "bad_request", "unknown place '" + at + "'", "plate_at");
   if (current_) return api_error(409, "busy", "a job is running");
   CustodyRecord r;
   r.event = "resolved";

@@ -125,8 +125,8 @@ class LabService {
   void journal(CustodyRecord r);         // takes mutex_
   void journal_locked(CustodyRecord r);  // caller holds mutex_
   void do_reload();
-  void build_session();
-  void place_plate_where_custody_says();  // controller thread (or before it starts)
+  void build_session();  // under mutex_ once the controller thread runs (it reads the custody)
+  void place_plate_where_custody_says();  // controller thread, under mutex_ (or before it starts)
   nlohmann::json job_json(const Job& job) const;  // under mutex_
   std::string custody_conflict(const std::vector<config::ProtocolStep>& steps) const;  // under mutex_
   std::string starting_plate_location() const;  // under mutex_
