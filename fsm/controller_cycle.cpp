@@ -13,8 +13,8 @@ ControllerCycle::ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterfac
       r2_mover_(r2, r2_limits, stale_after_ns),
       r1_gripper_(r1_gripper),
       gripper_(r2_gripper) {
-  command_.r1_gripper.width_m = 0.040;  // closed on the probe tool's 50 mm block
-  command_.r1_gripper.force_n = 20.0;
+  command_.r1_gripper.width_m = kR1ToolGripWidthM;
+  command_.r1_gripper.force_n = kR1ToolGripForceN;
 }
 
 hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {

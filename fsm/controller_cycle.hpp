@@ -75,6 +75,10 @@ enum ControllerEvent : std::uint32_t {
 
 class ControllerCycle final : public rt::LockstepParticipant {
  public:
+  // R1 keeps the probe tool (a 50 mm block) gripped from activation on.
+  static constexpr double kR1ToolGripWidthM = 0.040;
+  static constexpr double kR1ToolGripForceN = 20.0;
+
   // Non-RT construction. `r2_limits`: R2 carries plates, so its moves are gentler.
   ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterface& r1_ft, hal::GripperInterface& r1_gripper,
                   hal::ArmInterface& r2, hal::GripperInterface& r2_gripper, const TouchParams& touch_params,

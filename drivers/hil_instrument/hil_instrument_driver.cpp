@@ -1,6 +1,7 @@
 #include "drivers/hil_instrument/hil_instrument_driver.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 #include <nlohmann/json.hpp>
 
@@ -12,10 +13,10 @@ namespace platehand::drivers::hil_instrument {
 
 struct HilInstrumentDriver::Http {
   explicit Http(const HilInstrumentParams& p) : client(p.host, p.port) {
-    const auto ms = static_cast<time_t>(p.request_timeout_ms);
-    client.set_connection_timeout(ms / 1000, static_cast<time_t>((ms % 1000) * 1000));
-    client.set_read_timeout(ms / 1000, static_cast<time_t>((ms % 1000) * 1000));
-    client.set_write_timeout(ms / 1000, static_cast<time_t>((ms % 1000) * 1000));
+    const std::chrono::duration<double, std::milli> timeout(p.request_timeout_ms);
+    client.set_connection_timeout(timeout);
+    client.set_read_timeout(timeout);
+    client.set_write_timeout(timeout);
   }
   httplib::Client client;
 };

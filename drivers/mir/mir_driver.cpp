@@ -1,5 +1,6 @@
 #include "drivers/mir/mir_driver.hpp"
 
+#include <chrono>
 #include <cmath>
 
 #include "drivers/mir/mir_protocol.hpp"
@@ -11,10 +12,10 @@ namespace platehand::drivers::mir {
 
 struct MirBaseDriver::Http {
   explicit Http(const MirParams& p) : client(p.host, p.port) {
-    const auto ms = static_cast<time_t>(p.request_timeout_ms);
-    client.set_connection_timeout(ms / 1000, static_cast<time_t>((ms % 1000) * 1000));
-    client.set_read_timeout(ms / 1000, static_cast<time_t>((ms % 1000) * 1000));
-    client.set_write_timeout(ms / 1000, static_cast<time_t>((ms % 1000) * 1000));
+    const std::chrono::duration<double, std::milli> timeout(p.request_timeout_ms);
+    client.set_connection_timeout(timeout);
+    client.set_read_timeout(timeout);
+    client.set_write_timeout(timeout);
   }
   httplib::Client client;
 };

@@ -26,7 +26,7 @@ target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_onrobot)
 # The device side of the MiR REST API (cpp-httplib server).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-target_sources(platehand_drivers_sim PRIVATE mir_device.cpp)
+target_sources(platehand_drivers_sim PRIVATE mir_device.cpp http_listener.cpp)
 target_link_libraries(platehand_drivers_sim PUBLIC platehand_drivers_mir PkgConfig::HTTPLIB)
 
 # The device side of the HIL instrument interface (cpp-httplib server).

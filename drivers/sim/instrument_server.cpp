@@ -1,12 +1,12 @@
 #include "drivers/sim/instrument_server.hpp"
 
-#include <chrono>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
 #include "drivers/hil_instrument/hil_instrument_json.hpp"
 #include "drivers/hil_instrument/hil_instrument_protocol.hpp"
+#include "drivers/sim/http_listener.hpp"
 // Last: <resolv.h> under httplib defines `_res`, which Eigen's headers use as a name.
 #include <httplib.h>
 
@@ -66,22 +66,11 @@ SimInstrumentServer::SimInstrumentServer(SimWorld& world, const SimInstrumentSer
                        if (observer_) observer_(name, call);
                        json_answer(res, 200, hil_instrument::encode_call_answer(e));
                      });
-  if (params.port == 0) {
-    bound_port_ = server_->http.bind_to_any_port(params.bind_address);
-  } else {
-    bound_port_ = server_->http.bind_to_port(params.bind_address, params.port) ? params.port : -1;
-  }
-  if (bound_port_ <= 0)
-    throw std::runtime_error("the instrument interface cannot listen on " + params.bind_address + ":" +
-                             std::to_string(params.port));
-  thread_ = std::thread([this] { server_->http.listen_after_bind(); });
-  // httplib's stop() before the listen loop runs would be lost, and the join would hang.
-  for (int ms = 0; ms < 5000 && !server_->http.is_running(); ++ms) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  bound_port_ = listen_in_background(server_->http, params.bind_address, params.port, "the instrument interface", thread_);
 }
 
 SimInstrumentServer::~SimInstrumentServer() {
-  server_->http.stop();
-  if (thread_.joinable()) thread_.join();
+  stop_listening(server_->http, thread_);
 }
 
 void SimInstrumentServer::set_call_observer(std::function<void(const std::string&, const std::string&)> observer) {

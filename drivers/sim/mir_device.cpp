@@ -1,12 +1,11 @@
 #include "drivers/sim/mir_device.hpp"
 
-#include <chrono>
 #include <cmath>
-#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
 #include "drivers/mir/mir_protocol.hpp"
+#include "drivers/sim/http_listener.hpp"
 #include "geometry/se3.hpp"
 // Last: <resolv.h> under httplib defines `_res`, which Eigen's headers use as a name.
 #include <httplib.h>
@@ -29,19 +28,12 @@ SimMir::SimMir(hal::MobileBaseInterface& base, const std::vector<config::Station
   status_.state_text = "Ready";
   status_.battery_percentage = params_.battery_percentage;
   route();
-  bound_port_ = params_.port == 0 ? server_->http.bind_to_any_port(params_.bind_address)
-                                  : (server_->http.bind_to_port(params_.bind_address, params_.port) ? params_.port : -1);
-  if (bound_port_ <= 0)
-    throw std::runtime_error("simulated MiR: cannot listen on " + params_.bind_address + ":" + std::to_string(params_.port));
-  thread_ = std::thread([this] { server_->http.listen_after_bind(); });
-  // httplib's stop() before the listen loop runs would be lost, and the join would hang.
-  for (int ms = 0; ms < 5000 && !server_->http.is_running(); ++ms) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  bound_port_ = listen_in_background(server_->http, params_.bind_address, params_.port, "the simulated MiR", thread_);
   poll();
 }
 
 SimMir::~SimMir() {
-  server_->http.stop();
-  if (thread_.joinable()) thread_.join();
+  stop_listening(server_->http, thread_);
 }
 
 void SimMir::route() {
@@ -131,6 +123,13 @@ void SimMir::route() {
   });
 }
 
+std::vector<std::string> SimMir::take_docked_stations() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::string> out;
+  out.swap(docked_stations_);
+  return out;
+}
+
 void SimMir::poll() {
   const hal::BaseMotion m = base_.motion();
   const hal::BasePoseEstimate e = base_.pose_estimate();
@@ -142,8 +141,11 @@ void SimMir::poll() {
     if (q.state == mir::MissionState::kPending && pending == nullptr) pending = &q;
   }
   if (executing != nullptr) {
-    if (m.state == hal::BaseMotionState::kArrived) executing->state = mir::MissionState::kDone;
-    else if (m.state == hal::BaseMotionState::kFailed) {
+    if (m.state == hal::BaseMotionState::kArrived) {
+      executing->state = mir::MissionState::kDone;
+      const Mission& done = missions_[executing->mission];
+      if (done.dock) docked_stations_.push_back(done.station);
+    } else if (m.state == hal::BaseMotionState::kFailed) {
       executing->state = mir::MissionState::kAborted;
       executing->message = "the simulated base failed";
     }

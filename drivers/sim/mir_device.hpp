@@ -38,6 +38,8 @@ class SimMir {
   SimMir& operator=(const SimMir&) = delete;
 
   void poll();  // the base's owner
+  // The stations whose dock mission ended Done since the last call (the base's owner).
+  std::vector<std::string> take_docked_stations();
   int bound_port() const noexcept { return bound_port_; }
 
   // Faults (tests, HIL): the next mission that starts is aborted as a blocked path is.
@@ -68,6 +70,7 @@ class SimMir {
   int bound_port_ = 0;
   std::mutex mutex_;  // everything below
   std::deque<Queued> queue_;
+  std::vector<std::string> docked_stations_;
   long next_id_ = 1;
   int state_id_ = 3;  // Ready
   mir::MirStatus status_;

@@ -152,6 +152,13 @@ bool SimWorld::take_hidden_frame() {
   return true;
 }
 
+bool SimWorld::take_lost_frame() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (faults_.lost_frames <= 0) return false;
+  --faults_.lost_frames;
+  return true;
+}
+
 bool SimWorld::plate_seated_in(const std::string& instrument) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();

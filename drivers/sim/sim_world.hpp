@@ -38,6 +38,7 @@ struct PlacementRecord {
 // Faults the referee scripts into the world.
 struct WorldFaults {
   int hide_marker_frames = 0;         // the next N captured frames do not show the marker
+  int lost_frames = 0;                // the next N captures deliver no frame (a frozen camera)
   bool marker_never_visible = false;  // unrecoverable
   // The camera stamps its frames on a clock this far from the controller's (a camera that
   // keeps its own time): no frame then has an R1 pose at its exposure.
@@ -68,6 +69,7 @@ class SimWorld {
   };
   std::optional<MarkerInView> marker_in_view();
   bool take_hidden_frame();  // a scripted frame without the marker
+  bool take_lost_frame();    // the camera delivers no frame this time
   // The instrument's plate sensor: a plate seated (judged better than 0) in its nest.
   bool plate_seated_in(const std::string& instrument);
   void plate_into_bin(const std::string& instrument);  // a discard site swallows it

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "drivers/opencv_camera/frame_stamp.hpp"
+#include "drivers/sim/http_listener.hpp"
 #include "drivers/sim_camera/sim_camera_driver.hpp"
 #include "rt/clock.hpp"
 // Last: <resolv.h> under httplib defines `_res`, which Eigen's headers use as a name.
@@ -54,19 +55,12 @@ MjpegServer::MjpegServer(sim::SimWorld& world, const std::string& dictionary, st
           return true;
         });
   });
-  bound_port_ = params_.port == 0 ? server_->http.bind_to_any_port(params_.bind_address)
-                                  : (server_->http.bind_to_port(params_.bind_address, params_.port) ? params_.port : -1);
-  if (bound_port_ <= 0)
-    throw std::runtime_error("the MJPEG camera cannot listen on " + params_.bind_address + ":" + std::to_string(params_.port));
-  thread_ = std::thread([this] { server_->http.listen_after_bind(); });
-  // httplib's stop() before the listen loop runs would be lost, and the join would hang.
-  for (int ms = 0; ms < 5000 && !server_->http.is_running(); ++ms) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  bound_port_ = sim::listen_in_background(server_->http, params_.bind_address, params_.port, "the MJPEG camera", thread_);
 }
 
 MjpegServer::~MjpegServer() {
   stopping_.store(true);
-  server_->http.stop();
-  if (thread_.joinable()) thread_.join();
+  sim::stop_listening(server_->http, thread_);
 }
 
 bool MjpegServer::render_jpeg(std::string& jpeg, std::int64_t& stamp_ns) {

@@ -19,6 +19,7 @@ SimCameraDriver::SimCameraDriver(sim::SimWorld& world, std::string dictionary, s
       intrinsics_(world.params().camera) {}
 
 hal::ReturnType SimCameraDriver::capture(hal::CameraFrame& frame, std::int64_t) {
+  if (world_.take_lost_frame()) return hal::ReturnType::kError;  // as a real camera's capture timeout
   const sim::CellTruth truth = world_.arm_truth();
   const sim::ArmTruth& r1 = truth.arms[0];
   const geometry::Pose T_world_cam = world_.params().cell.r1.T_world_base *

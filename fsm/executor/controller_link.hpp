@@ -21,8 +21,8 @@ class ControllerLink {
  public:
   ControllerLink(rt::RtLoopThread& loop, ControllerCycle& cycle)
       : loop_(loop), cycle_(cycle), start_ns_(loop.clock().now_ns()) {
-    command_.r1_gripper.width_m = 0.040;  // R1 keeps the probe tool gripped
-    command_.r1_gripper.force_n = 20.0;
+    command_.r1_gripper.width_m = ControllerCycle::kR1ToolGripWidthM;
+    command_.r1_gripper.force_n = ControllerCycle::kR1ToolGripForceN;
   }
 
   // Blocking until the request ends or `timeout_s` of loop time passes (then kTimeout).

@@ -262,13 +262,20 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
       frames.push_back(view.clone());
       tool_poses.push_back(*T_R1_0_tool);
     }
+    // The filter's consensus needs a majority of the view's frames: an estimate from the
+    // one frame a freezing camera let through is not one (the search looks again).
+    const int min_frames = std::max(1, n / 2 + 1);
+    if (static_cast<int>(frames.size()) < min_frames) {
+      log("marker view: " + std::to_string(frames.size()) + " of " + std::to_string(n) + " frames came");
+      return std::nullopt;
+    }
     return link_.run_job(
         jobs_,
         [&, X]() -> std::optional<Pose> {
           geometry::PoseFilterOptions fo;
           fo.level_z = true;
           fo.level_axis = level_axis;
-          fo.min_inliers = std::max(1, n / 2 + 1);
+          fo.min_inliers = min_frames;
           geometry::PoseFilter filter(fo);
           std::vector<geometry::marker::MarkerObservation> track;
           const std::map<int, double> sizes{{inst.marker_id, inst.marker_size_m}};

@@ -7,8 +7,10 @@ referee scores the placement.
 
 usage: hil_test.py PLATEHAND SOURCE_DIR WORKDIR CASE
   e2e        one pick, one place: completes, the placement scores 1 by the referee
-  recover    the same with faults the controller rides through (a CAN bus-off mid-touch, R2's EGM
-             packets dropped, a camera freeze, the sealer moved between visits): completes, scores 1
+  recover    the same with faults the controller rides through, each checked for its recovery: a
+             CAN bus-off mid-touch (the touch again), R2's EGM packets dropped mid-move (the move
+             again), a camera freeze at the sealer's marker view (a marker search), the sealer
+             moved between visits (found by the touches): completes, scores 1
   mir_abort  the MiR aborts the drive to the sealer with R2 holding the plate: a safe stop naming
              the MiR's reason, R2 keeps the plate
   ft_stop    the F/T stream stops for good mid-touch: a safe stop naming the stale stream
@@ -174,18 +176,29 @@ if CASE == "e2e":
     print("R2's CiA 402 drive: %s" % g)
     print("R2's canopen_402 driver: %s" % report["drivers"].get("r2_gripper"))
 elif CASE == "recover":
-    # Loop times of the clean run (seed 1): storage touches 9-36 s, the retract with the
-    # plate 41-46 s, the sealer's marker views 61-64 s.
-    _, hil_report, err = expect_completed(
+    # Each fault is triggered by a step the hil side sees, so that it lands in the motion it
+    # is meant to hit: the storage's touches (30 s from about 4 s after the dock), R2's
+    # approach to the storage's plate (right after PrepareForOutput), and the sealer's first
+    # marker view (R1 reaches it about 3.5 s after the dock, and a view takes 1 s when no frame comes).
+    report, hil_report, err = expect_completed(
         "faults:\n"
-        "  - {at_s: 20, can_bus_off: {ms: 300}}\n"
-        "  - {at_s: 43, egm_drop: {arm: r2, ms: 150}}\n"
-        "  - {at_s: 61.5, camera_freeze: {ms: 1500}}\n"
+        "  - {on: plate_storage.docked, after_s: 12, can_bus_off: {ms: 300}}\n"
+        "  - {on: plate_storage.prepare_for_output, after_s: 0.5, egm_drop: {arm: r2, ms: 150}}\n"
+        "  - {on: plate_sealer.docked, after_s: 1, camera_freeze: {ms: 5500}}\n"
         "  - {on: plate_storage.labware_removed, instrument_moved: {instrument: plate_sealer, dx_mm: 3, dy_mm: -2, dyaw_deg: 0.5}}\n")
     if len(hil_report["faults_fired"]) != 4:
         fail("not every fault fired: %s" % hil_report["faults_fired"])
     trace = open(os.path.join(WORK, "trace.txt")).read().splitlines()
     print("recoveries in the trace: %s" % [l for l in trace if "again" in l or "not found" in l or "search" in l])
+    # Each fault's own recovery, not only the run's end.
+    if not any("touch" in l and "trying it again" in l for l in trace):
+        fail("the bus-off did not make a touch be done again")
+    if not any("R2 move ended stale_stream, trying it again" in l for l in trace):
+        fail("R2's EGM drop did not make its move be done again")
+    cam = report["drivers"]["camera"]
+    if cam.get("capture_timeouts", 0) == 0 or not any("not found" in l for l in trace) \
+            or not any("marker search view" in l for l in trace):
+        fail("the camera freeze did not end in a marker search (capture timeouts %s)" % cam.get("capture_timeouts"))
 elif CASE == "mir_abort":
     expect_safe_stop("faults:\n  - {on: plate_storage.labware_removed, mir_abort: {}}\n", ["abort"])
 elif CASE == "ft_stop":

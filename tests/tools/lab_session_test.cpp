@@ -41,6 +41,15 @@ TEST_F(LabSessionTest, MarkerNotFoundRecoversBySearchPattern) {
   EXPECT_TRUE(has(pick, "marker_search"));
 }
 
+TEST_F(LabSessionTest, AViewWhoseFramesDoNotComeIsNoEstimateAndTheSearchFindsTheMarker) {
+  LabSession s(robot, lab, 4, fsm::Strategy::kCvTf);
+  // A freezing camera lets one frame of the first look through: one frame is no consensus.
+  s.faults().lost_frames = robot.vision.frames_per_estimate - 1;
+  const StepRecord pick = s.do_step(pick_storage, 0);
+  EXPECT_TRUE(pick.ok) << pick.error;
+  EXPECT_TRUE(has(pick, "marker_search"));
+}
+
 TEST_F(LabSessionTest, FalseContactIsTouchedAgain) {
   LabSession s(robot, lab, 5, fsm::Strategy::kCvTf);
   s.faults().false_contacts = 1;  // the first touch (face 1) hits debris

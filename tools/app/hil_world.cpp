@@ -77,30 +77,39 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
   std::vector<HilFault> out;
   for (const config::YamlReader& f : root.sequence("faults")) {
     HilFault x;
-    f.only_keys({"at_s", "on", "nth", "egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze",
+    f.only_keys({"at_s", "on", "nth", "after_s", "egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze",
                  "instrument_moved", "mir_abort"});
     if (f.has("at_s") == f.has("on")) f.fail("at_s", "give exactly one trigger: at_s (seconds) or on (INSTRUMENT.CALL)");
     if (f.has("at_s")) {
       x.at_s = f.number("at_s");
       if (!(x.at_s >= 0.0) || x.at_s > 86400.0) f.fail("at_s", "must be 0..86400 s");
+      if (f.has("nth")) f.fail("nth", "goes with on, not at_s");
+      if (f.has("after_s")) f.fail("after_s", "goes with on, not at_s (add the delay to at_s)");
     } else {
       const std::string on = f.text("on");
       const auto dot = on.find('.');
-      if (dot == std::string::npos) f.fail("on", "must be INSTRUMENT.CALL, e.g. plate_sealer.prepare_for_input");
+      if (dot == std::string::npos) f.fail("on", "must be INSTRUMENT.CALL, e.g. plate_sealer.prepare_for_input or plate_sealer.docked");
       x.on_instrument = on.substr(0, dot);
       x.on_call = on.substr(dot + 1);
       if (!lab.has_instrument(x.on_instrument)) f.fail("on", "the lab has no instrument '" + x.on_instrument + "'");
       static const char* kCalls[] = {"prepare_for_input", "labware_delivered", "start_run", "prepare_for_output",
-                                     "labware_removed", "report_fault"};
+                                     "labware_removed", "report_fault", "docked"};
       bool known = false;
       for (const char* c : kCalls) known = known || x.on_call == c;
       if (!known)
         f.fail("on", "unknown call '" + x.on_call +
                          "' (prepare_for_input, labware_delivered, start_run, prepare_for_output, labware_removed, "
-                         "report_fault)");
+                         "report_fault, or docked: the MiR docked at the instrument's station)");
+      if (x.on_call == "docked") {
+        bool has_station = false;
+        for (const auto& s : lab.stations) has_station = has_station || s.instrument == x.on_instrument;
+        if (!has_station) f.fail("on", "no station of the lab serves instrument '" + x.on_instrument + "', so the base never docks at it");
+      }
       const long nth = f.integer_or("nth", 1);
       if (nth < 1 || nth > 1000) f.fail("nth", "must be 1..1000");
       x.nth = static_cast<int>(nth);
+      x.after_s = f.non_negative_or("after_s", 0.0);
+      if (x.after_s > 3600.0) f.fail("after_s", "must be 0..3600 s");
     }
     int kinds = 0;
     for (const char* k : {"egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze", "instrument_moved", "mir_abort"})
@@ -172,7 +181,8 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       x.label = "mir_abort (the next mission)";
     }
     x.label += x.at_s >= 0 ? " at " + std::to_string(x.at_s) + " s"
-                           : " on " + x.on_instrument + "." + x.on_call + " #" + std::to_string(x.nth);
+                           : " on " + x.on_instrument + "." + x.on_call + " #" + std::to_string(x.nth) +
+                                 (x.after_s > 0 ? " + " + std::to_string(x.after_s) + " s" : "");
     out.push_back(x);
   }
   return out;
@@ -419,11 +429,18 @@ void HilWorld::tick() {
     std::lock_guard lock(calls_mutex_);
     calls.swap(pending_calls_);
   }
+  for (const std::string& station : devices_->mir->take_docked_stations())
+    for (const auto& s : lab_.stations)
+      if (s.name == station) calls.emplace_back(s.instrument, "docked");
+  const std::int64_t now = clock_.now_ns();
   for (const auto& [instrument, call] : calls) {
     const int n = ++call_counts_[instrument + "." + call];
     for (HilFault& f : faults_)
-      if (!f.fired && f.at_s < 0 && f.on_instrument == instrument && f.on_call == call && f.nth == n) fire(f);
+      if (!f.fired && f.at_s < 0 && f.due_ns < 0 && f.on_instrument == instrument && f.on_call == call && f.nth == n)
+        f.due_ns = now + static_cast<std::int64_t>(f.after_s * 1e9);
   }
+  for (HilFault& f : faults_)
+    if (!f.fired && f.due_ns >= 0 && now >= f.due_ns) fire(f);
   if (session_start_ns_ >= 0) {
     const double t = static_cast<double>(clock_.now_ns() - session_start_ns_) * 1e-9;
     for (HilFault& f : faults_)

@@ -72,8 +72,10 @@ struct HilFault {
   enum class Kind : std::uint8_t { kEgmDrop, kFtStop, kCanBusOff, kGripperTimeout, kCameraFreeze, kInstrumentMoved, kMirAbort };
   Kind kind = Kind::kEgmDrop;
   double at_s = -1.0;
-  std::string on_instrument, on_call;
+  std::string on_instrument, on_call;  // on_call "docked": the MiR's dock at the instrument's station ended Done
   int nth = 1;
+  double after_s = 0.0;                 // with `on`: fire this long after the call
+  std::int64_t due_ns = -1;             // the trigger came; fire at this CLOCK_MONOTONIC time
   std::string arm = "r1";      // egm_drop; gripper_timeout: r1 or r2
   double ms = 0.0;             // egm_drop, ft_stop (0: for good), can_bus_off, gripper_timeout, camera_freeze
   std::string instrument;      // instrument_moved

@@ -433,9 +433,9 @@ ApiAnswer LabService::submit(const std::string& text) {
       const std::string conflict = custody_conflict(job->steps);
       if (!conflict.empty()) {
         const auto& cs = journal_->state();
-        return {409, {{"error", {{"code", "custody_conflict"},
-                                 {"message", conflict + (cs.open_job.empty() ? "" : "; job " + cs.open_job + " was interrupted") +
-                                                 "; if the plate is elsewhere, tell the service with POST /api/v1/custody/resolve"}}}}};
+        return api_error(409, "custody_conflict",
+                         conflict + (cs.open_job.empty() ? "" : "; job " + cs.open_job + " was interrupted") +
+                             "; if the plate is elsewhere, tell the service with POST /api/v1/custody/resolve");
       }
     }
     job->id = "job-" + std::to_string(next_job_++);
@@ -706,8 +706,7 @@ ApiAnswer LabService::resume_job(const std::string& id) {
     if (!job->steps.empty() && !current_ && queue_.empty()) {
       const std::string conflict = custody_conflict(job->steps);
       if (!conflict.empty())
-        return {409, {{"error", {{"code", "custody_conflict"},
-                                 {"message", conflict + "; resolve the custody first (POST /api/v1/custody/resolve)"}}}}};
+        return api_error(409, "custody_conflict", conflict + "; resolve the custody first (POST /api/v1/custody/resolve)");
     }
     const bool partial_run = !job->steps.empty();
     if (!partial_run) {  // the last run had finished: the remaining runs only

@@ -210,13 +210,15 @@ void LabSession::apply_fault_script() {
     faults_.stall_r2_gripper_ms = 0;
   }
   if (!world_) {
-    if (faults_.hide_marker_frames > 0 || faults_.marker_never_visible || faults_.false_contacts > 0 ||
+    if (faults_.hide_marker_frames > 0 || faults_.lost_frames > 0 || faults_.marker_never_visible || faults_.false_contacts > 0 ||
         !faults_.false_contact_touches.empty() || faults_.camera_clock_offset_s != 0.0)
       throw std::logic_error("fault script: world faults need the world in this process (platehand hil has its own --faults)");
     return;
   }
   world_->faults().hide_marker_frames += faults_.hide_marker_frames;
   faults_.hide_marker_frames = 0;
+  world_->faults().lost_frames += faults_.lost_frames;
+  faults_.lost_frames = 0;
   world_->faults().marker_never_visible = faults_.marker_never_visible;
   world_->faults().camera_clock_offset_ns = static_cast<std::int64_t>(faults_.camera_clock_offset_s * 1e9);
 }

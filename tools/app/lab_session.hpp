@@ -33,6 +33,7 @@ using fsm::executor::StepRecord;
 // Scripted faults, to drive each recovery path in tests.
 struct FaultScript {
   int hide_marker_frames = 0;        // the next N captured frames do not show the marker
+  int lost_frames = 0;               // the next N captures deliver no frame (a frozen camera)
   int false_contacts = 0;            // the next N touches hit debris 3 mm before the face
   std::vector<int> false_contact_touches;  // ...or these touches (counted from 0 over the session)
   bool marker_never_visible = false; // unrecoverable

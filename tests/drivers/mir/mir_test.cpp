@@ -191,10 +191,14 @@ TEST_F(MirLoopback, AMissionDrivesTheBaseAndTheEstimateCarriesItsBound) {
   EXPECT_NEAR(geometry::rad_to_deg(std::atan2(e.T_map_base.linear()(1, 0), e.T_map_base.linear()(0, 0))), -90.0, 1e-9);
   EXPECT_FALSE(e.docked);
   EXPECT_DOUBLE_EQ(e.position_error_bound_m, 0.050);
+  EXPECT_TRUE(mir_->take_docked_stations().empty()) << "a drive is not a dock";
   ASSERT_EQ(driver_->dock_at("vl_sealer"), hal::BaseRequestStatus::kAccepted);
   EXPECT_EQ(wait().state, hal::BaseMotionState::kArrived);
   e = driver_->pose_estimate();
   EXPECT_TRUE(e.docked);
+  // platehand hil's fault triggers: each dock that ended Done, once.
+  EXPECT_EQ(mir_->take_docked_stations(), std::vector<std::string>{"sealer"});
+  EXPECT_TRUE(mir_->take_docked_stations().empty());
   EXPECT_DOUBLE_EQ(e.position_error_bound_m, 0.010);
   EXPECT_EQ(driver_->navigate_to("nowhere"), hal::BaseRequestStatus::kUnknownWaypoint);
   EXPECT_EQ(driver_->dock_at("vl_nowhere"), hal::BaseRequestStatus::kUnknownMarker);
