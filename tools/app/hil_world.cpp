@@ -430,8 +430,7 @@ void HilWorld::tick() {
     calls.swap(pending_calls_);
   }
   for (const std::string& station : devices_->mir->take_docked_stations())
-    for (const auto& s : lab_.stations)
-      if (s.name == station) calls.emplace_back(s.instrument, "docked");
+    calls.emplace_back(lab_.station(station).instrument, "docked");
   const std::int64_t now = clock_.now_ns();
   for (const auto& [instrument, call] : calls) {
     const int n = ++call_counts_[instrument + "." + call];
