@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -312,14 +313,74 @@ int refine(const ContactSet& s, const Mask& used, const LocalizationOptions& o, 
   return it;
 }
 
+// d(residual of contact i)/d(rotation, three offsets) of the joint model about `c`.
+Eigen::Matrix<double, 6, 1> contact_jacobian(const ContactSet& s, const LocalizationOptions& o, const JointModel& m,
+                                             const Eigen::Vector3d& c, int i) noexcept {
+  const FaceContact& fc = s.contacts[static_cast<std::size_t>(i)];
+  const auto k = static_cast<std::size_t>(fc.face - 1);
+  Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();
+  J.head<3>() = m.n[k].cross(fc.centre - c);
+  if (o.enforce_level_face1) J.head<2>().setZero();
+  J(3 + static_cast<int>(k)) = -1.0;
+  return J;
+}
+
+// Does the subset fix all six parameters of the joint model about `m`? The Hessian's
+// smallest eigenvalue against its largest, in units where rotation is scaled by the
+// contacts' spread: a subset whose every face-1 contact lies on one line, with nothing else
+// to fix the roll about it, is not.
+bool well_conditioned(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m) noexcept {
+  const Eigen::Vector3d c = centroid_of(s, used);
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  double spread_sq = 0.0;
+  int n = 0;
+  for (int i = 0; i < s.count; ++i) {
+    if (!used[static_cast<std::size_t>(i)]) continue;
+    const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, i);
+    H += J * J.transpose();
+    spread_sq += (s.contacts[static_cast<std::size_t>(i)].centre - c).squaredNorm();
+    ++n;
+  }
+  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+  if (n == 0 || spread_sq <= 0.0) return false;
+  // Rotation columns in metres at the contacts' RMS radius, so the two blocks compare.
+  const double scale = std::sqrt(spread_sq / n);
+  Eigen::Matrix<double, 6, 6> D = Eigen::Matrix<double, 6, 6>::Identity();
+  D.block<3, 3>(0, 0) /= scale;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(D * H * D, Eigen::EigenvaluesOnly);
+  const auto& ev = eig.eigenvalues();
+  return ev(5) > 0.0 && ev(0) > 1e-4 * ev(5);
+}
+
 // Full solve on a subset: init, refine, frame, residuals.
 struct SubsetFit {
   LocalizationResult r;
   JointModel m;
 };
-SubsetFit solve_subset_model(const ContactSet& s, const Mask& used, const LocalizationOptions& o) noexcept {
+// `start`: a model of nearly the same contacts (the fit of all of them). A subset whose
+// closed-form start fails because one face's points are (near) collinear, say the three
+// face-1 contacts left when a fourth, false one is removed, can still fix the pose jointly
+// with the other faces: it starts from `start` instead, and the joint fit decides (a
+// subset that really leaves the pose free does not converge).
+SubsetFit solve_subset_model(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
+                             const JointModel* start = nullptr) noexcept {
   SubsetFit f;
   f.r = initialise(s, used, o, f.m);
+  if (f.r.error == LocalizationError::kCollinearPoints && start != nullptr) {
+    f.m = *start;
+    for (int k = 0; k < 3; ++k) {
+      double sum = 0.0;
+      int c = 0;
+      for (int i = 0; i < s.count; ++i)
+        if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == k + 1) {
+          sum += f.m.n[static_cast<std::size_t>(k)].dot(s.contacts[static_cast<std::size_t>(i)].centre);
+          ++c;
+        }
+      if (c > 0) f.m.d[static_cast<std::size_t>(k)] = sum / c;
+    }
+    if (!well_conditioned(s, used, o, f.m)) return f;  // the subset leaves the pose free: keep the error
+    f.r = LocalizationResult{};
+  }
   if (!f.r.ok()) return f;
   const int iterations = refine(s, used, o, f.m);
   if (iterations < 0) {
@@ -330,9 +391,6 @@ SubsetFit solve_subset_model(const ContactSet& s, const Mask& used, const Locali
   finish_frame(s, used, f.m.n, f.m.d, f.r);
   return f;
 }
-LocalizationResult solve_subset(const ContactSet& s, const Mask& used, const LocalizationOptions& o) noexcept {
-  return solve_subset_model(s, used, o).r;
-}
 
 // Variance of the fit's prediction at contact i, in units of one contact's noise variance
 // (J_i^T H^-1 J_i of the linearised joint model). A contact the remaining ones barely
@@ -341,15 +399,7 @@ LocalizationResult solve_subset(const ContactSet& s, const Mask& used, const Loc
 double prediction_factor(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m,
                          int index) noexcept {
   const Eigen::Vector3d c = centroid_of(s, used);
-  auto jacobian = [&](int i) {
-    const FaceContact& fc = s.contacts[static_cast<std::size_t>(i)];
-    const auto k = static_cast<std::size_t>(fc.face - 1);
-    Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();
-    J.head<3>() = m.n[k].cross(fc.centre - c);
-    if (o.enforce_level_face1) J.head<2>().setZero();
-    J(3 + static_cast<int>(k)) = -1.0;
-    return J;
-  };
+  auto jacobian = [&](int i) { return contact_jacobian(s, o, m, c, i); };
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
   for (int i = 0; i < s.count; ++i)
     if (used[static_cast<std::size_t>(i)]) {
@@ -475,7 +525,8 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   for (int i = 0; i < s.count && i < kMaxContacts; ++i) used[static_cast<std::size_t>(i)] = true;
   LocalizationResult v = validate(s, used);
   if (!v.ok()) return v;
-  const LocalizationResult r = solve_subset(s, used, o);
+  const SubsetFit full = solve_subset_model(s, used, o);
+  const LocalizationResult& r = full.r;
   if (!r.ok()) return r;
   if (!o.detect_outliers) return check_geometry(s, used, o, r, true);
 
@@ -493,7 +544,8 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   // Does any point of `m` stand out from the fit made without it (its deletion residual)?
   // The full fit spreads one bad contact over all of them, so its own residuals can all
   // stay under the threshold while the pose is shifted.
-  auto has_suspect = [&](const Mask& m, const LocalizationResult& fit_all) {
+  auto has_suspect = [&](const Mask& m, const SubsetFit& fit_of_m) {
+    const LocalizationResult& fit_all = fit_of_m.r;
     for (int i = 0; i < s.count; ++i) {
       if (!m[static_cast<std::size_t>(i)]) continue;
       Mask without = m;
@@ -502,13 +554,13 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
         if (std::abs(fit_all.residuals_m[static_cast<std::size_t>(i)]) > limit) return true;
         continue;
       }
-      const SubsetFit fit = solve_subset_model(s, without, o);
+      const SubsetFit fit = solve_subset_model(s, without, o, &fit_of_m.m);
       if (fit.r.ok() && std::abs(fit.r.residuals_m[static_cast<std::size_t>(i)]) > point_limit(without, fit, i)) return true;
     }
     return false;
   };
   const bool shape_ok = check_geometry(s, used, o, r, false).ok();
-  if (shape_ok && max_abs_residual(s, used, r, nullptr) <= limit && !has_suspect(used, r))
+  if (shape_ok && max_abs_residual(s, used, r, nullptr) <= limit && !has_suspect(used, full))
     return check_geometry(s, used, o, r, true);  // consistent: the tilt check comes last
 
   // The smallest set of removed contacts that leaves a consistent fit. Physics prunes the
@@ -531,7 +583,7 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
       Mask trial = used;
       for (int j = 0; j < k; ++j) trial[static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])] = false;
       if (split_is_sufficient(face_stats(s, trial).count)) {
-        const SubsetFit subset = solve_subset_model(s, trial, o);
+        const SubsetFit subset = solve_subset_model(s, trial, o, &full.m);
         const LocalizationResult& fit = subset.r;
         if (fit.ok() && check_geometry(s, trial, o, fit, true).ok()) {
           bool removed_outside = true;
@@ -541,7 +593,7 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
             removed_outside = removed_outside && fit.residuals_m[static_cast<std::size_t>(i)] > point_limit(trial, subset, i);
             faces[static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1)] = true;
           }
-          if (removed_outside && max_abs_residual(s, trial, fit, nullptr) <= limit && !has_suspect(trial, fit)) {
+          if (removed_outside && max_abs_residual(s, trial, fit, nullptr) <= limit && !has_suspect(trial, subset)) {
             if (candidate_count < static_cast<int>(candidates.size()))
               candidates[static_cast<std::size_t>(candidate_count++)] = Candidate{trial, fit, faces};
             else

@@ -95,7 +95,10 @@ LocalizationResult solve_six_point_study(const ContactSet& contacts,
 // contacts lie outside their face are kept (a false contact stops the probe early, never
 // inside the solid). Several such sets with different poses give kAmbiguousOutlier naming
 // their faces; none gives kOutliersUnresolvable or the failed geometric check. Assumption II
-// (the tilt) is checked on the result of that search, not before it.
+// (the tilt) is checked on the result of that search, not before it. A subset whose
+// closed-form start fails on a (near) collinear face, such as the three face-1 contacts a
+// 4-point face leaves without its false one, starts from the fit of all contacts instead
+// and is kept when the joint model still fixes all six parameters there.
 // Limits of redundancy, by construction: a face-1 outlier needs >= 4 face-1 contacts (with
 // three, only the tilt check can catch it); a side face with two contacts can only be
 // attributed with the help of the other side face; k false contacts need more than k spare

@@ -64,6 +64,18 @@ def std_ci95(values):
     return sd, float(lo), float(hi)
 
 
+def released(trials, group):
+    """The trials of a group in which the plate was let go: a spread is over these alone (a
+    trial with no release has no offset, and its zeros would shrink the spread)."""
+    return [t for t in trials if t["group"] == group and t.get("released", True)]
+
+
+def spread(trials, group, key):
+    """Sample standard deviation (ddof = 1) of `key` over the released trials, with its n."""
+    v = [t[key] for t in released(trials, group)]
+    return {"std": float(np.std(v, ddof=1)) if len(v) >= 2 else None, "n": len(v)}
+
+
 SCORE_DEFINITION = ("score: 1 = plate seated in the nest, 0.5 = minor misalignment (the study's), "
                     "0 = failure; judged by the simulator's referee from the world's truth")
 
@@ -110,9 +122,10 @@ def mockup(results, out):
     success_rate = {s: per_strategy[s]["success_rate"] for s in STRATEGIES}
     success = mean_score  # the study calls the mean score its success rate (Figure 8)
     by_orientation = {s: {o: r["mean_score"] for o, r in per_orientation[s].items()} for s in STRATEGIES}
-    std_mm = {s: {"x": float(np.std([t["dx_mm"] for t in trials if t["group"] == s], ddof=1)),
-                  "y": float(np.std([t["dy_mm"] for t in trials if t["group"] == s], ddof=1))} for s in STRATEGIES}
-    std_deg = {s: float(np.std([t["dyaw_deg"] for t in trials if t["group"] == s], ddof=1)) for s in STRATEGIES}
+    spreads = {s: {"x_mm": spread(trials, s, "dx_mm"), "y_mm": spread(trials, s, "dy_mm"),
+                   "angle_deg": spread(trials, s, "dyaw_deg")} for s in STRATEGIES}
+    std_mm = {s: {"x": spreads[s]["x_mm"]["std"], "y": spreads[s]["y_mm"]["std"]} for s in STRATEGIES}
+    std_deg = {s: spreads[s]["angle_deg"]["std"] for s in STRATEGIES}
     # Execution order: each phase by its mean relative position within the trials that ran it.
     position = {}
     for t in trials:
@@ -167,21 +180,22 @@ def mockup(results, out):
     # Millimetres and degrees on their own panels: VL's degrees would hide every mm bar.
     fig, (ax_mm, ax_deg) = plt.subplots(1, 2, figsize=(9, 4.2))
     xs = np.arange(3)
-    n_per = {s: len(score[s]) for s in STRATEGIES}
+    n_per = {s: len(released(trials, s)) for s in STRATEGIES}  # spreads: released trials only
     for off, axis, label in ((-0.2, "dx_mm", "X"), (0.2, "dy_mm", "Y")):
-        vals = [std_ci95([t[axis] for t in trials if t["group"] == s]) for s in STRATEGIES]
+        vals = [std_ci95([t[axis] for t in released(trials, s)]) for s in STRATEGIES]
         ax_mm.bar(xs + off, [v[0] for v in vals], 0.4, label=label,
                   yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
     ax_mm.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
     ax_mm.set_ylabel("std of the plate's offset (mm)")
     ax_mm.legend(loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, fontsize=8)
-    vals = [std_ci95([t["dyaw_deg"] for t in trials if t["group"] == s]) for s in STRATEGIES]
+    vals = [std_ci95([t["dyaw_deg"] for t in released(trials, s)]) for s in STRATEGIES]
     ax_deg.bar(xs, [v[0] for v in vals], 0.5, color="tab:green",
                yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
     ax_deg.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
     ax_deg.set_ylabel("std of the plate's angle (deg)")
     fig.suptitle("Spread of the plate against the instrument")
-    caption(fig, "Error bars: 95% chi-square interval of the standard deviation.")
+    caption(fig, "Sample standard deviation (ddof = 1) over the trials that released the plate (n below each group); "
+                 "error bars: its 95% chi-square interval.")
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(os.path.join(out, "std_by_strategy.png"), dpi=110)
     plt.close(fig)
@@ -205,8 +219,9 @@ def mockup(results, out):
     summary = "experiment mockup: {} reps x {} orientations\n".format(results["reps"], len(orient))
     for s in STRATEGIES:
         ci = per_strategy[s]["success_rate_ci95"]
-        summary += "  {:6s} success_rate {:.3f} [{:.3f}, {:.3f}]  mean_score {:.3f}  std X {:.2f} mm  Y {:.2f} mm  angle {:.2f} deg  time {:.1f} s\n".format(
-            s, success_rate[s], ci[0], ci[1], mean_score[s], std_mm[s]["x"], std_mm[s]["y"], std_deg[s], time_s[s]["total"])
+        summary += "  {:6s} success_rate {:.3f} [{:.3f}, {:.3f}]  mean_score {:.3f}  std X {} mm  Y {} mm  angle {} deg (n = {} released)  time {:.1f} s\n".format(
+            s, success_rate[s], ci[0], ci[1], mean_score[s], g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]),
+            spreads[s]["x_mm"]["n"], time_s[s]["total"])
     summary += "  ANOVA F = {}  p = {}\n".format(g3(F), g3(p))
     for r in tukey_rows:
         if "error" not in r:
@@ -220,13 +235,16 @@ def mockup(results, out):
                 "`mean_score` is the study's mean of 1 / 0.5 / 0 (seated / minor misalignment / failure), which the "
                 "study plots as its success rate in Figure 8; `success` in results.json is an alias of it. "
                 "Figures are given to three significant figures.\n\n")
-        f.write("| strategy | n | success_rate [95% CI] | mean_score | std X (mm) | std Y (mm) | std angle (deg) | time (s) |\n"
-                "|---|---|---|---|---|---|---|---|\n")
+        f.write("The standard deviations (ddof = 1) are over the trials that released the plate, n released; a trial "
+                "with no release has no offset.\n\n")
+        f.write("| strategy | n | success_rate [95% CI] | mean_score | n released | std X (mm) | std Y (mm) | std angle (deg) | time (s) |\n"
+                "|---|---|---|---|---|---|---|---|---|\n")
         for s in STRATEGIES:
             r = per_strategy[s]
-            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} |\n".format(
+            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} |\n".format(
                 s, r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
-                g3(r["mean_score"]), g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]), g3(time_s[s]["total"])))
+                g3(r["mean_score"]), spreads[s]["x_mm"]["n"], g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]),
+                g3(time_s[s]["total"])))
         f.write("\nBy orientation (success_rate [95% CI] / mean_score, n = {} each):\n\n| strategy | ".format(results["reps"])
                 + " | ".join("{} deg".format(int(o)) for o in orient) + " |\n|---|" + "---|" * len(orient) + "\n")
         for s in STRATEGIES:
@@ -255,6 +273,7 @@ def mockup(results, out):
                 "![Execution time by phase, in execution order](time_by_strategy.png)\n")
     return {"success_rate": success_rate, "mean_score": mean_score, "success": success, "per_strategy": per_strategy,
             "per_orientation": per_orientation, "by_orientation": by_orientation, "std_mm": std_mm, "std_deg": std_deg,
+            "spread": spreads,
             "time_s": time_s, "anova": {"F": F, "p": p, "n": sum(len(v) for v in score.values())}, "tukey": tukey_rows,
             "study_table_1": {"F": STUDY_TABLE_1["F"], "p": STUDY_TABLE_1["p"], "n": STUDY_TABLE_1["n"],
                               "tukey": [{"group1": a, "group2": b, "meandiff": d, "p_adj": q, "reject": r}
@@ -269,8 +288,10 @@ def instruments(results, out):
     success_rate = {n: per_instrument[n]["success_rate"] for n in names}
     mean_score = {n: per_instrument[n]["mean_score"] for n in names}
     success = mean_score  # as in the mockup report: an alias of the mean score
-    offsets = {n: {"dx_mm_std": float(np.std([t["dx_mm"] for t in trials if t["group"] == n])),
-                   "dy_mm_std": float(np.std([t["dy_mm"] for t in trials if t["group"] == n]))} for n in names}
+    offsets = {}
+    for n in names:
+        x, y = spread(trials, n, "dx_mm"), spread(trials, n, "dy_mm")
+        offsets[n] = {"dx_mm_std": x["std"], "dy_mm_std": y["std"], "n": x["n"]}
     fig, ax = plt.subplots(figsize=(7, 4.4))
     cis = [per_instrument[n]["success_rate_ci95"] for n in names]
     ax.bar(names, [success_rate[n] for n in names],
@@ -292,13 +313,15 @@ def instruments(results, out):
         f.write(provenance_md(results))
         f.write("- trials: {} per instrument, {} in all\n\n".format(results["trials_per_instrument"], len(trials)))
         f.write("`success_rate`: placements scored 1 (seated), with its Wilson 95% interval; `mean_score`: the mean of "
-                "1 / 0.5 / 0. Three significant figures.\n\n"
-                "| instrument | n | success_rate [95% CI] | mean_score | std dx (mm) | std dy (mm) |\n|---|---|---|---|---|---|\n")
+                "1 / 0.5 / 0; the standard deviations (ddof = 1) over the trials that released the plate (n released). "
+                "Three significant figures.\n\n"
+                "| instrument | n | success_rate [95% CI] | mean_score | n released | std dx (mm) | std dy (mm) |\n"
+                "|---|---|---|---|---|---|---|\n")
         for n in names:
             r = per_instrument[n]
-            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} |\n".format(
+            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} | {} |\n".format(
                 n, r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
-                g3(r["mean_score"]), g3(offsets[n]["dx_mm_std"]), g3(offsets[n]["dy_mm_std"])))
+                g3(r["mean_score"]), offsets[n]["n"], g3(offsets[n]["dx_mm_std"]), g3(offsets[n]["dy_mm_std"])))
         f.write("\n![Success rate by instrument, Wilson 95% intervals](success_by_instrument.png)\n\n*{}.*\n".format(
             SCORE_DEFINITION.capitalize()))
     return {"success_rate": success_rate, "mean_score": mean_score, "success": success, "per_instrument": per_instrument,

@@ -34,7 +34,8 @@ drivers:
   instruments: {type: sim}
 
 # What the controller believes about its own body. The sim: block below says how the
-# simulated world really is; where it leaves a key out, the world matches the belief.
+# simulated world really is; where it leaves a key out, the world takes its own default
+# (docs: the simulated world), never this belief.
 robot:
   r1_base: {xyz_mm: [0, 200, 0], rpy_deg: [0, 0, 0]}    # T_world_R1base (world = mobile base frame, study Assumption I)
   r2_base: {xyz_mm: [0, -200, 0], rpy_deg: [0, 0, 0]}   # T_world_R2base

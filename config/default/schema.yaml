@@ -74,13 +74,15 @@ robot:
   - {key: sim.hil.mir_user, type: text, meaning: "platehand hil: the MiR web-interface user it accepts (default platehand)"}
   - {key: sim.hil.mir_password, type: text, meaning: "platehand hil: that user's password (default platehand)"}
   - {key: sim.hil.controller_stale_after_ms, type: number, unit: ms, min: 4, max: 200, meaning: "platehand hil: the stale limit its written robot.yaml gives the controller's EGM and RFT streams (default 50: both processes share this machine's cores)"}
+  - {key: sim.hil.map_error_mm, type: number, unit: mm, min: 0, max: 50, meaning: "platehand hil: each instrument's true pose is off its lab-file pose by a seeded draw within this in x and y (default 3; 0: the lab file is the truth)"}
+  - {key: sim.hil.map_error_deg, type: number, unit: deg, min: 0, max: 10, meaning: "platehand hil: ... and within this in yaw (default 1)"}
   - {key: touch.approach_speed_mm_s, type: number, unit: mm/s, above: 0, max: 100, meaning: "probe approach speed; faster, the probe hits before the detector stops it (probe --speed has the same bound)"}
   - {key: touch.max_travel_mm, type: number, unit: mm, above: 0, max: 200, meaning: "travel past the planned contact before a touch is a miss"}
   - {key: touch.standoff_mm, type: number, unit: mm, above: 0, max: 200, meaning: "start of each touch before the planned contact"}
   - {key: touch.retract_mm, type: number, unit: mm, min: 0, max: 500, meaning: "retreat after each contact"}
   - {key: touch.stiffness_n_per_mm, type: number, unit: N/mm, above: 0, max: 100, meaning: "impedance spring of the touch (0.8 N/mm = 800 N/m)"}
   - {key: touch.damping_n_s_per_mm, type: number, unit: N s/mm, min: 0, max: 10, meaning: "impedance damper"}
-  - {key: touch.force_limit_n, type: number, unit: N, above: 0, max: 200, meaning: "commanded force saturation"}
+  - {key: touch.force_limit_n, type: number, unit: N, above: 0, max: 60, meaning: "commanded force saturation (at most hal::CommandLimits::max_force_limit_n, which every arm command is checked against)"}
   - {key: touch.abort_force_n, type: number, unit: N, above: 0, max: 200, meaning: "a measured force above this aborts the touch"}
   - {key: touch.detector.arm_fraction, type: number, above: 0, max: 0.99, meaning: "the detector arms once the tool moves at this fraction of the approach speed"}
   - {key: touch.detector.zero_band_fraction, type: number, min: 0, max: 0.98, meaning: "velocity below this fraction of the approach speed counts as zero (must be below arm_fraction)"}

@@ -101,7 +101,7 @@ MissionQueueEntry decode_queue_entry(const std::string& body) {
   if (state == "Pending") e.state = MissionState::kPending;
   else if (state == "Executing") e.state = MissionState::kExecuting;
   else if (state == "Done") e.state = MissionState::kDone;
-  else if (state == "Aborted" || state == "Failed") e.state = MissionState::kAborted;
+  else if (state == "Aborted" || state == "Abort" || state == "Failed") e.state = MissionState::kAborted;
   else throw MirJsonError("GET /mission_queue/{id}: 'state' = '" + state + "' is unknown");
   if (j.contains("message") && j["message"].is_string()) e.message = j["message"].get<std::string>();
   return e;

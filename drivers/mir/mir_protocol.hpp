@@ -13,7 +13,8 @@
 //   GET  /missions  [{guid, name, url}]
 //   POST /mission_queue {"mission_id": guid, "parameters": [{"input_name", "value"}]}
 //                   answers 201 with {"id", ...}
-//   GET  /mission_queue/{id}  {"id", "state": Pending | Executing | Done | Aborted, ...}
+//   GET  /mission_queue/{id}  {"id", "state": Pending | Executing | Done | Aborted, ...}; some
+//                   robot software versions report "Abort" for an aborted mission: both are read
 //   DELETE /mission_queue     clears the queue (aborts what runs)
 #include <cstdint>
 

@@ -2,11 +2,32 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "drivers/sim/box_contact.hpp"
 
 namespace platehand::drivers::sim {
 
+namespace {
+constexpr double geometry_pi() noexcept { return 3.14159265358979323846; }
+}  // namespace
+
+
+namespace {
+// Heights above the seat of the plate's four bottom corners (z = -H/2 in its own frame;
+// +H/2, its top face, when it lies upside down).
+void bottom_corner_heights(const Eigen::Isometry3d& T_nest_plate, double& lowest, double& highest) noexcept {
+  const double face_z = T_nest_plate.linear()(2, 2) < 0.0 ? 0.5 * kPlateHeightM : -0.5 * kPlateHeightM;
+  lowest = std::numeric_limits<double>::infinity();
+  highest = -lowest;
+  for (const double sx : {-0.5, 0.5})
+    for (const double sy : {-0.5, 0.5}) {
+      const double z = (T_nest_plate * Eigen::Vector3d(sx * kPlateLengthM, sy * kPlateWidthM, face_z)).z();
+      lowest = std::min(lowest, z);
+      highest = std::max(highest, z);
+    }
+}
+}  // namespace
 
 PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate) noexcept {
   PlacementOutcome out;
@@ -14,7 +35,11 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
   out.dx_m = T_nest_plate.translation().x();
   out.dy_m = T_nest_plate.translation().y();
   const Eigen::Vector3d x = T_nest_plate.linear().col(0);
+  const Eigen::Vector3d z = T_nest_plate.linear().col(2);
   out.dyaw_rad = std::atan2(x.y(), x.x());
+  out.tilt_rad = std::acos(std::clamp(z.z(), -1.0, 1.0));
+  out.upside_down = z.z() < 0.0;
+  bottom_corner_heights(T_nest_plate, out.lowest_corner_m, out.highest_corner_m);
   // The plate as it would sit if lowered onto the seat: same x, y and yaw, bottom on the seat.
   Eigen::Isometry3d seated = Eigen::Isometry3d::Identity();
   seated.linear() = Eigen::AngleAxisd(out.dyaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -38,17 +63,28 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
     }
   out.release_height_m = T_nest_plate.translation().z() - 0.5 * kPlateHeightM;
   const bool off_the_pocket = out.footprint_excursion_m > nest.chamfer_m + nest.minor_tolerance_m;
-  const bool released_high = out.release_height_m > nest.release_height_tolerance_m;
-  const bool below_the_seat = out.release_height_m < -nest.release_height_tolerance_m;  // it would have collided
+  const bool released_high = out.highest_corner_m > nest.release_height_tolerance_m;
+  const bool pushed_into_seat = out.lowest_corner_m < -nest.max_below_seat_m;
+  const bool tilted = out.tilt_rad > nest.max_tilt_rad;
   const bool turned = std::abs(out.dyaw_rad) > nest.max_yaw_rad;
-  if (off_the_pocket || released_high || below_the_seat || turned) {
+  if (out.upside_down || tilted || off_the_pocket || released_high || pushed_into_seat || turned) {
     out.score = 0.0;
-    out.reason = turned ? "turned further than the chamfer corrects" : off_the_pocket ? "footprint past the pocket edge and its chamfer"
-                 : released_high                                      ? "released too high above the seat"
-                                                                      : "pushed below the seat";
-    // Over the nest it comes to rest on the lip; far off it stays where it was let go.
+    out.reason = out.upside_down   ? "upside down"
+                 : tilted          ? "tilted in roll or pitch further than the pocket takes"
+                 : turned          ? "turned further than the chamfer corrects"
+                 : off_the_pocket  ? "footprint past the pocket edge and its chamfer"
+                 : released_high   ? "released too high above the seat"
+                                   : "pushed into the seat (a corner below it: over-inserted)";
     const bool over_the_nest = out.footprint_excursion_m < 0.5 * kPlateWidthM && !released_high;
-    out.T_world_plate_final = over_the_nest ? seated_world * Eigen::Translation3d(0, 0, nest.lip_m) : T_world_plate;
+    if (out.upside_down && over_the_nest) {
+      // It lies flat in the pocket, face down.
+      out.T_world_plate_final = seated_world * Eigen::AngleAxisd(geometry_pi(), Eigen::Vector3d::UnitX());
+    } else if (pushed_into_seat && !tilted && !turned && !off_the_pocket) {
+      out.T_world_plate_final = seated_world;  // driven through to the seat: it rests there, crushed or not
+    } else {
+      // Over the nest it comes to rest on the lip; far off it stays where it was let go.
+      out.T_world_plate_final = over_the_nest ? seated_world * Eigen::Translation3d(0, 0, nest.lip_m) : T_world_plate;
+    }
     return out;
   }
   if (out.footprint_excursion_m > nest.chamfer_m) {
@@ -78,6 +114,17 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
     out.T_world_plate_final = seated_world * Eigen::Translation3d(0, 0, nest.lip_m);
   }
   return out;
+}
+
+bool nest_sensor_reads_seated(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate_final) noexcept {
+  const Eigen::Isometry3d T_nest_plate = nest.T_world_nest.inverse() * T_world_plate_final;
+  double lowest = 0.0, highest = 0.0;
+  bottom_corner_heights(T_nest_plate, lowest, highest);
+  const double tol = nest.sensor_height_tolerance_m;
+  const bool flat_on_the_seat = std::abs(lowest) <= tol && std::abs(highest) <= tol;
+  const bool in_the_pocket = std::abs(T_nest_plate.translation().x()) <= 0.5 * nest.pocket_x_m &&
+                             std::abs(T_nest_plate.translation().y()) <= 0.5 * nest.pocket_y_m;
+  return flat_on_the_seat && in_the_pocket;
 }
 
 }  // namespace platehand::drivers::sim

@@ -36,7 +36,7 @@ class SimMobileBase final : public hal::MobileBaseInterface {
 };
 
 // One instrument's labware-transfer site. Its plate sensor sees a plate only when the
-// placement seated it (the judge scored it above 0).
+// plate lies flat on its seat (the nest sensor; the referee plays no part).
 class SimInstrumentDriver final : public hal::InstrumentInterface {
  public:
   SimInstrumentDriver(SimWorld& world, std::string name, config::InstrumentKind kind)

@@ -89,15 +89,26 @@ void read_camera(const YamlReader& cam, hal::CameraIntrinsics& c) {
 }
 }  // namespace
 
+Eigen::Isometry3d SimWorldParams::default_camera_mount() {
+  return Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.060, -0.040));
+}
+
+hal::CameraIntrinsics SimWorldParams::default_camera_lens() {
+  hal::CameraIntrinsics c;
+  c.width_px = 640;
+  c.height_px = 480;
+  c.fx = c.fy = 600.0;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  c.distortion = {-0.08, 0.05, 0.0005, -0.0004, 0.0};
+  return c;
+}
+
 SimWorldParams parse_sim_params(const config::RobotConfig& config) {
+  // The world's own defaults, then the sim: block. The robot: and vision: blocks are the
+  // controller's beliefs and play no part here.
   SimWorldParams p;
   p.cell = default_cell_params();
-  // Beliefs first; the sim: block then says where the world differs.
-  p.cell.r1.T_world_base = config.robot.T_world_R1base;
-  p.cell.r2.T_world_base = config.robot.T_world_R2base;
-  p.cell.r1.probe_sphere_radius_m = config.robot.probe_radius_m;
-  p.T_R1tool_cam = config.robot.T_R1tool_cam;
-  p.camera = config.vision.camera;
   const YamlReader sim(config.sim.node, config.sim.file, config.sim.path);
   read_sim(sim, p.cell);
   if (sim.has("camera_mount")) p.T_R1tool_cam = read_pose(sim, "camera_mount");

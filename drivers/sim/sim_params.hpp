@@ -71,12 +71,17 @@ struct SimCellParams {
 SimCellParams default_cell_params();
 
 // The simulated world's truth, from robot.yaml's sim: block. Every pose is absolute.
-// A key the block leaves out takes the controller's belief (robot:, vision:), so the
-// world then matches what the robot believes exactly.
+// A key the block leaves out takes the world's own default below, never the controller's
+// belief (robot:, vision:): calibrating the belief must not move the truth it measures.
 struct SimWorldParams {
   SimCellParams cell;
-  Eigen::Isometry3d T_R1tool_cam = Eigen::Isometry3d::Identity();  // the real camera mount
-  hal::CameraIntrinsics camera;                                     // the real lens
+  Eigen::Isometry3d T_R1tool_cam = default_camera_mount();  // the real camera mount
+  hal::CameraIntrinsics camera = default_camera_lens();    // the real lens
+
+  // The world's defaults: the study's bracket as drawn (60 mm beside and 40 mm behind the
+  // tool flange), and a 640x480 wrist camera with a mild barrel distortion (assumed).
+  static Eigen::Isometry3d default_camera_mount();
+  static hal::CameraIntrinsics default_camera_lens();
 };
 // Throws config::ConfigError naming the key.
 SimWorldParams parse_sim_params(const config::RobotConfig& config);

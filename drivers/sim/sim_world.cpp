@@ -92,7 +92,8 @@ void SimWorld::sync_locked() {
       rec.instrument = inst.name;
       rec.outcome = judge_placement(nest, ev.T_world_plate);
       plate_location_ = inst.name;
-      plate_seated_ = rec.outcome.score > 0.0;
+      // The nest's sensor sees where the plate came to rest, not the judge's score.
+      plate_seated_ = nest_sensor_reads_seated(nest, rec.outcome.T_world_plate_final);
       T_map_plate_ = T_map_base_true_ * rec.outcome.T_world_plate_final;
     } else {
       rec.outcome.reason = "released away from any instrument";

@@ -70,7 +70,8 @@ class SimWorld {
   std::optional<MarkerInView> marker_in_view();
   bool take_hidden_frame();  // a scripted frame without the marker
   bool take_lost_frame();    // the camera delivers no frame this time
-  // The instrument's plate sensor: a plate seated (judged better than 0) in its nest.
+  // The instrument's plate sensor: a plate lying flat on its seat (nest_sensor_reads_seated),
+  // as a real nest's sensor reads it; the referee's score plays no part.
   bool plate_seated_in(const std::string& instrument);
   void plate_into_bin(const std::string& instrument);  // a discard site swallows it
   SimInstrument& instrument_state(const std::string& instrument);

@@ -21,7 +21,9 @@ struct StepRecord {
   double score = -1.0;
   std::string outcome;  // success / minor_misalignment / failure / placed / picked / ran / safe_stop
   std::string error;    // the cause, when not ok
-  double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;  // plate vs nest (judged placements)
+  double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;  // plate vs nest (judged placements that released it)
+  bool released = false;   // the referee saw the plate let go at this step (else dx, dy, dyaw mean nothing)
+  std::string judgement;   // the referee's reason when a placement scored below 1
 };
 
 struct RunRecord {

@@ -3,6 +3,7 @@
 #include "geometry/marker/dictionary_names.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 #include <opencv2/calib3d.hpp>
@@ -77,8 +78,11 @@ MarkerDetector::MarkerDetector(const DetectorOptions& options)
       parameters_(cv::aruco::DetectorParameters::create()), bits_(dictionary_marker_bits(options.dictionary)) {
   switch (options_.refinement) {
     case CornerRefinement::kNone: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE; break;
-    case CornerRefinement::kSubpix:
-    case CornerRefinement::kEdgeFit: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX; break;
+    case CornerRefinement::kSubpix: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX; break;
+    // The edge fit starts from the contour's own corners: cornerSubPix is drawn to any
+    // nearby corner (a ChArUco board's chessboard X-junctions, four pixels away), and a
+    // corner the edges cannot refine falls back to the detector's, never to that.
+    case CornerRefinement::kEdgeFit: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE; break;
     case CornerRefinement::kContour: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_CONTOUR; break;
     case CornerRefinement::kAprilTag: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_APRILTAG; break;
   }
@@ -87,6 +91,77 @@ MarkerDetector::MarkerDetector(const DetectorOptions& options)
   parameters_->adaptiveThreshWinSizeStep = 10;
   // A marker's black square and its white margin are close: keep both candidates.
   parameters_->minMarkerDistanceRate = 0.01;
+}
+
+namespace {
+// How far four corners are from the image of a square: the reprojection RMS of the best
+// IPPE pose (the scale does not matter, so a unit square).
+double square_inconsistency_px(const CameraModel& camera, const std::array<cv::Point2d, 4>& corners) {
+  std::vector<cv::Mat> rvecs, tvecs;
+  cv::Mat errors;
+  const std::vector<cv::Point2d> image(corners.begin(), corners.end());
+  const int n = cv::solvePnPGeneric(marker_object_points(1.0), image, camera.K, camera.distortion, rvecs, tvecs, false,
+                                    cv::SOLVEPNP_IPPE_SQUARE, cv::noArray(), cv::noArray(), errors);
+  return n >= 1 ? errors.at<double>(0) : std::numeric_limits<double>::infinity();
+}
+}  // namespace
+
+void MarkerDetector::refine_by_edges_per_corner(const cv::Mat& gray, const CameraModel& camera, MarkerObservation& o) const {
+  // Three estimates of each corner: the contour's (integer pixels, and biased by the
+  // threshold: over 2 px on the instruments' markers), cornerSubPix's (as ArUco's
+  // CORNER_REFINE_SUBPIX does it; drawn to any corner nearby, such as a ChArUco board's
+  // chessboard X-junctions a few pixels from each marker corner), and the edge fit's (the
+  // intersection of two fitted sides). A corner whose edge fit failed keeps its sub-pixel
+  // estimate. A set clearly less consistent with the image of a square than another
+  // estimate of one corner makes it is repaired corner by corner, and a set far from a
+  // square falls back to the contour's, the "none" refinement.
+  const std::array<cv::Point2d, 4> contour = o.corners;
+  std::vector<cv::Point2f> sub(contour.begin(), contour.end());
+  cv::cornerSubPix(gray, sub, cv::Size(parameters_->cornerRefinementWinSize, parameters_->cornerRefinementWinSize),
+                   cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::MAX_ITER | cv::TermCriteria::EPS,
+                                    parameters_->cornerRefinementMaxIterations, parameters_->cornerRefinementMinAccuracy));
+  std::array<cv::Point2d, 4> subpix;
+  for (std::size_t k = 0; k < 4; ++k) subpix[k] = cv::Point2d(sub[k].x, sub[k].y);
+  // The edge fit from each start: cornerSubPix's corners place the search windows well on
+  // a marker with a wide quiet zone; the contour's, a pixel or so off, where cornerSubPix
+  // ran to a neighbouring corner. The fit from the contour is taken only when the one from
+  // cornerSubPix is far from a square and it is at least twice as close (both are line
+  // intersections, so neither carries the contour's bias).
+  EdgeRefineOptions edge = options_.edge;
+  edge.cells_per_side = bits_ + 2;
+  std::array<cv::Point2d, 4> edges = subpix, edges_from_contour = contour;
+  EdgeRefineResult fit = refine_corners_by_edges(gray, camera, edges, edge);
+  const EdgeRefineResult fit_from_contour = refine_corners_by_edges(gray, camera, edges_from_contour, edge);
+  constexpr double kRepairAbovePx = 0.10, kInconsistentPx = 0.30;
+  const double e_subpix_start = fit.all() ? square_inconsistency_px(camera, edges) : std::numeric_limits<double>::infinity();
+  if (fit_from_contour.all() && e_subpix_start > kInconsistentPx &&
+      square_inconsistency_px(camera, edges_from_contour) < 0.5 * e_subpix_start) {
+    edges = edges_from_contour;
+    fit = fit_from_contour;
+    for (std::size_t k = 0; k < 4; ++k)
+      if (!fit.refined[k]) edges[k] = subpix[k];  // a corner the edges did not refine keeps its sub-pixel estimate
+  }
+  std::array<cv::Point2d, 4> chosen = edges;  // edge-fitted where it worked, sub-pixel elsewhere
+  double best = square_inconsistency_px(camera, chosen);
+  // Only a set that is clearly not a square is repaired: putting one corner back to
+  // another estimate must at least halve the inconsistency. Image noise alone leaves a few
+  // hundredths of a pixel, which says nothing about any one corner.
+  for (int pass = 0; pass < 2 && best > kRepairAbovePx; ++pass)
+    for (std::size_t k = 0; k < 4; ++k)
+      for (const std::array<cv::Point2d, 4>* other : std::array<const std::array<cv::Point2d, 4>*, 2>{&subpix, &contour}) {
+        std::array<cv::Point2d, 4> trial = chosen;
+        trial[k] = (*other)[k];
+        const double e = square_inconsistency_px(camera, trial);
+        if (e < 0.5 * best) {
+          chosen = trial;
+          best = e;
+        }
+      }
+  if (best > kInconsistentPx && square_inconsistency_px(camera, contour) < 0.5 * best) chosen = contour;
+  o.corners_refined = 0;
+  for (std::size_t k = 0; k < 4; ++k) o.corners_refined += fit.refined[k] && chosen[k] == edges[k] ? 1 : 0;
+  o.corners = chosen;
 }
 
 std::vector<MarkerObservation> MarkerDetector::detect(const cv::Mat& gray, const CameraModel& camera,
@@ -109,7 +184,7 @@ std::vector<MarkerObservation> MarkerDetector::detect(const cv::Mat& gray, const
     for (int k = 0; k < 4; ++k)
       o.corners[static_cast<std::size_t>(k)] =
           cv::Point2d(corners[m][static_cast<std::size_t>(k)].x + roi.x, corners[m][static_cast<std::size_t>(k)].y + roi.y);
-    if (options_.refinement == CornerRefinement::kEdgeFit) refine_corners_by_edges(gray, camera, o.corners, options_.edge);
+    if (options_.refinement == CornerRefinement::kEdgeFit) refine_by_edges_per_corner(gray, camera, o);
     const auto size = sizes.find(o.id);
     if (size != sizes.end()) estimate_pose(gray, camera, size->second, priors, o);
     out.push_back(o);
@@ -248,7 +323,9 @@ std::vector<MarkerObservation> MarkerDetector::track(const cv::Mat& gray, const 
     o.corners = before.corners;
     EdgeRefineOptions edge = options_.edge;
     edge.search_px = std::max(edge.search_px, 4.0);
-    if (!refine_corners_by_edges(gray, camera, o.corners, edge) || !bits_match(gray, o)) continue;
+    // Tracking needs the whole square from the edges: the previous corners are a frame old.
+    if (!refine_corners_by_edges(gray, camera, o.corners, edge).all() || !bits_match(gray, o)) continue;
+    o.corners_refined = 4;
     const auto size = sizes.find(o.id);
     if (size != sizes.end()) estimate_pose(gray, camera, size->second, priors, o);
     out.push_back(o);

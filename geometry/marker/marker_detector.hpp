@@ -45,6 +45,7 @@ struct MarkerObservation {
   double alternative_error_px = 0.0;
   bool ambiguous = false;                  // the two IPPE solutions are hard to tell apart
   bool chose_by_prior = false;
+  int corners_refined = 0;                 // edge_fit: corners moved by the edge fit (others kept the detector's)
 };
 
 class MarkerDetector {
@@ -72,6 +73,7 @@ class MarkerDetector {
   void estimate_pose(const cv::Mat& gray, const CameraModel& camera, double size_m, const std::map<int, Pose>& priors,
                      MarkerObservation& o) const;
   bool bits_match(const cv::Mat& gray, const MarkerObservation& o) const;
+  void refine_by_edges_per_corner(const cv::Mat& gray, const CameraModel& camera, MarkerObservation& o) const;
   DetectorOptions options_;
   cv::Ptr<cv::aruco::Dictionary> dictionary_;
   cv::Ptr<cv::aruco::DetectorParameters> parameters_;

@@ -34,6 +34,28 @@ TEST(RobotConfig, BuiltInDefaultLoads) {
   EXPECT_NEAR(c.touch.approach_speed_mps, 0.010, 1e-12);
 }
 
+// The world's truth never falls back to the controller's belief: where the sim: block is
+// silent, the world takes its own default. Calibrating the belief (calibrate handeye
+// --write, a new vision.camera) must leave the truth it measures where it was.
+TEST(RobotConfig, TheWorldsTruthNeverFallsBackToTheBelief) {
+  RobotConfig c = default_robot_config();
+  c.sim.node.remove("camera_mount");
+  c.sim.node.remove("camera");
+  c.sim.node.remove("arms");
+  const drivers::sim::SimWorldParams before = drivers::sim::parse_sim_params(c);
+  EXPECT_TRUE(before.T_R1tool_cam.isApprox(drivers::sim::SimWorldParams::default_camera_mount()));
+  // The belief moves (as calibrate handeye --write moves it), and so do the lens and bases.
+  c.robot.T_R1tool_cam = Eigen::Isometry3d(Eigen::Translation3d(0.0012, 0.0592, -0.0385));
+  c.vision.camera.fx = 640.0;
+  c.robot.T_world_R1base.translation().x() += 0.003;
+  c.robot.probe_radius_m = 0.006;
+  const drivers::sim::SimWorldParams after = drivers::sim::parse_sim_params(c);
+  EXPECT_TRUE(after.T_R1tool_cam.isApprox(before.T_R1tool_cam, 1e-15));
+  EXPECT_EQ(after.camera.fx, before.camera.fx);
+  EXPECT_TRUE(after.cell.r1.T_world_base.isApprox(before.cell.r1.T_world_base, 1e-15));
+  EXPECT_EQ(after.cell.r1.probe_sphere_radius_m, before.cell.r1.probe_sphere_radius_m);
+}
+
 TEST(RobotConfig, EmptyFileIsAnError) { expect_error("# only a comment\n", "", "empty"); }
 
 TEST(RobotConfig, APartialFileChangesOnlyTheKeysItNames) {

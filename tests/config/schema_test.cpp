@@ -7,6 +7,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
+#include "hal/command_check.hpp"
 
 namespace platehand::config {
 namespace {
@@ -55,7 +56,8 @@ TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
                                           "sim.hil.egm_r2_port", "sim.hil.ft_bus", "sim.hil.r1_gripper_port",
                                           "sim.hil.r2_gripper", "sim.hil.r2_gripper_port", "sim.hil.camera_port", "sim.hil.camera_fps",
                                           "sim.hil.mir_port", "sim.hil.instruments_port", "sim.hil.mir_user",
-                                          "sim.hil.mir_password", "sim.hil.controller_stale_after_ms"};
+                                          "sim.hil.mir_password", "sim.hil.controller_stale_after_ms", "sim.hil.map_error_mm",
+                                          "sim.hil.map_error_deg"};
   for (const char* document : {"robot", "lab"}) {
     for (const SchemaEntry& e : schema(document)) {
       if (!optional.count(e.key)) {
@@ -129,6 +131,15 @@ TEST(ConfigSchema, EveryBoundIsEnforcedAtLoad) {
     }
   }
   EXPECT_GT(checked, 80);
+}
+
+// touch.force_limit_n becomes every touch command's force limit, which the RT command
+// check refuses above hal::CommandLimits::max_force_limit_n: the config may allow no more,
+// or a valid config would give a touch that every cycle refuses.
+TEST(ConfigSchema, TheTouchForceLimitsBoundIsTheCommandChecksBound) {
+  EXPECT_EQ(schema_entry("robot", "touch.force_limit_n").upper_bound(), hal::CommandLimits{}.max_force_limit_n);
+  EXPECT_THROW((void)load_robot_config_text("touch: {force_limit_n: 61}", "t.yaml"), ConfigError);
+  EXPECT_NO_THROW((void)load_robot_config_text("touch: {force_limit_n: 60, abort_force_n: 55}", "t.yaml"));
 }
 
 TEST(ConfigSchema, WholeNumbersAndChoicesAreChecked) {

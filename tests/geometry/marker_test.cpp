@@ -47,7 +47,7 @@ TEST_F(MarkerPipeline, PoseAtSeveralDistancesAndAnglesAfterFiltering) {
         const auto obs = detector.detect(img, params.camera, sizes);
         ASSERT_EQ(obs.size(), 1u) << dist << " m, " << angle_deg << " deg";
         ASSERT_TRUE(obs[0].has_pose);
-        EXPECT_LT(translation_error(obs[0].T_cam_marker, truth), 0.003);
+        EXPECT_LT(translation_error(obs[0].T_cam_marker, truth), 0.003) << dist << " m, " << angle_deg << " deg";
         filter.add(obs[0].T_cam_marker);
       }
       const PoseFilterResult r = filter.estimate();

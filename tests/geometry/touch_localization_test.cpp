@@ -319,6 +319,91 @@ TEST(TouchLocalizationOutliers, SeededHoldOutNeverReturnsAShiftedPose) {
   RecordProperty("refused", refused);
 }
 
+// Class 5 (a reviewer's hold-out): a 4-3-2 plan, one face-1 contact 3 mm early, random
+// instrument yaw, 20 um noise. Removing any good face-1 contact leaves three face-1 points
+// that a tilted plane fits exactly, so several one-contact removals pass the residual test;
+// the search must still name the false contact, never refuse it as a tilt, and never
+// answer off by more than 0.3 mm.
+TEST(TouchLocalizationOutliers, A3mmFalseFace1ContactOnA432PlanIsAlwaysNamed) {
+  std::mt19937_64 rng(2026);
+  int named = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Pose T = random_level_pose(rng);
+    ContactSet set = synthetic(T, {4, 3, 2}, trial % 2 ? 1.0 : -1.0, 2e-5, &rng);
+    const int idx = static_cast<int>(rng() % 4u);  // face 1's contacts come first
+    FaceContact& c = set.contacts[static_cast<std::size_t>(idx)];
+    ASSERT_EQ(c.face, 1);
+    c.centre -= c.approach.normalized() * 3e-3;
+    const LocalizationResult r = solve_touch_localization(set);
+    SCOPED_TRACE(::testing::Message() << "trial " << trial << " contact " << idx);
+    ASSERT_TRUE(r.ok()) << error_code(r.error) << " (face " << r.error_face << ")";
+    EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]);
+    EXPECT_EQ(r.outlier_count, 1);
+    EXPECT_LT(translation_error(r.T_ref_inst, T), 0.3e-3);
+    named += r.ok() && r.is_outlier[static_cast<std::size_t>(idx)] ? 1 : 0;
+  }
+  EXPECT_EQ(named, 300);
+}
+
+// The same class on contact layouts of no plan: each face's points anywhere on it, so the
+// three face-1 contacts left without the false one are often nearly collinear. The search
+// starts such a subset from the fit of all contacts and lets the joint fit decide, instead
+// of giving the subset up (which left only the tilt check: tilt_exceeded). An answer is the
+// fit without the false contact (what noise alone allows on that layout); a refusal names
+// face 1.
+TEST(TouchLocalizationOutliers, A3mmFalseFace1ContactOnFreeLayoutsIsNamedOrRefusedNamingFace1) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(0.1, 0.9), s(-1, 1);
+  std::normal_distribution<double> g(0, 1);
+  int named = 0, tilt_refusals = 0, unstartable = 0;
+  const int trials = 300;
+  for (int t = 0; t < trials; ++t) {
+    const Pose T = make_pose_rpy(0.4 + 0.1 * s(rng), 0.1 * s(rng), 0.25, 0, 0, kPi * s(rng));
+    const double L = 0.08 + 0.1 * u(rng), W = 0.08 + 0.1 * u(rng), H = 0.05 + 0.05 * u(rng);
+    const double s3 = t % 2 ? 1.0 : -1.0, inward_y = -s3;
+    ContactSet set, clean;
+    set.probe_radius_m = clean.probe_radius_m = kRadius;
+    auto add = [&](int face, const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+      FaceContact c;
+      c.face = face;
+      c.centre = T * (p + n * kRadius) + Eigen::Vector3d(g(rng), g(rng), g(rng)) * 2e-5;
+      c.approach = -(T.linear() * n);
+      set.add(c);
+    };
+    for (int i = 0; i < 4; ++i) add(1, {-L * u(rng), inward_y * W * u(rng), 0}, Eigen::Vector3d::UnitZ());
+    for (int i = 0; i < 3; ++i) add(2, {0, inward_y * W * u(rng), -H * u(rng)}, Eigen::Vector3d::UnitX());
+    for (int i = 0; i < 2; ++i) add(3, {-L * u(rng), 0, -H * u(rng)}, s3 * Eigen::Vector3d::UnitY());
+    const int idx = static_cast<int>(rng() % 4u);
+    for (int i = 0; i < set.count; ++i)
+      if (i != idx) clean.add(set.contacts[static_cast<std::size_t>(i)]);
+    FaceContact& bad = set.contacts[static_cast<std::size_t>(idx)];
+    bad.centre -= bad.approach.normalized() * 3e-3;
+    // The fit of the same contacts without the false one is what noise alone allows on this
+    // layout. Where its closed-form start fails (near-collinear faces), the truth stands in.
+    const LocalizationResult reference = solve_touch_localization(clean);
+    unstartable += reference.ok() ? 0 : 1;
+    const LocalizationResult r = solve_touch_localization(set);
+    SCOPED_TRACE(::testing::Message() << "trial " << t << " contact " << idx);
+    if (r.ok()) {
+      ++named;
+      EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]);
+      if (reference.ok()) {
+        EXPECT_LT(translation_error(r.T_ref_inst, reference.T_ref_inst), 0.3e-3);
+      } else {
+        EXPECT_LT(translation_error(r.T_ref_inst, T), 1e-3);
+      }
+    } else {
+      // A refusal names face 1, unless the layout fixes no pose even without the false contact.
+      EXPECT_TRUE(r.error_face == 1 || r.retouch_face[0] || !reference.ok()) << error_code(r.error);
+      tilt_refusals += r.error == LocalizationError::kTiltExceeded ? 1 : 0;
+    }
+  }
+  EXPECT_GE(named, trials - 6);
+  EXPECT_EQ(tilt_refusals, 0);  // before the joint start: 3 of these 300
+  RecordProperty("unstartable", unstartable);
+  RecordProperty("named", named);
+}
+
 TEST(TouchLocalization, EnforcingLevelFace1KeepsZUp) {
   std::mt19937_64 rng(3);
   const Pose T = make_pose_rpy(0.45, 0, 0.25, 0, 0, 0.7);

@@ -125,14 +125,35 @@ elseif(SCRIPT STREQUAL "run")
   run_expect(0 experiment mockup --reps 1 --seed 1 --out ${CMAKE_CURRENT_BINARY_DIR}/exp_mockup --json)
   json_number("${LAST_OUT}" cvtf success CV+TF)
   json_number("${LAST_OUT}" p anova p)
+  json_number("${LAST_OUT}" spread_n spread CV+TF x_mm n)
   if(cvtf LESS 0.99)
     message(FATAL_ERROR "experiment mockup: CV+TF success ${cvtf}")
+  endif()
+  # The ANOVA's p is a probability, and with seed 1 the strategies differ (VL's taught
+  # handover misses at most orientations): p must say so.
+  if(NOT p MATCHES "^[0-9][0-9.eE+-]*$" OR p LESS 0 OR p GREATER 1)
+    message(FATAL_ERROR "experiment mockup: ANOVA p '${p}' is not a probability")
+  endif()
+  if(NOT p LESS 0.05)
+    message(FATAL_ERROR "experiment mockup: ANOVA p ${p}: the strategies did not differ")
+  endif()
+  # Spreads are over the trials that released the plate, and say how many.
+  if(NOT spread_n MATCHES "^[0-9]+$" OR spread_n LESS 2)
+    message(FATAL_ERROR "experiment mockup: CV+TF spread over n = '${spread_n}' released trials")
   endif()
   foreach(f report.md results.json success_by_orientation.png std_by_strategy.png time_by_strategy.png)
     if(NOT EXISTS ${CMAKE_CURRENT_BINARY_DIR}/exp_mockup/${f})
       message(FATAL_ERROR "experiment mockup did not write ${f}")
     endif()
   endforeach()
+  # The referee only scores: a plate caught on the chamfer (R2's fingers 2.5 mm off centre,
+  # seed 1) is seen by the sealer's own sensor, the run stops on that reading, and the exit
+  # code names the referee's score too.
+  string(REGEX REPLACE "plate_grip_error_mm: *[0-9.]+" "plate_grip_error_mm: 2.5" grip_lab "${lab}")
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/grip_lab.yaml "${grip_lab}")
+  run_expect(1 run --seed 1 --quiet --lab ${CMAKE_CURRENT_BINARY_DIR}/grip_lab.yaml)
+  expect_contains("${LAST_ERR}" "does not confirm the plate")
+  expect_contains("${LAST_ERR}" "the referee scored run 1 plate_sealer place: score 0.5")
   run_expect(2 experiment nothing)
   run_expect(2 run --strategy teleport)
   expect_contains("${LAST_ERR}" "--strategy")
@@ -246,6 +267,18 @@ elseif(SCRIPT STREQUAL "vision")
   endif()
   run_expect(0 detect --source images:${B} --camera ${B}/camera.yaml --marker-mm 22 --json)
   expect_contains("${LAST_OUT}" "T_cam_marker")
+  # On a ChArUco board (chessboard corners a few pixels from every marker corner, small
+  # markers with thin borders) the default refinement is never worse than none, by the
+  # poses' reprojection and by the corners against render-board's truth.
+  run_expect(0 detect --source images:${B} --camera ${B}/truth.yaml --marker-mm 22 --json)
+  file(WRITE ${B}/detect_default.jsonl "${LAST_OUT}")
+  run_expect(0 detect --source images:${B} --camera ${B}/truth.yaml --marker-mm 22 --refinement none --json)
+  file(WRITE ${B}/detect_none.jsonl "${LAST_OUT}")
+  execute_process(COMMAND /usr/bin/python3 ${SOURCE_DIR}/tools/refinement_compare.py ${B}/detect_default.jsonl
+                          ${B}/detect_none.jsonl ${B}/corners_truth.json RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT code EQUAL 0)
+    message(FATAL_ERROR "edge_fit against none on the ChArUco views:\n${out}${err}")
+  endif()
   # vision.calibration_file is read (relative to robot.yaml) and replaces vision.camera.
   file(READ ${SOURCE_DIR}/../config/default/lab.yaml lab)
   string(REGEX REPLACE "\nprotocol:.*$" "\nprotocol:\n  - {station: storage, action: pick}\n" lab "${lab}")
@@ -361,6 +394,14 @@ elseif(SCRIPT STREQUAL "wires")
   file(WRITE ${B}/hil_gripper.yaml "sim: {hil: {r2_gripper: robotiq}}\n")
   run_expect(3 hil --config ${B}/hil_gripper.yaml --duration 1)
   expect_contains("${LAST_ERR}" "sim.hil.r2_gripper")
+  file(WRITE ${B}/hil_map.yaml "sim: {hil: {map_error_mm: 80}}\n")
+  run_expect(3 hil --config ${B}/hil_map.yaml --duration 1)
+  expect_contains("${LAST_ERR}" "sim.hil.map_error_mm")
+  # A world nobody drove has no placement to vouch for: exit 1, saying so; its truth is the
+  # lab file off by the default map error.
+  run_expect(1 hil --duration 1)
+  expect_contains("${LAST_OUT}" "no placement happened")
+  expect_contains("${LAST_OUT}" "truth of plate_sealer")
   # The MiR over REST on the virtual clock: the whole CMC protocol, deterministic.
   file(WRITE ${B}/mir.yaml "drivers: {base: {type: mir, peer: sim, params: {user: platehand, password: platehand}}}\n")
   run_expect(0 run --config ${B}/mir.yaml --json --quiet)

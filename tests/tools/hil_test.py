@@ -146,6 +146,12 @@ def expect_completed(faults=None, config=None):
         fail("the frames did not all carry their capture time: %s" % cam)
     if placement_score(hil_report) < 1.0 or hil_code != 0:
         fail("the referee scored %s (hil exit %s)" % (hil_report["placements"], hil_code))
+    # The world's truth is not the lab file: each instrument stands off it by the default
+    # map error (3 mm, 1 deg), and the controller found them all the same.
+    errors = hil_report.get("truth_error", {})
+    off = max((abs(e["dx_mm"]) + abs(e["dy_mm"]) for e in errors.values()), default=0.0)
+    if len(errors) < 2 or off < 0.5:
+        fail("platehand hil ran with its lab file as the truth: %s" % errors)
     for arm in ("r1", "r2"):
         if hil_report["devices"][arm].get("socket_errors") != 0:
             fail("the hil side's EGM %s hit socket errors: %s" % (arm, hil_report["devices"][arm]))

@@ -33,6 +33,22 @@ TEST_F(LabSessionTest, PickAndPlaceSucceedWithoutRecoveries) {
   EXPECT_LT(std::abs(place.dx_mm), 1.5);
 }
 
+// The referee only scores. A plate caught on the chamfer (0.5) is what the instrument's own
+// sensor reports as not seated: the controller fails the step on that reading, and the
+// referee's score and reason go into the record beside it, never into its error.
+TEST_F(LabSessionTest, TheRefereeScoresAPlacementAndTheControllerActsOnTheNestSensor) {
+  lab.plate_grip_error_m = 0.0025;  // R2's fingers take the plate 2.5 mm (1 sigma) off centre
+  LabSession s(robot, lab, 1, fsm::Strategy::kCvTf);
+  ASSERT_TRUE(s.do_step(pick_storage, 0).ok);
+  const StepRecord place = s.do_step(place_sealer, 0);
+  EXPECT_EQ(place.score, 0.5);
+  EXPECT_TRUE(place.released);
+  EXPECT_FALSE(place.ok);
+  EXPECT_NE(place.error.find("does not confirm the plate"), std::string::npos) << place.error;
+  EXPECT_EQ(place.error.find("score"), std::string::npos) << place.error;  // not the referee's words
+  EXPECT_NE(place.judgement.find("caught on the chamfer edge"), std::string::npos) << place.judgement;
+}
+
 TEST_F(LabSessionTest, MarkerNotFoundRecoversBySearchPattern) {
   LabSession s(robot, lab, 4, fsm::Strategy::kCvTf);
   s.faults().hide_marker_frames = robot.vision.frames_per_estimate + 1;  // the first look and the first search view

@@ -1,6 +1,7 @@
 #include "tools/app/hil_world.hpp"
 
 #include <cmath>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -45,7 +46,7 @@ HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
   const config::YamlReader h = sim.child_or_empty("hil");
   h.only_keys({"bind_address", "controller_address", "egm_r1_port", "egm_r2_port", "ft_bus", "r1_gripper_port",
                "r2_gripper_port", "r2_gripper", "camera_port", "camera_fps", "mir_port", "instruments_port", "mir_user", "mir_password",
-               "controller_stale_after_ms"});
+               "controller_stale_after_ms", "map_error_mm", "map_error_deg"});
   e.bind_address = h.text_or("bind_address", e.bind_address);
   e.controller_address = h.text_or("controller_address", e.controller_address);
   e.egm_r1_port = udp_port(h, "egm_r1_port", e.egm_r1_port);
@@ -68,6 +69,10 @@ HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
   e.controller_stale_after_ms = h.positive_or("controller_stale_after_ms", e.controller_stale_after_ms);
   if (e.controller_stale_after_ms < 4.0 || e.controller_stale_after_ms > 200.0)
     h.fail("controller_stale_after_ms", "must be 4..200 ms (the EGM driver's range)");
+  e.map_error_mm = h.non_negative_or("map_error_mm", e.map_error_mm);
+  if (e.map_error_mm > 50.0) h.fail("map_error_mm", "must be 0..50 mm (beyond, the marker search cannot find the instrument)");
+  e.map_error_deg = h.non_negative_or("map_error_deg", e.map_error_deg);
+  if (e.map_error_deg > 10.0) h.fail("map_error_deg", "must be 0..10 deg");
   return e;
 }
 
@@ -280,6 +285,20 @@ HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& la
   const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
   for (auto arm : {drivers::sim::ArmId::kR1, drivers::sim::ArmId::kR2})
     cell.set_arm_pose(arm, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_.now_ns());
+  // The world's own truth: every instrument off its lab-file pose (the controller's map) by
+  // a seeded error, so the controller finds each as it would in a real lab.
+  std::mt19937_64 map_rng(seed * 0x9E3779B97F4A7C15ULL + 0x5851F42D4C957F2DULL);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (const auto& i : lab_.instruments) {
+    const double dx = unit(map_rng) * endpoints_.map_error_mm * 1e-3, dy = unit(map_rng) * endpoints_.map_error_mm * 1e-3;
+    const double dyaw = geometry::deg_to_rad(unit(map_rng) * endpoints_.map_error_deg);
+    // About the instrument's own corner, in the map's plane (instruments stand on benches).
+    Eigen::Isometry3d T_map_true = i.T_map_inst;
+    T_map_true.linear() = Eigen::AngleAxisd(dyaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * i.T_map_inst.linear();
+    T_map_true.translation() += Eigen::Vector3d(dx, dy, 0.0);
+    world_->set_instrument_pose(i.name, T_map_true);
+    truth_error_[i.name] = {{"dx_mm", dx * 1e3}, {"dy_mm", dy * 1e3}, {"dyaw_deg", geometry::rad_to_deg(dyaw)}};
+  }
   for (const auto& i : lab_.instruments)
     if (i.kind == config::InstrumentKind::kStorage) {
       world_->put_plate_in(i.name);
@@ -567,6 +586,7 @@ nlohmann::json HilWorld::report() {
   nlohmann::json j;
   j["placements"] = placements;
   j["plate_location"] = world_->plate_location();
+  j["truth_error"] = truth_error_;  // each instrument's true pose against the lab file
   j["faults_fired"] = fired_;
   j["world_loop"] = {{"cycles", stats.cycles}, {"missed_cycles", stats.missed_cycles}, {"longest_gap_us", stats.longest_gap_us}};
   j["devices"] = {{"r1", egm(*d.egm_r1, drivers::sim::ArmId::kR1)},

@@ -62,6 +62,11 @@ struct HilEndpoints {
   // Both processes share this machine's cores, and the world's thread has scheduling gaps
   // (up to 30 ms measured on a 2-core VM) that a robot controller's own computer does not.
   double controller_stale_after_ms = 50.0;
+  // The world's truth against the lab file: each instrument stands off its lab-file pose by
+  // a seeded draw, uniform within these bounds in x, y and yaw, as a real lab map is only
+  // approximate (sim.hil.map_error_mm / map_error_deg; 0 makes the lab file the truth).
+  double map_error_mm = 3.0;
+  double map_error_deg = 1.0;
 };
 // Throws config::ConfigError naming the key.
 HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot);
@@ -128,6 +133,7 @@ class HilWorld {
   std::vector<std::pair<std::string, std::string>> pending_calls_;
   std::map<std::string, int> call_counts_;
   std::vector<std::string> fired_;
+  nlohmann::json truth_error_ = nlohmann::json::object();  // per instrument: the truth against the lab file
 };
 
 }  // namespace platehand::app

@@ -248,6 +248,8 @@ void LabSession::remove_plate() {
 }
 
 void LabSession::judge(StepRecord& rec) {
+  // The referee only scores: what it finds goes into the record and never into rec.ok or
+  // rec.error, which are the controller's own view of the step (what it sensed).
   if (!world_) return;  // no referee here: platehand hil's judges (score stays -1)
   const auto placements = world_->placements();
   if (rec.action != "place") {
@@ -255,30 +257,25 @@ void LabSession::judge(StepRecord& rec) {
     return;
   }
   if (placements.size() <= placements_judged_) {  // nothing was released
-    if (rec.ok) {
-      rec.ok = false;
-      rec.error = "the referee saw no release at " + rec.instrument;
+    if (rec.ok) {  // the controller believes it placed: the referee says it did not
+      rec.score = 0.0;
+      rec.judgement = "the referee saw no release at " + rec.instrument;
     }
     return;
   }
   const drivers::sim::PlacementRecord& p = placements.back();
   placements_judged_ = placements.size();
   const drivers::sim::PlacementOutcome& o = p.outcome;
+  rec.released = true;
   rec.score = o.score;
   rec.outcome = o.label();
   rec.dx_mm = o.dx_m * 1e3;
   rec.dy_mm = o.dy_m * 1e3;
   rec.dyaw_deg = geometry::rad_to_deg(o.dyaw_rad);
-  if (!rec.ok) return;
-  if (o.score <= 0.0) {
-    rec.ok = false;
-    rec.error = "plate not seated in " + rec.instrument + " (" + o.reason + ": " + fmt(o.footprint_excursion_m * 1e3, 2) +
-                " mm past the edge, " + fmt(o.release_height_m * 1e3, 1) + " mm above the seat)";
-  } else if (o.score < 1.0) {
-    // A minor misalignment (0.5) is a defect a lab would notice: only a seated plate (1) is done.
-    rec.ok = false;
-    rec.error = "plate not fully seated in " + rec.instrument + " (" + rec.outcome + ", score " + fmt(o.score, 1) + ")";
-  }
+  if (o.score < 1.0)
+    rec.judgement = std::string(o.reason) + " (" + fmt(o.footprint_excursion_m * 1e3, 2) + " mm past the edge, corners " +
+                    fmt(o.lowest_corner_m * 1e3, 1) + " to " + fmt(o.highest_corner_m * 1e3, 1) + " mm above the seat, tilt " +
+                    fmt(geometry::rad_to_deg(o.tilt_rad), 1) + " deg)";
 }
 
 StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress) {

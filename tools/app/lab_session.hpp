@@ -2,8 +2,8 @@
 // The lab, composed: the simulated world (drivers/sim) and its drivers chosen by
 // robot.yaml's drivers:, the RT thread running the controller cycle from activation to
 // shutdown, and the station executor (fsm/executor) on top. This is also where the
-// referee sits for run, experiments and tests: it judges each placement from the
-// world's truth and scripts faults. The executor sees none of it. With
+// referee sits for run, experiments and tests: it scores each placement from the
+// world's truth and scripts faults; it only scores and never steers. The executor sees none of it. With
 // drivers.instruments: hil the world and its referee are another process's (platehand
 // hil) and this one has neither: placements are not judged here (score -1). Non-RT.
 #include <functional>
@@ -55,8 +55,9 @@ class LabSession {
   // for an all-sim session). Nothing may be run afterwards.
   nlohmann::json stop_and_report_drivers();
 
-  // A run of the lab's protocol; each placement is judged by the referee, and a step
-  // whose plate did not score 1 fails.
+  // A run of the lab's protocol; each placement is scored by the referee (StepRecord::score,
+  // judgement). The score never changes what the controller does: the run goes on or stops
+  // as the controller senses it.
   RunRecord run_protocol(int run_index, const ProgressFn& progress = {});
   // Any list of the lab's steps; `after_step` sees each judged step before the next starts
   // (the service journals custody there).

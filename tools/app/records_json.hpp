@@ -15,7 +15,9 @@ inline nlohmann::json step_json(const fsm::executor::StepRecord& s) {
                       {"phases_s", phases}, {"recoveries", s.recoveries}};
   if (s.score >= 0) {
     j["score"] = s.score;
-    j["plate_offset"] = {{"dx_mm", s.dx_mm}, {"dy_mm", s.dy_mm}, {"dyaw_deg", s.dyaw_deg}};
+    j["released"] = s.released;
+    if (s.released) j["plate_offset"] = {{"dx_mm", s.dx_mm}, {"dy_mm", s.dy_mm}, {"dyaw_deg", s.dyaw_deg}};
+    if (!s.judgement.empty()) j["judgement"] = s.judgement;
   }
   if (!s.error.empty()) j["error"] = s.error;
   return j;

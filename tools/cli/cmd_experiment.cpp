@@ -79,7 +79,8 @@ struct Trial {
   std::string group;      // strategy or instrument
   double orientation_deg = 0;
   double score = 0;
-  double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;
+  double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;  // meaningful only when released
+  bool released = false;                      // the plate was let go (a trial without has no offset)
   double duration_s = 0;
   std::map<std::string, double> phases;
   std::vector<std::string> phase_order;  // execution order
@@ -88,7 +89,7 @@ struct Trial {
 };
 
 nlohmann::json trial_json(const Trial& t) {
-  return {{"group", t.group}, {"orientation_deg", t.orientation_deg}, {"score", t.score}, {"dx_mm", t.dx_mm},
+  return {{"group", t.group}, {"orientation_deg", t.orientation_deg}, {"score", t.score}, {"released", t.released}, {"dx_mm", t.dx_mm},
           {"dy_mm", t.dy_mm}, {"dyaw_deg", t.dyaw_deg}, {"duration_s", t.duration_s}, {"phases_s", t.phases},
           {"phase_order", t.phase_order}, {"recoveries", t.recoveries}, {"outcome", t.outcome}, {"error", t.error}};
 }
@@ -103,6 +104,7 @@ Trial place_once(app::LabSession& session, const std::string& group, double orie
   t.dx_mm = rec.dx_mm;
   t.dy_mm = rec.dy_mm;
   t.dyaw_deg = rec.dyaw_deg;
+  t.released = rec.released;
   t.duration_s = rec.duration_s;
   for (const auto& p : rec.phases) {
     if (!t.phases.count(p.state)) t.phase_order.push_back(p.state);

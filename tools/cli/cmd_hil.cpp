@@ -39,7 +39,11 @@ constexpr const char* kHelp =
     "  dx_mm, dy_mm, dyaw_deg}, mir_abort {}.\n"
     "  It runs until SIGINT or SIGTERM (or --duration S), then reports as the referee: every placement's\n"
     "  score from the world's truth, the faults fired, what each device side counted (text, or --json on\n"
-    "  stdout). Exit 0 when every placement scored 1, 1 when one did not, 3 on a bad config or faults file.\n"
+    "  stdout). Exit 0 when every placement scored 1, 1 when one did not or none happened, 3 on a bad config\n"
+    "  or faults file.\n"
+    "  The world's truth is the lab file with each instrument off by a seeded error, uniform within\n"
+    "  sim.hil.map_error_mm (3) in x and y and map_error_deg (1) in yaw, as a real lab map is approximate;\n"
+    "  the report says each instrument's error (truth_error).\n"
     "  Defaults: the built-in lab and robot.yaml, --seed sim.seed (1), no faults, no --duration.\n";
 
 void write_file_atomically(const std::string& path, const std::string& text) {
@@ -95,7 +99,8 @@ int cmd_hil(const Argv& argv) {
   }
   world.stop();
   const nlohmann::json report = world.report();
-  bool all_seated = true;
+  // No placement at all is no success: the referee has nothing to vouch for.
+  bool all_seated = !report["placements"].empty();
   for (const auto& p : report["placements"]) all_seated = all_seated && p["score"].get<double>() >= 1.0;
   if (json) {
     std::cout << report.dump(2) << std::endl;
@@ -105,7 +110,11 @@ int cmd_hil(const Argv& argv) {
       std::printf("  %-20s score %.1f (%s)  dx %+.2f mm  dy %+.2f mm  dyaw %+.2f deg\n",
                   p["instrument"].get<std::string>().c_str(), p["score"].get<double>(), p["outcome"].get<std::string>().c_str(),
                   p["dx_mm"].get<double>(), p["dy_mm"].get<double>(), p["dyaw_deg"].get<double>());
+    if (report["placements"].empty()) std::printf("  no placement happened: exit 1\n");
     std::printf("  plate now: %s\n", report["plate_location"].get<std::string>().c_str());
+    for (const auto& [name, e] : report["truth_error"].items())
+      std::printf("  truth of %-18s off the lab file by %+.2f, %+.2f mm, %+.2f deg\n", name.c_str(), e["dx_mm"].get<double>(),
+                  e["dy_mm"].get<double>(), e["dyaw_deg"].get<double>());
     for (const auto& f : report["faults_fired"]) std::printf("  fault fired: %s\n", f.get<std::string>().c_str());
     const auto& d = report["devices"];
     for (const char* arm : {"r1", "r2"})

@@ -26,8 +26,10 @@ constexpr const char* kHelp =
     "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab. The RT loop runs\n"
     "  on its own thread for the whole session, on robot.yaml's loop.clock (virtual: lockstep, faster than\n"
     "  real time; real: the configured period with the rt: settings); the summary reports its statistics.\n"
-    "  Live progress goes to stderr; the summary (or --json) to stdout. A run completes only when every\n"
-    "  placement scored 1 (seated). Exit 0 when every run completed, 1 otherwise (the summary names the step).\n"
+    "  Live progress goes to stderr; the summary (or --json) to stdout. A run completes when the controller\n"
+    "  carried out every step as it sensed them (an instrument's plate sensor confirms each placement); the\n"
+    "  referee scores every placement from the world's truth but never steers the run. Exit 0 when every run\n"
+    "  completed and every placement scored 1, 1 otherwise (the summary names the step and the score).\n"
     "  SIGINT or SIGTERM: the motion under way ends, R1 parks, R2 keeps the plate, the partial summary (or\n"
     "  JSON) is printed and the exit code is 130 or 143.\n"
     "  With drivers.instruments: hil (a robot.yaml from `platehand hil --write-robot`) the world is another\n"
@@ -189,12 +191,18 @@ int cmd_run(const Argv& argv) {
                  StopSignalScope::received(), completed, runs, session.plate_in_gripper() ? " and R2 holds the plate" : "");
     return StopSignalScope::exit_code();
   }
+  bool ok = true;
   if (completed != runs) {
     std::fprintf(stderr, "platehand run: %ld of %ld runs completed; stopped at %s\n", completed, runs,
                  records.empty() ? "start" : records.back().failure.c_str());
-    return kExitFailure;
+    ok = false;
   }
-  return kExitOk;
+  // The referee's scores decide the exit code after the run, never the run itself.
+  for (const std::string& b : placements_below_one(records)) {
+    std::fprintf(stderr, "platehand run: the referee scored %s\n", b.c_str());
+    ok = false;
+  }
+  return ok ? kExitOk : kExitFailure;
 }
 
 }  // namespace platehand::tools

@@ -1,6 +1,10 @@
 // platehand sim render-board: rendered ChArUco views with their true intrinsics.
 #include <cstdio>
+#include <array>
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <iostream>
 #include <random>
 #include <sstream>
@@ -29,7 +33,9 @@ constexpr const char* kRenderBoardHelp =
     "usage: platehand sim render-board --out DIR [--board charuco:COLSxROWS:SQUARE_MM:MARKER_MM:DICT] [--views N] [--seed S]\n"
     "                                  [--json]\n"
     "  Renders N views of a ChArUco board with the simulated camera (DIR/board_NNN.png) and writes the true\n"
-    "  intrinsics to DIR/truth.yaml, so camera calibration can be tested end to end.\n"
+    "  intrinsics to DIR/truth.yaml, so camera calibration can be tested end to end, and every marker's true\n"
+    "  corners in every view to DIR/corners_truth.json ({frame: {id: [[x, y] x 4]}}, pixels, aruco order),\n"
+    "  so a corner refinement can be judged against the truth, not only by its reprojection.\n"
     "  Defaults: --board charuco:7x5:30:22:apriltag_36h11, --views 20, --seed 1.\n";
 }  // namespace
 
@@ -56,6 +62,24 @@ int cmd_sim_render_board(const Argv& argv) {
   drivers::sim_camera::TexturedPlane plane;
   plane.texture = texture;
   plane.size_m = cv::Size2d((spec.cols + 1) * spec.square_m, (spec.rows + 1) * spec.square_m);
+  // The markers' true corners on the plane. The board is drawn on whole texels, so every
+  // marker edge lies on a texel boundary: the corners the detector finds on the crisp
+  // texture, rounded to the nearest boundary, are exact (texel (i, j) covers [i, i+1)).
+  std::map<int, std::array<Eigen::Vector3d, 4>> plane_corners;
+  {
+    std::vector<std::vector<cv::Point2f>> found;
+    std::vector<int> ids;
+    auto p = cv::aruco::DetectorParameters::create();
+    p->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
+    cv::aruco::detectMarkers(board_img, marker::dictionary_by_name(spec.dictionary), found, ids, p);
+    for (std::size_t m = 0; m < ids.size(); ++m)
+      for (std::size_t k = 0; k < 4; ++k) {
+        const double u = std::round(found[m][k].x + 0.5) + ppsq / 2, v = std::round(found[m][k].y + 0.5) + ppsq / 2;
+        plane_corners[ids[m]][k] = Eigen::Vector3d((u / texture.cols - 0.5) * plane.size_m.width,
+                                                   (0.5 - v / texture.rows) * plane.size_m.height, 0.0);
+      }
+  }
+  nlohmann::json corners_truth = nlohmann::json::object();
   std::mt19937_64 rng(seed * 13 + 5);
   std::uniform_real_distribution<double> u(-1, 1), u01(0, 1);
   const double extent = std::max(spec.cols, spec.rows) * spec.square_m;
@@ -69,10 +93,33 @@ int cmd_sim_render_board(const Argv& argv) {
     R.col(1) = R.col(2).cross(R.col(0));
     R = R * Eigen::AngleAxisd(geometry::kPi * u(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
     cv::Mat img;
-    renderer.render(geometry::make_pose(R, eye), {plane}, {}, img);
+    const Pose T_world_cam = geometry::make_pose(R, eye);
+    renderer.render(T_world_cam, {plane}, {}, img);
     char name[64];
     std::snprintf(name, sizeof name, "board_%03ld.png", v);
     cv::imwrite((std::filesystem::path(out) / name).string(), img);
+    nlohmann::json view = nlohmann::json::object();
+    for (const auto& [id, pts] : plane_corners) {
+      std::vector<cv::Point3d> in_cam;
+      bool in_front = true;
+      for (const Eigen::Vector3d& q : pts) {
+        const Eigen::Vector3d c = T_world_cam.inverse() * (plane.T_world_plane * q);
+        in_front = in_front && c.z() > 0.0;
+        in_cam.emplace_back(c.x(), c.y(), c.z());
+      }
+      if (!in_front) continue;
+      std::vector<cv::Point2d> px;
+      cv::projectPoints(in_cam, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), params.camera.K, params.camera.distortion, px);
+      nlohmann::json c = nlohmann::json::array();
+      for (const auto& q : px) c.push_back({q.x, q.y});
+      view[std::to_string(id)] = c;
+    }
+    corners_truth[name] = view;
+  }
+  {
+    std::ofstream f(std::filesystem::path(out) / "corners_truth.json");
+    if (!f) throw UsageError("--out " + out + ": cannot write corners_truth.json");
+    f << corners_truth.dump() << "\n";
   }
   marker::save_camera_model((std::filesystem::path(out) / "truth.yaml").string(), params.camera);
   if (args.flag("--json")) {

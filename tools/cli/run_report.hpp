@@ -53,6 +53,21 @@ inline void print_loop_summary(const LoopReport& l) {
               static_cast<unsigned long long>(l.failed_cycles));
 }
 
+// The referee's verdict over a session: every placement it scored below 1, as
+// "run R STATION place: score S (why)". Empty when all scored 1 (or nothing was scored).
+inline std::vector<std::string> placements_below_one(const std::vector<app::RunRecord>& runs) {
+  std::vector<std::string> out;
+  for (const auto& r : runs)
+    for (const auto& s : r.steps)
+      if (s.score >= 0.0 && s.score < 1.0) {
+        char score[16];
+        std::snprintf(score, sizeof score, "%.1f", s.score);
+        out.push_back("run " + std::to_string(r.index + 1) + " " + s.station + " " + s.action + ": score " + score +
+                      (s.judgement.empty() ? "" : " (" + s.judgement + ")"));
+      }
+  return out;
+}
+
 inline nlohmann::json run_report_json(const std::vector<app::RunRecord>& runs, long completed, double sim_s, double wall_s,
                                       fsm::Strategy strategy, std::uint64_t seed) {
   nlohmann::json list = nlohmann::json::array();
@@ -68,8 +83,12 @@ inline nlohmann::json run_report_json(const std::vector<app::RunRecord>& runs, l
     if (!r.failure.empty()) j["failure"] = r.failure;
     list.push_back(j);
   }
+  long scored = 0;
+  for (const auto& r : runs)
+    for (const auto& s : r.steps) scored += s.score >= 0.0 ? 1 : 0;
   return {{"runs", list}, {"completed", completed}, {"sim_time_s", sim_s}, {"wall_time_s", wall_s},
-          {"speedup", wall_s > 0 ? sim_s / wall_s : 0.0}, {"strategy", fsm::to_string(strategy)}, {"seed", seed}};
+          {"speedup", wall_s > 0 ? sim_s / wall_s : 0.0}, {"strategy", fsm::to_string(strategy)}, {"seed", seed},
+          {"placements_scored", scored}, {"placements_below_1", placements_below_one(runs)}};
 }
 
 inline void print_run_summary(const std::vector<app::RunRecord>& runs, long completed, long requested, double sim_s,
@@ -86,8 +105,14 @@ inline void print_run_summary(const std::vector<app::RunRecord>& runs, long comp
         for (const auto& x : s.recoveries) std::printf(" %s", x.c_str());
       }
       if (!s.error.empty()) std::printf("  [%s]", s.error.c_str());
+      if (!s.judgement.empty()) std::printf("  referee: %s", s.judgement.c_str());
       std::printf("\n");
     }
+  }
+  const std::vector<std::string> below = placements_below_one(runs);
+  if (!below.empty()) {
+    std::printf("referee: %zu placement(s) scored below 1\n", below.size());
+    for (const auto& b : below) std::printf("  %s\n", b.c_str());
   }
   std::printf("%.1f min simulated in %.1f s wall (%.0fx real time)\n", sim_s / 60, wall_s, wall_s > 0 ? sim_s / wall_s : 0.0);
 }

@@ -64,6 +64,9 @@ TEST(MirJson, EveryBadBodyIsRefusedNamingTheField) {
   EXPECT_NE(refusal([] { decode_queued_id(R"({"id": "four"})"); }).find("'id'"), std::string::npos);
   EXPECT_NE(refusal([] { decode_missions(R"([{"guid": "a"}])"); }).find("'name'"), std::string::npos);
   EXPECT_EQ(decode_queue_entry(R"({"id": 4, "state": "Aborted", "message": "blocked"})").message, "blocked");
+  // A real MiR may say "Abort" as well as "Aborted": both end the mission as aborted.
+  EXPECT_EQ(decode_queue_entry(R"({"id": 4, "state": "Abort"})").state, MissionState::kAborted);
+  EXPECT_EQ(decode_queue_entry(R"({"id": 4, "state": "Aborted"})").state, MissionState::kAborted);
 }
 
 TEST(MirJson, RandomBytesAreRefusedOrDecodeIntoFiniteValues) {

@@ -1,3 +1,5 @@
+#include <utility>
+
 #include <gtest/gtest.h>
 
 #include "drivers/sim/placement_judge.hpp"
@@ -95,6 +97,59 @@ TEST(PlacementJudge, ScoresZeroWhenNotReallySeated) {
   EXPECT_STREQ(quarter.reason, "turned further than the chamfer corrects");
   EXPECT_EQ(judge_placement(n, plate_at(n, 0, 0, 3.14159265)).score, 0.0);  // A1 in the wrong corner
   EXPECT_EQ(judge_placement(n, plate_at(n, 0, 0, 0)).score, 1.0);  // 1 mm above the seat still seats
+}
+
+// The plate's full pose against the seat: a tilt or a flip shows in no single coordinate
+// of the centre, and a plate pushed into the seat is a crash, not a placement.
+TEST(PlacementJudge, JudgesTheFullPoseUpsideDownTiltedAndOverInserted) {
+  const NestPocket n = nest();
+  auto at = [&](double z_above_seat_mm, double roll, double pitch) {
+    return n.T_world_nest * Eigen::Translation3d(0, 0, 0.5 * kPlateHeightM + z_above_seat_mm * 1e-3) *
+           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY());
+  };
+  const PlacementOutcome flipped = judge_placement(n, at(0.0, 3.14159265, 0.0));
+  EXPECT_EQ(flipped.score, 0.0);
+  EXPECT_TRUE(flipped.upside_down);
+  EXPECT_STREQ(flipped.reason, "upside down");
+  const PlacementOutcome flipped_pitch = judge_placement(n, at(0.0, 0.0, 3.14159265));
+  EXPECT_EQ(flipped_pitch.score, 0.0);
+  EXPECT_STREQ(flipped_pitch.reason, "upside down");
+  for (const auto& [roll, pitch] : {std::pair{0.0873, 0.0}, std::pair{-0.0873, 0.0}, std::pair{0.0, 0.0873}, std::pair{0.0, -0.0873}}) {
+    // 5 deg of roll or pitch, its centre on the seat's height.
+    const PlacementOutcome tilted = judge_placement(n, at(1.0, roll, pitch));
+    EXPECT_EQ(tilted.score, 0.0) << roll << " " << pitch;
+    EXPECT_STREQ(tilted.reason, "tilted in roll or pitch further than the pocket takes");
+    EXPECT_NEAR(tilted.tilt_rad, 0.0873, 1e-6);
+  }
+  const PlacementOutcome pushed = judge_placement(n, at(-5.0, 0.0, 0.0));
+  EXPECT_EQ(pushed.score, 0.0);
+  EXPECT_STREQ(pushed.reason, "pushed into the seat (a corner below it: over-inserted)");
+  EXPECT_NEAR(pushed.lowest_corner_m, -0.005, 1e-9);
+  // A small tilt within the pocket's tolerance still seats; so does a plate 1 mm below
+  // (arm and finger compliance take it up).
+  EXPECT_EQ(judge_placement(n, at(1.0, 0.01, 0.0)).score, 1.0);
+  EXPECT_EQ(judge_placement(n, at(-1.0, 0.0, 0.0)).score, 1.0);
+}
+
+// The nest's plate sensor is a sensor, not the referee: it reads a plate lying flat on the
+// seat, and nothing else.
+TEST(NestSensor, ReadsSeatedOnlyForAPlateFlatOnTheSeat) {
+  const NestPocket n = nest();
+  const Eigen::Isometry3d flat = n.T_world_nest * Eigen::Translation3d(0, 0, 0.5 * kPlateHeightM);
+  EXPECT_TRUE(nest_sensor_reads_seated(n, flat));
+  EXPECT_TRUE(nest_sensor_reads_seated(n, flat * Eigen::Translation3d(0.0005, -0.0005, 0.0004)));
+  EXPECT_FALSE(nest_sensor_reads_seated(n, flat * Eigen::Translation3d(0, 0, n.lip_m)));         // on the lip
+  EXPECT_FALSE(nest_sensor_reads_seated(n, flat * Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX())));  // tilted
+  EXPECT_FALSE(nest_sensor_reads_seated(n, flat * Eigen::Translation3d(0.15, 0, 0)));             // beside the nest
+  // What the judge leaves behind: seated for a 1, not seated for a 0.5 or a plate on the lip.
+  const Eigen::Isometry3d release = n.T_world_nest * Eigen::Translation3d(0, 0, 0.5 * kPlateHeightM + 0.001);
+  EXPECT_TRUE(nest_sensor_reads_seated(n, judge_placement(n, release).T_world_plate_final));
+  const PlacementOutcome minor = judge_placement(n, release * Eigen::Translation3d(0.003, 0, 0));
+  ASSERT_EQ(minor.score, 0.5);
+  EXPECT_FALSE(nest_sensor_reads_seated(n, minor.T_world_plate_final));
+  const PlacementOutcome lip = judge_placement(n, release * Eigen::Translation3d(0, 0.006, 0));
+  ASSERT_EQ(lip.score, 0.0);
+  EXPECT_FALSE(nest_sensor_reads_seated(n, lip.T_world_plate_final));
 }
 
 }  // namespace
