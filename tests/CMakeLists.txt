@@ -104,6 +104,12 @@ set_tests_properties(cli.run cli.run_real_clock cli.vision cli.can PROPERTIES LA
 # builds (whose drivers' own tests do run) leave it out.
 set_tests_properties(cli.wires PROPERTIES LABELS "cli;slow")
 
+# The experiments' statistics on results with trials that released nothing.
+add_test(NAME cli.experiment_stats
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/experiment_stats_test.py $<TARGET_FILE:platehand>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/experiment_stats)
+set_tests_properties(cli.experiment_stats PROPERTIES LABELS "cli;scenario")
+
 # Hardware in the loop end to end: platehand hil serving the world on every wire, platehand
 # run driving it from another process, each case in a network namespace of its own.
 foreach(case e2e recover mir_abort ft_stop gripper kill)

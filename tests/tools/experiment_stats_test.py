@@ -1,0 +1,59 @@
+#!/usr/bin/python3
+"""tools/experiment_stats.py on results it did not make: a mockup run's results.json with
+trials marked as having released nothing (dx = dy = dyaw = 0). Their zeros must not enter
+the spreads, and every spread must say its n.
+usage: experiment_stats_test.py PLATEHAND SOURCE_DIR WORKDIR"""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+
+def fail(msg):
+    print("FAIL: " + msg)
+    sys.exit(1)
+
+
+def main():
+    platehand, source, work = sys.argv[1:4]
+    os.makedirs(work, exist_ok=True)
+    out = os.path.join(work, "mockup")
+    subprocess.run([platehand, "experiment", "mockup", "--reps", "1", "--seed", "1", "--out", out, "--json"],
+                   check=True, stdout=subprocess.DEVNULL)
+    with open(os.path.join(out, "results.json")) as f:
+        results = json.load(f)
+    trials = results["trials"]
+    # Two VL trials released nothing: their offsets are zeros that mean nothing.
+    vl = [t for t in trials if t["group"] == "VL"]
+    for t in vl[:2]:
+        t.update({"released": False, "score": 0.0, "dx_mm": 0.0, "dy_mm": 0.0, "dyaw_deg": 0.0})
+    edited = os.path.join(work, "results_edited.json")
+    with open(edited, "w") as f:
+        json.dump(results, f)
+    stats_out = os.path.join(work, "stats")
+    os.makedirs(stats_out, exist_ok=True)
+    proc = subprocess.run(["/usr/bin/python3", os.path.join(source, "tools", "experiment_stats.py"), "mockup", edited, stats_out],
+                          check=True, capture_output=True, text=True)
+    stats = json.loads(proc.stdout)
+    released = [t for t in vl if t.get("released", True)]
+    spread = stats["spread"]["VL"]
+    if spread["x_mm"]["n"] != len(released) or spread["angle_deg"]["n"] != len(released):
+        fail("VL's spread is over n = %s, expected the %d released trials" % (spread["x_mm"]["n"], len(released)))
+    expected = float(np.std([t["dx_mm"] for t in released], ddof=1))
+    if abs(spread["x_mm"]["std"] - expected) > 1e-9:
+        fail("VL's std X %s, expected %s (ddof = 1 over the released trials)" % (spread["x_mm"]["std"], expected))
+    with_zeros = float(np.std([t["dx_mm"] for t in vl], ddof=1))
+    if abs(spread["x_mm"]["std"] - with_zeros) < 1e-9:
+        fail("VL's std X counts the trials that released nothing")
+    with open(os.path.join(stats_out, "report.md")) as f:
+        report = f.read()
+    if "n released" not in report:
+        fail("report.md does not say the n behind its spreads")
+    print("experiment_stats: spreads over %d released VL trials of %d, std X %.3f mm (%.3f with the zeros)"
+          % (len(released), len(vl), spread["x_mm"]["std"], with_zeros))
+
+
+if __name__ == "__main__":
+    main()
