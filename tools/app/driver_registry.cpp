@@ -381,6 +381,15 @@ void check_driver_config(const RobotConfig& c) {
       unknown_type(*d, device);
     }
   }
+  // A real device runs in real time: the virtual clock cannot pause it, so the loop would
+  // fall behind it (or run ahead) by however fast this machine steps. (A camera driver is a
+  // frame source with no peer: a folder of images on the virtual clock is fine.)
+  if (c.loop.clock != config::ClockKind::kReal)
+    for (const auto& [d, name] : devices)
+      if (d != &c.drivers.camera && d->type != "sim" && d->peer == "external")
+        throw config::ConfigError(d->file, d->path + ".peer",
+                                  std::string("drivers.") + name + " is a real device (" + d->type +
+                                      ", peer: external), which the virtual clock cannot pause: it needs loop.clock: real");
   // A real arm carries its own sensor, gripper and camera: their simulated versions would
   // follow the simulated arm, which stands still, and report a world the arm is not in.
   auto real = [](const DeviceDriverConfig& d) { return d.type != "sim" && d.peer == "external"; };
