@@ -294,8 +294,13 @@ void GripperDriver::handle(const can::CanFrame& f) noexcept {
 
 void GripperDriver::drain() noexcept {
   can::CanFrame frames[32];
-  for (;;) {
+  for (std::size_t taken = 0;;) {
+    if (taken >= kMaxFramesPerRead) {
+      ++counters_.drains_cut_short;  // the rest waits for the next cycle
+      break;
+    }
     const std::size_t count = bus_->receive(frames);
+    taken += count;
     for (std::size_t i = 0; i < count; ++i) handle(frames[i]);
     if (count < std::size(frames)) break;
   }

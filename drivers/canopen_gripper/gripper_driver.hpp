@@ -35,7 +35,13 @@ struct GripperCounters {
   std::uint64_t rejected_commands = 0;
   std::uint64_t send_failures = 0;
   std::uint64_t set_points = 0;
+  // Cycles whose drain stopped at kMaxFramesPerRead with frames still queued (they wait
+  // for the next cycle), so one cycle's work stays bounded.
+  std::uint64_t drains_cut_short = 0;
 };
+
+// The most frames one RT read() takes from the bus.
+inline constexpr std::size_t kMaxFramesPerRead = 128;
 
 class GripperDriver final : public hal::GripperInterface {
  public:

@@ -122,9 +122,15 @@ hal::ReturnType RftDriver::read(const hal::CycleInfo&, hal::ForceTorqueState& st
   timespec now{};
   clock_gettime(CLOCK_REALTIME, &now);
   const std::int64_t now_realtime_ns = static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
-  // Drain: a late cycle may find several samples waiting; the newest whole one wins.
-  for (;;) {
+  // Drain: a late cycle may find several samples waiting; the newest whole one wins. At
+  // most kMaxFramesPerRead a cycle: a longer burst is carried over to the next cycle.
+  for (std::size_t taken = 0;;) {
+    if (taken >= kMaxFramesPerRead) {
+      ++counters_.drains_cut_short;
+      break;
+    }
     const std::size_t n = bus_->receive(frames);
+    taken += n;
     for (std::size_t i = 0; i < n; ++i) {
       switch (assembler_.feed(frames[i])) {
         case AssembleResult::kComplete: {

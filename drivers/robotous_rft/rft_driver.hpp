@@ -24,7 +24,13 @@ struct RftCounters {
   std::uint64_t unexpected_replies = 0;  // a complete reply that is not data while streaming
   std::uint64_t overload_samples = 0;
   std::uint64_t send_failures = 0;
+  // Cycles whose drain stopped at kMaxFramesPerRead with frames still queued: those wait
+  // for the next cycle (a burst after a stall), so one cycle's work stays bounded.
+  std::uint64_t drains_cut_short = 0;
 };
+
+// The most frames one RT read() takes from the bus (a 1 kHz stream brings 2 per cycle).
+inline constexpr std::size_t kMaxFramesPerRead = 128;
 
 class RftDriver final : public hal::ForceTorqueInterface {
  public:

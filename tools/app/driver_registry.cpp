@@ -69,7 +69,8 @@ nlohmann::json canopen_gripper_counters(const drivers::canopen::GripperDriver& d
           {"emcy", c.emcy},
           {"set_points", c.set_points},
           {"send_failures", c.send_failures},
-          {"rejected_commands", c.rejected_commands}};
+          {"rejected_commands", c.rejected_commands},
+          {"drains_cut_short", c.drains_cut_short}};
 }
 
 // The cell a simulated device stands on; a process without a world has none to give.

@@ -114,6 +114,7 @@ int cmd_ft(const Argv& argv) {
     }
     j["dropped_incomplete"] = c.dropped_incomplete;
     j["orphan_frames"] = c.orphan_frames;
+    j["drains_cut_short"] = c.drains_cut_short;
     j["overload_samples"] = c.overload_samples;
     j["bus_counters"] = {{"rx_frames", b.rx_frames}, {"tx_frames", b.tx_frames}, {"rx_kernel_drops", b.rx_kernel_drops},
                          {"rx_malformed", b.rx_malformed}, {"tx_queue_full", b.tx_queue_full}, {"bus_off", b.bus_off}};

@@ -139,6 +139,31 @@ TEST(GripperDriver, BringUpReachesOperationEnabledWithoutMoving) {
   EXPECT_NEAR(s.width_m, 0.110, 1e-4);
 }
 
+// After a stall the bus holds a burst of TPDOs and heartbeats. One RT read takes at most
+// kMaxFramesPerRead of it, counts the cut-short drain, and the next reads catch up.
+TEST(GripperDriver, ABurstAfterAStallIsDrainedOverSeveralBoundedCycles) {
+  GripperRig rig("grip-burst");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  hal::GripperCommand hold;
+  hold.width_m = 0.110;
+  (void)rig.cycle(hold);
+  const std::uint64_t tpdos_before = rig.driver->counters().tpdos;
+  for (int i = 0; i < 1000; ++i) {  // a second with no read
+    rig.clock.advance(1'000'000);
+    rig.drive->poll(rig.clock.now_ns());
+  }
+  hal::GripperState s;
+  (void)rig.driver->read(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, s);
+  EXPECT_EQ(rig.driver->counters().drains_cut_short, 1u);
+  EXPECT_LE(rig.driver->counters().tpdos - tpdos_before, kMaxFramesPerRead);
+  for (int i = 0; i < 20; ++i) (void)rig.driver->read(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, s);
+  const std::uint64_t cut = rig.driver->counters().drains_cut_short;
+  (void)rig.cycle(hold);
+  EXPECT_EQ(rig.driver->counters().drains_cut_short, cut) << "caught up: a normal cycle drains all";
+  EXPECT_FALSE(s.fault) << hal::to_string(s.fault_cause);
+}
+
 TEST(GripperDriver, ClosingOnAPlateIsAGripAndOpeningReachesTheTarget) {
   GripperRig rig("grip-plate");
   ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);

@@ -121,6 +121,30 @@ TEST(RftDriver, BringsUpBiasesAndStreamsAtTheLoopRate) {
   EXPECT_FALSE(rig.device->streaming());
 }
 
+// After a stall the bus holds a burst. One RT read takes at most kMaxFramesPerRead of it
+// and leaves the rest for the next cycles, counting each cut-short drain.
+TEST(RftDriver, ABurstAfterAStallIsDrainedOverSeveralBoundedCycles) {
+  RftRig rig("rft-burst");
+  ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(rig.driver->activate(), hal::CallbackReturn::kSuccess);
+  (void)rig.cycle();
+  // 150 ms with no read: 150 samples, 300 frames queued.
+  for (int i = 0; i < 150; ++i) {
+    rig.clock.advance(1'000'000);
+    rig.device->poll(rig.clock.now_ns());
+  }
+  const std::uint64_t before = rig.driver->counters().samples;
+  hal::ForceTorqueState s;
+  (void)rig.driver->read(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, s);
+  EXPECT_EQ(rig.driver->counters().samples - before, kMaxFramesPerRead / 2);
+  EXPECT_EQ(rig.driver->counters().drains_cut_short, 1u);
+  (void)rig.driver->read(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, s);
+  (void)rig.driver->read(hal::CycleInfo{rig.clock.now_ns(), 1'000'000}, s);
+  EXPECT_EQ(rig.driver->counters().samples - before, 150u);  // every sample came, none lost
+  EXPECT_EQ(rig.driver->counters().drains_cut_short, 2u);
+  EXPECT_EQ(rig.driver->counters().dropped_incomplete, 0u);
+}
+
 TEST(RftDriver, MissingSecondFramesAreDroppedAndTheStreamRepeats) {
   RftRig rig("rft-drop");
   ASSERT_EQ(rig.driver->configure(), hal::CallbackReturn::kSuccess);
