@@ -1,5 +1,7 @@
 #include "drivers/mir/mir_driver.hpp"
 
+#include <cstdio>
+
 #include <chrono>
 #include <cmath>
 
@@ -151,6 +153,8 @@ hal::BaseRequestStatus MirBaseDriver::start(const std::string& mission_name, boo
   docking_ = dock;
   started_ns_ = clock_.now_ns();
   next_poll_ns_ = started_ns_;
+  last_good_poll_ns_ = started_ns_;  // the POST that queued it was answered
+  failed_polls_in_a_row_ = 0;
   ++motion_.request;
   motion_.state = hal::BaseMotionState::kMoving;
   motion_.failure[0] = '\0';
@@ -188,15 +192,21 @@ hal::BaseMotion MirBaseDriver::motion() {
          " s; the queue was deleted");
     return motion_;
   }
-  if (!request("GET", "/mission_queue/" + std::to_string(queue_id_), "", body)) return motion_;  // try again next poll
+  if (!request("GET", "/mission_queue/" + std::to_string(queue_id_), "", body)) {
+    poll_failed(now);  // tried again next poll, until the link counts as lost
+    return motion_;
+  }
   MissionQueueEntry e;
   try {
     e = decode_queue_entry(body);
   } catch (const MirJsonError& err) {
     last_error_ = err.what();
     ++failed_requests_;
+    poll_failed(now);
     return motion_;
   }
+  failed_polls_in_a_row_ = 0;
+  last_good_poll_ns_ = now;
   if (e.state == MissionState::kDone) {
     if (!refresh_status()) {
       next_poll_ns_ = now;  // the mission is done; the pose must be fresh before arrival is reported
@@ -210,6 +220,16 @@ hal::BaseMotion MirBaseDriver::motion() {
     fail("mission '" + mission_name_ + "' aborted by the MiR" + (e.message.empty() ? "" : ": " + e.message));
   }
   return motion_;
+}
+
+void MirBaseDriver::poll_failed(std::int64_t now_ns) {
+  ++failed_polls_in_a_row_;
+  const double silent_s = static_cast<double>(now_ns - last_good_poll_ns_) * 1e-9;
+  if (failed_polls_in_a_row_ < params_.max_failed_polls && silent_s < params_.link_lost_after_s) return;
+  char why[96];
+  std::snprintf(why, sizeof why, "%d failed polls in a row, %.1f s after its last answer", failed_polls_in_a_row_, silent_s);
+  fail("the MiR at " + params_.host + ":" + std::to_string(params_.port) + " is lost during mission '" + mission_name_ +
+       "': " + why + " (last: " + last_error_ + ")");
 }
 
 hal::BasePoseEstimate MirBaseDriver::pose_estimate() {

@@ -48,6 +48,9 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   bool refresh_status();
   hal::BaseRequestStatus start(const std::string& mission_name, bool dock);
   void fail(const std::string& why);
+  // A poll that got no usable answer: counted, and the motion fails once the link counts
+  // as lost (params_.max_failed_polls in a row, or link_lost_after_s since a good answer).
+  void poll_failed(std::int64_t now_ns);
 
   MirParams params_;
   std::vector<config::StationConfig> stations_;
@@ -63,6 +66,8 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   std::string mission_name_;
   std::string last_error_;
   std::uint64_t failed_requests_ = 0;
+  int failed_polls_in_a_row_ = 0;
+  std::int64_t last_good_poll_ns_ = 0;
 };
 
 }  // namespace platehand::drivers::mir

@@ -8,7 +8,7 @@ namespace platehand::drivers::mir {
 
 MirParams parse_mir_params(const config::YamlReader& p, const std::string& config_dir) {
   p.only_keys({"host", "port", "user", "password", "password_file", "poll_period_ms", "request_timeout_ms",
-               "mission_timeout_s", "slam_error_bound_mm", "dock_error_bound_mm"});
+               "mission_timeout_s", "slam_error_bound_mm", "dock_error_bound_mm", "max_failed_polls", "link_lost_after_s"});
   MirParams r;
   r.host = p.text_or("host", r.host);
   if (r.host.empty()) p.fail("host", "must name the MiR (an address or host name)");
@@ -34,6 +34,11 @@ MirParams parse_mir_params(const config::YamlReader& p, const std::string& confi
   if (r.request_timeout_ms < 10.0 || r.request_timeout_ms > 60000.0) p.fail("request_timeout_ms", "must be 10..60000 ms");
   r.mission_timeout_s = p.positive_or("mission_timeout_s", r.mission_timeout_s);
   if (r.mission_timeout_s > 3600.0) p.fail("mission_timeout_s", "must be at most 3600 s");
+  const long polls = p.integer_or("max_failed_polls", r.max_failed_polls);
+  if (polls < 1 || polls > 100) p.fail("max_failed_polls", "must be 1..100");
+  r.max_failed_polls = static_cast<int>(polls);
+  r.link_lost_after_s = p.positive_or("link_lost_after_s", r.link_lost_after_s);
+  if (r.link_lost_after_s > 600.0) p.fail("link_lost_after_s", "must be at most 600 s");
   r.slam_error_bound_mm = p.positive_or("slam_error_bound_mm", r.slam_error_bound_mm);
   r.dock_error_bound_mm = p.positive_or("dock_error_bound_mm", r.dock_error_bound_mm);
   if (r.slam_error_bound_mm > 5000.0 || r.dock_error_bound_mm > 5000.0)

@@ -14,6 +14,10 @@ struct MirParams {
   double poll_period_ms = 250.0;       // GET /mission_queue/{id} while a mission runs
   double request_timeout_ms = 2000.0;  // one HTTP request
   double mission_timeout_s = 300.0;    // a mission not Done by then is deleted and failed
+  // A lost link fails the motion long before mission_timeout_s: after this many failed
+  // polls in a row, or at the first failed poll this long after the last good answer.
+  int max_failed_polls = 4;
+  double link_lost_after_s = 5.0;
   double slam_error_bound_mm = 50.0;   // the pose estimate's bound after navigating (study 2.1)
   double dock_error_bound_mm = 10.0;   // ... after docking at a VL marker
 };

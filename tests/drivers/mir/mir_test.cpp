@@ -221,6 +221,26 @@ TEST_F(MirLoopback, AnAbortedMissionFailsTheMotionWithTheRobotsReason) {
   EXPECT_EQ(wait().state, hal::BaseMotionState::kArrived);
 }
 
+// A MiR that dies mid-mission fails the motion after max_failed_polls failed polls, long
+// before the mission's own timeout, naming the lost link and the last error.
+TEST_F(MirLoopback, AMirLostMidMissionFailsTheMotionWithinItsBound) {
+  start("platehand", 30.0);
+  ASSERT_EQ(driver_->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(driver_->activate(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(driver_->navigate_to("sealer"), hal::BaseRequestStatus::kAccepted);
+  stop_ = true;
+  poller_.join();
+  mir_.reset();  // the robot's web server is gone
+  const auto killed = std::chrono::steady_clock::now();
+  const hal::BaseMotion m = wait();
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  EXPECT_EQ(m.state, hal::BaseMotionState::kFailed);
+  EXPECT_NE(std::string(m.failure_text()).find("is lost during mission 'go to sealer'"), std::string::npos) << m.failure_text();
+  EXPECT_NE(std::string(m.failure_text()).find("4 failed polls in a row"), std::string::npos) << m.failure_text();
+  EXPECT_LT(took_s, 2.0) << "4 polls of 20 ms against a refused connection";
+  EXPECT_GE(driver_->failed_requests(), 4u);
+}
+
 TEST_F(MirLoopback, AMissionThatNeverEndsIsDeletedAtItsTimeout) {
   start("platehand", 0.05);
   ASSERT_EQ(driver_->configure(), hal::CallbackReturn::kSuccess);
