@@ -25,6 +25,8 @@ const char* to_string(LocalizationError e) noexcept {
     case LocalizationError::kAmbiguousOutlier:
       return "the contacts disagree and more than one of them could be the false one: touch the named faces again";
     case LocalizationError::kNoConvergence: return "the least-squares fit did not converge";
+    case LocalizationError::kPoorlyConstrained:
+      return "the contacts' layout leaves the corner too uncertain: touch the named face again, further apart";
   }
   return "?";
 }
@@ -43,6 +45,7 @@ const char* error_code(LocalizationError e) noexcept {
     case LocalizationError::kOutliersUnresolvable: return "outliers_unresolvable";
     case LocalizationError::kAmbiguousOutlier: return "ambiguous_outlier";
     case LocalizationError::kNoConvergence: return "no_convergence";
+    case LocalizationError::kPoorlyConstrained: return "poorly_constrained";
   }
   return "?";
 }
@@ -352,6 +355,53 @@ bool well_conditioned(const ContactSet& s, const Mask& used, const LocalizationO
   return ev(5) > 0.0 && ev(0) > 1e-4 * ev(5);
 }
 
+// The corner's position covariance, propagated from the joint model's parameter covariance
+// (contact_noise^2 H^-1 about the centroid): n_k . dx = d(offset_k) + dtheta . (n_k x (c - x)).
+// Also the face whose contacts, one more of them, would shrink it most (to touch again).
+double predicted_corner_error(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m,
+                              const Eigen::Vector3d& corner, int* weakest_face) noexcept {
+  const Eigen::Vector3d c = centroid_of(s, used);
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)]) {
+      const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, i);
+      H += J * J.transpose();
+    }
+  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+  Eigen::Matrix3d N;
+  Eigen::Matrix<double, 3, 6> G = Eigen::Matrix<double, 3, 6>::Zero();
+  for (int k = 0; k < 3; ++k) {
+    N.row(k) = m.n[static_cast<std::size_t>(k)].transpose();
+    G.block<1, 3>(k, 0) = m.n[static_cast<std::size_t>(k)].cross(c - corner).transpose();
+    G(k, 3 + k) = 1.0;
+  }
+  const Eigen::Matrix<double, 3, 6> A = N.partialPivLu().solve(G);
+  auto trace_of = [&](const Eigen::Matrix<double, 6, 6>& h) {
+    const double t = (A * h.ldlt().solve(A.transpose())).trace() * o.contact_noise_m * o.contact_noise_m;
+    return std::isfinite(t) && t >= 0.0 ? std::sqrt(t) : 1e9;
+  };
+  const double e = trace_of(H);
+  if (weakest_face != nullptr) {
+    // A copy of each face's used contacts counted twice: the face whose second look helps most.
+    double best = e;
+    *weakest_face = 1;
+    for (int f = 1; f <= 3; ++f) {
+      Eigen::Matrix<double, 6, 6> h = H;
+      for (int i = 0; i < s.count; ++i)
+        if (used[static_cast<std::size_t>(i)] && s.contacts[static_cast<std::size_t>(i)].face == f) {
+          const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, i);
+          h += J * J.transpose();
+        }
+      const double ef = trace_of(h);
+      if (ef < best) {
+        best = ef;
+        *weakest_face = f;
+      }
+    }
+  }
+  return e;
+}
+
 // Full solve on a subset: init, refine, frame, residuals.
 struct SubsetFit {
   LocalizationResult r;
@@ -389,6 +439,10 @@ SubsetFit solve_subset_model(const ContactSet& s, const Mask& used, const Locali
   }
   f.r.iterations = iterations;
   finish_frame(s, used, f.m.n, f.m.d, f.r);
+  // The corner of the sphere-centre planes: the true corner plus a radius along each normal.
+  Eigen::Vector3d centre_corner = f.r.T_ref_inst.translation();
+  for (const Eigen::Vector3d& n : f.m.n) centre_corner += n * s.probe_radius_m;
+  f.r.predicted_corner_error_m = predicted_corner_error(s, used, o, f.m, centre_corner, nullptr);
   return f;
 }
 
@@ -451,6 +505,37 @@ double pose_disagreement_m(const Pose& a, const Pose& b) noexcept {
                                   Eigen::Vector3d(0, 0, 0.05)})
     worst = std::max(worst, (a * p - b * p).norm());
   return worst;
+}
+
+// The last check on an answer: a pose the used contacts' layout cannot fix to within
+// max_predicted_corner_error_m (say three face-1 contacts left nearly in a line once a
+// false fourth is removed) is refused, naming the face whose touches would help most.
+LocalizationResult refuse_if_poorly_constrained(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
+                                                LocalizationResult r) noexcept {
+  if (!r.ok() || r.predicted_corner_error_m <= o.max_predicted_corner_error_m) return r;
+  JointModel m;
+  m.n = r.outward_normals;
+  m.d = r.face_offsets_m;
+  Eigen::Vector3d centre_corner = r.T_ref_inst.translation();
+  for (const Eigen::Vector3d& n : m.n) centre_corner += n * s.probe_radius_m;
+  int face = 1;
+  (void)predicted_corner_error(s, used, o, m, centre_corner, &face);
+  // With a false contact removed, its face is named first: touching it again gives the
+  // layout back its missing contact. The face whose touches would help most is added.
+  int named_face = face;
+  for (int i = 0; i < s.count; ++i)
+    if (r.is_outlier[static_cast<std::size_t>(i)]) {
+      named_face = s.contacts[static_cast<std::size_t>(i)].face;
+      break;
+    }
+  LocalizationResult f = failure(LocalizationError::kPoorlyConstrained, named_face);
+  f.retouch_face = r.retouch_face;  // the outliers' faces, if any
+  f.retouch_face[static_cast<std::size_t>(face - 1)] = true;
+  f.is_outlier = r.is_outlier;
+  f.outlier_count = r.outlier_count;
+  f.residuals_m = r.residuals_m;
+  f.predicted_corner_error_m = r.predicted_corner_error_m;
+  return f;
 }
 
 }  // namespace
@@ -528,7 +613,7 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   const SubsetFit full = solve_subset_model(s, used, o);
   const LocalizationResult& r = full.r;
   if (!r.ok()) return r;
-  if (!o.detect_outliers) return check_geometry(s, used, o, r, true);
+  if (!o.detect_outliers) return refuse_if_poorly_constrained(s, used, o, check_geometry(s, used, o, r, true));
 
   // A residual beyond the threshold, or beyond 5 sigma of the contact noise, marks an outlier.
   // The noise is the touch repeatability given in the options, never estimated from the
@@ -561,7 +646,7 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
   };
   const bool shape_ok = check_geometry(s, used, o, r, false).ok();
   if (shape_ok && max_abs_residual(s, used, r, nullptr) <= limit && !has_suspect(used, full))
-    return check_geometry(s, used, o, r, true);  // consistent: the tilt check comes last
+    return refuse_if_poorly_constrained(s, used, o, check_geometry(s, used, o, r, true));  // the tilt check comes last
 
   // The smallest set of removed contacts that leaves a consistent fit. Physics prunes the
   // candidates: a false contact (debris, a burr) stops the probe early, so a removed contact
@@ -653,7 +738,7 @@ LocalizationResult solve_touch_localization(const ContactSet& s, const Localizat
       out.retouch_face[static_cast<std::size_t>(s.contacts[static_cast<std::size_t>(i)].face - 1)] = true;
       ++out.outlier_count;
     }
-  return out;
+  return refuse_if_poorly_constrained(s, chosen.used, o, out);
 }
 
 }  // namespace platehand::geometry

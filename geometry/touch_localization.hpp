@@ -47,6 +47,7 @@ enum class LocalizationError : std::uint8_t {
   kOutliersUnresolvable,    // outliers found, but removing them leaves too few points
   kAmbiguousOutlier,        // more than one contact could be the false one, with different poses
   kNoConvergence,
+  kPoorlyConstrained,       // the contacts' layout leaves the corner less certain than options allow
 };
 const char* to_string(LocalizationError error) noexcept;
 const char* error_code(LocalizationError error) noexcept;  // snake_case, for JSON
@@ -62,6 +63,9 @@ struct LocalizationOptions {
   int max_outliers = 2;                      // largest outlier set searched for (1..8)
   double contact_noise_m = 0.02e-3;          // touch repeatability (1 sigma), scales leave-one-out limits
   double ambiguity_tolerance_m = 0.1e-3;     // candidate poses closer than this agree (50 mm cube)
+  // The corner's predicted error (RMS over x, y, z, from the used contacts' layout and
+  // contact_noise_m) above which no pose is returned: 0.1 mm keeps 3 sigma within 0.3 mm.
+  double max_predicted_corner_error_m = 0.1e-3;
   int max_iterations = 20;
 };
 
@@ -76,6 +80,9 @@ struct LocalizationResult {
   int outlier_count = 0;
   std::array<bool, 3> retouch_face{};         // faces that should be touched again
   double rms_residual_m = 0.0;
+  // The corner's predicted position error (RMS over x, y, z) from the used contacts' layout
+  // and LocalizationOptions::contact_noise_m: what the geometry of the touches allows.
+  double predicted_corner_error_m = 0.0;
   double tilt_rad = 0.0;                      // face 1 normal vs ref z
   int iterations = 0;
   bool ok() const noexcept { return error == LocalizationError::kNone; }
@@ -98,7 +105,8 @@ LocalizationResult solve_six_point_study(const ContactSet& contacts,
 // (the tilt) is checked on the result of that search, not before it. A subset whose
 // closed-form start fails on a (near) collinear face, such as the three face-1 contacts a
 // 4-point face leaves without its false one, starts from the fit of all contacts instead
-// and is kept when the joint model still fixes all six parameters there.
+// and is kept when the joint model still fixes all six parameters there. An answer whose
+// predicted corner error is over max_predicted_corner_error_m is kPoorlyConstrained.
 // Limits of redundancy, by construction: a face-1 outlier needs >= 4 face-1 contacts (with
 // three, only the tilt check can catch it); a side face with two contacts can only be
 // attributed with the help of the other side face; k false contacts need more than k spare

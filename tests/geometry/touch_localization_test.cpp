@@ -348,21 +348,23 @@ TEST(TouchLocalizationOutliers, A3mmFalseFace1ContactOnA432PlanIsAlwaysNamed) {
 // The same class on contact layouts of no plan: each face's points anywhere on it, so the
 // three face-1 contacts left without the false one are often nearly collinear. The search
 // starts such a subset from the fit of all contacts and lets the joint fit decide, instead
-// of giving the subset up (which left only the tilt check: tilt_exceeded). An answer is the
-// fit without the false contact (what noise alone allows on that layout); a refusal names
-// face 1.
+// of giving the subset up (which left only the tilt check: tilt_exceeded). An answer is
+// within 0.3 mm of the truth: a layout that cannot promise that (its predicted corner error
+// over max_predicted_corner_error_m) is refused as poorly_constrained. Every refusal names
+// face 1, the false contact's face.
 TEST(TouchLocalizationOutliers, A3mmFalseFace1ContactOnFreeLayoutsIsNamedOrRefusedNamingFace1) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(0.1, 0.9), s(-1, 1);
   std::normal_distribution<double> g(0, 1);
-  int named = 0, tilt_refusals = 0, unstartable = 0;
+  int named = 0, tilt_refusals = 0, poorly_constrained = 0, degenerate = 0;
+  double worst_m = 0.0;
   const int trials = 300;
   for (int t = 0; t < trials; ++t) {
     const Pose T = make_pose_rpy(0.4 + 0.1 * s(rng), 0.1 * s(rng), 0.25, 0, 0, kPi * s(rng));
     const double L = 0.08 + 0.1 * u(rng), W = 0.08 + 0.1 * u(rng), H = 0.05 + 0.05 * u(rng);
     const double s3 = t % 2 ? 1.0 : -1.0, inward_y = -s3;
-    ContactSet set, clean;
-    set.probe_radius_m = clean.probe_radius_m = kRadius;
+    ContactSet set;
+    set.probe_radius_m = kRadius;
     auto add = [&](int face, const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
       FaceContact c;
       c.face = face;
@@ -374,34 +376,42 @@ TEST(TouchLocalizationOutliers, A3mmFalseFace1ContactOnFreeLayoutsIsNamedOrRefus
     for (int i = 0; i < 3; ++i) add(2, {0, inward_y * W * u(rng), -H * u(rng)}, Eigen::Vector3d::UnitX());
     for (int i = 0; i < 2; ++i) add(3, {-L * u(rng), 0, -H * u(rng)}, s3 * Eigen::Vector3d::UnitY());
     const int idx = static_cast<int>(rng() % 4u);
-    for (int i = 0; i < set.count; ++i)
-      if (i != idx) clean.add(set.contacts[static_cast<std::size_t>(i)]);
     FaceContact& bad = set.contacts[static_cast<std::size_t>(idx)];
     bad.centre -= bad.approach.normalized() * 3e-3;
-    // The fit of the same contacts without the false one is what noise alone allows on this
-    // layout. Where its closed-form start fails (near-collinear faces), the truth stands in.
-    const LocalizationResult reference = solve_touch_localization(clean);
-    unstartable += reference.ok() ? 0 : 1;
     const LocalizationResult r = solve_touch_localization(set);
     SCOPED_TRACE(::testing::Message() << "trial " << t << " contact " << idx);
     if (r.ok()) {
       ++named;
       EXPECT_TRUE(r.is_outlier[static_cast<std::size_t>(idx)]);
-      if (reference.ok()) {
-        EXPECT_LT(translation_error(r.T_ref_inst, reference.T_ref_inst), 0.3e-3);
-      } else {
-        EXPECT_LT(translation_error(r.T_ref_inst, T), 1e-3);
-      }
+      worst_m = std::max(worst_m, translation_error(r.T_ref_inst, T));
+      EXPECT_LT(translation_error(r.T_ref_inst, T), 0.3e-3) << "predicted " << r.predicted_corner_error_m * 1e3 << " mm";
+    } else if (r.error == LocalizationError::kCollinearPoints) {
+      ++degenerate;  // a side face's points in a line: no pose with or without the false contact
     } else {
-      // A refusal names face 1, unless the layout fixes no pose even without the false contact.
-      EXPECT_TRUE(r.error_face == 1 || r.retouch_face[0] || !reference.ok()) << error_code(r.error);
+      EXPECT_EQ(r.error_face, 1) << error_code(r.error);
+      EXPECT_TRUE(r.retouch_face[0]) << error_code(r.error);
       tilt_refusals += r.error == LocalizationError::kTiltExceeded ? 1 : 0;
+      poorly_constrained += r.error == LocalizationError::kPoorlyConstrained ? 1 : 0;
     }
   }
-  EXPECT_GE(named, trials - 6);
   EXPECT_EQ(tilt_refusals, 0);  // before the joint start: 3 of these 300
-  RecordProperty("unstartable", unstartable);
+  EXPECT_GE(named, 100);        // these layouts are poor: most refusals are poorly_constrained
+  EXPECT_LE(degenerate, 3);
   RecordProperty("named", named);
+  RecordProperty("poorly_constrained", poorly_constrained);
+  RecordProperty("worst_um", static_cast<int>(worst_m * 1e6));
+}
+
+// The study's plan itself is well constrained: with a clean 4-3-2 touch its predicted
+// corner error is a few hundredths of a millimetre, far below the refusal bound.
+TEST(TouchLocalization, ThePlansLayoutPredictsASmallCornerError) {
+  std::mt19937_64 rng(4);
+  for (int k = 0; k < 20; ++k) {
+    const LocalizationResult r = solve_touch_localization(synthetic(random_level_pose(rng), {4, 3, 2}, k % 2 ? 1.0 : -1.0, 2e-5, &rng));
+    ASSERT_TRUE(r.ok()) << error_code(r.error);
+    EXPECT_GT(r.predicted_corner_error_m, 0.0);
+    EXPECT_LT(r.predicted_corner_error_m, 0.05e-3);
+  }
 }
 
 TEST(TouchLocalization, EnforcingLevelFace1KeepsZUp) {

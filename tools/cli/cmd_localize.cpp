@@ -151,6 +151,12 @@ int cmd_localize(const Argv& argv) {
   if (!r.ok()) {
     std::string message = geometry::to_string(r.error);
     if (r.error_face) message += " (face " + std::to_string(r.error_face) + ")";
+    if (r.error == geometry::LocalizationError::kPoorlyConstrained) {
+      char why[96];
+      std::snprintf(why, sizeof why, "; predicted corner error %.3f mm over the bound %.3f mm", r.predicted_corner_error_m * 1e3,
+                    options.max_predicted_corner_error_m * 1e3);
+      message += why;
+    }
     return report_error(geometry::error_code(r.error), message, kExitConfig);
   }
   nlohmann::json residuals = nlohmann::json::array(), outliers = nlohmann::json::array(),
@@ -174,6 +180,7 @@ int cmd_localize(const Argv& argv) {
       {"T_ref_inst", T},
       {"residuals_mm", residuals},
       {"rms_residual_mm", r.rms_residual_m * 1e3},
+      {"predicted_corner_error_mm", r.predicted_corner_error_m * 1e3},
       {"outliers", outliers},
       {"retouch_faces", retouch},
       {"tilt_deg", geometry::rad_to_deg(r.tilt_rad)},
@@ -188,8 +195,8 @@ int cmd_localize(const Argv& argv) {
       const Eigen::Vector3d& n = r.outward_normals[static_cast<std::size_t>(k)];
       std::printf("face %d outward normal: %+.6f %+.6f %+.6f\n", k + 1, n.x(), n.y(), n.z());
     }
-    std::printf("rms residual %.4f mm, tilt %.3f deg, %d outlier(s)\n", r.rms_residual_m * 1e3,
-                geometry::rad_to_deg(r.tilt_rad), r.outlier_count);
+    std::printf("rms residual %.4f mm, tilt %.3f deg, %d outlier(s), predicted corner error %.4f mm\n",
+                r.rms_residual_m * 1e3, geometry::rad_to_deg(r.tilt_rad), r.outlier_count, r.predicted_corner_error_m * 1e3);
     if (r.outlier_count) std::printf("touch again: %s\n", retouch.dump().c_str());
   }
   return kExitOk;
