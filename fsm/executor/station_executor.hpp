@@ -45,7 +45,9 @@ struct ExecutorHooks {
 };
 
 using ProgressFn = std::function<void(const std::string& line)>;
-// Called after each step with its record; it may mark the step failed (a referee's judgement).
+// Called after each step with its record, before the next starts: a referee records its score
+// there (LabSession::judge), and the service journals custody. The referee only scores: the
+// run goes on or stops on rec.ok, which is the controller's own view of the step.
 using StepJudge = std::function<void(StepRecord& record)>;
 
 class StationExecutor {
