@@ -328,23 +328,34 @@ Eigen::Matrix<double, 6, 1> contact_jacobian(const ContactSet& s, const Localiza
   return J;
 }
 
+// J^T J of the joint model over the used contacts, about `c` (the level-face-1 option pins
+// roll and pitch with an identity block).
+Eigen::Matrix<double, 6, 6> joint_hessian(const ContactSet& s, const Mask& used, const LocalizationOptions& o,
+                                          const JointModel& m, const Eigen::Vector3d& c) noexcept {
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)]) {
+      const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, i);
+      H += J * J.transpose();
+    }
+  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+  return H;
+}
+
 // Does the subset fix all six parameters of the joint model about `m`? The Hessian's
 // smallest eigenvalue against its largest, in units where rotation is scaled by the
 // contacts' spread: a subset whose every face-1 contact lies on one line, with nothing else
 // to fix the roll about it, is not.
 bool well_conditioned(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m) noexcept {
   const Eigen::Vector3d c = centroid_of(s, used);
-  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  const Eigen::Matrix<double, 6, 6> H = joint_hessian(s, used, o, m, c);
   double spread_sq = 0.0;
   int n = 0;
-  for (int i = 0; i < s.count; ++i) {
-    if (!used[static_cast<std::size_t>(i)]) continue;
-    const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, i);
-    H += J * J.transpose();
-    spread_sq += (s.contacts[static_cast<std::size_t>(i)].centre - c).squaredNorm();
-    ++n;
-  }
-  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+  for (int i = 0; i < s.count; ++i)
+    if (used[static_cast<std::size_t>(i)]) {
+      spread_sq += (s.contacts[static_cast<std::size_t>(i)].centre - c).squaredNorm();
+      ++n;
+    }
   if (n == 0 || spread_sq <= 0.0) return false;
   // Rotation columns in metres at the contacts' RMS radius, so the two blocks compare.
   const double scale = std::sqrt(spread_sq / n);
@@ -361,13 +372,7 @@ bool well_conditioned(const ContactSet& s, const Mask& used, const LocalizationO
 double predicted_corner_error(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m,
                               const Eigen::Vector3d& corner, int* weakest_face) noexcept {
   const Eigen::Vector3d c = centroid_of(s, used);
-  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-  for (int i = 0; i < s.count; ++i)
-    if (used[static_cast<std::size_t>(i)]) {
-      const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, i);
-      H += J * J.transpose();
-    }
-  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
+  const Eigen::Matrix<double, 6, 6> H = joint_hessian(s, used, o, m, c);
   Eigen::Matrix3d N;
   Eigen::Matrix<double, 3, 6> G = Eigen::Matrix<double, 3, 6>::Zero();
   for (int k = 0; k < 3; ++k) {
@@ -453,15 +458,8 @@ SubsetFit solve_subset_model(const ContactSet& s, const Mask& used, const Locali
 double prediction_factor(const ContactSet& s, const Mask& used, const LocalizationOptions& o, const JointModel& m,
                          int index) noexcept {
   const Eigen::Vector3d c = centroid_of(s, used);
-  auto jacobian = [&](int i) { return contact_jacobian(s, o, m, c, i); };
-  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-  for (int i = 0; i < s.count; ++i)
-    if (used[static_cast<std::size_t>(i)]) {
-      const Eigen::Matrix<double, 6, 1> J = jacobian(i);
-      H += J * J.transpose();
-    }
-  if (o.enforce_level_face1) H.block<2, 2>(0, 0) += Eigen::Matrix2d::Identity();
-  const Eigen::Matrix<double, 6, 1> J = jacobian(index);
+  const Eigen::Matrix<double, 6, 6> H = joint_hessian(s, used, o, m, c);
+  const Eigen::Matrix<double, 6, 1> J = contact_jacobian(s, o, m, c, index);
   const double g = J.dot(H.ldlt().solve(J));
   return std::isfinite(g) && g >= 0.0 ? g : 1e12;
 }

@@ -5,13 +5,9 @@
 #include <limits>
 
 #include "drivers/sim/box_contact.hpp"
+#include "geometry/se3.hpp"
 
 namespace platehand::drivers::sim {
-
-namespace {
-constexpr double geometry_pi() noexcept { return 3.14159265358979323846; }
-}  // namespace
-
 
 namespace {
 // Heights above the seat of the plate's four bottom corners (z = -H/2 in its own frame;
@@ -78,7 +74,7 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
     const bool over_the_nest = out.footprint_excursion_m < 0.5 * kPlateWidthM && !released_high;
     if (out.upside_down && over_the_nest) {
       // It lies flat in the pocket, face down.
-      out.T_world_plate_final = seated_world * Eigen::AngleAxisd(geometry_pi(), Eigen::Vector3d::UnitX());
+      out.T_world_plate_final = seated_world * Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX());
     } else if (pushed_into_seat && !tilted && !turned && !off_the_pocket) {
       out.T_world_plate_final = seated_world;  // driven through to the seat: it rests there, crushed or not
     } else {
