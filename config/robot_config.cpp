@@ -27,7 +27,7 @@ void read_robot(const YamlReader& r, RobotBeliefs& b) {
 
 void read_touch(const YamlReader& t, TouchConfig& c) {
   t.only_keys({"approach_speed_mm_s", "max_travel_mm", "standoff_mm", "retract_mm", "stiffness_n_per_mm",
-               "damping_n_s_per_mm", "force_limit_n", "abort_force_n", "detector"});
+               "damping_n_s_per_mm", "force_limit_n", "abort_force_n", "transfer_contact_force_n", "detector"});
   c.approach_speed_mps = t.positive_or("approach_speed_mm_s", c.approach_speed_mps / kMm) * kMm;
   c.max_travel_m = t.positive_or("max_travel_mm", c.max_travel_m / kMm) * kMm;
   c.standoff_m = t.positive_or("standoff_mm", c.standoff_m / kMm) * kMm;
@@ -38,6 +38,7 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
   p.damping_nspm = t.non_negative_or("damping_n_s_per_mm", p.damping_nspm * kMm) / kMm;
   p.force_limit_n = t.positive_or("force_limit_n", p.force_limit_n);
   p.abort_force_n = t.positive_or("abort_force_n", p.abort_force_n);
+  p.transfer_contact_force_n = t.positive_or("transfer_contact_force_n", p.transfer_contact_force_n);
   const YamlReader d = t.child_or_empty("detector");
   d.only_keys({"arm_fraction", "zero_band_fraction", "debounce_samples", "force_confirm_n", "force_backstop_n"});
   p.detector.arm_fraction = d.positive_or("arm_fraction", p.detector.arm_fraction);

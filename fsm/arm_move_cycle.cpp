@@ -10,6 +10,8 @@ const char* to_string(MoveStatus s) noexcept {
     case MoveStatus::kStaleStream: return "stale_stream";
     case MoveStatus::kTimeout: return "timeout";
     case MoveStatus::kBadGoal: return "bad_goal";
+    case MoveStatus::kGripperFault: return "gripper_fault";
+    case MoveStatus::kUnexpectedContact: return "unexpected_contact";
   }
   return "?";
 }
@@ -37,7 +39,8 @@ hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
       command_.position.max_linear_speed_mps = limits_.max_speed_mps * 1.5;
       command_.position.max_angular_speed_radps = limits_.max_angular_speed_radps * 1.5;
       have_hold_ = true;
-      if (s.finished && (state_.T_base_tcp.translation() - goal_.translation()).norm() <= tolerance_m_)
+      if (s.finished && (state_.T_base_tcp.translation() - goal_.translation()).norm() <= tolerance_m_ &&
+          Eigen::AngleAxisd(state_.T_base_tcp.linear().transpose() * goal_.linear()).angle() <= kArriveAngleToleranceRad)
         status_ = MoveStatus::kArrived;
       else if (t > segment_.duration() + 3.0)
         status_ = MoveStatus::kTimeout;
@@ -49,6 +52,14 @@ hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
     have_hold_ = true;
   }
   return hal::ReturnType::kOk;
+}
+
+void ArmMoveCycle::stop_here(MoveStatus why) noexcept {
+  if (status_ != MoveStatus::kMoving) return;
+  status_ = why;
+  command_.mode = hal::ArmMode::kPosition;
+  command_.position.T_base_tcp = state_.T_base_tcp;
+  have_hold_ = true;
 }
 
 hal::ReturnType ArmMoveCycle::write(const rt::CycleTime& time) noexcept {

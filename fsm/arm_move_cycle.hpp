@@ -8,7 +8,11 @@
 
 namespace platehand::fsm {
 
-enum class MoveStatus : std::uint8_t { kIdle, kMoving, kArrived, kStaleStream, kTimeout, kBadGoal };
+// kGripperFault: the arm carried a plate and its gripper faulted; kUnexpectedContact: the
+// force watched during the move passed its limit. Either way it stopped where it was.
+enum class MoveStatus : std::uint8_t {
+  kIdle, kMoving, kArrived, kStaleStream, kTimeout, kBadGoal, kGripperFault, kUnexpectedContact,
+};
 const char* to_string(MoveStatus status) noexcept;
 
 class ArmMoveCycle final : public rt::CycleParticipant {
@@ -27,6 +31,10 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   hal::ReturnType write(const rt::CycleTime& time) noexcept override;   // RT
 
   MoveStatus status() const noexcept { return status_; }
+  // RT: a move under way ends with `why` and the arm holds where it measures itself.
+  void stop_here(MoveStatus why) noexcept;
+  // Arrival also needs the orientation within this of the goal's.
+  static constexpr double kArriveAngleToleranceRad = 0.5 * 3.14159265358979323846 / 180.0;
   // Commands the driver refused (its checks keep the last safe one latched): counted.
   std::uint64_t write_errors() const noexcept { return write_errors_; }
   const hal::StreamMonitor& monitor() const noexcept { return monitor_; }

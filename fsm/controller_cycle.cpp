@@ -12,9 +12,14 @@ ControllerCycle::ControllerCycle(hal::ArmInterface& r1, hal::ForceTorqueInterfac
       r1_touch_(r1, r1_ft, touch_params, stale_after_ns, ft_stale_after_ns),
       r2_mover_(r2, r2_limits, stale_after_ns),
       r1_gripper_(r1_gripper),
-      gripper_(r2_gripper) {
+      gripper_(r2_gripper),
+      r1_ft_(r1_ft),
+      transfer_contact_force_n_(touch_params.transfer_contact_force_n),
+      ft_stale_after_ns_(ft_stale_after_ns) {
   command_.r1_gripper.width_m = kR1ToolGripWidthM;
   command_.r1_gripper.force_n = kR1ToolGripForceN;
+  // R2's gripper is left as it is until the executor, knowing the custody, commands it.
+  command_.gripper.keep_current = true;
 }
 
 hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
@@ -24,6 +29,7 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
     if (incoming.r1_sequence != command_.r1_sequence) {
       status_.r1_sequence = incoming.r1_sequence;
       status_.r1_finished = false;
+      status_.r1_stop_force_n = 0.0;
       switch (incoming.r1_request) {
         case R1Request::kMove:
           r1_touching_ = false;
@@ -42,12 +48,18 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
     if (incoming.r2_sequence != command_.r2_sequence) {
       status_.r2_sequence = incoming.r2_sequence;
       status_.r2_finished = false;
+      status_.r2_stop_force_n = 0.0;
       r2_mover_.request_move(incoming.r2_goal, incoming.r2_tolerance_m);
     }
     command_ = incoming;
   }
   hal::ReturnType r = r1_touching_ ? r1_touch_.read(time) : r1_mover_.read(time);
   r = worst(r, r2_mover_.read(time));
+  if (r1_touching_) {
+    status_.r1_ft_stamp_ns = r1_touch_.last_force_torque().header.stamp_ns;
+  } else if (r1_ft_.read(time.info(), idle_ft_) == hal::ReturnType::kOk) {
+    status_.r1_ft_stamp_ns = idle_ft_.header.stamp_ns;  // a bad read leaves the stamp to age
+  }
   // A gripper fault shows in its state (fault and cause) and the executor checks it.
   if (gripper_.read(time.info(), status_.gripper) != hal::ReturnType::kOk) {
     r = worst(r, hal::ReturnType::kError);
@@ -63,7 +75,28 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
 
 hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
   const hal::ReturnType r1 = r1_touching_ ? r1_touch_.update(time) : r1_mover_.update(time);
+  // Every transfer move watches force: R1 through its F/T sensor (read each cycle), R2
+  // through its robot's own measurement where it reports one.
+  if (!r1_touching_ && r1_mover_.status() == MoveStatus::kMoving) {
+    const double f = idle_ft_.wrench_sensor.head<3>().norm();
+    if (status_.r1_ft_stamp_ns <= 0 || time.now_ns - status_.r1_ft_stamp_ns > ft_stale_after_ns_) {
+      r1_mover_.stop_here(MoveStatus::kStaleStream);  // no force watch, no move
+    } else if (f > transfer_contact_force_n_) {
+      r1_mover_.stop_here(MoveStatus::kUnexpectedContact);
+      status_.r1_stop_force_n = f;
+    }
+  }
+  if (const hal::ArmState& s2 = r2_mover_.last_state(); s2.has_measured_wrench && r2_mover_.status() == MoveStatus::kMoving) {
+    const double f = s2.measured_wrench.head<3>().norm();
+    if (f > transfer_contact_force_n_) {
+      r2_mover_.stop_here(MoveStatus::kUnexpectedContact);
+      status_.r2_stop_force_n = f;
+    }
+  }
   const hal::ReturnType r2 = r2_mover_.update(time);
+  // R2 carrying a plate watches its gripper every cycle: a fault stops the arm at once.
+  if (!status_.gripper.fault) status_.r2_holds_plate = status_.gripper.grip_detected;
+  if (status_.r2_holds_plate && status_.gripper.fault) r2_mover_.stop_here(MoveStatus::kGripperFault);
   cycle_status_ = worst(cycle_status_, worst(r1, r2));
   return hal::ReturnType::kOk;
 }

@@ -56,6 +56,11 @@ struct ControllerStatus {
   std::uint64_t contacts_detected = 0;    // touches that ended with a contact
   std::uint64_t r1_stale_cycles = 0, r2_stale_cycles = 0, r1_ft_stale_cycles = 0;
   std::uint64_t gripper_read_errors = 0, r1_gripper_read_errors = 0;
+  // R1's F/T sensor is read every cycle, touching or not (its health is watched idle too).
+  std::int64_t r1_ft_stamp_ns = 0;         // the newest F/T sample's stamp (0: none yet)
+  bool r2_holds_plate = false;             // R2's gripper reported a grip when last healthy
+  // The force that stopped an arm's last move on an unexpected contact (N; 0 if none).
+  double r1_stop_force_n = 0.0, r2_stop_force_n = 0.0;
 };
 
 // R1's measured tool pose (R1 base frame) as plain words, for the pose history.
@@ -98,8 +103,6 @@ class ControllerCycle final : public rt::LockstepParticipant {
   // Every new R1 arm sample, by its acquisition stamp: the non-RT side looks up where
   // R1 was when a camera frame was exposed.
   const R1PoseHistory& r1_pose_history() const noexcept { return r1_pose_history_; }
-  // The gripper command written before the first request arrives.
-  void set_initial_gripper_command(const hal::GripperCommand& command) noexcept { command_.gripper = command; }
 
  private:
   ArmMoveCycle r1_mover_;
@@ -107,6 +110,10 @@ class ControllerCycle final : public rt::LockstepParticipant {
   ArmMoveCycle r2_mover_;
   hal::GripperInterface& r1_gripper_;
   hal::GripperInterface& gripper_;
+  hal::ForceTorqueInterface& r1_ft_;  // read here while R1 is not touching (TouchCycle reads it then)
+  hal::ForceTorqueState idle_ft_;
+  double transfer_contact_force_n_;
+  std::int64_t ft_stale_after_ns_;
   rt::CommandBuffer<ControllerCommand> commands_;
   rt::StateBuffer<ControllerStatus> status_out_;
   rt::StateBuffer<ControllerStatus> monitor_out_;

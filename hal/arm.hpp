@@ -16,6 +16,10 @@ struct ArmState {
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();  // metres
   Vector6d tcp_twist = Vector6d::Zero();    // [v (m/s); w (rad/s)] in the base frame
   ArmMode active_mode = ArmMode::kIdle;
+  // The wrench the robot itself measures at the TCP, where it reports one (EGM's
+  // measuredForce); has_measured_wrench is false otherwise.
+  Vector6d measured_wrench = Vector6d::Zero();
+  bool has_measured_wrench = false;
 };
 
 struct CartesianPositionTarget {

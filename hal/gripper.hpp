@@ -11,6 +11,9 @@ struct GripperCommand {
   double width_m = 0.0;
   double force_n = 20.0;
   double speed_mps = 0.05;
+  // No set-point: the gripper keeps doing what it does (the fields are ignored). The
+  // controller starts with this, so a restart never opens a gripper that holds a plate.
+  bool keep_current = false;
 };
 
 // Why a gripper reports a fault; kNone while it is healthy.

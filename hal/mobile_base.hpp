@@ -40,12 +40,31 @@ struct BasePoseEstimate {
   bool docked = false;                   // at a VL marker
 };
 
+// The base's link as its driver measures it. One rule with every device: a run of failed
+// requests, or silence past the driver's bound, is a fault.
+struct BaseHealth {
+  bool ok = true;
+  std::uint32_t failed_requests_in_a_row = 0;
+  double silent_s = 0.0;                // since the base last answered
+  std::array<char, 160> cause{};        // !ok: why (NUL-terminated)
+  void set_cause(std::string_view why) noexcept {
+    const std::size_t n = std::min(why.size(), cause.size() - 1);
+    for (std::size_t i = 0; i < n; ++i) cause[i] = why[i];
+    cause[n] = '\0';
+  }
+  const char* cause_text() const noexcept { return cause.data(); }
+};
+
 class MobileBaseInterface : public LifecycleComponent {
  public:
   virtual BaseRequestStatus navigate_to(std::string_view waypoint_name) = 0;  // non-RT
   virtual BaseRequestStatus dock_at(std::string_view vl_marker_name) = 0;     // non-RT
   virtual BaseMotion motion() = 0;                                           // non-RT
   virtual BasePoseEstimate pose_estimate() = 0;                              // non-RT
+  // Non-RT, on the caller's thread (the executor's). Between motions a driver over a
+  // network asks the base for its status when it has been quiet for a while, so an idle
+  // base is watched too; it never blocks longer than one request's timeout.
+  virtual BaseHealth health() = 0;
 };
 
 }  // namespace platehand::hal

@@ -31,7 +31,9 @@ RtLoopThread::RtLoopThread(Clock& clock, std::int64_t period_ns, LockstepPartici
                            const RtSetupOptions& rt)
     : clock_(clock), loop_(clock, period_ns), participant_(participant), rt_options_(rt) {}
 
-RtLoopThread::~RtLoopThread() { stop(); }
+RtLoopThread::~RtLoopThread() {
+  if (!stop()) thread_.join();  // a stuck participant call: wait, never leave the thread running on freed memory
+}
 
 void RtLoopThread::start() {
   if (thread_.joinable()) return;
@@ -46,21 +48,19 @@ void RtLoopThread::start() {
   }
 }
 
-void RtLoopThread::stop() {
-  if (!thread_.joinable()) return;
+bool RtLoopThread::stop() {
+  if (!thread_.joinable()) return true;
   stop_.store(true, std::memory_order_release);
   if (stalled_.load(std::memory_order_acquire)) {
-    // A participant call blocked: give it a moment, then leave the thread rather than
-    // hang the shutdown on a join that may never return. The process is expected to exit.
+    // A participant call blocked: give it a moment; if it is still inside, say so rather
+    // than hang here on a join that may never return.
     const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(1);
     while (running() && std::chrono::steady_clock::now() < give_up) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    if (running()) {
-      thread_.detach();
-      return;
-    }
+    if (running()) return false;
   }
   thread_.join();
   stats_seen_ = loop_.stats();  // the thread has ended: its stats are ours now
+  return true;
 }
 
 void RtLoopThread::thread_main() noexcept {

@@ -48,9 +48,14 @@ class RtLoopThread {
   // Non-RT. Starts the thread and returns once it runs; under the real clock, after it
   // applied the rt: settings. Throws std::runtime_error if policy enforce failed.
   void start();
-  // Non-RT. Ends the loop after its current cycle and joins. Idempotent. After a stall
-  // (LoopStalled) it waits at most 1 s and then detaches the stuck thread.
-  void stop();
+  // Non-RT. Ends the loop after its current cycle and joins; true once the thread has
+  // ended. Idempotent. After a stall (LoopStalled) it waits at most 1 s for the stuck
+  // participant call and returns false if it is still inside it: the thread is never
+  // detached, so everything it reaches (the participant, its drivers, the clock) must
+  // outlive it. The destructor joins, waiting as long as the call blocks; an owner that
+  // cannot wait keeps those objects alive instead (LabSession does).
+  bool stop();
+  bool abandoned() const noexcept { return thread_.joinable() && stalled_.load(std::memory_order_acquire); }
   bool running() const noexcept { return running_.load(std::memory_order_acquire); }
   bool is_virtual() const noexcept { return clock_.is_virtual(); }
   const RtSetupReport& setup_report() const noexcept { return setup_report_; }  // after start()

@@ -112,7 +112,7 @@ set_tests_properties(cli.experiment_stats PROPERTIES LABELS "cli;scenario")
 
 # Hardware in the loop end to end: platehand hil serving the world on every wire, platehand
 # run driving it from another process, each case in a network namespace of its own.
-foreach(case e2e recover mir_abort ft_stop gripper kill)
+foreach(case e2e recover mir_abort ft_stop gripper kill holding)
   add_test(NAME hil.${case}
            COMMAND unshare -n ${CMAKE_CURRENT_SOURCE_DIR}/tools/in_netns.sh /usr/bin/python3
                    ${CMAKE_CURRENT_SOURCE_DIR}/tools/hil_test.py $<TARGET_FILE:platehand> ${PROJECT_SOURCE_DIR}
@@ -123,7 +123,7 @@ endforeach()
 # The boot service end to end (tests/tools/serve_test.py, Debian's /usr/bin/python3 with
 # python3-prometheus-client; the page case drives Debian's chromium). The page case keeps
 # its screenshots in build/tests/serve_page/ as artifacts.
-foreach(case notify stall api custody torn page fault)
+foreach(case notify stall health api custody torn page fault)
   add_test(NAME serve.${case}
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/serve_test.py $<TARGET_FILE:platehand>
                    ${CMAKE_CURRENT_BINARY_DIR}/serve_${case} ${case})

@@ -91,6 +91,7 @@ touch:
   damping_n_s_per_mm: 0.04     # impedance damper (40 N s/m)
   force_limit_n: 15.0
   abort_force_n: 14.0
+  transfer_contact_force_n: 10.0   # stops a transfer move that meets something
   detector:
     arm_fraction: 0.6
     zero_band_fraction: 0.1

@@ -84,6 +84,7 @@ robot:
   - {key: touch.damping_n_s_per_mm, type: number, unit: N s/mm, min: 0, max: 10, meaning: "impedance damper"}
   - {key: touch.force_limit_n, type: number, unit: N, above: 0, max: 60, meaning: "commanded force saturation (at most hal::CommandLimits::max_force_limit_n, which every arm command is checked against)"}
   - {key: touch.abort_force_n, type: number, unit: N, above: 0, max: 200, meaning: "a measured force above this aborts the touch"}
+  - {key: touch.transfer_contact_force_n, type: number, unit: N, above: 0, max: 60, meaning: "a force measured above this during any arm's transfer move (R1's F/T sensor; R2's where its robot reports one) stops the move where it is: an unexpected contact"}
   - {key: touch.detector.arm_fraction, type: number, above: 0, max: 0.99, meaning: "the detector arms once the tool moves at this fraction of the approach speed"}
   - {key: touch.detector.zero_band_fraction, type: number, min: 0, max: 0.98, meaning: "velocity below this fraction of the approach speed counts as zero (must be below arm_fraction)"}
   - {key: touch.detector.debounce_samples, type: integer, min: 1, max: 50, meaning: "at-zero samples that confirm a crossing, or one with force_confirm_n"}

@@ -179,6 +179,11 @@ void EgmArmDriver::io_main() {
     s.T_base_tcp = f.T_base_tcp;
     s.twist = velocity;
     s.running = running(f);
+    // RobotWare 7's measuredForce (force control or an F/T option): the force watch's input.
+    if (f.has_measured_force && f.measured_force_count >= 3) {
+      for (std::size_t i = 0; i < 6; ++i) s.measured_wrench[static_cast<Eigen::Index>(i)] = i < f.measured_force_count ? f.measured_force[i] : 0.0;
+      s.has_measured_wrench = s.measured_wrench.allFinite();
+    }
     if (!s.running) counters_.not_running.fetch_add(1, std::memory_order_relaxed);
     if (!io_started_session_.load(std::memory_order_relaxed)) {
       first_ = s;
@@ -220,6 +225,8 @@ hal::ReturnType EgmArmDriver::read(const hal::CycleInfo&, hal::ArmState& state) 
   state.header.stamp_ns = latest_.stamp_ns;
   state.T_base_tcp = latest_.T_base_tcp;
   state.tcp_twist = latest_.twist;
+  state.measured_wrench = latest_.measured_wrench;
+  state.has_measured_wrench = latest_.has_measured_wrench;
   state.active_mode = mode_;
   // Motors off or the EGM instruction stopped: the arm does not follow; say so each cycle.
   return latest_.running ? hal::ReturnType::kOk : hal::ReturnType::kError;

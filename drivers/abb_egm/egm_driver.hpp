@@ -86,6 +86,8 @@ class EgmArmDriver final : public hal::ArmInterface {
     Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
     hal::Vector6d twist = hal::Vector6d::Zero();
     bool running = false;  // motors on, MCI running, RAPID running
+    hal::Vector6d measured_wrench = hal::Vector6d::Zero();  // measuredForce, when the robot sends it
+    bool has_measured_wrench = false;
   };
   // The pose target, RT -> I/O thread.
   struct Target {

@@ -347,15 +347,18 @@ hal::ReturnType GripperDriver::read(const hal::CycleInfo&, hal::GripperState& ou
 
 hal::ReturnType GripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& c) noexcept {
   if (!is_active() || !bus_) return hal::ReturnType::kError;
-  if (!std::isfinite(c.width_m) || !std::isfinite(c.force_n) || !std::isfinite(c.speed_mps) || c.width_m < 0.0 ||
+  if (!c.keep_current && (!std::isfinite(c.width_m) || !std::isfinite(c.force_n) || !std::isfinite(c.speed_mps) || c.width_m < 0.0 ||
       c.width_m * 1e3 > params_.max_width_mm + 1e-9 || c.force_n < 0.0 || c.force_n > params_.rated_force_n ||
-      c.speed_mps <= 0.0) {
+      c.speed_mps <= 0.0)) {
     ++counters_.rejected_commands;
     return hal::ReturnType::kError;
   }
-  const auto target = static_cast<std::int32_t>(std::lround(c.width_m * 1e3 * params_.counts_per_mm));
-  const auto torque = static_cast<std::uint16_t>(std::lround(c.force_n / params_.rated_force_n * 1000.0));
-  const auto velocity = static_cast<std::uint32_t>(std::lround(c.speed_mps * 1e3 * params_.counts_per_mm));
+  // keep_current: the drive's own set-point stays (the fields are not read).
+  const auto target = c.keep_current ? target_counts_ : static_cast<std::int32_t>(std::lround(c.width_m * 1e3 * params_.counts_per_mm));
+  const auto torque = c.keep_current ? max_torque_permille_
+                                     : static_cast<std::uint16_t>(std::lround(c.force_n / params_.rated_force_n * 1000.0));
+  const auto velocity = c.keep_current ? profile_velocity_counts_
+                                       : static_cast<std::uint32_t>(std::lround(c.speed_mps * 1e3 * params_.counts_per_mm));
   const std::int64_t now = clock_.now_ns();
   const bool changed = target != target_counts_ || torque != max_torque_permille_ || velocity != profile_velocity_counts_;
   if (changed && !set_point_pending_) {

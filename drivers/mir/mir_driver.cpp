@@ -116,6 +116,9 @@ hal::CallbackReturn MirBaseDriver::on_activate() {
   }
   if (!request("PUT", "/status", R"({"state_id": 3})", body)) return hal::CallbackReturn::kError;  // Ready
   motion_ = hal::BaseMotion{};
+  failed_polls_in_a_row_ = 0;
+  last_good_poll_ns_ = clock_.now_ns();  // it just answered
+  next_idle_poll_ns_ = last_good_poll_ns_ + static_cast<std::int64_t>(kIdlePollFactor * params_.poll_period_ms * 1e6);
   return hal::CallbackReturn::kSuccess;
 }
 
@@ -220,6 +223,32 @@ hal::BaseMotion MirBaseDriver::motion() {
     fail("mission '" + mission_name_ + "' aborted by the MiR" + (e.message.empty() ? "" : ": " + e.message));
   }
   return motion_;
+}
+
+hal::BaseHealth MirBaseDriver::health() {
+  const std::int64_t now = clock_.now_ns();
+  if (is_active() && motion_.state != hal::BaseMotionState::kMoving && now >= next_idle_poll_ns_) {
+    next_idle_poll_ns_ = now + static_cast<std::int64_t>(kIdlePollFactor * params_.poll_period_ms * 1e6);
+    if (refresh_status()) {
+      failed_polls_in_a_row_ = 0;
+      last_good_poll_ns_ = now;
+    } else {
+      ++failed_polls_in_a_row_;
+    }
+  }
+  hal::BaseHealth h;
+  h.failed_requests_in_a_row = static_cast<std::uint32_t>(std::max(0, failed_polls_in_a_row_));
+  h.silent_s = last_good_poll_ns_ > 0 ? static_cast<double>(now - last_good_poll_ns_) * 1e-9 : 0.0;
+  if (!is_active()) {
+    h.ok = false;
+    h.set_cause("the MiR driver is not active");
+  } else if (failed_polls_in_a_row_ >= params_.max_failed_polls || h.silent_s >= params_.link_lost_after_s) {
+    h.ok = false;
+    h.set_cause("MiR link lost: " + std::to_string(failed_polls_in_a_row_) + " failed requests in a row, no answer for " +
+                std::to_string(static_cast<int>(h.silent_s)) + " s (bound: " + std::to_string(params_.max_failed_polls) +
+                " requests or " + std::to_string(static_cast<int>(params_.link_lost_after_s)) + " s): " + last_error_);
+  }
+  return h;
 }
 
 void MirBaseDriver::poll_failed(std::int64_t now_ns) {

@@ -8,6 +8,7 @@
 //              polls GET /mission_queue/{id} (at most every poll_period_ms) until Done or
 //              Aborted, or deletes the queue after mission_timeout_s.
 //   deactivate: a running mission is deleted and the robot paused.
+//   health:     between missions GET /status every 4 poll periods; the same loss bound as a mission's polls.
 // The pose estimate is /status's position, with the bound of how it got there: SLAM
 // after a drive, the VL marker's after a dock (study 2.1).
 #include <cstdint>
@@ -33,6 +34,11 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   hal::BaseRequestStatus dock_at(std::string_view vl_marker_name) override;
   hal::BaseMotion motion() override;
   hal::BasePoseEstimate pose_estimate() override;
+  // Idle: GET /status at most every kIdlePollFactor x poll_period_ms (1 s by default);
+  // faulted after max_failed_polls failures in a row or link_lost_after_s without an
+  // answer, as during a mission.
+  hal::BaseHealth health() override;
+  static constexpr double kIdlePollFactor = 4.0;
 
   const std::string& last_error() const noexcept { return last_error_; }
   std::uint64_t failed_requests() const noexcept { return failed_requests_; }
@@ -68,6 +74,7 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   std::uint64_t failed_requests_ = 0;
   int failed_polls_in_a_row_ = 0;
   std::int64_t last_good_poll_ns_ = 0;
+  std::int64_t next_idle_poll_ns_ = 0;
 };
 
 }  // namespace platehand::drivers::mir

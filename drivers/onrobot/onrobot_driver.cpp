@@ -218,6 +218,7 @@ hal::ReturnType OnRobotGripperDriver::read(const hal::CycleInfo& cycle, hal::Gri
 
 hal::ReturnType OnRobotGripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& command) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
+  if (command.keep_current) return hal::ReturnType::kOk;  // no register written
   if (!std::isfinite(command.width_m) || !std::isfinite(command.force_n) || !std::isfinite(command.speed_mps) ||
       command.width_m < 0.0 || command.force_n < 0.0 || command.speed_mps < 0.0) {
     ++counters_.rejected_commands;

@@ -57,6 +57,7 @@ SimCell::SimCell(const SimCellParams& params) : params_(params) {
     arms_[i].command.mode = hal::ArmMode::kIdle;
   }
   gripper_rng_.seed(params_.seed * 0x9E3779B97F4A7C15ULL + 7);
+  grip_rng_.seed(params_.seed * 0x9E3779B97F4A7C15ULL + 13);
   gripper_width_m_ = params_.gripper.max_width_m;
   gripper_command_.width_m = gripper_width_m_;
   tool_command_.width_m = kToolBlockWidthM - 0.010;  // closed on the probe tool, as it is mounted
@@ -224,9 +225,9 @@ void SimCell::apply_edits() noexcept {
         std::normal_distribution<double> n(0.0, 1.0);
         T_tcp_plate_ = Eigen::Isometry3d::Identity();
         T_tcp_plate_.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
-                                 Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(gripper_rng_),
+                                 Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(grip_rng_),
                                                    Eigen::Vector3d::UnitZ())).toRotationMatrix();
-        T_tcp_plate_.translation() = Eigen::Vector3d(plate_grip_error_m_ * n(gripper_rng_), plate_grip_error_m_ * n(gripper_rng_), 0.0);
+        T_tcp_plate_.translation() = Eigen::Vector3d(plate_grip_error_m_ * n(grip_rng_), plate_grip_error_m_ * n(grip_rng_), 0.0);
         plate_state_ = PlateState::kGripped;
         object_width_m_ = kPlateWidthM;
         gripper_width_m_ = std::min(gripper_width_m_, kPlateWidthM);
@@ -269,10 +270,10 @@ void SimCell::update_plate() noexcept {
       std::normal_distribution<double> n(0.0, 1.0);
       T_tcp_plate_ = Eigen::Isometry3d::Identity();
       T_tcp_plate_.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(gripper_rng_),
+                               Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(grip_rng_),
                                                  Eigen::Vector3d::UnitZ())).toRotationMatrix();
-      T_tcp_plate_.translation() = Eigen::Vector3d(d.x() + plate_grip_error_m_ * n(gripper_rng_),
-                                                   plate_grip_error_m_ * n(gripper_rng_), d.z());
+      T_tcp_plate_.translation() = Eigen::Vector3d(d.x() + plate_grip_error_m_ * n(grip_rng_),
+                                                   plate_grip_error_m_ * n(grip_rng_), d.z());
       plate_state_ = PlateState::kGripped;
       object_width_m_ = kPlateWidthM;
       gripper_width_m_ = kPlateWidthM;  // the fingers stop on it

@@ -173,7 +173,8 @@ class SimCell {
   double object_width_m_ = 0.0;
   std::int64_t gripper_time_ns_ = 0;
   std::uint64_t gripper_sequence_ = 0;
-  std::mt19937_64 gripper_rng_;
+  std::mt19937_64 gripper_rng_;  // the width reading's noise, one draw per sample
+  std::mt19937_64 grip_rng_;     // where the fingers take the plate, per grip: not shifted by how often it is read
   // Plate.
   void update_plate() noexcept;
   void publish_truth() noexcept;

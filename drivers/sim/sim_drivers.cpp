@@ -54,6 +54,7 @@ hal::ReturnType SimGripperDriver::read(const hal::CycleInfo& cycle, hal::Gripper
 
 hal::ReturnType SimGripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& command) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
+  if (command.keep_current) return hal::ReturnType::kOk;
   if (!std::isfinite(command.width_m) || !std::isfinite(command.force_n) || !std::isfinite(command.speed_mps) ||
       command.width_m < 0.0 || command.force_n < 0.0 || command.speed_mps <= 0.0) {
     ++rejected_commands_;
@@ -72,6 +73,7 @@ hal::ReturnType SimToolGripperDriver::read(const hal::CycleInfo& cycle, hal::Gri
 
 hal::ReturnType SimToolGripperDriver::write(const hal::CycleInfo&, const hal::GripperCommand& command) noexcept {
   if (!is_active()) return hal::ReturnType::kError;
+  if (command.keep_current) return hal::ReturnType::kOk;
   if (!std::isfinite(command.width_m) || !std::isfinite(command.force_n) || !std::isfinite(command.speed_mps) ||
       command.width_m < 0.0 || command.force_n < 0.0 || command.speed_mps <= 0.0) {
     ++rejected_commands_;

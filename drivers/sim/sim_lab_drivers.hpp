@@ -21,6 +21,13 @@ class SimMobileBase final : public hal::MobileBaseInterface {
   hal::BaseRequestStatus dock_at(std::string_view vl_marker_name) override;
   hal::BaseMotion motion() override;
   hal::BasePoseEstimate pose_estimate() override;
+  // The simulated base is this process's own: it cannot lose its link.
+  hal::BaseHealth health() override {
+    hal::BaseHealth h;
+    h.ok = is_active();
+    if (!h.ok) h.set_cause("the simulated base is not active");
+    return h;
+  }
 
  private:
   // The base sets off to `station`, landing within the error bounds, for `duration_s`.

@@ -34,17 +34,27 @@ class ControllerLink {
   // Let `seconds` of loop time pass with every arm holding (at least one cycle).
   void hold_for(double seconds);
 
-  // Runs `job` on the job thread while the loop keeps cycling. Under the virtual clock
-  // the result reaches the caller `budget_s` of loop time after the hand-off, however
-  // long the job really took, so runs stay deterministic.
+  // Runs `job` on the job thread while the loop keeps cycling (the arms hold). Under the
+  // virtual clock the result reaches the caller `budget_s` of loop time after the hand-off,
+  // however long the job really took, so runs stay deterministic. A job that has not
+  // finished within kJobWallTimeoutS of wall time gives nullopt: the caller fails the step
+  // instead of waiting for ever. The job must own what it reads (capture by value), since
+  // it may still run after this returns.
+  static constexpr double kJobWallTimeoutS = 60.0;
   template <typename F>
-  auto run_job(JobRunner& jobs, F&& job, double budget_s) -> decltype(job()) {
+  auto run_job(JobRunner& jobs, F&& job, double budget_s, double wall_timeout_s = kJobWallTimeoutS)
+      -> std::optional<decltype(job())> {
     auto result = jobs.submit(std::forward<F>(job));
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                                 std::chrono::duration<double>(wall_timeout_s));
     if (loop_.is_virtual()) {
       advance_to(now_ns() + to_ns(budget_s), 0);
-      result.wait();
+      if (result.wait_until(deadline) != std::future_status::ready) return std::nullopt;
     } else {
-      while (result.wait_for(std::chrono::milliseconds(1)) != std::future_status::ready) refresh();
+      while (result.wait_for(std::chrono::milliseconds(1)) != std::future_status::ready) {
+        refresh();
+        if (std::chrono::steady_clock::now() > deadline) return std::nullopt;
+      }
     }
     refresh();
     return result.get();

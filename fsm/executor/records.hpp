@@ -19,7 +19,7 @@ struct StepRecord {
   bool ok = false;
   // Placements, when a referee judged them (simulation); -1 when nobody could.
   double score = -1.0;
-  std::string outcome;  // success / minor_misalignment / failure / placed / picked / ran / safe_stop
+  std::string outcome;  // success / minor_misalignment / failure / placed / picked / ran / safe_stop / refused (custody and R2's gripper disagree)
   std::string error;    // the cause, when not ok
   double dx_mm = 0, dy_mm = 0, dyaw_deg = 0;  // plate vs nest (judged placements that released it)
   bool released = false;   // the referee saw the plate let go at this step (else dx, dy, dyaw mean nothing)

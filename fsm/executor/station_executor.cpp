@@ -66,9 +66,9 @@ StationExecutor::StationExecutor(const config::RobotConfig& robot, const config:
   geometry::marker::DetectorOptions det;
   det.dictionary = robot_.vision.dictionary;
   det.refinement = geometry::marker::parse_corner_refinement(robot_.vision.refinement);
-  detector_ = std::make_unique<geometry::marker::MarkerDetector>(det);
+  detector_ = std::make_shared<const geometry::marker::MarkerDetector>(det);
   camera_model_ = geometry::marker::CameraModel::from_intrinsics(robot_.vision.camera);
-  link_.command_gripper(open_command());
+  // R2's gripper is not commanded here: it may hold a plate (check_gripper_against_custody).
 }
 
 StationExecutor::~StationExecutor() = default;
@@ -101,6 +101,39 @@ bool StationExecutor::assume_plate_in_gripper() {
   return plate_held_;
 }
 
+void StationExecutor::assume_plate_held_by_r2() {
+  plate_held_ = true;
+  plate_location_.clear();
+}
+
+std::string StationExecutor::check_gripper_against_custody(double settle_s) {
+  constexpr double kPollS = 0.05;
+  // Fresh states only: a network gripper reports a timeout until its first status arrives,
+  // and fingers that lost their plate close on to their target before they say so.
+  link_.hold_for(kPollS);
+  hal::GripperState gs = link_.status().gripper;
+  for (double waited = kPollS; (gs.fault || gs.busy) && waited < settle_s; waited += kPollS) {
+    link_.hold_for(kPollS);
+    gs = link_.status().gripper;
+  }
+  const std::string width = fmt(gs.width_m * 1e3) + " mm";
+  const std::string custody =
+      plate_held_ ? "custody says R2 holds the plate"
+                  : "custody says R2 holds none (the plate is " +
+                        (plate_location_.empty() ? std::string("nowhere known") : "in " + plate_location_) + ")";
+  std::string m;
+  if (gs.fault)
+    m = std::string("R2's gripper reports a fault (") + hal::to_string(gs.fault_cause) + "), so what it holds is unknown; " + custody;
+  else if (gs.grip_detected && !plate_held_)
+    m = "R2's gripper reports a plate gripped (width " + width + ") but " + custody;
+  else if (!gs.grip_detected && plate_held_)
+    m = custody + " but R2's gripper reports no grip (width " + width + ")";
+  custody_mismatch_ = m;
+  log(m.empty() ? "custody agrees with R2's gripper (" + std::string(gs.grip_detected ? "gripped" : "no grip") + ", " + width + ")"
+                : "custody mismatch: " + m);
+  return m;
+}
+
 Pose StationExecutor::T_world_map_believed() { return base_.pose_estimate().T_map_base.inverse(); }
 
 // A stream that went stale for a moment (a late packet burst on a network arm) stops the
@@ -109,23 +142,36 @@ Pose StationExecutor::T_world_map_believed() { return base_.pose_estimate().T_ma
 constexpr int kStaleMoveRetries = 2;
 constexpr double kStaleRetryHoldS = 0.1;
 
-bool StationExecutor::move_with_retries(const char* arm, const std::function<MoveStatus()>& move) {
+bool StationExecutor::move_with_retries(const char* arm, const Pose& goal, const std::function<MoveStatus()>& move) {
   for (int attempt = 0;; ++attempt) {
     const MoveStatus s = move();
     if (s == MoveStatus::kArrived) return true;
     const bool retry = s == MoveStatus::kStaleStream && attempt < kStaleMoveRetries;
     log(std::string(arm) + " move ended " + to_string(s) + (retry ? ", trying it again" : ""));
-    if (!retry) return false;
+    if (!retry) {
+      last_move_failure_ = std::string(arm) + " move ended " + to_string(s);
+      const ControllerStatus& st = link_.status();
+      if (s == MoveStatus::kGripperFault)
+        last_move_failure_ = std::string(arm) + " stopped where it was: its gripper faulted (" +
+                             hal::to_string(st.gripper.fault_cause) + ") while it carried the plate";
+      if (s == MoveStatus::kUnexpectedContact) {
+        const bool r1 = std::string(arm) == "R1";
+        const double left_m = ((r1 ? st.r1_state : st.r2_state).T_base_tcp.translation() - goal.translation()).norm();
+        last_move_failure_ = std::string(arm) + " stopped on an unexpected contact, " + fmt(r1 ? st.r1_stop_force_n : st.r2_stop_force_n) +
+                             " N, " + fmt(left_m * 1e3, 0) + " mm before its goal";
+      }
+      return false;
+    }
     link_.hold_for(kStaleRetryHoldS);
   }
 }
 
 bool StationExecutor::move_r1(const Pose& goal, double tolerance_m) {
-  return move_with_retries("R1", [&] { return link_.move_r1(goal, tolerance_m); });
+  return move_with_retries("R1", goal, [&] { return link_.move_r1(goal, tolerance_m); });
 }
 
 bool StationExecutor::move_r2(const Pose& goal, double tolerance_m) {
-  return move_with_retries("R2", [&] { return link_.move_r2(goal, tolerance_m); });
+  return move_with_retries("R2", goal, [&] { return link_.move_r2(goal, tolerance_m); });
 }
 
 bool StationExecutor::move_r1_safely(const Pose& T_world_tcp) {
@@ -188,9 +234,15 @@ bool StationExecutor::wait_for_base(std::string& error) {
       if (m.failure_text()[0] != '\0') error += std::string(": ") + m.failure_text();
       return false;
     }
-    // The arms hold while it drives; look again when the base expects to be there.
+    // The arms hold while it drives; look again when the base expects to be there, and
+    // at least every 0.1 s while R2 carries a plate: its gripper is watched all the way.
     const double left_s = static_cast<double>(m.expected_end_ns - link_.now_ns()) * 1e-9;
-    link_.hold_for(std::clamp(left_s, 0.0, 1.0));
+    link_.hold_for(std::clamp(left_s, 0.0, plate_held_ ? 0.1 : 1.0));
+    if (const hal::GripperState gs = link_.status().gripper; plate_held_ && gs.fault) {
+      error = std::string("R2's gripper faulted (") + hal::to_string(gs.fault_cause) +
+              ") while the base drove with the plate: the plate is taken to be still in R2";
+      return false;
+    }
   }
 }
 
@@ -269,23 +321,26 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
       log("marker view: " + std::to_string(frames.size()) + " of " + std::to_string(n) + " frames came");
       return std::nullopt;
     }
-    return link_.run_job(
+    // The job owns everything it reads (a job that outlives its wait must not reach this frame).
+    std::optional<std::optional<Pose>> estimate = link_.run_job(
         jobs_,
-        [&, X]() -> std::optional<Pose> {
+        [frames = std::move(frames), tool_poses = std::move(tool_poses), X, prior, level_axis, min_frames,
+         marker_id = inst.marker_id, marker_size_m = inst.marker_size_m, detector = detector_,
+         camera_model = camera_model_]() -> std::optional<Pose> {
           geometry::PoseFilterOptions fo;
           fo.level_z = true;
           fo.level_axis = level_axis;
           fo.min_inliers = min_frames;
           geometry::PoseFilter filter(fo);
           std::vector<geometry::marker::MarkerObservation> track;
-          const std::map<int, double> sizes{{inst.marker_id, inst.marker_size_m}};
+          const std::map<int, double> sizes{{marker_id, marker_size_m}};
           for (std::size_t k = 0; k < frames.size(); ++k) {
-            const std::map<int, Pose> priors{{inst.marker_id, (tool_poses[k] * X).inverse() * prior}};
+            const std::map<int, Pose> priors{{marker_id, (tool_poses[k] * X).inverse() * prior}};
             auto obs = track.empty() ? std::vector<geometry::marker::MarkerObservation>{}
-                                     : detector_->track(frames[k], camera_model_, sizes, track, priors);
-            if (obs.empty()) obs = detector_->detect(frames[k], camera_model_, sizes, cv::Rect(), priors);
+                                     : detector->track(frames[k], camera_model, sizes, track, priors);
+            if (obs.empty()) obs = detector->detect(frames[k], camera_model, sizes, cv::Rect(), priors);
             for (const auto& o : obs)
-              if (o.id == inst.marker_id && o.has_pose) {
+              if (o.id == marker_id && o.has_pose) {
                 filter.add(tool_poses[k] * X * o.T_cam_marker);
                 track = {o};
               }
@@ -295,6 +350,12 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
           return r.mean;
         },
         robot_.jobs.detect_per_frame_s * n);
+    if (!estimate) {
+      v.error = "the marker detection job did not finish within " + fmt(ControllerLink::kJobWallTimeoutS, 0) +
+                " s (the job thread is stuck)";
+      return std::nullopt;
+    }
+    return *estimate;
   };
 
   std::optional<Pose> found;
@@ -310,6 +371,7 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
       log("marker search view " + std::to_string(i + 1));
       if (look(prior, robot_.vision.search_offsets_m[i], 1))
         found = look(prior, robot_.vision.search_offsets_m[i], robot_.vision.frames_per_estimate);
+      if (!v.error.empty()) return StationEvent::kStepFailed;
     }
     if (!found) return StationEvent::kSearchExhausted;
   }
@@ -381,9 +443,15 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
   if (hooks_.after_touches) hooks_.after_touches();
   v.retouch_faces = {};
   if (v.touch.touch_failure == TouchFailure::kNone) {
-    v.touch.result = link_.run_job(
+    auto solved = link_.run_job(
         jobs_, [contacts = v.touch.contacts, solver = o.solver] { return geometry::solve_touch_localization(contacts, solver); },
         robot_.jobs.solve_s);
+    if (!solved) {
+      v.error = "the pose solving job did not finish within " + fmt(ControllerLink::kJobWallTimeoutS, 0) +
+                " s (the job thread is stuck)";
+      return StationEvent::kStepFailed;
+    }
+    v.touch.result = std::move(*solved);
     v.touch.ok = v.touch.result.ok();
   }
   const geometry::LocalizationResult& r = v.touch.result;
@@ -424,21 +492,26 @@ StationEvent StationExecutor::job_solve(Visit& v) {
   const auto& inst = *v.inst;
   const Pose T_world_map = T_world_map_believed();
   const Pose T_world_R1_0 = robot_.robot.T_world_R1base;
-  v.T_world_handover = link_.run_job(
+  const auto taught = T_map_inst_taught_.find(inst.name);
+  const Pose T_map_inst_vl = taught != T_map_inst_taught_.end() ? taught->second : inst.T_map_inst;
+  const std::optional<Pose> T_R1_0_marker = v.T_R1_0_marker, T_R1_0_inst = v.T_R1_0_inst;
+  const std::optional<Pose> handover = link_.run_job(
       jobs_,
-      [&]() -> Pose {
-        switch (strategy_) {
-          case Strategy::kVl: {  // taught at commissioning: the instrument where it was then
-            const auto taught = T_map_inst_taught_.find(inst.name);
-            return T_world_map * (taught != T_map_inst_taught_.end() ? taught->second : inst.T_map_inst) *
-                   inst.T_inst_handover;
-          }
-          case Strategy::kCv: return T_world_R1_0 * *v.T_R1_0_marker * inst.T_inst_marker.inverse() * inst.T_inst_handover;
-          case Strategy::kCvTf: return T_world_R1_0 * *v.T_R1_0_inst * inst.T_inst_handover;
+      [strategy = strategy_, T_world_map, T_world_R1_0, T_map_inst_vl, T_R1_0_marker, T_R1_0_inst,
+       T_inst_marker = inst.T_inst_marker, T_inst_handover = inst.T_inst_handover]() -> Pose {
+        switch (strategy) {
+          case Strategy::kVl: return T_world_map * T_map_inst_vl * T_inst_handover;  // taught at commissioning
+          case Strategy::kCv: return T_world_R1_0 * *T_R1_0_marker * T_inst_marker.inverse() * T_inst_handover;
+          case Strategy::kCvTf: return T_world_R1_0 * *T_R1_0_inst * T_inst_handover;
         }
         return Pose::Identity();
       },
       robot_.jobs.solve_s);
+  if (!handover) {
+    v.error = "the handover solving job did not finish within " + fmt(ControllerLink::kJobWallTimeoutS, 0) + " s";
+    return StationEvent::kStepFailed;
+  }
+  v.T_world_handover = *handover;
   return StationEvent::kStepDone;
 }
 
@@ -469,7 +542,7 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
   }
   const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
   if (!move_r2(tcp.T_R2_0_approach, 0.001) || !move_r2(tcp.T_R2_0_insertion, 0.0005)) {
-    v.error = "R2 could not reach the handover pose";
+    v.error = "R2 could not reach the handover pose (" + last_move_failure_ + ")";
     return StationEvent::kStepFailed;
   }
   link_.command_gripper(open_command());
@@ -512,10 +585,18 @@ StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
               ") in state " + hal::to_string(device.status().state);
     return StationEvent::kStepFailed;
   }
+  // Opened only with custody empty and the gripper agreeing: a plate it reports is never let go.
+  if (const hal::GripperState gs = link_.status().gripper; gs.grip_detected || gs.fault) {
+    v.error = gs.fault ? std::string("R2's gripper is faulted (") + hal::to_string(gs.fault_cause) + ") before the pick in " +
+                             v.inst->name + ": not opened"
+                       : "R2's gripper reports a plate gripped (width " + fmt(gs.width_m * 1e3) +
+                             " mm) though custody says it holds none: not opened before the pick in " + v.inst->name;
+    return StationEvent::kStepFailed;
+  }
   const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
   link_.command_gripper(open_command());
   if (!move_r2(tcp.T_R2_0_approach, 0.001) || !move_r2(tcp.T_R2_0_handover, 0.0005)) {
-    v.error = "R2 could not reach the plate";
+    v.error = "R2 could not reach the plate (" + last_move_failure_ + ")";
     return StationEvent::kStepFailed;
   }
   link_.command_gripper(grip_command());
@@ -601,6 +682,12 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
   rec.start_s = now_s();
   const config::StationConfig& station = lab_.station(step.station);
   rec.instrument = station.instrument;
+  if (!custody_mismatch_.empty()) {  // nothing moves until the operator resolves it
+    rec.ok = false;
+    rec.outcome = "refused";
+    rec.error = "refused to move: " + custody_mismatch_ + "; resolve the custody first";
+    return rec;
+  }
   Visit v;
   v.station = &station;
   v.inst = &lab_.instrument(station.instrument);

@@ -67,6 +67,14 @@ class StationExecutor {
   void assume_plate_in(const std::string& instrument);
   bool assume_plate_in_gripper();
   void assume_no_plate();
+  // Custody says R2 holds the plate (a journal after a stop): adopted, nothing commanded.
+  void assume_plate_held_by_r2();
+  // Custody against R2's gripper. Waits up to `settle_s` of loop time for the gripper to
+  // report a healthy state, then compares its grip with custody. "" when they agree;
+  // otherwise both facts, and every step is refused without moving until custody is told
+  // again (assume_*) and checked again. The controller never opens a gripper to find out.
+  std::string check_gripper_against_custody(double settle_s = 2.0);
+  const std::string& custody_mismatch() const noexcept { return custody_mismatch_; }
   // The operator teaches VL's handover for an instrument where it stands (the study
   // hard-codes it before each test, section 2.5). Without a teach VL uses the lab file.
   void teach_vl_handover(const std::string& instrument, const Eigen::Isometry3d& T_map_inst);
@@ -101,7 +109,7 @@ class StationExecutor {
   // R2's TCP targets for the visit's handover (approach, insertion, handover, retreat).
   geometry::HandoverPoses r2_handover_tcp_targets(const Visit& v) const;
 
-  bool move_with_retries(const char* arm, const std::function<fsm::MoveStatus()>& move);
+  bool move_with_retries(const char* arm, const Eigen::Isometry3d& goal, const std::function<fsm::MoveStatus()>& move);
   bool move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m);
   bool move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m);
   bool move_r1_safely(const Eigen::Isometry3d& T_world_tcp);
@@ -121,12 +129,14 @@ class StationExecutor {
   StationLimits limits_;
   ExecutorHooks hooks_;
   JobRunner jobs_;
-  std::unique_ptr<geometry::marker::MarkerDetector> detector_;
+  std::shared_ptr<const geometry::marker::MarkerDetector> detector_;  // shared with the jobs that use it
   geometry::marker::CameraModel camera_model_;
   std::map<std::string, Eigen::Isometry3d> T_map_inst_taught_;
   std::map<std::string, Eigen::Isometry3d> marker_memory_;  // last T_map_marker estimate per station
   bool plate_held_ = false;
   std::string plate_location_;
+  std::string custody_mismatch_;
+  std::string last_move_failure_;  // why the last failed move ended, for the step's error
   std::string current_station_;
   std::vector<std::string> trace_;
   const std::atomic<int>* stop_ = nullptr;

@@ -1,4 +1,5 @@
 // The RT thread and the executor's link to it: cycles never stop while a job runs.
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -13,6 +14,36 @@
 
 namespace platehand::fsm::executor {
 namespace {
+
+// R2's simulated gripper, with what a test makes it report on top: a plate gripped, and
+// from a given loop time a fault (a Compute Box that stopped answering).
+class ScriptedGripper final : public hal::GripperInterface {
+ public:
+  explicit ScriptedGripper(drivers::sim::SimCell& cell) : inner_(cell) {}
+  bool report_grip = false;
+  std::atomic<std::int64_t> fault_from_ns{-1};
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
+    const hal::ReturnType r = inner_.read(cycle, state);
+    if (report_grip) state.grip_detected = true;
+    if (const std::int64_t t = fault_from_ns.load(); t >= 0 && cycle.now_ns >= t) {
+      state.fault = true;
+      state.fault_cause = hal::GripperFault::kTimeout;
+      return hal::ReturnType::kError;
+    }
+    return r;
+  }
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
+    return inner_.write(cycle, command);
+  }
+
+ protected:
+  hal::CallbackReturn on_configure() override { return inner_.configure(); }
+  hal::CallbackReturn on_activate() override { return inner_.activate(); }
+  hal::CallbackReturn on_deactivate() override { return inner_.deactivate(); }
+
+ private:
+  drivers::sim::SimGripperDriver inner_;
+};
 
 struct Rig {
   explicit Rig(rt::Clock& c, std::int64_t period_ns, rt::RtPolicy policy = rt::RtPolicy::kBestEffort)
@@ -44,7 +75,7 @@ struct Rig {
   drivers::sim::SimArmDriver r1, r2;
   drivers::sim::SimForceTorqueDriver ft;
   drivers::sim::SimToolGripperDriver tool;
-  drivers::sim::SimGripperDriver gripper;
+  ScriptedGripper gripper;
   ControllerCycle cycle;
   rt::RtLoopThread loop;
   ControllerLink link;
@@ -58,13 +89,13 @@ TEST(ControllerLink, CyclesKeepRunningDuringASlowJobUnderTheRealClock) {
   rig.link.hold_for(0.05);
   const std::uint64_t before = rig.loop.heartbeat();
   const auto t0 = std::chrono::steady_clock::now();
-  const int answer = rig.link.run_job(jobs, [] {
+  const std::optional<int> answer = rig.link.run_job(jobs, [] {
     std::this_thread::sleep_for(std::chrono::milliseconds(400));  // a deliberately slow vision job
     return 42;
   }, 0.0);
   const double job_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::uint64_t during = rig.loop.heartbeat() - before;
-  EXPECT_EQ(answer, 42);
+  EXPECT_EQ(answer.value_or(0), 42);
   EXPECT_GE(static_cast<double>(during), 0.9 * job_s / (kPeriodNs * 1e-9)) << during << " cycles in " << job_s << " s";
   rig.loop.stop();
 }
@@ -84,6 +115,37 @@ TEST(ControllerLink, VirtualClockAJobsResultArrivesAtItsBudget) {
   rig.loop.stop();
 }
 
+// A job that never finishes (a hung vision call) is no answer after its wall-time bound:
+// the caller fails the step while the arms hold, and the runner's teardown does not hang
+// on it or free what it uses.
+TEST(ControllerLink, AStuckJobIsNoAnswerAfterItsBoundAndItsRunnerDoesNotHangOnIt) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  auto release = std::make_shared<std::atomic<bool>>(false);
+  auto finished = std::make_shared<std::atomic<bool>>(false);
+  {
+    JobRunner jobs;
+    const std::uint64_t before = rig.loop.heartbeat();
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::optional<int> answer = rig.link.run_job(
+        jobs,
+        [release, finished] {
+          while (!release->load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+          finished->store(true);
+          return 1;
+        },
+        0.010, 0.2);
+    EXPECT_FALSE(answer.has_value());
+    EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.2);
+    EXPECT_EQ(rig.loop.heartbeat() - before, 10u);  // the budget's cycles ran: the arms held
+    // ~JobRunner here: waits kStuckJobWaitS, then leaves the stuck job to its own thread.
+  }
+  release->store(true);
+  for (int i = 0; i < 1000 && !finished->load(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_TRUE(finished->load());  // it ran to its end on state it owns
+  rig.loop.stop();
+}
+
 TEST(ControllerLink, MovesAndHoldsThroughTheRtThread) {
   rt::VirtualClock clock(0);
   Rig rig(clock, 1'000'000);
@@ -94,6 +156,46 @@ TEST(ControllerLink, MovesAndHoldsThroughTheRtThread) {
   rig.link.hold_for(1.0);  // held, not drifting
   EXPECT_LT((rig.link.status().r1_state.T_base_tcp.translation() - goal.translation()).norm(), 0.001);
   EXPECT_EQ(rig.link.move_r2(goal, 0.0005), MoveStatus::kArrived);
+  rig.loop.stop();
+}
+
+// A new controller (a restart, reload or reset) must not open a gripper that may hold a
+// plate: R2's gripper keeps what it was doing until the executor commands it.
+TEST(ControllerLink, R2sGripperIsLeftAsItIsUntilTheExecutorCommandsIt) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  hal::GripperCommand closed;  // what the last session left it doing
+  closed.width_m = 0.075;
+  rig.cell.latch_gripper_command(closed);
+  rig.link.hold_for(1.0);
+  EXPECT_NEAR(rig.cell.gripper_true_width_m(), 0.075, 1e-4);  // neither opened nor closed further
+  EXPECT_EQ(rig.link.status().rejected_commands, 0u);
+  hal::GripperCommand open;
+  open.width_m = 0.105;
+  rig.link.command_gripper(open);
+  rig.link.hold_for(1.0);
+  EXPECT_NEAR(rig.cell.gripper_true_width_m(), 0.105, 1e-4);
+  rig.loop.stop();
+}
+
+// R2 carrying a plate watches its gripper every cycle: a gripper that faults mid-move
+// stops the arm where it is within a cycle, and the move says why.
+TEST(ControllerLink, R2CarryingAPlateStopsWithinACycleWhenItsGripperFaults) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  rig.gripper.report_grip = true;
+  rig.link.hold_for(0.01);
+  EXPECT_TRUE(rig.link.status().r2_holds_plate);
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Isometry3d far = geometry::make_pose(down, Eigen::Vector3d(0.30, 0.25, 0.45));  // 2.5 s at 0.1 m/s
+  const std::int64_t fault_ns = clock.now_ns() + 500'000'000;
+  rig.gripper.fault_from_ns = fault_ns;
+  EXPECT_EQ(rig.link.move_r2(far, 0.0005), MoveStatus::kGripperFault);
+  EXPECT_LE(clock.now_ns() - fault_ns, 2'000'000) << "ended more than 2 cycles after the fault";
+  const Eigen::Vector3d at = rig.link.status().r2_state.T_base_tcp.translation();
+  rig.link.hold_for(0.5);
+  EXPECT_LT((rig.link.status().r2_state.T_base_tcp.translation() - at).norm(), 0.002) << "it held where it stopped";
+  EXPECT_GT((at - far.translation()).norm(), 0.1);
   rig.loop.stop();
 }
 

@@ -83,8 +83,13 @@ TEST(RtLoopThread, AStalledLoopFailsTheGrantWithItsCauseInsteadOfHanging) {
     EXPECT_NE(std::string(e.what()).find("stopped advancing"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("at loop time 0.00"), std::string::npos) << e.what();  // cycle 5, 1 ms period
   }
+  // Still inside the participant's call: stop() says so and leaves the thread joinable
+  // (never detached onto memory its owner is about to free).
+  EXPECT_FALSE(loop.stop());
+  EXPECT_TRUE(loop.abandoned());
   b.release = true;
-  loop.stop();
+  EXPECT_TRUE(loop.stop());
+  EXPECT_FALSE(loop.abandoned());
 }
 
 TEST(RtLoopThread, RealClockCyclesWithoutAnyGrant) {

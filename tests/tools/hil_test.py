@@ -14,10 +14,16 @@ usage: hil_test.py PLATEHAND SOURCE_DIR WORKDIR CASE
   mir_abort  the MiR aborts the drive to the sealer with R2 holding the plate: a safe stop naming
              the MiR's reason, R2 keeps the plate
   ft_stop    the F/T stream stops for good mid-touch: a safe stop naming the stale stream
-  gripper    R2's Compute Box stops answering before the place: the release is not taken for done, a
-             safe stop names the gripper's timeout, R2 keeps the plate
+  gripper    R2's Compute Box stops answering before the place: R2, watching its gripper each cycle while
+             it carries the plate, stops (or the release is not taken for done), a safe stop names the
+             gripper's timeout, R2 keeps the plate
   kill       platehand hil killed (SIGKILL) mid-touch: the controller stops safely, naming the lost
              stream or device; the trace gives the loop times
+  holding    one platehand hil throughout: `serve` runs a job that the MiR aborts with R2 holding the
+             plate; then serve restarted, reloaded (SIGHUP) and reset, and a new `platehand run` (whose
+             custody, the lab file, says storage) against the same world: the plate is never released
+             (the referee records no release), and the run refuses naming the gripper's grip and the
+             custody
 """
 import json
 import os
@@ -31,8 +37,14 @@ PLATEHAND, SOURCE, WORK, CASE = sys.argv[1:5]
 os.makedirs(WORK, exist_ok=True)
 
 
+STARTED = []  # every process this case started: a failing case leaves none behind
+
+
 def fail(msg):
     print("FAIL: " + msg, file=sys.stderr)
+    for p in STARTED:
+        if p.poll() is None:
+            p.kill()
     sys.exit(1)
 
 
@@ -64,6 +76,7 @@ class Hil:
             args += ["--faults", path]
         self.err = open(os.path.join(WORK, "hil.stderr"), "w")
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self.err, text=True)
+        STARTED.append(self.proc)
         end = time.time() + 30
         while not os.path.exists(self.robot):
             if self.proc.poll() is not None:
@@ -87,6 +100,7 @@ def run_controller(robot, lab, watch=None):
     err_path = os.path.join(WORK, "run.stderr")
     with open(err_path, "w") as err:
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        STARTED.append(proc)
         lines = []
         for line in proc.stderr:
             err.write(line)
@@ -212,7 +226,9 @@ elif CASE == "ft_stop":
     expect_safe_stop("faults:\n  - {at_s: 20, ft_stop: {ms: 0}}\n", ["stale"], plate_at="plate_storage")
 elif CASE == "gripper":
     expect_safe_stop("faults:\n  - {on: plate_sealer.prepare_for_input, gripper_timeout: {arm: r2, ms: 60000}}\n",
-                     ["R2's gripper is faulted (timeout)"])
+                     # R2 watches its gripper every cycle while it carries the plate: it stops
+                     # mid-approach, or the release refuses, naming the gripper's timeout.
+                     ["R2", "gripper", "faulted (timeout)"])
 elif CASE == "kill":
     lab = short_lab()
     hil = Hil(lab)
@@ -239,6 +255,106 @@ elif CASE == "kill":
         fail("the controller did not stop naming the lost devices (exit %s): %s" % (code, failure))
     if not safe_stop:
         fail("no safe stop in the trace")
+elif CASE == "holding":
+    import socket
+    import urllib.error
+    import urllib.request
+
+    lab = short_lab()
+    hil = Hil(lab, "faults:\n  - {on: plate_storage.labware_removed, mir_abort: {}}\n")
+    state = os.path.join(WORK, "serve-state")
+    if os.path.exists(os.path.join(state, "custody.journal")):
+        os.remove(os.path.join(state, "custody.journal"))
+
+    class Serve:
+        def __init__(self):
+            with socket.socket() as so:
+                so.bind(("127.0.0.1", 0))
+                self.url = "http://127.0.0.1:%d" % so.getsockname()[1]
+            self.log = open(os.path.join(WORK, "serve.log"), "a")
+            self.proc = subprocess.Popen([PLATEHAND, "serve", "--config", hil.robot, "--lab", lab, "--listen",
+                                          self.url[len("http://"):], "--state-dir", state],
+                                         stdout=self.log, stderr=self.log)
+            STARTED.append(self.proc)
+            end = time.time() + 30
+            while True:
+                try:
+                    self.status()
+                    return
+                except (urllib.error.URLError, ConnectionError):
+                    if self.proc.poll() is not None or time.time() > end:
+                        fail("serve did not come up:\n" + open(self.log.name).read()[-3000:])
+                    time.sleep(0.1)
+
+        def status(self):
+            with urllib.request.urlopen(self.url + "/api/v1/status", timeout=10) as r:
+                return json.loads(r.read().decode())
+
+        def post(self, path, body):
+            req = urllib.request.Request(self.url + path, data=json.dumps(body).encode(), method="POST")
+            req.add_header("Authorization", "Bearer " + open(os.path.join(state, "api-token")).read().strip())
+            try:
+                with urllib.request.urlopen(req, timeout=30) as r:
+                    return r.status, json.loads(r.read().decode())
+            except urllib.error.HTTPError as e:
+                return e.code, json.loads(e.read().decode())
+
+        def stop(self):
+            self.proc.send_signal(signal.SIGTERM)
+            if self.proc.wait(60) != 0:
+                fail("serve exited %s:\n%s" % (self.proc.returncode, open(self.log.name).read()[-3000:]))
+
+    def expect_adopted(svc, when):
+        c = svc.status()["custody"]
+        if c["plate_at"] != "R2" or c["gripper_mismatch"] is not None:
+            fail("%s: the service did not adopt R2 holding the plate: %s" % (when, c))
+
+    svc = Serve()
+    code, job = svc.post("/api/v1/jobs", {"protocol": [{"station": "storage", "action": "pick"},
+                                                       {"station": "plate_sealer", "action": "place"}]})
+    if code != 202:
+        fail("submit: %s %s" % (code, job))
+    end = time.time() + 240
+    while True:
+        with urllib.request.urlopen(svc.url + "/api/v1/jobs/" + job["id"], timeout=10) as r:
+            j = json.loads(r.read().decode())
+        if j["state"] not in ("queued", "running"):
+            break
+        if time.time() > end:
+            fail("the job did not end: %s" % j)
+        time.sleep(0.2)
+    if j["state"] != "failed" or "abort" not in json.dumps(j).lower():
+        fail("the MiR abort did not stop the job: %s" % j)
+    expect_adopted(svc, "after the stopped job")
+    svc.stop()
+    svc = Serve()  # a restart: a new session from the journal
+    expect_adopted(svc, "after the restart")
+    svc.proc.send_signal(signal.SIGHUP)  # a reload: another new session
+    time.sleep(3)
+    expect_adopted(svc, "after the reload")
+    code, ack = svc.post("/api/v1/reset", {})
+    if code != 202:
+        fail("reset: %s %s" % (code, ack))
+    time.sleep(3)
+    expect_adopted(svc, "after the reset")
+    # A job that would pick with the plate in R2 is refused by custody; nothing moved.
+    code, refused = svc.post("/api/v1/jobs", {"protocol": [{"station": "storage", "action": "pick"}]})
+    if code != 409:
+        fail("a pick with R2 holding the plate must be refused: %s %s" % (code, refused))
+    svc.stop()
+    # A new platehand run: its custody is the lab file's start (storage), its gripper says gripped.
+    code, report, err = run_controller(hil.robot, lab)
+    failure = report["runs"][0].get("failure", "")
+    if code != 1 or "R2's gripper reports a plate gripped" not in failure or "custody says R2 holds none" not in failure:
+        fail("the new run did not refuse naming both facts (exit %s): %s" % (code, failure))
+    steps = report["runs"][0]["steps"]
+    if len(steps) != 1 or steps[0]["outcome"] != "refused":
+        fail("the new run moved: %s" % steps)
+    hil_code, hil_report = hil.stop()
+    if hil_report["placements"] or hil_report["plate_location"] != "R2":
+        fail("the plate was released: placements %s, plate at %s" % (hil_report["placements"], hil_report["plate_location"]))
+    print("holding: the plate stayed in R2 through serve's restart, reload and reset and a new run; the run "
+          "refused: " + failure)
 else:
     fail("unknown case " + CASE)
 print("ok: " + CASE)

@@ -33,6 +33,39 @@ TEST_F(LabSessionTest, PickAndPlaceSucceedWithoutRecoveries) {
   EXPECT_LT(std::abs(place.dx_mm), 1.5);
 }
 
+// Custody and R2's gripper must agree before anything moves, and a plate the gripper
+// reports is never let go to find out.
+TEST_F(LabSessionTest, CustodyThatDisagreesWithR2sGripperRefusesToMoveNamingBothFacts) {
+  LabSession s(robot, lab, 3, fsm::Strategy::kCvTf);
+  EXPECT_EQ(s.custody_mismatch(), "");  // the lab's start: plate in storage, R2 empty
+  s.give_plate_to_r2();
+  EXPECT_EQ(s.check_custody(), "");
+  s.adopt_custody("plate_storage");  // a journal that says storage while R2 grips it
+  const std::string m = s.check_custody();
+  EXPECT_NE(m.find("R2's gripper reports a plate gripped"), std::string::npos) << m;
+  EXPECT_NE(m.find("custody says R2 holds none (the plate is in plate_storage)"), std::string::npos) << m;
+  const StepRecord refused = s.do_step(pick_storage, 0);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_EQ(refused.outcome, "refused");
+  EXPECT_NE(refused.error.find("resolve the custody"), std::string::npos) << refused.error;
+  EXPECT_EQ(s.world().plate_location(), "R2");
+  EXPECT_TRUE(s.world().placements().empty());
+  s.adopt_custody("R2");  // the operator's resolution
+  EXPECT_EQ(s.check_custody(), "");
+  const StepRecord place = s.do_step(place_sealer, 0);
+  EXPECT_TRUE(place.ok) << place.error;
+  EXPECT_EQ(place.score, 1.0);
+}
+
+TEST_F(LabSessionTest, CustodyThatSaysR2HoldsAPlateItDoesNotGripRefusesToMove) {
+  LabSession s(robot, lab, 3, fsm::Strategy::kCvTf);
+  s.adopt_custody("R2");
+  const std::string m = s.check_custody();
+  EXPECT_NE(m.find("custody says R2 holds the plate but R2's gripper reports no grip"), std::string::npos) << m;
+  EXPECT_EQ(s.do_step(place_sealer, 0).outcome, "refused");
+  EXPECT_EQ(s.world().plate_location(), "plate_storage");
+}
+
 // The referee only scores. A plate caught on the chamfer (0.5) is what the instrument's own
 // sensor reports as not seated: the controller fails the step on that reading, and the
 // referee's score and reason go into the record beside it, never into its error.

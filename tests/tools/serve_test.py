@@ -4,7 +4,7 @@ watchdog (a NOTIFY_SOCKET of our own), the HTTP API with SSE and /metrics (parse
 Debian's python3-prometheus-client), plate custody across kill -9 and a torn journal, and
 the status page in headless Chromium.
 
-usage: serve_test.py PLATEHAND WORKDIR notify|stall|api|custody|torn|page|fault
+usage: serve_test.py PLATEHAND WORKDIR notify|stall|health|api|custody|torn|page|fault
 """
 import json
 import os
@@ -25,8 +25,14 @@ SHORT = [{"station": "storage", "action": "pick"}, {"station": "plate_sealer", "
 ROUND_TRIP = [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]
 
 
+STARTED = []  # every serve this case started: a failing case leaves none behind
+
+
 def fail(msg):
     print("FAIL: " + msg, file=sys.stderr)
+    for p in STARTED:
+        if p.poll() is None:
+            p.kill()
     sys.exit(1)
 
 
@@ -46,6 +52,7 @@ class Service:
             args += ["--config", config]
         self.log = open(os.path.join(WORK, "serve-%d.log" % self.port), "w")
         self.proc = subprocess.Popen(args + list(extra), env=env or os.environ.copy(), stdout=self.log, stderr=self.log)
+        STARTED.append(self.proc)
 
     def wait_up(self, timeout=30):
         end = time.time() + timeout
@@ -181,6 +188,56 @@ def case_stall():
     svc.stop(timeout=30)
     print("stall: %d pings before, 0 after the RT loop stalled; status %s, loop.stalled %s" %
           (before, status["state"], status["loop"]["stalled"]))
+
+
+def case_health():
+    """A device that dies while the service is idle: its health comes from its driver's
+    stream (R1's EGM, on the real clock, answered by its simulated peer in-process), so the
+    status and /metrics show it faulted naming the stale stream, the service faults, and
+    the watchdog stops."""
+    sock, path = notify_socket()
+    env = os.environ.copy()
+    env.update(NOTIFY_SOCKET=path, WATCHDOG_USEC="1000000")
+    cfg = os.path.join(WORK, "health-robot.yaml")
+    with open(cfg, "w") as f:
+        f.write("loop: {clock: real}\ndrivers: {r1: {type: abb_egm, peer: sim}}\n")
+    svc = Service(fresh("health-state"), extra=["--test-drop-r1-egm-after", "4"], env=env, config=cfg)
+    svc.wait_up()
+    st = svc.get("/api/v1/status")
+    sick = {d: v["health"] for d, v in st["drivers"].items() if v["health"] is not None and not v["health"]["ok"]}
+    if sick or st["state"] != "idle":
+        fail("before the drop every device must be healthy and the service idle: %s %s" % (st["state"], sick))
+    before = sum(m.count("WATCHDOG=1") for m in messages(sock, 1.0))
+    if before < 2:
+        fail("the watchdog was not pinged while healthy (%d pings)" % before)
+    end = time.time() + 15
+    while time.time() < end and svc.get("/api/v1/status")["drivers"]["r1"]["health"]["ok"]:
+        time.sleep(0.05)
+    st = svc.get("/api/v1/status")
+    r1 = st["drivers"]["r1"]["health"]
+    if r1["ok"] or "stale stream" not in r1["cause"]:
+        fail("R1's dead EGM stream was not faulted: %s" % r1)
+    if not st["drivers"]["r2"]["health"]["ok"]:
+        fail("R2 is alive and must stay healthy: %s" % st["drivers"]["r2"])
+    end = time.time() + 5
+    while time.time() < end and svc.get("/api/v1/status")["state"] != "faulted":
+        time.sleep(0.05)
+    st = svc.get("/api/v1/status")
+    if st["state"] != "faulted" or "r1" not in (st["fault"] or {}).get("cause", ""):
+        fail("an idle device fault must fault the service naming it: %s %s" % (st["state"], st["fault"]))
+    metrics = {(m.name, tuple(sorted(smp.labels.items()))): smp.value
+               for m in text_string_to_metric_families(svc.get("/metrics")) for smp in m.samples}
+    if metrics.get(("platehand_device_healthy", (("device", "r1"),))) != 0 or \
+            metrics.get(("platehand_device_healthy", (("device", "r2"),))) != 1:
+        fail("/metrics platehand_device_healthy does not say r1 0, r2 1")
+    while messages(sock, 0.05):
+        pass
+    after = sum(m.count("WATCHDOG=1") for m in messages(sock, 2.0))
+    if after != 0:
+        fail("a faulted device must stop the watchdog pings; got %d in 2 s" % after)
+    svc.stop()
+    print("health: r1 faulted (%s, bound %s ms), service faulted (%s), watchdog stopped (%d pings before, 0 after)" %
+          (r1["cause"], r1.get("stale_after_ms"), st["fault"]["cause"], before))
 
 
 def case_api():
@@ -425,5 +482,5 @@ def case_page():
     print("page: DOM shows the station, state and step outcomes; screenshot %s" % shot)
 
 
-{"notify": case_notify, "stall": case_stall, "api": case_api, "custody": case_custody, "torn": case_torn,
+{"notify": case_notify, "stall": case_stall, "health": case_health, "api": case_api, "custody": case_custody, "torn": case_torn,
  "page": case_page, "fault": case_fault}[CASE]()

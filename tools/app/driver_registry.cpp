@@ -291,6 +291,10 @@ class MirWithSimRobot final : public hal::MobileBaseInterface {
     mir_->poll();
     return driver_->motion();
   }
+  hal::BaseHealth health() override {
+    mir_->poll();
+    return driver_->health();
+  }
   hal::BasePoseEstimate pose_estimate() override {
     mir_->poll();
     return driver_->pose_estimate();

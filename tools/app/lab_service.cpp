@@ -131,6 +131,7 @@ void LabService::set_state(ServiceState s) {
 
 void LabService::build_session() {
   session_ = std::make_unique<LabSession>(robot_, lab_, options_.seed, fsm::Strategy::kCvTf);
+  session_built_ = std::chrono::steady_clock::now();
   place_plate_where_custody_says();
 }
 
@@ -148,7 +149,25 @@ void LabService::place_plate_where_custody_says() {
     session_->give_plate_to_r2();
   } else if (at == "none" && session_->has_world()) {
     session_->remove_plate();
+  } else if (at == "R2" || at == "none") {
+    session_->adopt_custody(at);  // platehand hil's world or the real cell: nothing moves
   }
+  // R2's gripper was left as it is; it must agree with the custody before anything moves.
+  const std::string mismatch = session_->check_custody();
+  {
+    const std::lock_guard lock(mismatch_mutex_);
+    gripper_mismatch_ = mismatch;
+  }
+  if (!mismatch.empty()) {
+    log(LogLevel::kError, "custody and R2's gripper disagree, nothing will move: " + mismatch +
+                              " (remove or hand over the plate, then POST /api/v1/custody/resolve)");
+    events_.publish("custody", {{"plate_at", at}, {"mismatch", mismatch}});
+  }
+}
+
+std::string LabService::gripper_mismatch() const {
+  const std::lock_guard lock(mismatch_mutex_);
+  return gripper_mismatch_;
 }
 
 void LabService::start() {
@@ -287,9 +306,45 @@ void LabService::controller_main() {
         log(LogLevel::kWarning, "test: R1's driver now blocks in read() (--test-stall-rt-after)");
         session_->block_r1_reads(true);
       }
+      if (options_.test_drop_r1_egm_after_s >= 0 && !r1_egm_dropped_ &&
+          unix_now() - started_unix_ > options_.test_drop_r1_egm_after_s) {
+        r1_egm_dropped_ = true;
+        log(LogLevel::kWarning, "test: R1's simulated EGM peer goes silent (--test-drop-r1-egm-after)");
+        session_->faults().drop_r1_egm_ms = 1e9;
+        session_->apply_fault_script();
+      }
       // Idle: loop time passes (under the virtual clock paced to the wall clock), so the
       // heartbeat advances and the watchdog can tell a live loop from a stuck one.
       session_->idle(tick_s);
+      // Idle devices are watched too: the base's link (its driver polls when quiet) and
+      // every stream; a faulted device faults the service (the watchdog has stopped).
+      {
+        const hal::BaseHealth bh = session_->base_health();
+        const std::lock_guard lock(mismatch_mutex_);
+        base_health_ = bh;
+      }
+      if (std::chrono::steady_clock::now() - session_built_ > std::chrono::seconds(2)) {
+        std::string cause;
+        {
+          const std::lock_guard monitor(monitor_mutex_);
+          refresh_monitor();
+          cause = first_device_fault(monitor_status_);
+        }
+        bool raised = false;
+        if (!cause.empty()) {
+          const std::lock_guard lock(mutex_);
+          if (fault_acknowledged_) {
+            fault_cause_ = "device fault while idle: " + cause;
+            fault_acknowledged_ = false;
+            raised = true;
+          }
+        }
+        if (raised) {
+          log(LogLevel::kError, "device fault while idle: " + cause);
+          events_.publish("fault", {{"cause", "device fault while idle: " + cause}});
+          set_state(ServiceState::kFaulted);
+        }
+      }
       std::unique_lock lock(mutex_);
       work_.wait_for(lock, std::chrono::milliseconds(10), [&] {
         return stop_requested_.load() || reload_requested_ || reset_requested_ || custody_resolved_ ||
@@ -336,6 +391,7 @@ std::string LabService::starting_plate_location() const {
 }
 
 std::string LabService::custody_conflict(const std::vector<config::ProtocolStep>& steps) const {
+  if (std::string m = gripper_mismatch(); !m.empty()) return "custody and R2's gripper disagree: " + m;
   std::string at = starting_plate_location();
   const std::string storage = [&] {
     for (const auto& i : lab_.instruments)
@@ -802,10 +858,52 @@ std::uint64_t LabService::heartbeat() {
   return session_ ? session_->loop_thread().heartbeat() : 0;
 }
 
+std::vector<LabService::DeviceHealth> LabService::device_health(const fsm::ControllerStatus& ms) const {
+  std::vector<DeviceHealth> out;
+  const bool stalled = loop_stalled_.load();
+  auto stream = [&](const char* device, std::int64_t stamp_ns, std::int64_t bound_ns) {
+    DeviceHealth h{device, true, "", static_cast<double>(bound_ns) * 1e-6};
+    if (stalled) {
+      h.ok = false;
+      h.cause = "the RT loop is stalled in a driver call";
+    } else if (stamp_ns <= 0) {
+      h.ok = false;
+      h.cause = "no sample received yet";
+    } else if (ms.now_ns - stamp_ns > bound_ns) {
+      h.ok = false;
+      h.cause = "stale stream: no sample for " + std::to_string((ms.now_ns - stamp_ns) / 1'000'000) + " ms";
+    }
+    out.push_back(h);
+  };
+  stream("r1", ms.r1_state.header.stamp_ns, arm_stale_after_ns(robot_));
+  stream("r1_ft", ms.r1_ft_stamp_ns, force_torque_stale_after_ns(robot_));
+  stream("r2", ms.r2_state.header.stamp_ns, arm_stale_after_ns(robot_));
+  auto gripper = [&](const char* device, const hal::GripperState& g) {
+    DeviceHealth h{device, !g.fault && !stalled, "", 0.0};
+    if (stalled) h.cause = "the RT loop is stalled in a driver call";
+    else if (g.fault) h.cause = std::string("gripper fault: ") + hal::to_string(g.fault_cause) +
+                                (g.device_error_code ? " (code " + std::to_string(g.device_error_code) + ")" : "");
+    out.push_back(h);
+  };
+  gripper("r1_gripper", ms.r1_gripper);
+  gripper("r2_gripper", ms.gripper);
+  {
+    const std::lock_guard lock(mismatch_mutex_);
+    out.push_back({"base", base_health_.ok, base_health_.ok ? "" : base_health_.cause_text(), 0.0});
+  }
+  return out;
+}
+
+std::string LabService::first_device_fault(const fsm::ControllerStatus& ms) const {
+  for (const DeviceHealth& h : device_health(ms))
+    if (!h.ok) return h.device + ": " + h.cause;
+  return {};
+}
+
 bool LabService::driver_faulted() {
   const std::lock_guard lock(monitor_mutex_);
   refresh_monitor();
-  return loop_stalled_.load() || monitor_status_.gripper.fault || monitor_status_.r1_gripper.fault;
+  return !first_device_fault(monitor_status_).empty();
 }
 
 std::string LabService::status_line() {
@@ -831,22 +929,27 @@ nlohmann::json LabService::status() {
   }
   const std::lock_guard lock(mutex_);
   const auto& cs = journal_->state();
-  auto health = [](bool fault, const std::string& cause) {
-    return nlohmann::json{{"ok", !fault}, {"cause", cause}};
-  };
   nlohmann::json drivers = nlohmann::json::object();
   const auto& d = robot_.drivers;
-  drivers["r1"] = {{"type", d.r1.type}, {"health", health(loop_stalled_.load(), loop_stalled_ ? "read() blocked" : "")},
-                   {"stale_cycles", ms.r1_stale_cycles}};
-  drivers["r1_ft"] = {{"type", d.r1_ft.type}, {"health", health(false, "")}, {"stale_cycles", ms.r1_ft_stale_cycles}};
-  drivers["r1_gripper"] = {{"type", d.r1_gripper.type}, {"health", health(ms.r1_gripper.fault, ms.r1_gripper.fault ? "gripper fault" : "")},
-                           {"read_errors", ms.r1_gripper_read_errors}};
-  drivers["r2"] = {{"type", d.r2.type}, {"health", health(false, "")}, {"stale_cycles", ms.r2_stale_cycles}};
-  drivers["r2_gripper"] = {{"type", d.r2_gripper.type}, {"health", health(ms.gripper.fault, ms.gripper.fault ? "gripper fault" : "")},
-                           {"read_errors", ms.gripper_read_errors}};
-  drivers["camera"] = {{"type", d.camera.type}, {"health", health(false, "")}};
-  drivers["base"] = {{"type", d.base.type}, {"health", health(false, "")}};
-  drivers["instruments"] = {{"type", d.instruments.type}, {"health", health(false, "")}};
+  for (const DeviceHealth& h : device_health(ms)) {
+    nlohmann::json health = {{"ok", h.ok}, {"cause", h.cause}};
+    if (h.bound_ms > 0.0) health["stale_after_ms"] = h.bound_ms;
+    drivers[h.device] = {{"health", health}};
+  }
+  drivers["r1"]["type"] = d.r1.type;
+  drivers["r1"]["stale_cycles"] = ms.r1_stale_cycles;
+  drivers["r1_ft"]["type"] = d.r1_ft.type;
+  drivers["r1_ft"]["stale_cycles"] = ms.r1_ft_stale_cycles;
+  drivers["r1_gripper"]["type"] = d.r1_gripper.type;
+  drivers["r1_gripper"]["read_errors"] = ms.r1_gripper_read_errors;
+  drivers["r2"]["type"] = d.r2.type;
+  drivers["r2"]["stale_cycles"] = ms.r2_stale_cycles;
+  drivers["r2_gripper"]["type"] = d.r2_gripper.type;
+  drivers["r2_gripper"]["read_errors"] = ms.gripper_read_errors;
+  drivers["base"]["type"] = d.base.type;
+  // Watched while they are used (a capture, a request), not between: no health claimed here.
+  drivers["camera"] = {{"type", d.camera.type}, {"health", nullptr}};
+  drivers["instruments"] = {{"type", d.instruments.type}, {"health", nullptr}};
   nlohmann::json stations = nlohmann::json::array();
   for (const auto& st : lab_.stations) {
     const auto& inst = lab_.instrument(st.instrument);
@@ -868,7 +971,8 @@ nlohmann::json LabService::status() {
       {"custody", {{"plate_at", starting_plate_location()}, {"journal_records", cs.records}, {"last_event", cs.last_event},
                    {"last_time_utc", cs.last_time_utc}, {"interrupted_job", cs.open_job.empty() ? nlohmann::json(nullptr) : nlohmann::json(cs.open_job)},
                    {"journal_warning", cs.warning.empty() ? nlohmann::json(nullptr) : nlohmann::json(cs.warning)},
-                   {"journal", journal_->file().string()}}},
+                   {"journal", journal_->file().string()},
+                   {"gripper_mismatch", gripper_mismatch().empty() ? nlohmann::json(nullptr) : nlohmann::json(gripper_mismatch())}}},
       {"fault", fault_acknowledged_ ? nlohmann::json(nullptr) : nlohmann::json{{"cause", fault_cause_}, {"acknowledged", false}}},
       {"reload_error", reload_error_.empty() ? nlohmann::json(nullptr) : nlohmann::json(reload_error_)},
       {"queue", queue_.size()},
@@ -933,6 +1037,13 @@ std::string LabService::metrics() {
       << "platehand_driver_errors_total{device=\"r2_gripper\",kind=\"read\"} " << ms.gripper_read_errors << "\n"
       << "platehand_driver_errors_total{device=\"r1_gripper\",kind=\"read\"} " << ms.r1_gripper_read_errors << "\n"
       << "platehand_driver_errors_total{device=\"all\",kind=\"rejected_write\"} " << ms.rejected_commands << "\n";
+  out << "# HELP platehand_device_healthy 1 while the device's driver reports it healthy (the status's drivers.*.health)\n"
+         "# TYPE platehand_device_healthy gauge\n";
+  {
+    const std::lock_guard monitor(monitor_mutex_);
+    for (const DeviceHealth& h : device_health(ms))
+      out << "platehand_device_healthy{device=\"" << h.device << "\"} " << (h.ok ? 1 : 0) << "\n";
+  }
   const std::lock_guard lock(mutex_);
   out << "# HELP platehand_placements_total Placements by the referee's outcome\n# TYPE platehand_placements_total counter\n";
   for (const char* o : {"success", "minor_misalignment", "failure"})

@@ -66,6 +66,7 @@ struct ServiceOptions {
   std::string lab_file;
   LogFn log;
   double test_stall_rt_after_s = -1.0;  // tests: block the RT thread in a driver after this long
+  double test_drop_r1_egm_after_s = -1.0;  // tests: R1's in-process EGM peer goes silent after this long
   bool test_marker_never_visible = false;  // tests: the next job's camera never sees a marker, until a fault ack
 };
 
@@ -130,6 +131,18 @@ class LabService {
   nlohmann::json job_json(const Job& job) const;  // under mutex_
   std::string custody_conflict(const std::vector<config::ProtocolStep>& steps) const;  // under mutex_
   std::string starting_plate_location() const;  // under mutex_
+  std::string gripper_mismatch() const;          // what the last custody check found ("" agreed)
+  struct DeviceHealth {
+    std::string device;
+    bool ok = true;
+    std::string cause;
+    double bound_ms = 0.0;  // how long a silent device may stay unflagged
+  };
+  // Every device's health from what its driver reports: the RT streams' newest stamps
+  // against their stale bound, the grippers' own fault states, the base's link. Under
+  // monitor_mutex_ (the monitor status) and mismatch_mutex_ (the base's).
+  std::vector<DeviceHealth> device_health(const fsm::ControllerStatus& ms) const;
+  std::string first_device_fault(const fsm::ControllerStatus& ms) const;
   void set_state(ServiceState s);
   void log(LogLevel level, const std::string& line);
   void refresh_monitor();  // under monitor_mutex_
@@ -162,6 +175,11 @@ class LabService {
   double started_unix_ = 0;
 
   std::mutex monitor_mutex_;  // the monitoring reader side of the RT hand-offs
+  mutable std::mutex mismatch_mutex_;  // gripper_mismatch_ only (set on the controller thread)
+  std::string gripper_mismatch_;
+  bool r1_egm_dropped_ = false;  // controller thread only
+  hal::BaseHealth base_health_;  // under mismatch_mutex_; the controller thread refreshes it when idle
+  std::chrono::steady_clock::time_point session_built_{};
   fsm::ControllerStatus monitor_status_;
   rt::CycleStats monitor_stats_;
 

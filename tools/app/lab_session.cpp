@@ -129,9 +129,6 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   cycle_ = std::make_unique<fsm::ControllerCycle>(*r1_, *r1_ft_, *r1_gripper_, *r2_, *gripper_, robot_.touch.params,
                                                   robot_.touch.params.transfer_limits, r2_limits,
                                                   arm_stale_after_ns(robot_), force_torque_stale_after_ns(robot_));
-  hal::GripperCommand open;
-  open.width_m = 0.105;
-  cycle_->set_initial_gripper_command(open);
   loop_ = std::make_unique<rt::RtLoopThread>(*clock_, robot_.loop.period_ns, *cycle_, robot_.rt);
   loop_->set_progress_timeout(std::chrono::nanoseconds(static_cast<std::int64_t>(robot_.loop.progress_timeout_s * 1e9)));
   loop_->start();
@@ -149,6 +146,8 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
       break;
     }
   link_->hold_for(0.05);
+  // R2's gripper has been left as it is: what it reports must agree with that start.
+  (void)executor_->check_gripper_against_custody();
 }
 
 void LabSession::install_referee_hooks() {
@@ -172,11 +171,29 @@ drivers::sim::SimWorld& LabSession::need_world(const char* what) {
 
 LabSession::~LabSession() {
   executor_.reset();
-  if (loop_) loop_->stop();
+  if (loop_ && !loop_->stop()) keep_alive_for_stuck_thread();
+}
+
+void LabSession::keep_alive_for_stuck_thread() noexcept {
+  // The RT thread is stuck inside a driver call. Everything it can reach stays allocated
+  // (deliberately leaked) so that it never runs on freed memory; the process is ending.
+  (void)clock_.release();
+  (void)world_.release();
+  for (auto* p : {&r1_, &r2_}) (void)p->release();
+  (void)r1_ft_.release();
+  (void)r1_gripper_.release();
+  (void)gripper_.release();
+  (void)camera_.release();
+  (void)base_.release();
+  (void)base_driver_.release();
+  for (auto& [name, d] : instruments_) (void)d.release();
+  (void)cycle_.release();
+  (void)loop_.release();
+  (void)link_.release();
 }
 
 nlohmann::json LabSession::stop_and_report_drivers() {
-  if (loop_) loop_->stop();
+  if (loop_ && !loop_->stop()) return driver_report_.snapshot();  // a driver call is stuck: leave them all as they are
   // Their I/O threads end here, so what they counted can be read.
   for (hal::LifecycleComponent* c : {static_cast<hal::LifecycleComponent*>(r1_.get()), static_cast<hal::LifecycleComponent*>(r2_.get()),
                                      static_cast<hal::LifecycleComponent*>(r1_gripper_.get()),
@@ -240,6 +257,12 @@ void LabSession::give_plate_to_r2() {
   // Fingers closing, then the plate between them (as an operator hands it over).
   need_world("give_plate_to_r2").put_plate_in_r2();
   if (!executor_->assume_plate_in_gripper()) throw std::runtime_error("fixture: R2 did not grip the plate it was given");
+}
+
+void LabSession::adopt_custody(const std::string& plate_at) {
+  if (plate_at == "R2") executor_->assume_plate_held_by_r2();
+  else if (plate_at == "none") executor_->assume_no_plate();
+  else executor_->assume_plate_in(plate_at);  // throws on an unknown instrument
 }
 
 void LabSession::remove_plate() {

@@ -66,6 +66,9 @@ class LabSession {
   // Lets loop time pass with nothing requested (an idle service): under the virtual clock
   // it grants `seconds` of cycles, under the real clock it just waits.
   void idle(double seconds);
+  // Non-RT, on the executor's thread: the base's link as its driver measures it (a
+  // network base is asked for its status when it has been quiet).
+  hal::BaseHealth base_health() { return base_driver_ ? base_driver_->health() : base_->health(); }
   // Tests: a stuck driver (the simulated arm only).
   void block_r1_reads(bool blocked) noexcept {
     if (auto* sim = dynamic_cast<drivers::sim::SimArmDriver*>(r1_.get())) sim->set_read_blocked(blocked);
@@ -81,7 +84,17 @@ class LabSession {
   void put_plate_in(const std::string& instrument);
   void give_plate_to_r2();
   void remove_plate();
+  // Custody from a journal, adopted without touching the world (platehand hil's, or the
+  // real cell): "R2", "none" or an instrument. Check it against R2's gripper afterwards.
+  void adopt_custody(const std::string& plate_at);
+  // R2's gripper against custody (StationExecutor::check_gripper_against_custody): "" when
+  // they agree, else both facts; until then every step is refused. The constructor checks
+  // it against the lab file's start (the plate in storage, R2 empty).
+  std::string check_custody() { return executor_->check_gripper_against_custody(); }
+  const std::string& custody_mismatch() const noexcept { return executor_->custody_mismatch(); }
   FaultScript& faults() noexcept { return faults_; }
+  // Applies what faults() holds now (run_protocol does it at each run's start).
+  void apply_fault_script();
   void forget_marker_memory() { executor_->forget_marker_memory(); }
   void set_stop_request(const std::atomic<int>* stop) noexcept { executor_->set_stop_request(stop); }
   double sim_time_s() const noexcept { return link_->now_s(); }  // loop time since the session began
@@ -101,9 +114,9 @@ class LabSession {
 
  private:
   void judge(StepRecord& rec);
-  void apply_fault_script();
   void install_referee_hooks();
   drivers::sim::SimWorld& need_world(const char* what);
+  void keep_alive_for_stuck_thread() noexcept;
 
   config::RobotConfig robot_;
   config::LabConfig lab_;

@@ -125,6 +125,9 @@ int cmd_ctl(const Argv& argv) {
     std::printf("\nplate: %s", s["custody"]["plate_at"].get<std::string>().c_str());
     if (!s["custody"]["interrupted_job"].is_null())
       std::printf(" (job %s was interrupted)", s["custody"]["interrupted_job"].get<std::string>().c_str());
+    if (s["custody"].contains("gripper_mismatch") && !s["custody"]["gripper_mismatch"].is_null())
+      std::printf("\ncustody and R2's gripper disagree, nothing moves: %s",
+                  s["custody"]["gripper_mismatch"].get<std::string>().c_str());
     std::printf("\nloop: %s clock, %llu cycles, wake-up p99 %.0f us, missed %llu\n", s["loop"]["clock"].get<std::string>().c_str(),
                 static_cast<unsigned long long>(s["loop"]["cycles"].get<std::uint64_t>()), s["loop"]["wakeup_p99_us"].get<double>(),
                 static_cast<unsigned long long>(s["loop"]["missed_cycles"].get<std::uint64_t>()));

@@ -50,6 +50,7 @@ constexpr const char* kHelp =
     "  with a random token when missing.\n"
     "  --queue: jobs waiting at most (default 4; 1..100). --seed: the simulated world's (default sim.seed).\n"
     "  Tests only: --test-stall-rt-after S blocks R1's driver in read() S seconds after start;\n"
+    "  --test-drop-r1-egm-after S makes R1's simulated EGM peer (drivers.r1: abb_egm, peer: sim) go silent then;\n"
     "  --test-marker-never-visible makes jobs end in SafeStop until a fault is acknowledged.\n"
     "  API: GET /api/v1/status, POST /api/v1/jobs, GET /api/v1/jobs/ID, POST /api/v1/jobs/ID/abort,\n"
     "  POST /api/v1/fault/ack, POST /api/v1/jobs/ID/resume, POST /api/v1/reset, POST /api/v1/custody/resolve,\n"
@@ -120,7 +121,7 @@ void answer(httplib::Response& res, const app::ApiAnswer& a) {
 int cmd_serve(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--test-marker-never-visible"}, {"--config", "--lab", "--listen", "--token-file", "--state-dir",
-                                                          "--seed", "--queue", "--test-stall-rt-after"});
+                                                          "--seed", "--queue", "--test-stall-rt-after", "--test-drop-r1-egm-after"});
   g_journal_stream.store(std::getenv("JOURNAL_STREAM") != nullptr);
   notify("STATUS=loading the configuration");
 
@@ -156,6 +157,7 @@ int cmd_serve(const Argv& argv) {
   options.lab_file = lab_file;
   options.seed = args.seed("--seed", 1);
   options.test_stall_rt_after_s = args.number("--test-stall-rt-after", -1.0, -1.0, 1e6);
+  options.test_drop_r1_egm_after_s = args.number("--test-drop-r1-egm-after", -1.0, -1.0, 1e6);
   options.test_marker_never_visible = args.flag("--test-marker-never-visible");
   options.log = log_line;
 

@@ -119,6 +119,7 @@ class ScriptedBase final : public hal::MobileBaseInterface {
     return m_;
   }
   hal::BasePoseEstimate pose_estimate() override { return e_; }
+  hal::BaseHealth health() override { return {}; }
 
  private:
   hal::BaseRequestStatus go(double x, bool) {
@@ -239,6 +240,29 @@ TEST_F(MirLoopback, AMirLostMidMissionFailsTheMotionWithinItsBound) {
   EXPECT_NE(std::string(m.failure_text()).find("4 failed polls in a row"), std::string::npos) << m.failure_text();
   EXPECT_LT(took_s, 2.0) << "4 polls of 20 ms against a refused connection";
   EXPECT_GE(driver_->failed_requests(), 4u);
+}
+
+// An idle base is watched too: its driver asks for /status every 4 poll periods and
+// reports the link lost within the same bound as a mission's polls.
+TEST_F(MirLoopback, AMirLostWhileIdleIsFaultedWithinItsBound) {
+  start("platehand", 30.0);
+  ASSERT_EQ(driver_->configure(), hal::CallbackReturn::kSuccess);
+  ASSERT_EQ(driver_->activate(), hal::CallbackReturn::kSuccess);
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_TRUE(driver_->health().ok) << driver_->health().cause_text();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  stop_ = true;
+  poller_.join();
+  mir_.reset();
+  const auto killed = std::chrono::steady_clock::now();
+  hal::BaseHealth h;
+  while ((h = driver_->health()).ok && std::chrono::steady_clock::now() - killed < std::chrono::seconds(10))
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  EXPECT_FALSE(h.ok);
+  EXPECT_NE(std::string(h.cause_text()).find("MiR link lost: 4 failed requests in a row"), std::string::npos) << h.cause_text();
+  EXPECT_LT(took_s, 2.0) << "4 idle polls, 80 ms apart, against a refused connection";
 }
 
 TEST_F(MirLoopback, AMissionThatNeverEndsIsDeletedAtItsTimeout) {
