@@ -54,11 +54,13 @@ hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
   return hal::ReturnType::kOk;
 }
 
-void ArmMoveCycle::stop_here(MoveStatus why) noexcept {
+void ArmMoveCycle::stop_here(MoveStatus why, double back_off_m) noexcept {
   if (status_ != MoveStatus::kMoving) return;
   status_ = why;
   command_.mode = hal::ArmMode::kPosition;
   command_.position.T_base_tcp = state_.T_base_tcp;
+  const Eigen::Vector3d ahead = goal_.translation() - state_.T_base_tcp.translation();
+  if (back_off_m > 0.0 && ahead.norm() > 1e-6) command_.position.T_base_tcp.translation() -= ahead.normalized() * back_off_m;
   have_hold_ = true;
 }
 

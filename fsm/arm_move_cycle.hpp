@@ -31,8 +31,10 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   hal::ReturnType write(const rt::CycleTime& time) noexcept override;   // RT
 
   MoveStatus status() const noexcept { return status_; }
-  // RT: a move under way ends with `why` and the arm holds where it measures itself.
-  void stop_here(MoveStatus why) noexcept;
+  // RT: a move under way ends with `why` and the arm holds where it measures itself, or
+  // `back_off_m` back along its path (to relieve a contact it ran into).
+  void stop_here(MoveStatus why, double back_off_m = 0.0) noexcept;
+  static constexpr double kContactBackOffM = 0.002;
   // Arrival also needs the orientation within this of the goal's.
   static constexpr double kArriveAngleToleranceRad = 0.5 * 3.14159265358979323846 / 180.0;
   // Commands the driver refused (its checks keep the last safe one latched): counted.

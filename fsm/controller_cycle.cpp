@@ -82,14 +82,14 @@ hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
     if (status_.r1_ft_stamp_ns <= 0 || time.now_ns - status_.r1_ft_stamp_ns > ft_stale_after_ns_) {
       r1_mover_.stop_here(MoveStatus::kStaleStream);  // no force watch, no move
     } else if (f > transfer_contact_force_n_) {
-      r1_mover_.stop_here(MoveStatus::kUnexpectedContact);
+      r1_mover_.stop_here(MoveStatus::kUnexpectedContact, ArmMoveCycle::kContactBackOffM);
       status_.r1_stop_force_n = f;
     }
   }
   if (const hal::ArmState& s2 = r2_mover_.last_state(); s2.has_measured_wrench && r2_mover_.status() == MoveStatus::kMoving) {
     const double f = s2.measured_wrench.head<3>().norm();
     if (f > transfer_contact_force_n_) {
-      r2_mover_.stop_here(MoveStatus::kUnexpectedContact);
+      r2_mover_.stop_here(MoveStatus::kUnexpectedContact, ArmMoveCycle::kContactBackOffM);
       status_.r2_stop_force_n = f;
     }
   }

@@ -1,6 +1,7 @@
 // The RT thread and the executor's link to it: cycles never stop while a job runs.
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -196,6 +197,36 @@ TEST(ControllerLink, R2CarryingAPlateStopsWithinACycleWhenItsGripperFaults) {
   rig.link.hold_for(0.5);
   EXPECT_LT((rig.link.status().r2_state.T_base_tcp.translation() - at).norm(), 0.002) << "it held where it stopped";
   EXPECT_GT((at - far.translation()).norm(), 0.1);
+  rig.loop.stop();
+}
+
+// Every transfer move watches force: a box moved into R1's path stops it on the contact,
+// below the touch's force limit, instead of a blind push through it.
+TEST(ControllerLink, R1MeetingAnObstacleInItsTransferPathStopsBelowTheForceLimit) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  const drivers::sim::SimCellParams params = drivers::sim::default_cell_params();
+  drivers::sim::SceneEdit box;
+  box.kind = drivers::sim::SceneEdit::Kind::kObstacle;
+  box.obstacle.T_world_box = params.r1.T_world_base * Eigen::Translation3d(0.30, 0.10, 0.45);
+  box.obstacle.half_extents_m = Eigen::Vector3d(0.05, 0.01, 0.10);
+  ASSERT_TRUE(rig.cell.edits().push_from_non_rt(box));
+  rig.link.hold_for(0.01);
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Isometry3d goal = geometry::make_pose(down, Eigen::Vector3d(0.30, 0.20, 0.45));
+  EXPECT_EQ(rig.link.move_r1(goal, 0.0005), MoveStatus::kUnexpectedContact);
+  const ControllerStatus st = rig.link.status();
+  EXPECT_GT(st.r1_stop_force_n, TouchParams{}.transfer_contact_force_n);
+  rig.link.hold_for(0.2);
+  drivers::sim::CellTruth truth;
+  ASSERT_TRUE(rig.cell.truth_out().read_from_non_rt(truth));
+  // Stopped on the first cycle over 10 N and backed off 2 mm: the impact peaks below the
+  // touch's force limit (15 N), far below the hardware's (60 N), and is relieved.
+  EXPECT_LT(truth.peak_contact_force_n[0], TouchParams{}.force_limit_n) << "the impact's peak force";
+  EXPECT_LT(rig.link.status().r1_state.T_base_tcp.translation().y(), 0.10) << "it stopped at the box, not through it";
+  EXPECT_LT(truth.arms[0].contact_force_base_n.norm(), 1.0) << "the contact is relieved";
+  std::printf("unexpected contact: stopped on %.1f N measured, impact peak %.1f N, %.2f N after backing off\n",
+              st.r1_stop_force_n, truth.peak_contact_force_n[0], truth.arms[0].contact_force_base_n.norm());
   rig.loop.stop();
 }
 
