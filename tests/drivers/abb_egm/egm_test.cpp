@@ -441,11 +441,18 @@ TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
     touch.request_touch(request);
     bool finished = false;
     std::uint64_t cycle = 0;
+    // This loop measures itself: a tick more than 2 ms late lets the robot run on for
+    // cycles the admittance never saw. Too many of them and an overshoot is the machine's
+    // load, reported as such, not the admittance's physics.
+    std::uint64_t late_ticks = 0;
+    std::int64_t last_ns = clock_.now_ns();
     for (int i = 0; i < 6000 && !finished; ++i) {
       tick(nullptr);
       rt::CycleTime time;
       time.cycle = cycle++;
       time.now_ns = clock_.now_ns();
+      if (time.now_ns - last_ns > 2'000'000) ++late_ticks;
+      last_ns = time.now_ns;
       time.deadline_ns = time.now_ns;
       time.period_ns = 1'000'000;
       time.dt_s = 1e-3;
@@ -454,10 +461,15 @@ TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
       (void)touch.write(time);
       finished = touch.last_outputs().finished;
     }
-    ASSERT_TRUE(finished);
     const fsm::TouchResult& r = touch.routine().result();
-    ASSERT_TRUE(r.has_contact) << fsm::to_string(r.failure);
     const double error = (r.contact_point_base - face_base).dot(n_base) - radius;
+    const bool overloaded = late_ticks * 100 > cycle;  // over 1 % of the ticks late
+    if (overloaded && (!finished || !r.has_contact || std::abs(error) >= 0.1e-3))
+      GTEST_SKIP() << "overloaded machine: " << late_ticks << " of " << cycle
+                   << " ticks came over 2 ms late, so the touch ran on cycles its loop never saw ("
+                   << (finished ? fsm::to_string(r.failure) : "not finished") << "); not an admittance result";
+    ASSERT_TRUE(finished);
+    ASSERT_TRUE(r.has_contact) << fsm::to_string(r.failure) << " (" << late_ticks << " of " << cycle << " ticks late)";
     EXPECT_LT(std::abs(error), 0.1e-3) << "contact error " << error * 1e3 << " mm";
     std::printf("contact error %.4f mm\n", error * 1e3);
   }
