@@ -34,6 +34,9 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
         case R1Request::kMove:
           r1_touching_ = false;
           r1_mover_.request_move(incoming.r1_goal, incoming.r1_tolerance_m);
+          // A move that starts in contact (after a touch that pressed) may leave it: only a
+          // force rising over the one it started with is a contact it ran into.
+          r1_move_start_force_n_ = idle_ft_.wrench_sensor.head<3>().norm();
           break;
         case R1Request::kTouch:
           r1_touching_ = true;
@@ -56,7 +59,8 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
   hal::ReturnType r = r1_touching_ ? r1_touch_.read(time) : r1_mover_.read(time);
   r = worst(r, r2_mover_.read(time));
   if (r1_touching_) {
-    status_.r1_ft_stamp_ns = r1_touch_.last_force_torque().header.stamp_ns;
+    idle_ft_ = r1_touch_.last_force_torque();  // the newest, for the next move's start force
+    status_.r1_ft_stamp_ns = idle_ft_.header.stamp_ns;
   } else if (r1_ft_.read(time.info(), idle_ft_) == hal::ReturnType::kOk) {
     status_.r1_ft_stamp_ns = idle_ft_.header.stamp_ns;  // a bad read leaves the stamp to age
   }
@@ -81,7 +85,7 @@ hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
     const double f = idle_ft_.wrench_sensor.head<3>().norm();
     if (status_.r1_ft_stamp_ns <= 0 || time.now_ns - status_.r1_ft_stamp_ns > ft_stale_after_ns_) {
       r1_mover_.stop_here(MoveStatus::kStaleStream);  // no force watch, no move
-    } else if (f > transfer_contact_force_n_) {
+    } else if (f > transfer_contact_force_n_ + r1_move_start_force_n_) {
       r1_mover_.stop_here(MoveStatus::kUnexpectedContact, ArmMoveCycle::kContactBackOffM);
       status_.r1_stop_force_n = f;
     }

@@ -113,6 +113,7 @@ class ControllerCycle final : public rt::LockstepParticipant {
   hal::ForceTorqueInterface& r1_ft_;  // read here while R1 is not touching (TouchCycle reads it then)
   hal::ForceTorqueState idle_ft_;
   double transfer_contact_force_n_;
+  double r1_move_start_force_n_ = 0.0;  // |F| when the R1 move was requested
   std::int64_t ft_stale_after_ns_;
   rt::CommandBuffer<ControllerCommand> commands_;
   rt::StateBuffer<ControllerStatus> status_out_;

@@ -1,4 +1,5 @@
-# Pure math on Eigen: no I/O, no OpenCV. RT-safe where it runs in the cycle.
+# Pure math on Eigen (and libccd for the planner's collision checks): no I/O, no OpenCV.
+# RT-safe where it runs in the cycle.
 add_library(platehand_geometry STATIC
   se3.cpp
   trajectory.cpp
@@ -7,9 +8,10 @@ add_library(platehand_geometry STATIC
   handover.cpp
   hand_eye.cpp
   touch_plan.cpp
+  cell_planner.cpp
 )
 target_include_directories(platehand_geometry PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_geometry PUBLIC Eigen3::Eigen)
+target_link_libraries(platehand_geometry PUBLIC Eigen3::Eigen PRIVATE PkgConfig::CCD)
 
 # Marker detection and pose: its own OpenCV-linked target. Nothing RT links it.
 if(PLATEHAND_BUILD_VISION)

@@ -22,7 +22,7 @@ platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.
 platehand_test(executor_test fsm/executor_test.cpp
   LIBS platehand_executor platehand_drivers_sim LABELS concurrency)
 platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp geometry/touch_localization_test.cpp
-  geometry/pose_filter_test.cpp geometry/hand_eye_test.cpp
+  geometry/pose_filter_test.cpp geometry/hand_eye_test.cpp geometry/cell_planner_test.cpp
   LIBS platehand_geometry LABELS unit)
 platehand_test(sim_test drivers/sim/box_contact_test.cpp drivers/sim/sim_cell_test.cpp drivers/sim/lab_sim_test.cpp
   LIBS platehand_drivers_sim LABELS unit)

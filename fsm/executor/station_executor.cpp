@@ -1,6 +1,8 @@
 #include "fsm/executor/station_executor.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <limits>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -174,51 +176,132 @@ bool StationExecutor::move_r2(const Pose& goal, double tolerance_m) {
   return move_with_retries("R2", goal, [&] { return link_.move_r2(goal, tolerance_m); });
 }
 
-bool StationExecutor::move_r1_safely(const Pose& T_world_tcp) {
-  // Up to a transfer height above the instrument as the robot believes it, across, then
-  // down: never through it. The base moves in the plane, so heights are known well.
-  const Pose T_R1_0_world = robot_.robot.T_world_R1base.inverse();
-  const Pose goal = T_R1_0_world * T_world_tcp;
-  double top_z = -1e9;
+// What each arm carries through space, in its TCP frame (tool z points down, so "up" is -z).
+geometry::ArmBody StationExecutor::r1_body() const {
+  const double r = robot_.robot.probe_radius_m;
+  geometry::ArmBody b;
+  b.parts.push_back({Pose(Eigen::Translation3d(0, 0, -0.025)), Eigen::Vector3d(r, r, 0.025)});    // the probe below the fingers
+  b.parts.push_back({Pose(Eigen::Translation3d(0, 0, -0.12)), Eigen::Vector3d(0.045, 0.045, 0.07)});  // fingers, wrist, camera
+  return b;
+}
+
+geometry::ArmBody StationExecutor::r2_body(bool with_plate) const {
+  const double h = robot_.robot.plate_height_m;
+  geometry::ArmBody b;
+  b.parts.push_back({Pose(Eigen::Translation3d(0, 0, -(0.5 * h + 0.05))), Eigen::Vector3d(0.03, 0.07, 0.05)});  // the gripper
+  if (with_plate)
+    b.parts.push_back({Pose::Identity(), Eigen::Vector3d(0.5 * robot_.robot.plate_length_m, 0.5 * robot_.robot.plate_width_m, 0.5 * h)});
+  else
+    b.parts.push_back({Pose::Identity(), Eigen::Vector3d(0.015, 0.055, 0.02)});  // the fingers
+  return b;
+}
+
+geometry::CellPlanner StationExecutor::cell_for_planning(const char* other_arm) {
+  geometry::CellPlanner cell;
   if (!current_station_.empty()) {
     const auto& inst = lab_.instrument(lab_.station(current_station_).instrument);
-    const Pose T_world_inst = T_world_map_believed() * inst.T_map_inst;
-    for (const auto& b : inst.boxes) {
-      const Pose T_world_box = T_world_inst * b.T_inst_box;
-      top_z = std::max(top_z, T_world_box.translation().z() + 0.5 * (T_world_box.linear().cwiseAbs() * b.size_m).z());
+    // Where the touches put it when they have, else where the robot believes it stands.
+    // The newest estimate: the touches', else the marker's (the touch targets come from it),
+    // else where the robot believes the instrument stands.
+    const Pose T_world_inst = T_world_inst_localised_ ? *T_world_inst_localised_ : T_world_map_believed() * inst.T_map_inst;
+    for (std::size_t i = 0; i < inst.boxes.size(); ++i) {
+      const auto& b = inst.boxes[i];
+      cell.add_box({inst.name + " box " + std::to_string(i), T_world_inst * b.T_inst_box, 0.5 * b.size_m});
     }
   }
-  const double clear_z = (T_R1_0_world * Eigen::Vector3d(0, 0, top_z + 0.05)).z();
-  const Pose now = link_.status().r1_state.T_base_tcp;
-  bool ok = true;
-  if (now.translation().z() < clear_z || goal.translation().z() < clear_z) {
-    Pose up = now;
-    up.translation().z() = std::max(now.translation().z(), clear_z);
-    up.linear() = goal.linear();
-    ok = move_r1(up, 0.002);
-    Pose over = goal;
-    over.translation().z() = std::max(goal.translation().z(), clear_z);
-    ok = ok && move_r1(over, 0.002);
+  const ControllerStatus& st = link_.status();
+  if (std::string(other_arm) == "R2") cell.add_arm("R2", r2_body(plate_held_), robot_.robot.T_world_R2base * st.r2_state.T_base_tcp);
+  else cell.add_arm("R1", r1_body(), robot_.robot.T_world_R1base * st.r1_state.T_base_tcp);
+  return cell;
+}
+
+bool StationExecutor::move_planned(const char* arm, const Pose& T_world_tcp) {
+  // Every segment is checked before it is sent: up to a transfer height over the
+  // instrument, across, then down, never through it nor through the other arm; a blocked
+  // path goes higher, and with no height clear the motion is refused naming the obstacle.
+  const bool r1 = std::string(arm) == "R1";
+  last_move_failure_.clear();
+  const auto t0 = std::chrono::steady_clock::now();
+  const geometry::CellPlanner cell = cell_for_planning(r1 ? "R2" : "R1");
+  const Pose T_world_base = r1 ? robot_.robot.T_world_R1base : robot_.robot.T_world_R2base;
+  const Pose start = T_world_base * (r1 ? link_.status().r1_state : link_.status().r2_state).T_base_tcp;
+  double instrument_top = -std::numeric_limits<double>::infinity();
+  for (const auto& b : cell.obstacles())
+    if (b.name.rfind(r1 ? "R2" : "R1", 0) != 0)
+      instrument_top = std::max(instrument_top, b.T_world_box.translation().z() + (b.T_world_box.linear().cwiseAbs() * b.half_extents_m).z());
+  const double low = std::min(start.translation().z(), T_world_tcp.translation().z());
+  const double transfer_z = std::isfinite(instrument_top) ? instrument_top + 0.05 : low;
+  const double max_z = std::max(transfer_z, std::max(start.translation().z(), T_world_tcp.translation().z())) + 0.20;
+  const geometry::ArmBody body = r1 ? r1_body() : r2_body(plate_held_);
+  const geometry::PlannedPath path = cell.plan(body, start, T_world_tcp, transfer_z, max_z);
+  const double plan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  log(std::string("plan ") + arm + ": " + (path.ok ? std::to_string(path.waypoints.size()) + " legs" : "refused") + ", " +
+      std::to_string(path.checks) + " checks, " + fmt(plan_ms, 3) + " ms" +
+      (path.ok && path.transfer_z_m > transfer_z + 1e-9 ? ", over at " + fmt(path.transfer_z_m * 1e3, 0) + " mm" : ""));
+  if (!path.ok) {
+    auto mm = [](const Eigen::Vector3d& p) { return "(" + fmt(p.x() * 1e3, 0) + ", " + fmt(p.y() * 1e3, 0) + ", " + fmt(p.z() * 1e3, 0) + ") mm"; };
+    last_move_failure_ = std::string(arm) + "'s path from " + mm(start.translation()) + " to " + mm(T_world_tcp.translation()) +
+                         " (world) is blocked by " + path.blocked_by + " at every transfer height up to " + fmt(max_z * 1e3, 0) +
+                         " mm: the motion was refused";
+    log(last_move_failure_);
+    return false;
   }
-  return ok && move_r1(goal, 0.0005);
+  const Pose T_base_world = T_world_base.inverse();
+  for (std::size_t i = 0; i < path.waypoints.size(); ++i) {
+    const bool last = i + 1 == path.waypoints.size();
+    const Pose goal = T_base_world * path.waypoints[i];
+    if (!(r1 ? move_r1(goal, last ? 0.0005 : 0.002) : move_r2(goal, last ? 0.001 : 0.002))) return false;
+  }
+  return true;
+}
+
+bool StationExecutor::move_r1_safely(const Pose& T_world_tcp) { return move_planned("R1", T_world_tcp); }
+
+bool StationExecutor::move_r2_safely(const Pose& T_R2_0_goal, const Visit& v, const std::vector<Pose>& then) {
+  // R2's whole handover (the approach, into the nest, the retreat) must stay clear of R1,
+  // which may still stand by the instrument after its touches: if not, R1 parks first.
+  {
+    geometry::CellPlanner r1_only;
+    r1_only.add_arm("R1", r1_body(), robot_.robot.T_world_R1base * link_.status().r1_state.T_base_tcp);
+    const Pose& T_world_R2_0 = robot_.robot.T_world_R2base;
+    Pose from = T_world_R2_0 * link_.status().r2_state.T_base_tcp;
+    std::vector<Pose> legs{T_R2_0_goal};
+    legs.insert(legs.end(), then.begin(), then.end());
+    for (const Pose& leg : legs) {
+      // With the plate on every leg: a pick's retreat carries it, a place's approach does.
+      const geometry::SegmentCheck c = r1_only.check_segment(r2_body(true), from, T_world_R2_0 * leg);
+      from = T_world_R2_0 * leg;
+      if (c.clear) continue;
+      log("R1 is in the way of R2's handover at " + v.inst->name + ": R1 parks first");
+      if (!move_r1_safely(robot_.robot.T_world_R1base * geometry::make_pose(down(), kHomeTcp))) return false;
+      break;
+    }
+  }
+  return move_planned("R2", robot_.robot.T_world_R2base * T_R2_0_goal);
 }
 
 bool StationExecutor::park_arms(bool keep_r2_high) {
-  bool ok = move_r1_safely(robot_.robot.T_world_R1base * geometry::make_pose(down(), kHomeTcp));
-  const Pose r2_now = link_.status().r2_state.T_base_tcp;
-  if (keep_r2_high) {
-    Pose up = r2_now;
-    up.translation().z() = std::max(up.translation().z(), 0.40);
-    return move_r2(up, 0.002) && ok;
+  const Pose home1 = robot_.robot.T_world_R1base * geometry::make_pose(down(), kHomeTcp);
+  auto park_r2 = [&] {
+    const Pose r2_now = link_.status().r2_state.T_base_tcp;
+    Pose target = geometry::make_pose(down(), kHomeTcp);
+    if (keep_r2_high) {
+      target = r2_now;
+      target.translation().z() = std::max(target.translation().z(), 0.40);
+    } else if ((r2_now.translation() - target.translation()).norm() <= 0.002) {
+      return true;
+    }
+    return move_planned("R2", robot_.robot.T_world_R2base * target);
+  };
+  if (move_r1_safely(home1)) return park_r2();
+  // R2 (with the plate, over the instrument R1 touched) in R1's way: R2 goes first.
+  if (last_move_failure_.find("blocked by R2") == std::string::npos) {
+    (void)park_r2();
+    return false;
   }
-  const Pose home2 = geometry::make_pose(down(), kHomeTcp);
-  if ((r2_now.translation() - home2.translation()).norm() > 0.002) {
-    Pose up = r2_now;
-    up.translation().z() = kHomeTcp.z();
-    ok = move_r2(up, 0.002) && ok;
-    ok = move_r2(home2, 0.002) && ok;
-  }
-  return ok;
+  log("R2 is in R1's way: R2 parks first");
+  const bool r2_ok = park_r2();
+  return move_r1_safely(home1) && r2_ok;
 }
 
 bool StationExecutor::wait_for_base(std::string& error) {
@@ -256,6 +339,7 @@ StationEvent StationExecutor::job_navigate(Visit& v) {
     v.error = "the base refused to drive to " + v.station->name + ": " + hal::to_string(r);
     return StationEvent::kStepFailed;
   }
+  T_world_inst_localised_.reset();  // the base moved: what the touches found no longer holds
   if (!wait_for_base(v.error)) return StationEvent::kStepFailed;
   current_station_ = v.station->name;
   return StationEvent::kStepDone;
@@ -268,6 +352,7 @@ StationEvent StationExecutor::job_dock(Visit& v) {
     v.error = "the base refused to dock at " + marker + ": " + hal::to_string(r);
     return StationEvent::kStepFailed;
   }
+  T_world_inst_localised_.reset();
   if (!wait_for_base(v.error)) return StationEvent::kStepFailed;
   current_station_ = v.station->name;
   return StationEvent::kStepDone;
@@ -376,6 +461,8 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
     if (!found) return StationEvent::kSearchExhausted;
   }
   v.T_R1_0_marker = found;
+  // The planner's instrument from here on (the touch targets come from this estimate).
+  T_world_inst_localised_ = robot_.robot.T_world_R1base * *found * inst.T_inst_marker.inverse();
   const Pose T_map_marker = T_world_map_believed().inverse() * T_world_R1_0 * *found;
   const bool docked = strategy_ != Strategy::kCv;
   const bool moved = docked && memory != marker_memory_.end() &&
@@ -485,6 +572,7 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
     return StationEvent::kResidualHigh;
   }
   v.T_R1_0_inst = r.T_ref_inst;
+  T_world_inst_localised_ = robot_.robot.T_world_R1base * r.T_ref_inst;
   return StationEvent::kStepDone;
 }
 
@@ -541,7 +629,8 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
     return StationEvent::kStepFailed;
   }
   const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
-  if (!move_r2(tcp.T_R2_0_approach, 0.001) || !move_r2(tcp.T_R2_0_insertion, 0.0005)) {
+  if (!move_r2_safely(tcp.T_R2_0_approach, v, {tcp.T_R2_0_insertion, tcp.T_R2_0_retreat}) ||
+      !move_r2(tcp.T_R2_0_insertion, 0.0005)) {
     v.error = "R2 could not reach the handover pose (" + last_move_failure_ + ")";
     return StationEvent::kStepFailed;
   }
@@ -595,7 +684,8 @@ StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
   }
   const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
   link_.command_gripper(open_command());
-  if (!move_r2(tcp.T_R2_0_approach, 0.001) || !move_r2(tcp.T_R2_0_handover, 0.0005)) {
+  if (!move_r2_safely(tcp.T_R2_0_approach, v, {tcp.T_R2_0_handover, tcp.T_R2_0_retreat}) ||
+      !move_r2(tcp.T_R2_0_handover, 0.0005)) {
     v.error = "R2 could not reach the plate (" + last_move_failure_ + ")";
     return StationEvent::kStepFailed;
   }

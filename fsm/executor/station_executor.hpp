@@ -22,6 +22,7 @@
 #include "fsm/executor/records.hpp"
 #include "fsm/executor/touch_localizer.hpp"
 #include "fsm/station_fsm.hpp"
+#include "geometry/cell_planner.hpp"
 #include "geometry/handover.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "hal/camera.hpp"
@@ -113,6 +114,16 @@ class StationExecutor {
   bool move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m);
   bool move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m);
   bool move_r1_safely(const Eigen::Isometry3d& T_world_tcp);
+  // R2 to its handover approach, planned; `then` are the handover's next legs (into the
+  // nest, the retreat), which must stay clear of R1 too (R1 parks first if not).
+  bool move_r2_safely(const Eigen::Isometry3d& T_R2base_goal, const Visit& v, const std::vector<Eigen::Isometry3d>& then);
+  // Plans the arm's path against the cell (geometry::CellPlanner) and moves along it; false
+  // with last_move_failure_ naming the obstacle when no path is clear. Planning time is
+  // in the trace ("plan R1: 3 legs, 42 checks, 0.051 ms").
+  bool move_planned(const char* arm, const Eigen::Isometry3d& T_world_tcp);
+  geometry::CellPlanner cell_for_planning(const char* other_arm);
+  geometry::ArmBody r1_body() const;
+  geometry::ArmBody r2_body(bool with_plate) const;
   bool park_arms(bool keep_r2_high);
   bool wait_for_base(std::string& error);
   Eigen::Isometry3d T_world_map_believed();
@@ -136,7 +147,8 @@ class StationExecutor {
   bool plate_held_ = false;
   std::string plate_location_;
   std::string custody_mismatch_;
-  std::string last_move_failure_;  // why the last failed move ended, for the step's error
+  std::string last_move_failure_;
+  std::optional<Eigen::Isometry3d> T_world_inst_localised_;  // the current station's, once the touches found it  // why the last failed move ended, for the step's error
   std::string current_station_;
   std::vector<std::string> trace_;
   const std::atomic<int>* stop_ = nullptr;

@@ -1,10 +1,12 @@
 // Geometry costs: the six-point solve (study and joint), the N-point solve with its
-// outlier search, the 15-pose hand-eye solve, one trajectory evaluation.
+// outlier search, the 15-pose hand-eye solve, one trajectory evaluation, and the motion
+// planner's collision checks (checks/s for a typical transfer segment).
 // Run: build/bin/bench_geometry
 #include <random>
 
 #include <benchmark/benchmark.h>
 
+#include "geometry/cell_planner.hpp"
 #include "geometry/hand_eye.hpp"
 #include "geometry/touch_localization.hpp"
 #include "geometry/touch_plan.hpp"
@@ -63,6 +65,30 @@ void BM_TrajectoryEvaluate(benchmark::State& state) {
     if (t > seg.duration()) t = 0;
   }
 }
+// A typical transfer segment: R1's probe and wrist swept across an instrument of four
+// boxes, with R2 (gripper and plate) standing by: one check_segment call.
+void BM_PlannerSegmentCheck(benchmark::State& state) {
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  CellPlanner cell;
+  for (int i = 0; i < 4; ++i)
+    cell.add_box({"box", Eigen::Isometry3d(Eigen::Translation3d(0.5 + 0.05 * i, 0.0, 0.05 + 0.02 * i)), Eigen::Vector3d(0.08, 0.1, 0.05)});
+  ArmBody r1, r2;
+  r1.parts.push_back({Eigen::Isometry3d(Eigen::Translation3d(0, 0, -0.025)), Eigen::Vector3d(0.005, 0.005, 0.025)});
+  r1.parts.push_back({Eigen::Isometry3d(Eigen::Translation3d(0, 0, -0.12)), Eigen::Vector3d(0.045, 0.045, 0.07)});
+  r2.parts.push_back({Eigen::Isometry3d(Eigen::Translation3d(0, 0, -0.057)), Eigen::Vector3d(0.03, 0.07, 0.05)});
+  r2.parts.push_back({Eigen::Isometry3d::Identity(), Eigen::Vector3d(0.064, 0.043, 0.007)});
+  cell.add_arm("R2", r2, make_pose(down, Eigen::Vector3d(0.3, -0.2, 0.45)));
+  const Eigen::Isometry3d a = make_pose(down, Eigen::Vector3d(0.3, 0.2, 0.45)), b = make_pose(down, Eigen::Vector3d(0.55, 0.05, 0.30));
+  std::int64_t checks = 0;
+  for (auto _ : state) {
+    const SegmentCheck c = cell.check_segment(r1, a, b);
+    checks += c.checks;
+    benchmark::DoNotOptimize(c.clear);
+  }
+  state.counters["checks/s"] = benchmark::Counter(static_cast<double>(checks), benchmark::Counter::kIsRate);
+  state.counters["checks/segment"] = static_cast<double>(checks) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_PlannerSegmentCheck);
 BENCHMARK(BM_SixPointStudy);
 BENCHMARK(BM_SixPointJoint);
 BENCHMARK(BM_TenPointWithOutlierSearch);

@@ -1,5 +1,7 @@
 // The station machine driving the simulated lab: each recovery path by a scripted fault,
 // and determinism of the event trace.
+#include <regex>
+
 #include <gtest/gtest.h>
 
 #include "config/lab_config.hpp"
@@ -189,15 +191,25 @@ TEST_F(LabSessionTest, NoTouchWithoutTheProbeToolInR1sGripper) {
   EXPECT_NE(pick.error.find("probe tool"), std::string::npos) << pick.error;
 }
 
+// The trace's events, without the planner's measured wall time ("plan R1: 3 legs, 18
+// checks, 0.013 ms"): a measurement of this machine, not an event.
+std::vector<std::string> events(const std::vector<std::string>& trace) {
+  static const std::regex wall_ms(", [0-9.]+ ms");
+  std::vector<std::string> out;
+  for (const std::string& line : trace)
+    out.push_back(line.find(" plan R") != std::string::npos ? std::regex_replace(line, wall_ms, "") : line);
+  return out;
+}
+
 TEST_F(LabSessionTest, SameSeedSameEventTrace) {
   LabSession a(robot, lab, 11, fsm::Strategy::kCvTf), b(robot, lab, 11, fsm::Strategy::kCvTf);
   a.do_step(pick_storage, 0);
   b.do_step(pick_storage, 0);
-  EXPECT_EQ(a.trace(), b.trace());
+  EXPECT_EQ(events(a.trace()), events(b.trace()));
   EXPECT_GT(a.trace().size(), 5u);
   LabSession c(robot, lab, 12, fsm::Strategy::kCvTf);
   c.do_step(pick_storage, 0);
-  EXPECT_NE(a.trace(), c.trace());
+  EXPECT_NE(events(a.trace()), events(c.trace()));
 }
 
 }  // namespace
