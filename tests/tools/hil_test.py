@@ -198,12 +198,13 @@ if CASE == "e2e":
 elif CASE == "recover":
     # Each fault is triggered by a step the hil side sees, so that it lands in the motion it
     # is meant to hit: the storage's touches (30 s from about 4 s after the dock), R2's
-    # approach to the storage's plate (right after PrepareForOutput), and the sealer's first
+    # approach to the storage's plate (after PrepareForOutput R1, still by the storage, parks
+    # first: 2.9 s; R2's approach then takes about 4 s), and the sealer's first
     # marker view (R1 reaches it about 3.5 s after the dock, and a view takes 1 s when no frame comes).
     report, hil_report, err = expect_completed(
         "faults:\n"
         "  - {on: plate_storage.docked, after_s: 12, can_bus_off: {ms: 300}}\n"
-        "  - {on: plate_storage.prepare_for_output, after_s: 0.5, egm_drop: {arm: r2, ms: 150}}\n"
+        "  - {on: plate_storage.prepare_for_output, after_s: 4.5, egm_drop: {arm: r2, ms: 150}}\n"
         "  - {on: plate_sealer.docked, after_s: 1, camera_freeze: {ms: 5500}}\n"
         "  - {on: plate_storage.labware_removed, instrument_moved: {instrument: plate_sealer, dx_mm: 3, dy_mm: -2, dyaw_deg: 0.5}}\n")
     if len(hil_report["faults_fired"]) != 4:
