@@ -242,7 +242,7 @@ hal::BaseHealth MirBaseDriver::health() {
   if (!is_active()) {
     h.ok = false;
     h.set_cause("the MiR driver is not active");
-  } else if (failed_polls_in_a_row_ >= params_.max_failed_polls || h.silent_s >= params_.link_lost_after_s) {
+  } else if (link_lost(h.silent_s)) {
     h.ok = false;
     h.set_cause("MiR link lost: " + std::to_string(failed_polls_in_a_row_) + " failed requests in a row, no answer for " +
                 std::to_string(static_cast<int>(h.silent_s)) + " s (bound: " + std::to_string(params_.max_failed_polls) +
@@ -254,7 +254,7 @@ hal::BaseHealth MirBaseDriver::health() {
 void MirBaseDriver::poll_failed(std::int64_t now_ns) {
   ++failed_polls_in_a_row_;
   const double silent_s = static_cast<double>(now_ns - last_good_poll_ns_) * 1e-9;
-  if (failed_polls_in_a_row_ < params_.max_failed_polls && silent_s < params_.link_lost_after_s) return;
+  if (!link_lost(silent_s)) return;
   char why[96];
   std::snprintf(why, sizeof why, "%d failed polls in a row, %.1f s after its last answer", failed_polls_in_a_row_, silent_s);
   fail("the MiR at " + params_.host + ":" + std::to_string(params_.port) + " is lost during mission '" + mission_name_ +

@@ -57,6 +57,10 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   // A poll that got no usable answer: counted, and the motion fails once the link counts
   // as lost (params_.max_failed_polls in a row, or link_lost_after_s since a good answer).
   void poll_failed(std::int64_t now_ns);
+  // The one loss rule, for a mission's polls and the idle health alike.
+  bool link_lost(double silent_s) const noexcept {
+    return failed_polls_in_a_row_ >= params_.max_failed_polls || silent_s >= params_.link_lost_after_s;
+  }
 
   MirParams params_;
   std::vector<config::StationConfig> stations_;

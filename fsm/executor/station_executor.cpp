@@ -196,22 +196,17 @@ geometry::ArmBody StationExecutor::r2_body(bool with_plate) const {
   return b;
 }
 
-geometry::CellPlanner StationExecutor::cell_for_planning(const char* other_arm) {
+geometry::CellPlanner StationExecutor::instrument_cell() {
   geometry::CellPlanner cell;
-  if (!current_station_.empty()) {
-    const auto& inst = lab_.instrument(lab_.station(current_station_).instrument);
-    // Where the touches put it when they have, else where the robot believes it stands.
-    // The newest estimate: the touches', else the marker's (the touch targets come from it),
-    // else where the robot believes the instrument stands.
-    const Pose T_world_inst = T_world_inst_localised_ ? *T_world_inst_localised_ : T_world_map_believed() * inst.T_map_inst;
-    for (std::size_t i = 0; i < inst.boxes.size(); ++i) {
-      const auto& b = inst.boxes[i];
-      cell.add_box({inst.name + " box " + std::to_string(i), T_world_inst * b.T_inst_box, 0.5 * b.size_m});
-    }
+  if (current_station_.empty()) return cell;
+  const auto& inst = lab_.instrument(lab_.station(current_station_).instrument);
+  // The newest estimate: the touches', else the marker's (the touch targets come from it),
+  // else where the robot believes the instrument stands.
+  const Pose T_world_inst = T_world_inst_localised_ ? *T_world_inst_localised_ : T_world_map_believed() * inst.T_map_inst;
+  for (std::size_t i = 0; i < inst.boxes.size(); ++i) {
+    const auto& b = inst.boxes[i];
+    cell.add_box({inst.name + " box " + std::to_string(i), T_world_inst * b.T_inst_box, 0.5 * b.size_m});
   }
-  const ControllerStatus& st = link_.status();
-  if (std::string(other_arm) == "R2") cell.add_arm("R2", r2_body(plate_held_), robot_.robot.T_world_R2base * st.r2_state.T_base_tcp);
-  else cell.add_arm("R1", r1_body(), robot_.robot.T_world_R1base * st.r1_state.T_base_tcp);
   return cell;
 }
 
@@ -221,14 +216,15 @@ bool StationExecutor::move_planned(const char* arm, const Pose& T_world_tcp) {
   // path goes higher, and with no height clear the motion is refused naming the obstacle.
   const bool r1 = std::string(arm) == "R1";
   last_move_failure_.clear();
+  last_blocked_by_.clear();
   const auto t0 = std::chrono::steady_clock::now();
-  const geometry::CellPlanner cell = cell_for_planning(r1 ? "R2" : "R1");
+  geometry::CellPlanner cell = instrument_cell();
+  const double instrument_top = cell.top_z();  // before the other arm joins the obstacles
+  const ControllerStatus& st = link_.status();
+  if (r1) cell.add_arm("R2", r2_body(plate_held_), robot_.robot.T_world_R2base * st.r2_state.T_base_tcp);
+  else cell.add_arm("R1", r1_body(), robot_.robot.T_world_R1base * st.r1_state.T_base_tcp);
   const Pose T_world_base = r1 ? robot_.robot.T_world_R1base : robot_.robot.T_world_R2base;
-  const Pose start = T_world_base * (r1 ? link_.status().r1_state : link_.status().r2_state).T_base_tcp;
-  double instrument_top = -std::numeric_limits<double>::infinity();
-  for (const auto& b : cell.obstacles())
-    if (b.name.rfind(r1 ? "R2" : "R1", 0) != 0)
-      instrument_top = std::max(instrument_top, b.T_world_box.translation().z() + (b.T_world_box.linear().cwiseAbs() * b.half_extents_m).z());
+  const Pose start = T_world_base * (r1 ? st.r1_state : st.r2_state).T_base_tcp;
   const double low = std::min(start.translation().z(), T_world_tcp.translation().z());
   const double transfer_z = std::isfinite(instrument_top) ? instrument_top + 0.05 : low;
   const double max_z = std::max(transfer_z, std::max(start.translation().z(), T_world_tcp.translation().z())) + 0.20;
@@ -243,6 +239,7 @@ bool StationExecutor::move_planned(const char* arm, const Pose& T_world_tcp) {
     last_move_failure_ = std::string(arm) + "'s path from " + mm(start.translation()) + " to " + mm(T_world_tcp.translation()) +
                          " (world) is blocked by " + path.blocked_by + " at every transfer height up to " + fmt(max_z * 1e3, 0) +
                          " mm: the motion was refused";
+    last_blocked_by_ = path.blocked_by;
     log(last_move_failure_);
     return false;
   }
@@ -295,7 +292,7 @@ bool StationExecutor::park_arms(bool keep_r2_high) {
   };
   if (move_r1_safely(home1)) return park_r2();
   // R2 (with the plate, over the instrument R1 touched) in R1's way: R2 goes first.
-  if (last_move_failure_.find("blocked by R2") == std::string::npos) {
+  if (last_blocked_by_ != "R2") {
     (void)park_r2();
     return false;
   }

@@ -121,7 +121,7 @@ class StationExecutor {
   // with last_move_failure_ naming the obstacle when no path is clear. Planning time is
   // in the trace ("plan R1: 3 legs, 42 checks, 0.051 ms").
   bool move_planned(const char* arm, const Eigen::Isometry3d& T_world_tcp);
-  geometry::CellPlanner cell_for_planning(const char* other_arm);
+  geometry::CellPlanner instrument_cell();  // the current instrument's boxes at their newest estimate
   geometry::ArmBody r1_body() const;
   geometry::ArmBody r2_body(bool with_plate) const;
   bool park_arms(bool keep_r2_high);
@@ -148,6 +148,7 @@ class StationExecutor {
   std::string plate_location_;
   std::string custody_mismatch_;
   std::string last_move_failure_;
+  std::string last_blocked_by_;    // the obstacle that refused the last planned motion ("" if none)
   std::optional<Eigen::Isometry3d> T_world_inst_localised_;  // the current station's, once the touches found it  // why the last failed move ended, for the step's error
   std::string current_station_;
   std::vector<std::string> trace_;

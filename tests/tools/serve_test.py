@@ -163,14 +163,26 @@ def case_notify():
     print("notify: READY, %d pings in 3 s, STOPPING=1, exit 0 in %.2f s" % (pings, took))
 
 
-def case_stall():
+def watched_service(name, robot_yaml, extra):
+    """A service under a 1 s systemd watchdog, its notify socket ours, with robot.yaml given."""
     sock, path = notify_socket()
     env = os.environ.copy()
     env.update(NOTIFY_SOCKET=path, WATCHDOG_USEC="1000000")
-    cfg = os.path.join(WORK, "stall-robot.yaml")
+    cfg = os.path.join(WORK, name + "-robot.yaml")
     with open(cfg, "w") as f:
-        f.write("loop: {progress_timeout_s: 2}\n")
-    svc = Service(fresh("stall-state"), extra=["--test-stall-rt-after", "2"], env=env, config=cfg)
+        f.write(robot_yaml)
+    return Service(fresh(name + "-state"), extra=extra, env=env, config=cfg), sock
+
+
+def pings_after_draining(sock, seconds):
+    """WATCHDOG=1 pings in the next `seconds`, after dropping what queued up before."""
+    while messages(sock, 0.05):
+        pass
+    return sum(m.count("WATCHDOG=1") for m in messages(sock, seconds))
+
+
+def case_stall():
+    svc, sock = watched_service("stall", "loop: {progress_timeout_s: 2}\n", ["--test-stall-rt-after", "2"])
     got = []
     end = time.time() + 30
     while not any("READY=1" in m for m in got) and time.time() < end:
@@ -179,9 +191,7 @@ def case_stall():
     if before < 2:
         fail("the watchdog was not pinged before the stall (%d pings)" % before)
     time.sleep(2.5)  # the stall starts 2 s after start
-    while messages(sock, 0.05):  # drop what queued up while we slept
-        pass
-    after = sum(m.count("WATCHDOG=1") for m in messages(sock, 2.5))
+    after = pings_after_draining(sock, 2.5)
     if after != 0:
         fail("a stalled RT loop must stop the pings; got %d in 2.5 s" % after)
     status = svc.get("/api/v1/status")
@@ -195,13 +205,8 @@ def case_health():
     stream (R1's EGM, on the real clock, answered by its simulated peer in-process), so the
     status and /metrics show it faulted naming the stale stream, the service faults, and
     the watchdog stops."""
-    sock, path = notify_socket()
-    env = os.environ.copy()
-    env.update(NOTIFY_SOCKET=path, WATCHDOG_USEC="1000000")
-    cfg = os.path.join(WORK, "health-robot.yaml")
-    with open(cfg, "w") as f:
-        f.write("loop: {clock: real}\ndrivers: {r1: {type: abb_egm, peer: sim}}\n")
-    svc = Service(fresh("health-state"), extra=["--test-drop-r1-egm-after", "4"], env=env, config=cfg)
+    svc, sock = watched_service("health", "loop: {clock: real}\ndrivers: {r1: {type: abb_egm, peer: sim}}\n",
+                                ["--test-drop-r1-egm-after", "4"])
     svc.wait_up()
     st = svc.get("/api/v1/status")
     sick = {d: v["health"] for d, v in st["drivers"].items() if v["health"] is not None and not v["health"]["ok"]}
@@ -230,9 +235,7 @@ def case_health():
     if metrics.get(("platehand_device_healthy", (("device", "r1"),))) != 0 or \
             metrics.get(("platehand_device_healthy", (("device", "r2"),))) != 1:
         fail("/metrics platehand_device_healthy does not say r1 0, r2 1")
-    while messages(sock, 0.05):
-        pass
-    after = sum(m.count("WATCHDOG=1") for m in messages(sock, 2.0))
+    after = pings_after_draining(sock, 2.0)
     if after != 0:
         fail("a faulted device must stop the watchdog pings; got %d in 2 s" % after)
     svc.stop()

@@ -324,12 +324,7 @@ void LabService::controller_main() {
         base_health_ = bh;
       }
       if (std::chrono::steady_clock::now() - session_built_ > std::chrono::seconds(2)) {
-        std::string cause;
-        {
-          const std::lock_guard monitor(monitor_mutex_);
-          refresh_monitor();
-          cause = first_device_fault(monitor_status_);
-        }
+        const std::string cause = current_device_fault();
         bool raised = false;
         if (!cause.empty()) {
           const std::lock_guard lock(mutex_);
@@ -900,11 +895,13 @@ std::string LabService::first_device_fault(const fsm::ControllerStatus& ms) cons
   return {};
 }
 
-bool LabService::driver_faulted() {
+std::string LabService::current_device_fault() {
   const std::lock_guard lock(monitor_mutex_);
   refresh_monitor();
-  return !first_device_fault(monitor_status_).empty();
+  return first_device_fault(monitor_status_);
 }
+
+bool LabService::driver_faulted() { return !current_device_fault().empty(); }
 
 std::string LabService::status_line() {
   const std::lock_guard lock(mutex_);

@@ -143,6 +143,7 @@ class LabService {
   // monitor_mutex_ (the monitor status) and mismatch_mutex_ (the base's).
   std::vector<DeviceHealth> device_health(const fsm::ControllerStatus& ms) const;
   std::string first_device_fault(const fsm::ControllerStatus& ms) const;
+  std::string current_device_fault();  // first_device_fault on a fresh monitor read ("" all healthy)
   void set_state(ServiceState s);
   void log(LogLevel level, const std::string& line);
   void refresh_monitor();  // under monitor_mutex_
