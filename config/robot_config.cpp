@@ -52,6 +52,16 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
   p.detector.max_travel_m = c.max_travel_m;
 }
 
+void read_insertion(const YamlReader& n, InsertionConfig& c, double transfer_contact_force_n) {
+  n.only_keys({"seat_force_n", "speed_mm_s", "search_mm"});
+  c.seat_force_n = n.positive_or("seat_force_n", c.seat_force_n);
+  c.speed_mps = n.positive_or("speed_mm_s", c.speed_mps / kMm) * kMm;
+  c.search_m = n.positive_or("search_mm", c.search_m / kMm) * kMm;
+  if (c.seat_force_n >= transfer_contact_force_n)
+    n.fail("seat_force_n", "must be below touch.transfer_contact_force_n (" + std::to_string(transfer_contact_force_n) +
+                               " N), or the force watch would stop the insertion before it felt the seat");
+}
+
 void read_vision(const YamlReader& v, VisionConfig& c) {
   v.only_keys({"dictionary", "refinement", "camera", "calibration_file", "frames_per_estimate", "standoff_mm",
                "search_offsets_mm"});
@@ -95,7 +105,7 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
 RobotConfig parse(const YamlReader& root) {
   RobotConfig c;
   c.source = root.file();
-  root.only_keys({"loop", "rt", "drivers", "robot", "sim", "touch", "vision", "jobs"});
+  root.only_keys({"loop", "rt", "drivers", "robot", "sim", "touch", "insertion", "vision", "jobs"});
   check_against_schema(root, "robot");  // types and bounds of every key (config/default/schema.yaml)
   const YamlReader jobs = root.child_or_empty("jobs");
   jobs.only_keys({"detect_per_frame_ms", "solve_ms"});
@@ -148,6 +158,7 @@ RobotConfig parse(const YamlReader& root) {
 
   read_robot(root.child_or_empty("robot"), c.robot);
   read_touch(root.child_or_empty("touch"), c.touch);
+  read_insertion(root.child_or_empty("insertion"), c.insertion, c.touch.params.transfer_contact_force_n);
   read_vision(root.child_or_empty("vision"), c.vision);
   // The world's truth belongs to the simulated world's drivers, which parse and check it
   // (drivers/sim/sim_params.cpp); the composition root runs that check at load.

@@ -57,6 +57,15 @@ struct TouchConfig {
   double retract_m = 0.015;
 };
 
+// R2's insertion of a plate into a nest, where R2's robot measures the force on its tool:
+// a slow move that ends on contact with the seat. A contact well before the seat is the
+// nest's lip (the plate is kept); no contact within the search below it keeps the plate too.
+struct InsertionConfig {
+  double seat_force_n = 5.0;   // the contact that ends the insertion
+  double speed_mps = 0.010;    // the insertion's speed, from the approach pose down
+  double search_m = 0.003;     // how far past the seat it looks for it
+};
+
 struct VisionConfig {
   std::string dictionary = "apriltag_36h11";
   std::string refinement = "edge_fit";
@@ -103,6 +112,7 @@ struct RobotConfig {
   RobotBeliefs robot;
   SimBlock sim;
   TouchConfig touch;
+  InsertionConfig insertion;
   VisionConfig vision;
   JobBudgets jobs;
 };

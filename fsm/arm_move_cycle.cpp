@@ -1,5 +1,7 @@
 #include "fsm/arm_move_cycle.hpp"
 
+#include <algorithm>
+
 namespace platehand::fsm {
 
 const char* to_string(MoveStatus s) noexcept {
@@ -12,6 +14,7 @@ const char* to_string(MoveStatus s) noexcept {
     case MoveStatus::kBadGoal: return "bad_goal";
     case MoveStatus::kGripperFault: return "gripper_fault";
     case MoveStatus::kUnexpectedContact: return "unexpected_contact";
+    case MoveStatus::kContact: return "contact";
   }
   return "?";
 }
@@ -25,7 +28,9 @@ hal::ReturnType ArmMoveCycle::read(const rt::CycleTime& time) noexcept {
 hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
   if (pending_) {
     pending_ = false;
-    status_ = segment_.plan(state_.T_base_tcp, goal_, limits_) ? MoveStatus::kMoving : MoveStatus::kBadGoal;
+    segment_limits_ = limits_;
+    if (max_speed_mps_ > 0.0) segment_limits_.max_speed_mps = std::min(segment_limits_.max_speed_mps, max_speed_mps_);
+    status_ = segment_.plan(state_.T_base_tcp, goal_, segment_limits_) ? MoveStatus::kMoving : MoveStatus::kBadGoal;
     start_ns_ = time.now_ns;
   }
   if (status_ == MoveStatus::kMoving) {
@@ -36,8 +41,8 @@ hal::ReturnType ArmMoveCycle::update(const rt::CycleTime& time) noexcept {
       const geometry::CartesianSample s = segment_.evaluate(t);
       command_.mode = hal::ArmMode::kPosition;
       command_.position.T_base_tcp = s.T_base_tcp;
-      command_.position.max_linear_speed_mps = limits_.max_speed_mps * 1.5;
-      command_.position.max_angular_speed_radps = limits_.max_angular_speed_radps * 1.5;
+      command_.position.max_linear_speed_mps = segment_limits_.max_speed_mps * 1.5;
+      command_.position.max_angular_speed_radps = segment_limits_.max_angular_speed_radps * 1.5;
       have_hold_ = true;
       if (s.finished && (state_.T_base_tcp.translation() - goal_.translation()).norm() <= tolerance_m_ &&
           Eigen::AngleAxisd(state_.T_base_tcp.linear().transpose() * goal_.linear()).angle() <= kArriveAngleToleranceRad)

@@ -10,8 +10,9 @@ namespace platehand::fsm {
 
 // kGripperFault: the arm carried a plate and its gripper faulted; kUnexpectedContact: the
 // force watched during the move passed its limit. Either way it stopped where it was.
+// kContact: a move that was to end on contact (R2's insertion) met it, and holds there.
 enum class MoveStatus : std::uint8_t {
-  kIdle, kMoving, kArrived, kStaleStream, kTimeout, kBadGoal, kGripperFault, kUnexpectedContact,
+  kIdle, kMoving, kArrived, kStaleStream, kTimeout, kBadGoal, kGripperFault, kUnexpectedContact, kContact,
 };
 const char* to_string(MoveStatus status) noexcept;
 
@@ -20,10 +21,12 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   ArmMoveCycle(hal::ArmInterface& arm, const geometry::MotionLimits& limits, std::int64_t stale_after_ns = 3'000'000)
       : arm_(arm), limits_(limits), monitor_(stale_after_ns) {}
 
-  // Non-RT caller, between cycles: move from wherever the arm is to `goal`.
-  void request_move(const Eigen::Isometry3d& goal, double arrive_tolerance_m = 0.0005) noexcept {
+  // Non-RT caller, between cycles: move from wherever the arm is to `goal`, at most at
+  // `max_speed_mps` if that is given (> 0) and below the limits'.
+  void request_move(const Eigen::Isometry3d& goal, double arrive_tolerance_m = 0.0005, double max_speed_mps = 0.0) noexcept {
     goal_ = goal;
     tolerance_m_ = arrive_tolerance_m;
+    max_speed_mps_ = max_speed_mps;
     pending_ = true;
   }
   hal::ReturnType read(const rt::CycleTime& time) noexcept override;    // RT
@@ -53,6 +56,8 @@ class ArmMoveCycle final : public rt::CycleParticipant {
   hal::ArmCommand command_;
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();
   double tolerance_m_ = 0.0005;
+  double max_speed_mps_ = 0.0;
+  geometry::MotionLimits segment_limits_;  // the limits of the move under way
   bool pending_ = false;
   bool have_hold_ = false;
   std::uint64_t write_errors_ = 0;

@@ -52,7 +52,10 @@ hal::ReturnType ControllerCycle::read(const rt::CycleTime& time) noexcept {
       status_.r2_sequence = incoming.r2_sequence;
       status_.r2_finished = false;
       status_.r2_stop_force_n = 0.0;
-      r2_mover_.request_move(incoming.r2_goal, incoming.r2_tolerance_m);
+      r2_mover_.request_move(incoming.r2_goal, incoming.r2_tolerance_m, incoming.r2_max_speed_mps);
+      // As R1's: a move that starts in contact (a plate just gripped in its nest) may leave it.
+      const hal::ArmState& s2 = r2_mover_.last_state();
+      r2_move_start_force_n_ = s2.has_measured_wrench ? s2.measured_wrench.head<3>().norm() : 0.0;
     }
     command_ = incoming;
   }
@@ -92,7 +95,10 @@ hal::ReturnType ControllerCycle::update(const rt::CycleTime& time) noexcept {
   }
   if (const hal::ArmState& s2 = r2_mover_.last_state(); s2.has_measured_wrench && r2_mover_.status() == MoveStatus::kMoving) {
     const double f = s2.measured_wrench.head<3>().norm();
-    if (f > transfer_contact_force_n_) {
+    if (command_.r2_stop_on_contact_n > 0.0 && f > command_.r2_stop_on_contact_n) {
+      r2_mover_.stop_here(MoveStatus::kContact);  // on the seat (or whatever it met): hold there
+      status_.r2_stop_force_n = f;
+    } else if (f > transfer_contact_force_n_ + r2_move_start_force_n_) {
       r2_mover_.stop_here(MoveStatus::kUnexpectedContact, ArmMoveCycle::kContactBackOffM);
       status_.r2_stop_force_n = f;
     }

@@ -29,6 +29,9 @@ struct ControllerCommand {
   std::uint64_t r2_sequence = 0;
   Eigen::Isometry3d r2_goal = Eigen::Isometry3d::Identity();  // R2 base frame
   double r2_tolerance_m = 0.0005;
+  // > 0: the R2 move is an insertion that ends on a measured force above this (kContact).
+  double r2_stop_on_contact_n = 0.0;
+  double r2_max_speed_mps = 0.0;  // > 0: slower than R2's limits
   std::uint64_t gripper_sequence = 0;
   hal::GripperCommand gripper;
   hal::GripperCommand r1_gripper;  // holds the probe tool: closed on it from start to end
@@ -114,6 +117,7 @@ class ControllerCycle final : public rt::LockstepParticipant {
   hal::ForceTorqueState idle_ft_;
   double transfer_contact_force_n_;
   double r1_move_start_force_n_ = 0.0;  // |F| when the R1 move was requested
+  double r2_move_start_force_n_ = 0.0;  // R2's measured |F| when its move was requested
   std::int64_t ft_stale_after_ns_;
   rt::CommandBuffer<ControllerCommand> commands_;
   rt::StateBuffer<ControllerStatus> status_out_;

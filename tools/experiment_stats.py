@@ -148,8 +148,10 @@ def mockup(results, out):
             for j in range(i + 1, 3):
                 diff = float(np.mean(groups[j]) - np.mean(groups[i]))
                 p_adj = float(res.pvalue[i][j])
+                if not np.isfinite(p_adj):  # two groups without variance: the test is undefined
+                    p_adj = None
                 tukey_rows.append({"group1": STRATEGIES[i], "group2": STRATEGIES[j], "meandiff": diff,
-                                   "p_adj": p_adj, "reject": bool(p_adj < 0.05)})
+                                   "p_adj": p_adj, "reject": None if p_adj is None else bool(p_adj < 0.05)})
     except Exception as e:  # noqa: BLE001 - identical groups make the test undefined
         tukey_rows.append({"error": str(e)})
     F = float(F) if np.isfinite(F) else None
@@ -225,7 +227,8 @@ def mockup(results, out):
     summary += "  ANOVA F = {}  p = {}\n".format(g3(F), g3(p))
     for r in tukey_rows:
         if "error" not in r:
-            summary += "  Tukey {} vs {}: diff {:+.3f}  p-adj {:.4g}  reject {}\n".format(r["group1"], r["group2"], r["meandiff"], r["p_adj"], r["reject"])
+            summary += "  Tukey {} vs {}: diff {:+.3f}  p-adj {}  reject {}\n".format(
+                r["group1"], r["group2"], r["meandiff"], g3(r["p_adj"]), "n/a" if r["reject"] is None else r["reject"])
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write("# Mockup instrument experiment (study section 4.1)\n\n")
         f.write(provenance_md(results))
@@ -266,7 +269,7 @@ def mockup(results, out):
                 continue
             d = ours["meandiff"] if ours["group1"] == g1 else -ours["meandiff"]  # group 2 minus group 1
             f.write("| {} | {} | {} | {} | {} | {} | {} | {} |\n".format(
-                g1, g2, g3(d), g3(ours["p_adj"]), ours["reject"], g3(d_study), g3(p_study), r_study))
+                g1, g2, g3(d), g3(ours["p_adj"]), "n/a" if ours["reject"] is None else ours["reject"], g3(d_study), g3(p_study), r_study))
         f.write("\n![Mean score by orientation and strategy, 95% intervals](success_by_orientation.png)\n\n"
                 "*{}.*\n\n".format(SCORE_DEFINITION.capitalize()))
         f.write("![Spread of the plate: mm and degrees on separate panels](std_by_strategy.png)\n\n"

@@ -99,6 +99,13 @@ touch:
     force_confirm_n: 1.0
     force_backstop_n: 8.0
 
+# R2 puts a plate into a nest compliantly where its robot measures the force on its tool
+# (EGM measuredForce): slowly down from the approach pose until the seat pushes back.
+insertion:
+  seat_force_n: 5.0     # the contact that ends the insertion (below touch.transfer_contact_force_n)
+  speed_mm_s: 10.0
+  search_mm: 3.0        # how far below the expected seat it looks for it before keeping the plate
+
 vision:
   dictionary: apriltag_36h11   # the study used STag, which has no Debian package
   refinement: edge_fit         # none | subpixel | contour | apriltag | edge_fit (aruco subpixel + border line fit)

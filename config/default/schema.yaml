@@ -90,6 +90,9 @@ robot:
   - {key: touch.detector.debounce_samples, type: integer, min: 1, max: 50, meaning: "at-zero samples that confirm a crossing, or one with force_confirm_n"}
   - {key: touch.detector.force_confirm_n, type: number, unit: N, above: 0, max: 200, meaning: "a force that confirms a crossing at once"}
   - {key: touch.detector.force_backstop_n, type: number, unit: N, above: 0, max: 200, meaning: "a force that declares contact even without a crossing"}
+  - {key: insertion.seat_force_n, type: number, unit: N, above: 0, max: 60, meaning: "R2's insertion ends when its robot measures this force on the tool (must be below touch.transfer_contact_force_n); a contact more than half the nest's lip before the seat is the lip: the plate is kept"}
+  - {key: insertion.speed_mm_s, type: number, unit: mm/s, above: 0, max: 100, meaning: "R2's speed from the approach pose into the nest"}
+  - {key: insertion.search_mm, type: number, unit: mm, above: 0, max: 20, meaning: "how far past the expected seat R2 looks for it; no contact there keeps the plate"}
   - {key: vision.dictionary, type: text, meaning: "marker dictionary: apriltag_36h11, aruco_4x4_50, ... or OpenCV's DICT_ names"}
   - {key: vision.refinement, type: choice, choices: [none, subpixel, contour, apriltag, edge_fit], meaning: "marker corner refinement"}
   - {key: vision.camera.width, type: integer, unit: px, min: 16, max: 16384, meaning: "the lens the controller believes: image width"}

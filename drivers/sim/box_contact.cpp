@@ -73,6 +73,34 @@ double box_box_penetration(const OrientedBox& a, const OrientedBox& b) noexcept 
   return mpr_penetration(&a, box_support, box_centre, &b, box_support, box_centre, depth, dir, pos) ? depth : 0.0;
 }
 
+bool boxes_within(const OrientedBox& a, const OrientedBox& b, double margin_m) noexcept {
+  // Bounding spheres first: most pairs are far apart.
+  const double reach = a.half_extents_m.norm() + b.half_extents_m.norm() + margin_m;
+  if ((a.T_world_box.translation() - b.T_world_box.translation()).squaredNorm() > reach * reach) return false;
+  OrientedBox grown = b;
+  grown.half_extents_m.array() += margin_m;
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = box_support;
+  ccd.support2 = box_support;
+  ccd.max_iterations = 200;
+  ccd.epa_tolerance = 1e-10;
+  return ccdGJKIntersect(&a, &grown, &ccd) != 0;
+}
+
+BoxContact box_box_contact(const OrientedBox& a, const OrientedBox& b) noexcept {
+  BoxContact contact;
+  ccd_real_t depth;
+  ccd_vec3_t dir, pos;
+  if (!mpr_penetration(&a, box_support, box_centre, &b, box_support, box_centre, depth, dir, pos) || !(depth > 0.0))
+    return contact;
+  contact.in_contact = true;
+  contact.depth_m = depth;
+  contact.normal = in(&dir).normalized();  // moves b out of a
+  contact.point_m = in(&pos);
+  return contact;
+}
+
 SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
                                  double radius_m) noexcept {
   SphereContact contact;

@@ -24,6 +24,20 @@ double signed_distance_to_box(const OrientedBox& box, const Eigen::Vector3d& p_w
 // Penetration depth of two oriented boxes through libccd MPR (0 when apart).
 double box_box_penetration(const OrientedBox& a, const OrientedBox& b) noexcept;
 
+// Whether two boxes come within `margin_m` of each other (libccd GJK on `b` grown by the
+// margin): the broad phase before box_box_contact.
+bool boxes_within(const OrientedBox& a, const OrientedBox& b, double margin_m) noexcept;
+
+// Contact of box `b` (a carried plate) with box `a` (an obstacle): depth, and the normal
+// out of `a` towards `b` (the direction that frees `b`).
+struct BoxContact {
+  bool in_contact = false;
+  double depth_m = 0.0;
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  Eigen::Vector3d point_m = Eigen::Vector3d::Zero();
+};
+BoxContact box_box_contact(const OrientedBox& a, const OrientedBox& b) noexcept;
+
 SphereContact sphere_box_contact(const OrientedBox& box, const Eigen::Vector3d& centre_world,
                                  double radius_m) noexcept;
 

@@ -30,7 +30,8 @@ sockaddr_in address(const std::string& host, int port) {
 }  // namespace
 
 SimEgmRobot::SimEgmRobot(SimCell& cell, ArmId arm, const SimEgmRobotParams& params)
-    : cell_(cell), arm_(arm), params_(params), rng_(params.seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(arm)) {
+    : cell_(cell), arm_(arm), params_(params), rng_(params.seed * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(arm)),
+      force_rng_(params.seed * 0xD1B54A32D192ED03ULL + static_cast<std::uint64_t>(arm) + 31) {
   sensor_addr_ = address(params_.sensor_address, params_.sensor_port);  // once: poll() sends to it every 4 ms
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (fd_ < 0) throw std::runtime_error(std::string("simulated EGM controller: socket: ") + std::strerror(errno));
@@ -151,6 +152,15 @@ void SimEgmRobot::poll(std::int64_t now_ns) {
   f.motors = motors_off_ ? abb_egm::MotorState::kOff : abb_egm::MotorState::kOn;
   f.mci = abb_egm::MciState::kRunning;
   f.rapid = abb_egm::RapidExecState::kRunning;
+  // measuredForce: the controller's own estimate of the force on the tool (TCP frame).
+  {
+    std::normal_distribution<double> unit(0.0, cell_.arm_params(arm_).noise.force_sigma_n);
+    const Eigen::Vector3d f_tcp = truth.R_base_tcp.transpose() * truth.contact_force_base_n;
+    f.has_measured_force = true;
+    f.measured_force_count = 6;
+    for (int i = 0; i < 3; ++i) f.measured_force[static_cast<std::size_t>(i)] = f_tcp[i] + unit(force_rng_);
+    f.measured_force[3] = f.measured_force[4] = f.measured_force[5] = 0.0;
+  }
   f.mci_convergence_met = have_target_ && (s.T_base_tcp.translation() - target_.translation()).norm() < 0.5e-3;
   std::array<std::uint8_t, abb_egm::kMaxDatagramBytes> out{};
   const std::size_t bytes = codec_.encode_robot(f, out.data(), out.size());

@@ -95,6 +95,7 @@ class SimEgmRobot {
   Eigen::Vector3d feedback_error_m_ = Eigen::Vector3d::Zero();
   std::int64_t last_feedback_ns_ = -1;
   std::mt19937_64 rng_;
+  std::mt19937_64 force_rng_;  // measuredForce's noise, apart so the pose noise keeps its stream
   SimEgmRobotCounters counters_;
   rt::LatencyHistogram round_trip_;
 };

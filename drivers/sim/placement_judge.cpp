@@ -25,6 +25,21 @@ void bottom_corner_heights(const Eigen::Isometry3d& T_nest_plate, double& lowest
 }
 }  // namespace
 
+std::array<OrientedBox, 4> nest_walls(const NestPocket& nest, double outset_m) noexcept {
+  const double t = 0.01, hx = 0.5 * nest.pocket_x_m + outset_m, hy = 0.5 * nest.pocket_y_m + outset_m, hz = 0.5 * nest.lip_m;
+  const Eigen::Vector3d centres[4] = {{hx + t / 2, 0, hz}, {-hx - t / 2, 0, hz}, {0, hy + t / 2, hz}, {0, -hy - t / 2, hz}};
+  const Eigen::Vector3d halves[4] = {{t / 2, hy + t, hz}, {t / 2, hy + t, hz}, {hx + t, t / 2, hz}, {hx + t, t / 2, hz}};
+  std::array<OrientedBox, 4> walls;
+  for (int i = 0; i < 4; ++i) walls[static_cast<std::size_t>(i)] = {nest.T_world_nest * Eigen::Translation3d(centres[i]), halves[i]};
+  return walls;
+}
+
+OrientedBox nest_floor(const NestPocket& nest, double outset_m) noexcept {
+  const double t = 0.01;
+  return {nest.T_world_nest * Eigen::Translation3d(0, 0, -t / 2),
+          Eigen::Vector3d(0.5 * nest.pocket_x_m + outset_m + t, 0.5 * nest.pocket_y_m + outset_m + t, t / 2)};
+}
+
 PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate) noexcept {
   PlacementOutcome out;
   const Eigen::Isometry3d T_nest_plate = nest.T_world_nest.inverse() * T_world_plate;
@@ -42,13 +57,9 @@ PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d
   seated.translation() = Eigen::Vector3d(out.dx_m, out.dy_m, 0.5 * kPlateHeightM);
   OrientedBox plate{nest.T_world_nest * seated, Eigen::Vector3d(kPlateLengthM, kPlateWidthM, kPlateHeightM) * 0.5};
   // Four walls around the pocket, lip high (the chamfer is judged as a lead-in below).
-  const double t = 0.01, hx = 0.5 * nest.pocket_x_m, hy = 0.5 * nest.pocket_y_m, hz = 0.5 * nest.lip_m;
-  const Eigen::Vector3d wall_centres[4] = {{hx + t / 2, 0, hz}, {-hx - t / 2, 0, hz}, {0, hy + t / 2, hz}, {0, -hy - t / 2, hz}};
-  const Eigen::Vector3d wall_half[4] = {{t / 2, hy + t, hz}, {t / 2, hy + t, hz}, {hx + t, t / 2, hz}, {hx + t, t / 2, hz}};
-  for (int i = 0; i < 4; ++i) {
-    OrientedBox wall{nest.T_world_nest * Eigen::Translation3d(wall_centres[i]), wall_half[i]};
+  for (const OrientedBox& wall : nest_walls(nest, 0.0))
     out.wall_penetration_m = std::max(out.wall_penetration_m, box_box_penetration(plate, wall));
-  }
+  const double hx = 0.5 * nest.pocket_x_m, hy = 0.5 * nest.pocket_y_m;
   const Eigen::Isometry3d seated_world = nest.T_world_nest * seated;
   // Released over the pocket? The footprint's corners against the opening.
   const Eigen::Matrix2d R = Eigen::Rotation2Dd(out.dyaw_rad).toRotationMatrix();

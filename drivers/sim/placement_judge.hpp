@@ -12,7 +12,11 @@
 //
 // `nest_sensor_reads_seated` is the instrument's plate sensor, a different thing: a
 // physical sensor that sees a plate lying flat on the seat, whatever the judge scores.
+#include <array>
+
 #include <Eigen/Geometry>
+
+#include "drivers/sim/box_contact.hpp"
 
 namespace platehand::drivers::sim {
 
@@ -54,6 +58,14 @@ struct PlacementOutcome {
   Eigen::Isometry3d T_world_plate_final = Eigen::Isometry3d::Identity();
   const char* label() const noexcept { return score >= 1.0 ? "success" : score > 0.0 ? "minor_misalignment" : "failure"; }
 };
+
+// The four walls round the pocket, lip high and 10 mm thick, `outset_m` back from the
+// pocket's edge. The judge takes them at the edge (outset 0). The cell's plate meets them
+// only past the chamfer and its nudge (outset chamfer + minor tolerance): a plate inside
+// that is guided down to the seat, one beyond it lands on the lip.
+std::array<OrientedBox, 4> nest_walls(const NestPocket& nest, double outset_m) noexcept;
+// The nest's floor: the seat, 10 mm thick, under the pocket and its walls.
+OrientedBox nest_floor(const NestPocket& nest, double outset_m) noexcept;
 
 // `T_world_plate_released`: the plate's centre (mid-height) where the gripper let go.
 PlacementOutcome judge_placement(const NestPocket& nest, const Eigen::Isometry3d& T_world_plate_released) noexcept;

@@ -52,6 +52,7 @@ SimCell::SimCell(const SimCellParams& params) : params_(params) {
     // Independent, seeded streams per arm so one arm's activity never shifts the other's noise.
     arms_[i].rng.seed(params_.seed * 0x9E3779B97F4A7C15ULL + i + 1);
     arms_[i].ft_rng.seed(params_.seed * 0xD1B54A32D192ED03ULL + i + 11);
+    arms_[i].wrench_rng.seed(params_.seed * 0xD1B54A32D192ED03ULL + i + 21);
     arms_[i].truth.position_base_m = arms_[i].params.workspace_centre_base_m + Eigen::Vector3d(0.3, 0, 0);
     arms_[i].truth.R_base_tcp = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
     arms_[i].command.mode = hal::ArmMode::kIdle;
@@ -82,7 +83,63 @@ void SimCell::set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::i
 
 void SimCell::latch_arm_command(ArmId id, const hal::ArmCommand& command) noexcept { arm(id).command = command; }
 
+OrientedBox SimCell::carried_plate(const ArmSim& a, const Eigen::Vector3d& p_base) const noexcept {
+  Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
+  T_base_tcp.linear() = a.truth.R_base_tcp;
+  T_base_tcp.translation() = p_base;
+  return OrientedBox{a.params.T_world_base * T_base_tcp * T_tcp_plate_,
+                     0.5 * Eigen::Vector3d(kPlateLengthM, kPlateWidthM, kPlateHeightM)};
+}
+
+Eigen::Vector3d SimCell::plate_contact_force(ArmSim& a, const Eigen::Vector3d& p_base, const Eigen::Vector3d& v_base) noexcept {
+  const OrientedBox plate = carried_plate(a, p_base);
+  const Eigen::Vector3d v_world = a.params.T_world_base.linear() * v_base;
+  Eigen::Vector3d f_world = Eigen::Vector3d::Zero();
+  const std::size_t n = obstacle_count() + nest_wall_count_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const OrientedBox& o = i < obstacle_count() ? obstacle(i) : nest_walls_[i - obstacle_count()];
+    if (!boxes_within(o, plate, 0.0)) continue;
+    const BoxContact c = box_box_contact(o, plate);
+    if (!c.in_contact) continue;
+    const double depth_rate = -v_world.dot(c.normal);
+    const double f = std::max(
+        0.0, params_.contact.stiffness_npm * c.depth_m * (1.0 + 1.5 * params_.contact.hunt_crossley_alpha_spm * depth_rate));
+    f_world += f * c.normal;
+    a.truth.in_contact = true;
+    a.truth.contact_depth_m = std::max(a.truth.contact_depth_m, c.depth_m);
+    a.truth.contact_box = static_cast<int>(i);
+  }
+  return a.params.T_world_base.linear().transpose() * f_world;
+}
+
+void SimCell::settle_carried_plate() noexcept {
+  const ArmSim& r2 = arms_[1];
+  const Eigen::Matrix3d R_world_tcp = r2.params.T_world_base.linear() * r2.truth.R_base_tcp;
+  for (int pass = 0; pass < 4; ++pass) {
+    bool moved = false;
+    const std::size_t n = obstacle_count() + nest_wall_count_;
+    for (std::size_t i = 0; i < n; ++i) {
+      const OrientedBox& o = i < obstacle_count() ? obstacle(i) : nest_walls_[i - obstacle_count()];
+      const OrientedBox plate = carried_plate(r2, r2.truth.position_base_m);
+      if (!boxes_within(o, plate, 0.0)) continue;
+      const BoxContact c = box_box_contact(o, plate);
+      if (!c.in_contact) continue;
+      T_tcp_plate_.translation() += R_world_tcp.transpose() * c.normal * (c.depth_m + 1e-7);
+      moved = true;
+    }
+    if (!moved) return;
+  }
+}
+
 bool SimCell::near_any_box(const ArmSim& a, double margin_m) const noexcept {
+  if (carries_plate(a)) {
+    const OrientedBox plate = carried_plate(a, a.truth.position_base_m);
+    for (std::size_t i = 0; i < obstacle_count(); ++i)
+      if (boxes_within(obstacle(i), plate, margin_m)) return true;
+    for (std::size_t i = 0; i < nest_wall_count_; ++i)
+      if (boxes_within(nest_walls_[i], plate, margin_m)) return true;
+    return false;
+  }
   if (!a.params.has_probe) return false;
   const Eigen::Vector3d c = a.params.T_world_base * a.truth.position_base_m;
   for (const OrientedBox& b : boxes_)
@@ -95,6 +152,7 @@ Eigen::Vector3d SimCell::contact_force(ArmSim& a, const Eigen::Vector3d& p_base,
   a.truth.in_contact = false;
   a.truth.contact_depth_m = 0.0;
   a.truth.contact_box = -1;
+  if (carries_plate(a)) return plate_contact_force(a, p_base, v_base);
   if (!a.params.has_probe) return Eigen::Vector3d::Zero();
   const Eigen::Matrix3d& R_wb = a.params.T_world_base.linear();
   const Eigen::Vector3d c_world = a.params.T_world_base * p_base;
@@ -217,6 +275,10 @@ void SimCell::apply_edits() noexcept {
         arms_[e.index & 1].peak_contact_force_n = 0.0;
         break;
       case SceneEdit::Kind::kDropTool: tool_present_ = false; break;
+      case SceneEdit::Kind::kNest:
+        nest_wall_count_ = std::min(e.box_count, nest_walls_.size());
+        for (std::size_t i = 0; i < nest_wall_count_; ++i) nest_walls_[i] = e.boxes[i];
+        break;
       case SceneEdit::Kind::kPlateGone:
         plate_state_ = PlateState::kAbsent;
         object_width_m_ = 0.0;
@@ -231,6 +293,7 @@ void SimCell::apply_edits() noexcept {
         plate_state_ = PlateState::kGripped;
         object_width_m_ = kPlateWidthM;
         gripper_width_m_ = std::min(gripper_width_m_, kPlateWidthM);
+        settle_carried_plate();
         break;
       }
     }
@@ -277,6 +340,7 @@ void SimCell::update_plate() noexcept {
       plate_state_ = PlateState::kGripped;
       object_width_m_ = kPlateWidthM;
       gripper_width_m_ = kPlateWidthM;  // the fingers stop on it
+      settle_carried_plate();
       CellEvent ev;
       ev.kind = CellEvent::Kind::kPlateCaptured;
       ev.t_ns = gripper_time_ns_;
@@ -329,6 +393,11 @@ void SimCell::sample_arm(ArmId id, hal::ArmState& out) noexcept {
   s.tcp_twist.head<3>() = a.truth.velocity_base_mps + noise3(n.velocity_sigma_mps);
   s.tcp_twist.tail<3>().setZero();
   s.active_mode = a.command.mode;
+  // The robot's own estimate of the force on its tool (from joint torques), in the TCP frame.
+  const double fs = n.force_sigma_n;
+  const Eigen::Vector3d f_noise(unit(a.wrench_rng) * fs, unit(a.wrench_rng) * fs, unit(a.wrench_rng) * fs);
+  s.measured_wrench.head<3>() = a.truth.R_base_tcp.transpose() * (a.truth.contact_force_base_n + f_noise);
+  s.has_measured_wrench = true;
   a.last_sample = s;
   out = s;
 }

@@ -39,6 +39,7 @@ struct SceneEdit {
     kArmPose,            // arm `index` placed at T_base_tcp, at rest (an eval's harness move)
     kResetContactStats,  // arm `index`: first contact and peak force start again
     kDropTool,           // R1's probe tool slips out of its gripper (a scripted fault)
+    kNest,               // the station's nest (lip walls and seat): boxes[0..box_count) (0: none), met by a carried plate only
   };
   Kind kind = Kind::kBoxes;
   std::size_t index = 0;
@@ -152,6 +153,7 @@ class SimCell {
     std::uint64_t ft_sequence = 0;
     std::mt19937_64 rng;
     std::mt19937_64 ft_rng;
+    std::mt19937_64 wrench_rng;  // the robot's own force estimate (EGM measuredForce)
     std::uint64_t workspace_violations = 0;
     double peak_contact_force_n = 0.0;
     std::int64_t first_contact_ns = -1;
@@ -160,6 +162,15 @@ class SimCell {
   const ArmSim& arm(ArmId id) const noexcept { return arms_[static_cast<std::size_t>(id)]; }
   void integrate(ArmSim& a, double dt_s) noexcept;
   Eigen::Vector3d contact_force(ArmSim& a, const Eigen::Vector3d& p_base, const Eigen::Vector3d& v_base) noexcept;
+  // R2 carrying the plate: the plate against the scene, the obstacle and the nest's lip.
+  Eigen::Vector3d plate_contact_force(ArmSim& a, const Eigen::Vector3d& p_base, const Eigen::Vector3d& v_base) noexcept;
+  OrientedBox carried_plate(const ArmSim& a, const Eigen::Vector3d& p_base) const noexcept;
+  // The fingers take the plate where it physically is: a plate they would press into the
+  // seat or a wall (squared up against a tilted TCP) sits that much further out instead.
+  void settle_carried_plate() noexcept;
+  bool carries_plate(const ArmSim& a) const noexcept { return &a == &arms_[1] && plate_state_ == PlateState::kGripped; }
+  std::size_t obstacle_count() const noexcept { return boxes_.size() + (has_transient_obstacle_ ? 1 : 0); }
+  const OrientedBox& obstacle(std::size_t i) const noexcept { return i < boxes_.size() ? boxes_[i] : transient_obstacle_; }
   bool near_any_box(const ArmSim& a, double margin_m) const noexcept;
 
   SimCellParams params_;
@@ -167,6 +178,8 @@ class SimCell {
   std::vector<OrientedBox> boxes_;
   OrientedBox transient_obstacle_;
   bool has_transient_obstacle_ = false;
+  std::array<OrientedBox, 5> nest_walls_{};  // the lip's four walls and the seat
+  std::size_t nest_wall_count_ = 0;
   // Gripper state (R2).
   hal::GripperCommand gripper_command_;
   double gripper_width_m_ = 0.0;

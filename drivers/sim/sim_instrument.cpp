@@ -29,6 +29,7 @@ InstrumentStepResult instrument_step(InstrumentState s, InstrumentCommand c) noe
       return reject();
     case S::kReadyForInput:
       if (c == C::kLabwareDelivered) return ok(S::kLoaded);
+      if (c == C::kPrepareForInput) return ok(S::kReadyForInput);  // again, after a hand-over the robot gave up
       return reject();
     case S::kLoaded:
       if (c == C::kStartRun) return ok(S::kRunning);
@@ -39,6 +40,7 @@ InstrumentStepResult instrument_step(InstrumentState s, InstrumentCommand c) noe
       return reject();
     case S::kReadyForOutput:
       if (c == C::kLabwareRemoved) return ok(S::kIdle);
+      if (c == C::kPrepareForOutput) return ok(S::kReadyForOutput);  // again, after a pick the robot gave up
       return reject();
     case S::kFault: return reject();
   }

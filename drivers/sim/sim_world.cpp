@@ -63,9 +63,29 @@ void SimWorld::push_scene_locked() {
     }
   }
   push_edit(e);
+  // The nest's seat and lip, where a carried plate meets them: the lip past the chamfer's lead-in.
+  SceneEdit lip;
+  lip.kind = SceneEdit::Kind::kNest;
+  if (!station_.empty()) {
+    const NestPocket nest = nest_locked(lab_.instrument(lab_.station(station_).instrument));
+    const double outset = nest.chamfer_m + nest.minor_tolerance_m;
+    for (const OrientedBox& wall : nest_walls(nest, outset)) lip.boxes[lip.box_count++] = wall;
+    lip.boxes[lip.box_count++] = nest_floor(nest, outset);
+  }
+  push_edit(lip);
   if (!plate_location_.empty() && plate_location_ != "R2") {
     push_plate_pose_locked();
   }
+}
+
+NestPocket SimWorld::nest_locked(const config::InstrumentConfig& inst) const {
+  NestPocket nest;
+  nest.T_world_nest = T_world_map_locked() * T_map_inst_.at(inst.name) * inst.T_inst_handover;
+  nest.pocket_x_m = inst.nest.pocket_m.x();
+  nest.pocket_y_m = inst.nest.pocket_m.y();
+  nest.chamfer_m = inst.nest.chamfer_m;
+  nest.lip_m = inst.nest.lip_m;
+  return nest;
 }
 
 void SimWorld::sync_locked() {
@@ -83,12 +103,7 @@ void SimWorld::sync_locked() {
     rec.t_ns = ev.t_ns;
     if (!station_.empty()) {
       const auto& inst = lab_.instrument(lab_.station(station_).instrument);
-      NestPocket nest;
-      nest.T_world_nest = T_world_map_locked() * T_map_inst_.at(inst.name) * inst.T_inst_handover;
-      nest.pocket_x_m = inst.nest.pocket_m.x();
-      nest.pocket_y_m = inst.nest.pocket_m.y();
-      nest.chamfer_m = inst.nest.chamfer_m;
-      nest.lip_m = inst.nest.lip_m;
+      const NestPocket nest = nest_locked(inst);
       rec.instrument = inst.name;
       rec.outcome = judge_placement(nest, ev.T_world_plate);
       plate_location_ = inst.name;

@@ -101,6 +101,7 @@ class SimWorld {
   void push_edit(SceneEdit::Kind kind);  // an edit that carries nothing else
   void push_plate_pose_locked();         // the free plate where the world says it lies
   void push_scene_locked();
+  NestPocket nest_locked(const config::InstrumentConfig& inst) const;  // the truth of its nest
   Eigen::Isometry3d T_world_map_locked() const { return T_map_base_true_.inverse(); }
 
   SimWorldParams params_;

@@ -65,9 +65,20 @@ MoveStatus ControllerLink::move_r1(const Eigen::Isometry3d& goal, double toleran
 }
 
 MoveStatus ControllerLink::move_r2(const Eigen::Isometry3d& goal, double tolerance_m, double timeout_s) {
+  return r2_request(goal, tolerance_m, 0.0, 0.0, timeout_s);
+}
+
+MoveStatus ControllerLink::insert_r2(const Eigen::Isometry3d& goal, double stop_force_n, double speed_mps, double timeout_s) {
+  return r2_request(goal, 0.0005, stop_force_n, speed_mps, timeout_s);
+}
+
+MoveStatus ControllerLink::r2_request(const Eigen::Isometry3d& goal, double tolerance_m, double stop_force_n, double speed_mps,
+                                      double timeout_s) {
   command_.r2_sequence = ++sequence_;
   command_.r2_goal = goal;
   command_.r2_tolerance_m = tolerance_m;
+  command_.r2_stop_on_contact_n = stop_force_n;
+  command_.r2_max_speed_mps = speed_mps;
   send();
   const std::uint64_t seq = command_.r2_sequence;
   if (!wait_for([seq](const ControllerStatus& s) { return s.r2_sequence == seq && s.r2_finished; }, timeout_s,

@@ -28,6 +28,9 @@ class ControllerLink {
   // Blocking until the request ends or `timeout_s` of loop time passes (then kTimeout).
   MoveStatus move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m, double timeout_s = 60.0);
   MoveStatus move_r2(const Eigen::Isometry3d& T_R2base_goal, double tolerance_m, double timeout_s = 60.0);
+  // R2's insertion: towards `T_R2base_goal` (past the seat) at `speed_mps`, ending with
+  // kContact where R2's robot measures more than `stop_force_n` (or kArrived: nothing met).
+  MoveStatus insert_r2(const Eigen::Isometry3d& T_R2base_goal, double stop_force_n, double speed_mps, double timeout_s = 60.0);
   TouchResult touch_r1(const TouchRequest& request, double timeout_s = 60.0);
   // Takes effect at the next cycle; the gripper is written every cycle from then on.
   void command_gripper(const hal::GripperCommand& command);
@@ -77,6 +80,8 @@ class ControllerLink {
   rt::RtLoopThread& loop() noexcept { return loop_; }
 
  private:
+  MoveStatus r2_request(const Eigen::Isometry3d& goal, double tolerance_m, double stop_force_n, double speed_mps,
+                        double timeout_s);
   static std::int64_t to_ns(double s) { return static_cast<std::int64_t>(s * 1e9); }
   void refresh() { (void)cycle_.status().read_from_non_rt(status_); }
   void send() { cycle_.commands().write_from_non_rt(command_); }

@@ -614,6 +614,39 @@ geometry::HandoverPoses StationExecutor::r2_handover_tcp_targets(const Visit& v)
   return tcp;
 }
 
+bool StationExecutor::insert_plate(Visit& v, const geometry::HandoverPoses& tcp) {
+  if (!link_.status().r2_state.has_measured_wrench) {
+    // R2's robot reports no force: by position to the release height, as commissioned.
+    if (move_r2(tcp.T_R2_0_insertion, 0.0005)) return true;
+    v.error = "R2 could not reach the handover pose (" + last_move_failure_ + ")";
+    return false;
+  }
+  const config::InsertionConfig& ins = robot_.insertion;
+  const Eigen::Vector3d slide = (tcp.T_R2_0_handover.translation() - tcp.T_R2_0_approach.translation()).normalized();
+  Pose past_the_seat = tcp.T_R2_0_handover;
+  past_the_seat.translation() += slide * ins.search_m;
+  const MoveStatus s = link_.insert_r2(past_the_seat, ins.seat_force_n, ins.speed_mps);
+  const ControllerStatus& st = link_.status();
+  // How far short of the expected seat R2 stopped (negative: past it).
+  const double short_m = (tcp.T_R2_0_handover.translation() - st.r2_state.T_base_tcp.translation()).dot(slide);
+  const double lip_m = v.inst->nest.lip_m;
+  if (s == MoveStatus::kContact && short_m <= 0.5 * lip_m) {
+    log("R2 felt the seat " + fmt(-short_m * 1e3, 2) + " mm from where it expected it (" + fmt(st.r2_stop_force_n, 1) + " N)");
+    return true;
+  }
+  if (s == MoveStatus::kContact)
+    v.error = "R2 blocked " + fmt(short_m * 1e3, 1) + " mm before the seat in " + v.inst->name + ", " + fmt(st.r2_stop_force_n, 1) +
+              " N (the nest's lip is " + fmt(lip_m * 1e3, 1) + " mm high): the plate is kept";
+  else if (s == MoveStatus::kArrived)
+    v.error = "R2 felt no seat in " + v.inst->name + " down to " + fmt(ins.search_m * 1e3, 1) +
+              " mm below where it expected it: the plate is kept";
+  else
+    v.error = std::string("R2's insertion into ") + v.inst->name + " ended " + to_string(s) + ": the plate is kept";
+  log(v.error);
+  if (s == MoveStatus::kContact || s == MoveStatus::kArrived) (void)move_r2(tcp.T_R2_0_approach, 0.002);
+  return false;
+}
+
 StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
   auto& device = instrument(v.inst->name);
   if (!plate_held_) {
@@ -626,11 +659,11 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
     return StationEvent::kStepFailed;
   }
   const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
-  if (!move_r2_safely(tcp.T_R2_0_approach, v, {tcp.T_R2_0_insertion, tcp.T_R2_0_retreat}) ||
-      !move_r2(tcp.T_R2_0_insertion, 0.0005)) {
+  if (!move_r2_safely(tcp.T_R2_0_approach, v, {tcp.T_R2_0_insertion, tcp.T_R2_0_retreat})) {
     v.error = "R2 could not reach the handover pose (" + last_move_failure_ + ")";
     return StationEvent::kStepFailed;
   }
+  if (!insert_plate(v, tcp)) return StationEvent::kStepFailed;  // the plate never left R2
   link_.command_gripper(open_command());
   link_.hold_for(0.4);
   // The plate is let go only when the gripper says it opened: a faulted or silent gripper

@@ -109,6 +109,10 @@ class StationExecutor {
   StepRecord run_instrument(const config::ProtocolStep& step, Visit& v, StepRecord rec);
   // R2's TCP targets for the visit's handover (approach, insertion, handover, retreat).
   geometry::HandoverPoses r2_handover_tcp_targets(const Visit& v) const;
+  // From the approach pose into the nest: compliant where R2's robot measures force (ends
+  // on the seat), else by position to the release height. False: the plate is still in R2
+  // (v.error says why) and R2 is back at the approach pose where it could move.
+  bool insert_plate(Visit& v, const geometry::HandoverPoses& tcp);
 
   bool move_with_retries(const char* arm, const Eigen::Isometry3d& goal, const std::function<fsm::MoveStatus()>& move);
   bool move_r1(const Eigen::Isometry3d& T_R1base_goal, double tolerance_m);

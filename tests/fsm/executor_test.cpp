@@ -8,6 +8,7 @@
 
 #include "drivers/sim/sim_cell.hpp"
 #include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim/placement_judge.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "fsm/executor/controller_link.hpp"
 #include "geometry/se3.hpp"
@@ -227,6 +228,77 @@ TEST(ControllerLink, R1MeetingAnObstacleInItsTransferPathStopsBelowTheForceLimit
   EXPECT_LT(truth.arms[0].contact_force_base_n.norm(), 1.0) << "the contact is relieved";
   std::printf("unexpected contact: stopped on %.1f N measured, impact peak %.1f N, %.2f N after backing off\n",
               st.r1_stop_force_n, truth.peak_contact_force_n[0], truth.arms[0].contact_force_base_n.norm());
+  rig.loop.stop();
+}
+
+// R2 carrying a plate watches the force its robot measures (EGM measuredForce): a box
+// moved into its path stops it on the plate's contact, and the plate stays in the fingers.
+TEST(ControllerLink, R2CarryingAPlateIntoAnObstacleStopsBelowTheForceLimitAndKeepsIt) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  const drivers::sim::SimCellParams params = drivers::sim::default_cell_params();
+  drivers::sim::SceneEdit plate;
+  plate.kind = drivers::sim::SceneEdit::Kind::kPlateIntoR2;
+  drivers::sim::SceneEdit box;
+  box.kind = drivers::sim::SceneEdit::Kind::kObstacle;
+  box.obstacle.T_world_box = params.r2.T_world_base * Eigen::Translation3d(0.30, 0.10, 0.45);
+  box.obstacle.half_extents_m = Eigen::Vector3d(0.05, 0.01, 0.10);
+  ASSERT_TRUE(rig.cell.edits().push_from_non_rt(plate));
+  ASSERT_TRUE(rig.cell.edits().push_from_non_rt(box));
+  rig.link.hold_for(0.01);
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Isometry3d goal = geometry::make_pose(down, Eigen::Vector3d(0.30, 0.20, 0.45));
+  EXPECT_EQ(rig.link.move_r2(goal, 0.0005), MoveStatus::kUnexpectedContact);
+  const ControllerStatus st = rig.link.status();
+  EXPECT_GT(st.r2_stop_force_n, TouchParams{}.transfer_contact_force_n);
+  rig.link.hold_for(0.2);
+  drivers::sim::CellTruth truth;
+  ASSERT_TRUE(rig.cell.truth_out().read_from_non_rt(truth));
+  EXPECT_LT(truth.peak_contact_force_n[1], TouchParams{}.force_limit_n) << "the impact's peak force";
+  // The plate's edge (42.7 mm from the TCP) met the box's face at y = 90 mm.
+  EXPECT_LT(rig.link.status().r2_state.T_base_tcp.translation().y(), 0.09 - 0.0427 + 0.001) << "stopped at the box";
+  EXPECT_LT(truth.arms[1].contact_force_base_n.norm(), 1.0) << "the contact is relieved";
+  EXPECT_EQ(rig.cell.plate_state(), drivers::sim::SimCell::PlateState::kGripped) << "the plate is kept";
+  std::printf("R2 unexpected contact: stopped on %.1f N measured, impact peak %.1f N\n", st.r2_stop_force_n,
+              truth.peak_contact_force_n[1]);
+  rig.loop.stop();
+}
+
+// R2's insertion is compliant: it ends on contact, on the seat where the plate is over the
+// pocket and on the lip (lip_m higher) where it is not, both below the transfer limit.
+TEST(ControllerLink, R2sInsertionEndsOnTheSeatOrOnTheLipBelowTheForceLimit) {
+  rt::VirtualClock clock(0);
+  Rig rig(clock, 1'000'000);
+  const drivers::sim::SimCellParams params = drivers::sim::default_cell_params();
+  drivers::sim::NestPocket nest;
+  nest.T_world_nest = params.r2.T_world_base * Eigen::Translation3d(0.30, 0.0, 0.20);
+  drivers::sim::SceneEdit plate, pocket;
+  plate.kind = drivers::sim::SceneEdit::Kind::kPlateIntoR2;
+  pocket.kind = drivers::sim::SceneEdit::Kind::kNest;
+  const double outset = nest.chamfer_m + nest.minor_tolerance_m;
+  for (const auto& wall : drivers::sim::nest_walls(nest, outset)) pocket.boxes[pocket.box_count++] = wall;
+  pocket.boxes[pocket.box_count++] = drivers::sim::nest_floor(nest, outset);
+  ASSERT_TRUE(rig.cell.edits().push_from_non_rt(plate));
+  ASSERT_TRUE(rig.cell.edits().push_from_non_rt(pocket));
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const double seat_tcp_z = 0.20 + 0.5 * drivers::sim::kPlateHeightM;  // the plate's centre on the seat
+  auto insert_at = [&](double x_offset_m) {
+    EXPECT_EQ(rig.link.move_r2(geometry::make_pose(down, Eigen::Vector3d(0.30 + x_offset_m, 0.0, seat_tcp_z + 0.03)), 0.0005),
+              MoveStatus::kArrived);
+    const MoveStatus s =
+        rig.link.insert_r2(geometry::make_pose(down, Eigen::Vector3d(0.30 + x_offset_m, 0.0, seat_tcp_z - 0.003)), 5.0, 0.010);
+    const ControllerStatus st = rig.link.status();
+    EXPECT_EQ(s, MoveStatus::kContact);
+    EXPECT_GT(st.r2_stop_force_n, 5.0);
+    EXPECT_LT(st.r2_stop_force_n, TouchParams{}.transfer_contact_force_n);
+    return st.r2_state.T_base_tcp.translation().z() - seat_tcp_z;
+  };
+  EXPECT_NEAR(insert_at(0.0), 0.0, 0.0002) << "on the seat";
+  EXPECT_NEAR(insert_at(outset + 0.004), nest.lip_m, 0.0002) << "on the lip";
+  drivers::sim::CellTruth truth;
+  ASSERT_TRUE(rig.cell.truth_out().read_from_non_rt(truth));
+  EXPECT_LT(truth.peak_contact_force_n[1], TouchParams{}.transfer_contact_force_n);
+  EXPECT_EQ(rig.cell.plate_state(), drivers::sim::SimCell::PlateState::kGripped);
   rig.loop.stop();
 }
 

@@ -25,9 +25,9 @@ def main():
     with open(os.path.join(out, "results.json")) as f:
         results = json.load(f)
     trials = results["trials"]
-    # Two VL trials released nothing: their offsets are zeros that mean nothing.
-    vl = [t for t in trials if t["group"] == "VL"]
-    for t in vl[:2]:
+    # Two CV trials released nothing (VL keeps every plate at the lip here): their offsets are zeros that mean nothing.
+    cv = [t for t in trials if t["group"] == "CV"]
+    for t in cv[:2]:
         t.update({"released": False, "score": 0.0, "dx_mm": 0.0, "dy_mm": 0.0, "dyaw_deg": 0.0})
     edited = os.path.join(work, "results_edited.json")
     with open(edited, "w") as f:
@@ -37,22 +37,22 @@ def main():
     proc = subprocess.run(["/usr/bin/python3", os.path.join(source, "tools", "experiment_stats.py"), "mockup", edited, stats_out],
                           check=True, capture_output=True, text=True)
     stats = json.loads(proc.stdout)
-    released = [t for t in vl if t.get("released", True)]
-    spread = stats["spread"]["VL"]
+    released = [t for t in cv if t.get("released", True)]
+    spread = stats["spread"]["CV"]
     if spread["x_mm"]["n"] != len(released) or spread["angle_deg"]["n"] != len(released):
-        fail("VL's spread is over n = %s, expected the %d released trials" % (spread["x_mm"]["n"], len(released)))
+        fail("CV's spread is over n = %s, expected the %d released trials" % (spread["x_mm"]["n"], len(released)))
     expected = float(np.std([t["dx_mm"] for t in released], ddof=1))
     if abs(spread["x_mm"]["std"] - expected) > 1e-9:
-        fail("VL's std X %s, expected %s (ddof = 1 over the released trials)" % (spread["x_mm"]["std"], expected))
-    with_zeros = float(np.std([t["dx_mm"] for t in vl], ddof=1))
+        fail("CV's std X %s, expected %s (ddof = 1 over the released trials)" % (spread["x_mm"]["std"], expected))
+    with_zeros = float(np.std([t["dx_mm"] for t in cv], ddof=1))
     if abs(spread["x_mm"]["std"] - with_zeros) < 1e-9:
-        fail("VL's std X counts the trials that released nothing")
+        fail("CV's std X counts the trials that released nothing")
     with open(os.path.join(stats_out, "report.md")) as f:
         report = f.read()
     if "n released" not in report:
         fail("report.md does not say the n behind its spreads")
-    print("experiment_stats: spreads over %d released VL trials of %d, std X %.3f mm (%.3f with the zeros)"
-          % (len(released), len(vl), spread["x_mm"]["std"], with_zeros))
+    print("experiment_stats: spreads over %d released CV trials of %d, std X %.3f mm (%.3f with the zeros)"
+          % (len(released), len(cv), spread["x_mm"]["std"], with_zeros))
 
 
 if __name__ == "__main__":

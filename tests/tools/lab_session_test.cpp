@@ -76,12 +76,36 @@ TEST_F(LabSessionTest, TheRefereeScoresAPlacementAndTheControllerActsOnTheNestSe
   LabSession s(robot, lab, 1, fsm::Strategy::kCvTf);
   ASSERT_TRUE(s.do_step(pick_storage, 0).ok);
   const StepRecord place = s.do_step(place_sealer, 0);
-  EXPECT_EQ(place.score, 0.5);
+  EXPECT_EQ(place.score, 0.5) << place.error;
   EXPECT_TRUE(place.released);
   EXPECT_FALSE(place.ok);
   EXPECT_NE(place.error.find("does not confirm the plate"), std::string::npos) << place.error;
   EXPECT_EQ(place.error.find("score"), std::string::npos) << place.error;  // not the referee's words
   EXPECT_NE(place.judgement.find("caught on the chamfer edge"), std::string::npos) << place.judgement;
+}
+
+// R2 inserts compliantly: a plate the fingers took far off centre meets the nest's lip,
+// lip high above the seat. R2 stops there below the force limit, names it and keeps the
+// plate: nothing is released onto the lip.
+TEST_F(LabSessionTest, APlateThatMeetsTheNestsLipIsKeptNotReleased) {
+  // Far off centre along the fingers: the storage pocket's walls hold it to 3.5 mm there,
+  // beyond what the pipetting station's narrow chamfer leads in (1 mm, and 1.5 mm nudge).
+  lab.plate_grip_error_m = 0.012;
+  LabSession s(robot, lab, 1, fsm::Strategy::kCvTf);
+  ASSERT_TRUE(s.do_step(pick_storage, 0).ok);
+  drivers::sim::SceneEdit reset;  // R2's peak force from here on: the place alone
+  reset.kind = drivers::sim::SceneEdit::Kind::kResetContactStats;
+  reset.index = 1;
+  ASSERT_TRUE(s.world().cell().edits().push_from_non_rt(reset));
+  const StepRecord place = s.do_step({"pipetting_station", config::StepAction::kPlace}, 0);
+  EXPECT_FALSE(place.ok);
+  EXPECT_FALSE(place.released);
+  EXPECT_NE(place.error.find("R2 blocked"), std::string::npos) << place.error;
+  EXPECT_NE(place.error.find("mm before the seat in pipetting_station"), std::string::npos) << place.error;
+  EXPECT_NE(place.error.find("the plate is kept"), std::string::npos) << place.error;
+  EXPECT_EQ(s.world().plate_location(), "R2");
+  EXPECT_TRUE(s.world().placements().empty());
+  EXPECT_LT(s.world().arm_truth().peak_contact_force_n[1], robot.touch.params.transfer_contact_force_n);
 }
 
 TEST_F(LabSessionTest, MarkerNotFoundRecoversBySearchPattern) {

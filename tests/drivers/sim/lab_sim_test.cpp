@@ -18,6 +18,8 @@ TEST(SimInstrument, EveryStateCommandPair) {
     if (c == C::kReset) return s == S::kFault ? static_cast<int>(S::kIdle) : -1;
     if (s == S::kIdle && c == C::kPrepareForInput) return static_cast<int>(S::kReadyForInput);
     if (s == S::kReadyForInput && c == C::kLabwareDelivered) return static_cast<int>(S::kLoaded);
+    if (s == S::kReadyForInput && c == C::kPrepareForInput) return static_cast<int>(S::kReadyForInput);  // a retry
+    if (s == S::kReadyForOutput && c == C::kPrepareForOutput) return static_cast<int>(S::kReadyForOutput);
     if (s == S::kLoaded && c == C::kStartRun) return static_cast<int>(S::kRunning);
     if (s == S::kLoaded && c == C::kPrepareForOutput) return static_cast<int>(S::kReadyForOutput);
     if (s == S::kRunning && c == C::kRunFinished) return static_cast<int>(S::kLoaded);
