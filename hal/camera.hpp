@@ -5,6 +5,7 @@
 #include <span>
 
 #include "hal/lifecycle.hpp"
+#include "hal/link_health.hpp"
 #include "hal/types.hpp"
 
 namespace platehand::hal {
@@ -32,6 +33,9 @@ class CameraInterface : public LifecycleComponent {
   // Non-RT: block until the next frame is available (or timeout); kDeactivate at the end of a
   // recording, kError on a device fault. The frame's pixels stay valid until the next call.
   virtual ReturnType capture(CameraFrame& frame, std::int64_t timeout_ns) = 0;
+  // Non-RT. The camera's link: a stream that stopped delivering, or captures that failed
+  // in a row, fault it. Cheap: it reads what the driver has counted, it captures nothing.
+  virtual LinkHealth health() = 0;
 };
 
 }  // namespace platehand::hal

@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "hal/lifecycle.hpp"
+#include "hal/link_health.hpp"
 
 namespace platehand::hal {
 
@@ -37,6 +38,10 @@ class InstrumentInterface : public LifecycleComponent {
   virtual InstrumentError labware_removed() = 0;
   virtual InstrumentError report_fault() = 0;  // the robot saw something wrong at the site
   virtual InstrumentStatus status() = 0;
+  // The link to the instrument (not its state: a faulted instrument that answers is a
+  // healthy link). Between calls a driver over a network asks for its status when it has
+  // been quiet for a while, so an idle instrument is watched too.
+  virtual LinkHealth health() = 0;
 };
 
 }  // namespace platehand::hal

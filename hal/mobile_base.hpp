@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "hal/lifecycle.hpp"
+#include "hal/link_health.hpp"
 #include "hal/types.hpp"
 
 namespace platehand::hal {
@@ -40,20 +41,8 @@ struct BasePoseEstimate {
   bool docked = false;                   // at a VL marker
 };
 
-// The base's link as its driver measures it. One rule with every device: a run of failed
-// requests, or silence past the driver's bound, is a fault.
-struct BaseHealth {
-  bool ok = true;
-  std::uint32_t failed_requests_in_a_row = 0;
-  double silent_s = 0.0;                // since the base last answered
-  std::array<char, 160> cause{};        // !ok: why (NUL-terminated)
-  void set_cause(std::string_view why) noexcept {
-    const std::size_t n = std::min(why.size(), cause.size() - 1);
-    for (std::size_t i = 0; i < n; ++i) cause[i] = why[i];
-    cause[n] = '\0';
-  }
-  const char* cause_text() const noexcept { return cause.data(); }
-};
+// The base's link as its driver measures it (the one rule of hal/link_health.hpp).
+using BaseHealth = LinkHealth;
 
 class MobileBaseInterface : public LifecycleComponent {
  public:

@@ -28,20 +28,38 @@ HilInstrumentDriver::~HilInstrumentDriver() = default;
 
 bool HilInstrumentDriver::request(bool post, const std::string& path, std::string& answer) {
   const std::string url = std::string(kApiPrefix) + path;
+  last_request_ns_ = clock_.now_ns();
   httplib::Result r = post ? http_->client.Post(url, "{}", "application/json") : http_->client.Get(url);
   const std::string what = std::string(post ? "POST " : "GET ") + url + " at " + params_.host + ":" + std::to_string(params_.port);
-  if (!r) {
-    last_error_ = what + ": " + httplib::to_string(r.error());
+  if (!r || r->status != 200) {
+    last_error_ = !r ? what + ": " + httplib::to_string(r.error())
+                     : what + ": HTTP " + std::to_string(r->status) + (r->body.empty() ? "" : " " + r->body.substr(0, 200));
     ++failed_requests_;
+    ++failed_in_a_row_;
     return false;
   }
-  if (r->status != 200) {
-    last_error_ = what + ": HTTP " + std::to_string(r->status) + (r->body.empty() ? "" : " " + r->body.substr(0, 200));
-    ++failed_requests_;
-    return false;
-  }
+  failed_in_a_row_ = 0;
+  last_answer_ns_ = clock_.now_ns();
   answer = r->body;
   return true;
+}
+
+hal::LinkHealth HilInstrumentDriver::health() {
+  const std::int64_t now = clock_.now_ns();
+  if (http_ && now - last_request_ns_ >= static_cast<std::int64_t>(kIdlePollS * 1e9)) (void)status();
+  hal::LinkHealth h;
+  h.failed_requests_in_a_row = static_cast<std::uint32_t>(failed_in_a_row_);
+  h.silent_s = last_answer_ns_ > 0 ? static_cast<double>(now - last_answer_ns_) * 1e-9 : 0.0;
+  if (!http_ || !is_active()) {
+    h.ok = false;
+    h.set_cause("the instrument driver is not active");
+  } else if (failed_in_a_row_ >= kMaxFailedRequests || h.silent_s >= kLinkLostAfterS) {
+    h.ok = false;
+    h.set_cause(instrument_ + " link lost: " + std::to_string(failed_in_a_row_) + " failed requests in a row, no answer for " +
+                std::to_string(static_cast<int>(h.silent_s)) + " s (bound: " + std::to_string(kMaxFailedRequests) +
+                " requests or " + std::to_string(static_cast<int>(kLinkLostAfterS)) + " s): " + last_error_);
+  }
+  return h;
 }
 
 hal::CallbackReturn HilInstrumentDriver::on_configure() {

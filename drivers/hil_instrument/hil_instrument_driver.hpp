@@ -26,6 +26,12 @@ class HilInstrumentDriver final : public hal::InstrumentInterface {
   hal::InstrumentError labware_removed() override { return call("labware_removed"); }
   hal::InstrumentError report_fault() override { return call("report_fault"); }
   hal::InstrumentStatus status() override;
+  // Faulted after kMaxFailedRequests failed requests in a row, or kLinkLostAfterS without
+  // an answer; quiet for kIdlePollS, it asks for the status first (an idle instrument).
+  hal::LinkHealth health() override;
+  static constexpr int kMaxFailedRequests = 3;
+  static constexpr double kLinkLostAfterS = 5.0;
+  static constexpr double kIdlePollS = 1.0;
 
   const std::string& last_error() const noexcept { return last_error_; }
   std::uint64_t failed_requests() const noexcept { return failed_requests_; }
@@ -44,6 +50,9 @@ class HilInstrumentDriver final : public hal::InstrumentInterface {
   std::unique_ptr<Http> http_;
   std::string last_error_;
   std::uint64_t failed_requests_ = 0;
+  int failed_in_a_row_ = 0;
+  std::int64_t last_answer_ns_ = 0;   // the last good answer (0: none yet)
+  std::int64_t last_request_ns_ = 0;
 };
 
 }  // namespace platehand::drivers::hil_instrument

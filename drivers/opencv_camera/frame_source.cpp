@@ -13,8 +13,12 @@ hal::ReturnType FrameSource::capture(hal::CameraFrame& frame, std::int64_t) {
   if (!is_active()) return hal::ReturnType::kError;
   cv::Mat image;
   const hal::ReturnType r = grab(image, name_);
-  if (r != hal::ReturnType::kOk) return r;
-  if (image.empty()) return hal::ReturnType::kError;
+  if (r == hal::ReturnType::kDeactivate) return r;  // the end of a recording: not a fault
+  if (r != hal::ReturnType::kOk || image.empty()) {
+    ++failed_in_a_row_;
+    return hal::ReturnType::kError;
+  }
+  failed_in_a_row_ = 0;
   if (image.channels() == 3) cv::cvtColor(image, grey_, cv::COLOR_BGR2GRAY);
   else if (image.channels() == 4) cv::cvtColor(image, grey_, cv::COLOR_BGRA2GRAY);
   else image.convertTo(grey_, CV_8U);
@@ -27,6 +31,19 @@ hal::ReturnType FrameSource::capture(hal::CameraFrame& frame, std::int64_t) {
   frame.stride_bytes = static_cast<int>(grey_.step[0]);
   frame.pixels = std::span<const std::uint8_t>(grey_.data, grey_.total());
   return hal::ReturnType::kOk;
+}
+
+hal::LinkHealth FrameSource::health() {
+  hal::LinkHealth h;
+  h.failed_requests_in_a_row = static_cast<std::uint32_t>(failed_in_a_row_);
+  if (!is_active()) {
+    h.ok = false;
+    h.set_cause("the camera is not active");
+  } else if (failed_in_a_row_ >= kMaxFailedCaptures) {
+    h.ok = false;
+    h.set_cause(std::to_string(failed_in_a_row_) + " captures failed in a row (bound: " + std::to_string(kMaxFailedCaptures) + ")");
+  }
+  return h;
 }
 
 hal::CallbackReturn VideoCaptureCamera::on_configure() {

@@ -19,6 +19,9 @@ class FrameSource : public hal::CameraInterface {
  public:
   // Non-RT. Next frame; ReturnType::kDeactivate at the end of a file or folder.
   hal::ReturnType capture(hal::CameraFrame& frame, std::int64_t timeout_ns) override;
+  // Frames come on demand: faulted after kMaxFailedCaptures failed captures in a row.
+  hal::LinkHealth health() override;
+  static constexpr int kMaxFailedCaptures = 3;
   // The same frame as a cv::Mat (valid until the next capture) and its name.
   const cv::Mat& last_image() const noexcept { return grey_; }
   const std::string& last_name() const noexcept { return name_; }
@@ -32,6 +35,7 @@ class FrameSource : public hal::CameraInterface {
   cv::Mat grey_;
   std::string name_;
   std::uint64_t sequence_ = 0;
+  int failed_in_a_row_ = 0;
   hal::CameraIntrinsics intrinsics_;
 };
 

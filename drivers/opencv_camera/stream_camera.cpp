@@ -40,6 +40,25 @@ StreamCamera::~StreamCamera() {
   if (reader_.joinable()) reader_.join();
 }
 
+hal::LinkHealth StreamCamera::health() {
+  hal::LinkHealth h;
+  std::int64_t last = 0;
+  {
+    const std::lock_guard lock(mutex_);
+    last = newest_arrival_ns_;
+  }
+  h.silent_s = last > 0 ? static_cast<double>(clock_.now_ns() - last) * 1e-9 : 0.0;
+  if (!is_active()) {
+    h.ok = false;
+    h.set_cause("the camera stream is not active");
+  } else if (h.silent_s >= kSilentBoundS) {
+    h.ok = false;
+    h.set_cause("stream " + config_.url + " sent no frame for " + std::to_string(static_cast<int>(h.silent_s)) +
+                " s (bound: " + std::to_string(static_cast<int>(kSilentBoundS)) + " s)" + (error().empty() ? "" : ": " + error()));
+  }
+  return h;
+}
+
 std::string StreamCamera::error() const {
   std::lock_guard lock(mutex_);
   return error_;

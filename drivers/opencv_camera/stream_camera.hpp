@@ -42,6 +42,10 @@ class StreamCamera final : public hal::CameraInterface {
   ~StreamCamera() override;
   // kOk with the newest frame that arrived after the call began; kError after the timeout.
   hal::ReturnType capture(hal::CameraFrame& frame, std::int64_t timeout_ns) override;
+  // The reader thread receives every frame whether or not anyone captures: faulted when
+  // none arrived for kSilentBoundS (a stopped stream, a lost link).
+  hal::LinkHealth health() override;
+  static constexpr double kSilentBoundS = 2.0;
   void set_intrinsics(const hal::CameraIntrinsics& intrinsics) noexcept { intrinsics_ = intrinsics; }
   std::string error() const;
   std::uint64_t frames_received() const noexcept { return received_.load(); }

@@ -2,6 +2,7 @@ add_library(platehand_drivers_sim STATIC
   box_contact.cpp
   sim_cell.cpp
   sim_drivers.cpp
+  device_thread.cpp
   sim_instrument.cpp
   sim_params.cpp
   sim_world.cpp

@@ -1,9 +1,15 @@
 #pragma once
 // HAL glue over SimCell. read() advances the simulated world to the clock's now and
 // samples it; write() validates and latches the command for the coming period.
+//
+// Or, after step_on(world) (non-RT, before activation): the world's thread steps and
+// samples the cell, and read() and write() only pass a sample and a command through
+// wait-free hand-offs, as a real device's driver would (a composition with a simulated
+// peer on the real clock, where one thread must own the cell).
 #include <atomic>
 #include <cstdint>
 
+#include "drivers/sim/device_thread.hpp"
 #include "drivers/sim/sim_cell.hpp"
 #include "hal/arm.hpp"
 #include "hal/command_check.hpp"
@@ -27,11 +33,17 @@ class SimArmDriver final : public hal::ArmInterface {
   // system call would, until released. Non-RT.
   void set_read_blocked(bool blocked) noexcept { read_blocked_.store(blocked); }
   hal::CommandCheck last_rejection() const noexcept { return last_rejection_; }
+  void step_on(SimDeviceThread& world);  // non-RT, before activation
 
  private:
   hal::CallbackReturn on_activate() override;
   SimCell& cell_;
   ArmId id_;
+  bool threaded_ = false;
+  rt::CommandBuffer<hal::ArmState> samples_;    // the world's thread -> RT
+  rt::StateBuffer<hal::ArmCommand> commands_;   // RT -> the world's thread
+  hal::ArmState latest_;
+  bool have_sample_ = false;
   const rt::Clock& clock_;
   hal::CommandLimits limits_;
   hal::ArmCommand last_accepted_;
@@ -49,10 +61,15 @@ class SimForceTorqueDriver final : public hal::ForceTorqueInterface {
   [[nodiscard]] hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& state) noexcept override;  // RT
   // The world's wrench has no offset to remove.
   [[nodiscard]] hal::ReturnType request_bias() noexcept override { return hal::ReturnType::kOk; }
+  void step_on(SimDeviceThread& world);  // after the arm's: it samples where the arm was stepped to
 
  private:
   SimCell& cell_;
   ArmId id_;
+  bool threaded_ = false;
+  rt::CommandBuffer<hal::ForceTorqueState> samples_;
+  hal::ForceTorqueState latest_;
+  bool have_sample_ = false;
 };
 
 // R1's gripper holding the probe tool: type `sim` for drivers.r1_gripper.
@@ -62,10 +79,16 @@ class SimToolGripperDriver final : public hal::GripperInterface {
   hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override;
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
   std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
+  void step_on(SimDeviceThread& world);
 
  private:
   SimCell& cell_;
   std::uint64_t rejected_commands_ = 0;
+  bool threaded_ = false;
+  rt::CommandBuffer<hal::GripperState> samples_;
+  rt::StateBuffer<hal::GripperCommand> commands_;
+  hal::GripperState latest_;
+  bool have_sample_ = false;
 };
 
 class SimGripperDriver final : public hal::GripperInterface {
@@ -74,10 +97,16 @@ class SimGripperDriver final : public hal::GripperInterface {
   hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override;
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
   std::uint64_t rejected_commands() const noexcept { return rejected_commands_; }
+  void step_on(SimDeviceThread& world);
 
  private:
   SimCell& cell_;
   std::uint64_t rejected_commands_ = 0;
+  bool threaded_ = false;
+  rt::CommandBuffer<hal::GripperState> samples_;
+  rt::StateBuffer<hal::GripperCommand> commands_;
+  hal::GripperState latest_;
+  bool have_sample_ = false;
 };
 
 }  // namespace platehand::drivers::sim

@@ -55,6 +55,7 @@ class SimInstrumentDriver final : public hal::InstrumentInterface {
   hal::InstrumentError labware_removed() override { return command(InstrumentCommand::kLabwareRemoved); }
   hal::InstrumentError report_fault() override { return command(InstrumentCommand::kReportFault); }
   hal::InstrumentStatus status() override;
+  hal::LinkHealth health() override { return {}; }  // in this process: always answers
 
  private:
   hal::InstrumentError command(InstrumentCommand c);

@@ -18,6 +18,7 @@ class SimCameraDriver final : public hal::CameraInterface {
   // `dictionary`: the marker family printed on the instruments.
   SimCameraDriver(sim::SimWorld& world, std::string dictionary, std::uint64_t seed);
   hal::ReturnType capture(hal::CameraFrame& frame, std::int64_t timeout_ns) override;
+  hal::LinkHealth health() override { return {}; }  // rendered in this process: no link to lose
   std::uint64_t frames() const noexcept { return frames_; }
 
  private:

@@ -17,6 +17,7 @@
 #include "drivers/can/udp_multicast_protocol.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/device_thread.hpp"
 #include "drivers/sim/egm_robot.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "fsm/controller_cycle.hpp"
@@ -289,6 +290,52 @@ TEST(Allocation, EgmArmReadAndWriteAllocateNothing) {
   }
   EXPECT_GT(fresh, 50u) << "the stream ran";
   EXPECT_EQ(g_allocations.load(), 0u);
+}
+
+
+// With a simulated peer on the real clock the world's work (the cell, the simulated EGM
+// controller's protobuf and sockets) runs on the world's thread: the RT thread's read()
+// and write() are what they are with a real robot, and allocate nothing. (When the peer
+// was polled inside read(), its protobuf allocated on the RT thread.)
+TEST(Allocation, ASimulatedPeerOnTheRealClockRunsOnTheWorldsThreadNotInRead) {
+  config::RobotConfig c = config::default_robot_config();
+  c.loop.clock = config::ClockKind::kReal;
+  c.drivers.r1.type = "abb_egm";
+  c.drivers.r1.peer = "sim";
+  ASSERT_TRUE(app::needs_world_thread(c));
+  rt::MonotonicClock clock;
+  drivers::sim::SimCell cell(drivers::sim::default_cell_params());
+  drivers::sim::SimDeviceThread world(clock, 1'000'000);
+  const auto r1 = app::make_arm(c, &cell, drivers::sim::ArmId::kR1, clock, nullptr, &world);
+  const auto r2 = app::make_arm(c, &cell, drivers::sim::ArmId::kR2, clock, nullptr, &world);
+  hal::ArmState s1, s2;
+  hal::ArmCommand hold1, hold2;
+  std::uint64_t fresh1 = 0, fresh2 = 0, last1 = 0, last2 = 0;
+  const std::uint64_t ticks_before = world.ticks();
+  for (int i = 0; i < 600; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const hal::CycleInfo cycle{clock.now_ns(), 1'000'000};
+    t_counting_this_thread = i >= 100;  // after a warm-up
+    const hal::ReturnType a = r1->read(cycle, s1);
+    const hal::ReturnType b = r2->read(cycle, s2);
+    if (i == 0) {
+      hold1.mode = hold2.mode = hal::ArmMode::kPosition;
+      hold1.position.T_base_tcp = s1.T_base_tcp;
+      hold2.position.T_base_tcp = s2.T_base_tcp;
+    }
+    (void)r1->write(cycle, hold1);
+    (void)r2->write(cycle, hold2);
+    t_counting_this_thread = false;
+    if (a == hal::ReturnType::kOk && s1.header.sequence != last1) ++fresh1;
+    if (b == hal::ReturnType::kOk && s2.header.sequence != last2) ++fresh2;
+    last1 = s1.header.sequence;
+    last2 = s2.header.sequence;
+  }
+  EXPECT_GT(fresh1, 50u) << "R1's EGM stream ran";
+  EXPECT_GT(fresh2, 300u) << "R2's in-process samples came from the world's thread";
+  EXPECT_GT(world.ticks() - ticks_before, 300u);
+  EXPECT_EQ(g_allocations.load(), 0u);
+  world.stop();  // before the drivers whose device sides it steps
 }
 
 }  // namespace

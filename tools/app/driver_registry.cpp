@@ -14,6 +14,7 @@
 #include "drivers/opencv_camera/camera_params.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
 #include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/device_thread.hpp"
 #include "drivers/sim/egm_robot.hpp"
 #include "drivers/sim/mir_device.hpp"
 #include "drivers/sim/onrobot_device.hpp"
@@ -103,13 +104,18 @@ void bring_up(hal::LifecycleComponent& c, const std::string& label, Why why) {
 template <typename Interface, typename Driver, typename Device>
 class WithSimPeer : public Interface {
  public:
-  WithSimPeer(std::unique_ptr<Driver> driver, std::unique_ptr<Device> device, const rt::Clock& clock)
-      : driver_(std::move(driver)), device_(std::move(device)), clock_(clock) {
-    driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
+  // `world`: the world's thread polls the device side (real clock); none: each read() does.
+  WithSimPeer(std::unique_ptr<Driver> driver, std::unique_ptr<Device> device, const rt::Clock& clock,
+              drivers::sim::SimDeviceThread* world)
+      : driver_(std::move(driver)), device_(std::move(device)), clock_(clock), threaded_(world != nullptr) {
+    if (world) world->add([this](std::int64_t now) { device_->poll(now); });
+    else driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
   }
 
  protected:
-  void poll_peer() noexcept { device_->poll(clock_.now_ns()); }
+  void poll_peer() noexcept {
+    if (!threaded_) device_->poll(clock_.now_ns());
+  }
   std::unique_ptr<Driver> driver_;
 
  private:
@@ -119,6 +125,7 @@ class WithSimPeer : public Interface {
   hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
   std::unique_ptr<Device> device_;
   const rt::Clock& clock_;
+  bool threaded_;
 };
 
 class RftWithSimPeer final
@@ -150,13 +157,14 @@ class GripperWithSimPeer final
 // reads what the driver's I/O thread has received. Real clock only (UDP timing).
 class EgmWithSimController final : public hal::ArmInterface {
  public:
+  // `world`: the world's thread runs the simulated controller (real clock); none: read() does.
   EgmWithSimController(std::unique_ptr<drivers::abb_egm::EgmArmDriver> driver, drivers::sim::SimCell& cell,
-                       drivers::sim::ArmId arm, const rt::Clock& clock)
-      : driver_(std::move(driver)), cell_(cell), arm_(arm), clock_(clock) {
-    driver_->set_bring_up_pump([this] { pump(clock_.now_ns()); });
+                       drivers::sim::ArmId arm, const rt::Clock& clock, drivers::sim::SimDeviceThread* world)
+      : driver_(std::move(driver)), cell_(cell), arm_(arm), clock_(clock), world_(world) {
+    if (!world_) driver_->set_bring_up_pump([this] { pump(clock_.now_ns()); });
   }
   hal::ReturnType read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept override {
-    pump(cycle.now_ns);
+    if (!world_) pump(cycle.now_ns);
     return driver_->read(cycle, state);
   }
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept override {
@@ -184,6 +192,7 @@ class EgmWithSimController final : public hal::ArmInterface {
     p.sensor_port = driver_->bound_port();
     p.seed = cell_.params().seed;
     robot_ = std::make_unique<drivers::sim::SimEgmRobot>(cell_, arm_, p);
+    if (world_) world_->add([this](std::int64_t now) { pump(now); });  // from now on, on the world's thread
     return r;
   }
   hal::CallbackReturn on_activate() override { return driver_->activate(); }
@@ -194,6 +203,7 @@ class EgmWithSimController final : public hal::ArmInterface {
   drivers::sim::SimCell& cell_;
   drivers::sim::ArmId arm_;
   const rt::Clock& clock_;
+  drivers::sim::SimDeviceThread* world_;
 };
 
 // An OnRobot gripper whose Compute Box is the simulated one, in this process: each read()
@@ -201,8 +211,8 @@ class EgmWithSimController final : public hal::ArmInterface {
 class OnRobotWithSimBox final : public hal::GripperInterface {
  public:
   OnRobotWithSimBox(drivers::onrobot::OnRobotParams params, drivers::sim::SimCell& cell, drivers::sim::OnRobotFingers fingers,
-                    const rt::Clock& clock)
-      : cell_(cell), clock_(clock) {
+                    const rt::Clock& clock, drivers::sim::SimDeviceThread* world)
+      : cell_(cell), clock_(clock), world_(world) {
     drivers::sim::SimOnRobotParams box;
     box.model = params.model;
     box.fingers = fingers;
@@ -211,9 +221,10 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
     params.host = "127.0.0.1";
     params.port = box_->bound_port();
     driver_ = std::make_unique<drivers::onrobot::OnRobotGripperDriver>(params, clock_);
+    if (world_) world_->add([this](std::int64_t now) { box_->poll(now); });
   }
   hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
-    box_->poll(cycle.now_ns);
+    if (!world_) box_->poll(cycle.now_ns);
     return driver_->read(cycle, state);
   }
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
@@ -225,7 +236,7 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
 
  private:
   hal::CallbackReturn on_configure() override {
-    box_->poll(clock_.now_ns());
+    if (!world_) box_->poll(clock_.now_ns());
     return driver_->configure();
   }
   hal::CallbackReturn on_activate() override { return driver_->activate(); }
@@ -233,19 +244,21 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
   hal::CallbackReturn on_cleanup() override { return driver_->cleanup(); }
   drivers::sim::SimCell& cell_;
   const rt::Clock& clock_;
+  drivers::sim::SimDeviceThread* world_;
   std::unique_ptr<drivers::sim::SimOnRobotComputeBox> box_;
   std::unique_ptr<drivers::onrobot::OnRobotGripperDriver> driver_;
 };
 
 std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d, const std::string& device,
                                                     drivers::sim::SimCell* cell, drivers::sim::OnRobotFingers fingers,
-                                                    const rt::Clock& clock, DriverReport* report) {
+                                                    const rt::Clock& clock, DriverReport* report,
+                                                    drivers::sim::SimDeviceThread* world) {
   const auto params = drivers::onrobot::parse_onrobot_params(d.params_reader());
   const std::string label = device + " (onrobot " + drivers::onrobot::to_string(params.model) + ")";
   if (d.peer == "sim") {
     std::unique_ptr<OnRobotWithSimBox> g;
     try {
-      g = std::make_unique<OnRobotWithSimBox>(params, need_world(cell, label), fingers, clock);
+      g = std::make_unique<OnRobotWithSimBox>(params, need_world(cell, label), fingers, clock, world);
     } catch (const std::exception& e) {
       throw DeviceBringUpError(label + ": " + e.what());
     }
@@ -513,12 +526,20 @@ std::int64_t arm_stale_after_ns(const RobotConfig& c) {
   return worst;
 }
 
+bool needs_world_thread(const RobotConfig& c) {
+  if (c.loop.clock != config::ClockKind::kReal) return false;
+  for (const DeviceDriverConfig* d : {&c.drivers.r1, &c.drivers.r2, &c.drivers.r1_ft, &c.drivers.r1_gripper, &c.drivers.r2_gripper})
+    if (d->type != "sim" && d->peer == "sim") return true;
+  return false;
+}
+
 std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::sim::SimCell* cell, drivers::sim::ArmId arm,
-                                            const rt::Clock& clock, DriverReport* report) {
+                                            const rt::Clock& clock, DriverReport* report, drivers::sim::SimDeviceThread* world) {
   const std::string device = arm == drivers::sim::ArmId::kR1 ? "r1" : "r2";
   const DeviceDriverConfig& d = arm == drivers::sim::ArmId::kR1 ? config.drivers.r1 : config.drivers.r2;
   if (d.type == "sim") {
     auto a = std::make_unique<drivers::sim::SimArmDriver>(need_world(cell, device + " (sim)"), arm, clock);
+    if (world) a->step_on(*world);
     bring_up(*a, device + " (sim)", [] { return std::string("the simulated arm refused"); });
     return a;
   }
@@ -529,7 +550,7 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
     params.listen_address = "127.0.0.1";
     params.port = 0;
     auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
-    auto out = std::make_unique<EgmWithSimController>(std::move(driver), need_world(cell, device + " (abb_egm, peer: sim)"), arm, clock);
+    auto out = std::make_unique<EgmWithSimController>(std::move(driver), need_world(cell, device + " (abb_egm, peer: sim)"), arm, clock, world);
     EgmWithSimController* raw = out.get();
     bring_up(*out, device + " (abb_egm, simulated controller)", [raw] { return raw->last_error(); });
     if (report)
@@ -557,10 +578,11 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
 }
 
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfig& config, drivers::sim::SimCell* cell,
-                                                                const rt::Clock& clock) {
+                                                                const rt::Clock& clock, drivers::sim::SimDeviceThread* world) {
   const DeviceDriverConfig& d = config.drivers.r1_ft;
   if (d.type == "sim") {
     auto ft = std::make_unique<drivers::sim::SimForceTorqueDriver>(need_world(cell, "r1_ft (sim)"), drivers::sim::ArmId::kR1);
+    if (world) ft->step_on(*world);
     bring_up(*ft, "r1_ft (sim)", [] { return std::string("the simulated sensor refused"); });
     return ft;
   }
@@ -575,7 +597,7 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
     device.scale = params.scale;
     auto peer = std::make_unique<drivers::sim::SimRftDevice>(need_world(cell, "r1_ft (robotous_rft, peer: sim)"), drivers::sim::ArmId::kR1,
                                                              open_peer_bus(d, params.bus), device);
-    out = std::make_unique<RftWithSimPeer>(std::move(driver), std::move(peer), clock);
+    out = std::make_unique<RftWithSimPeer>(std::move(driver), std::move(peer), clock, world);
   } else {
     out = std::move(driver);
   }
@@ -584,26 +606,30 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
 }
 
 std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config, drivers::sim::SimCell* cell,
-                                                       const rt::Clock& clock, DriverReport* report) {
+                                                       const rt::Clock& clock, DriverReport* report,
+                                                       drivers::sim::SimDeviceThread* world) {
   const DeviceDriverConfig& d = config.drivers.r1_gripper;
   if (d.type == "onrobot")
-    return make_onrobot(d, "r1_gripper", cell, drivers::sim::OnRobotFingers::kR1ToolGripper, clock, report);
+    return make_onrobot(d, "r1_gripper", cell, drivers::sim::OnRobotFingers::kR1ToolGripper, clock, report, world);
   if (d.type != "sim") unknown_type(d, "r1_gripper");
   auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(need_world(cell, "r1_gripper (sim)"));
+  if (world) g->step_on(*world);
   bring_up(*g, "r1_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
   return g;
 }
 
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config, drivers::sim::SimCell* cell,
-                                                       const rt::Clock& clock, DriverReport* report) {
+                                                       const rt::Clock& clock, DriverReport* report,
+                                                       drivers::sim::SimDeviceThread* world) {
   const DeviceDriverConfig& d = config.drivers.r2_gripper;
   if (d.type == "sim") {
     auto g = std::make_unique<drivers::sim::SimGripperDriver>(need_world(cell, "r2_gripper (sim)"));
+    if (world) g->step_on(*world);
     bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
     return g;
   }
   if (d.type == "onrobot")
-    return make_onrobot(d, "r2_gripper", cell, drivers::sim::OnRobotFingers::kR2PlateGripper, clock, report);
+    return make_onrobot(d, "r2_gripper", cell, drivers::sim::OnRobotFingers::kR2PlateGripper, clock, report, world);
   if (d.type != "canopen_402") unknown_type(d, "r2_gripper");
   const auto params = drivers::canopen::parse_gripper_params(d.params_reader());
   auto driver = std::make_unique<drivers::canopen::GripperDriver>(params, clock);
@@ -616,7 +642,7 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
     device.rated_force_n = params.rated_force_n;
     auto peer = std::make_unique<drivers::sim::SimCia402Drive>(need_world(cell, "r2_gripper (canopen_402, peer: sim)"),
                                                               open_peer_bus(d, params.bus), device);
-    out = std::make_unique<GripperWithSimPeer>(std::move(driver), std::move(peer), clock);
+    out = std::make_unique<GripperWithSimPeer>(std::move(driver), std::move(peer), clock, world);
   } else {
     out = std::move(driver);
   }

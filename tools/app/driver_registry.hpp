@@ -21,6 +21,10 @@
 #include "rt/clock.hpp"
 #include "rt/cycle_stats.hpp"
 
+namespace platehand::drivers::sim {
+class SimDeviceThread;
+}
+
 namespace platehand::app {
 
 // What the network drivers counted (packets, losses, faults, latencies), for the run's
@@ -85,10 +89,18 @@ std::int64_t arm_stale_after_ns(const config::RobotConfig& config);
 // True when the world is another process's (`platehand hil`): drivers.instruments is hil.
 bool world_is_remote(const config::RobotConfig& config);
 
+// Whether this composition's simulated devices run on the world's own thread
+// (drivers::sim::SimDeviceThread): on the real clock with a simulated peer (`peer: sim`)
+// for an arm, the F/T sensor or a gripper. Then no device side runs in the RT read().
+// The factories below take that thread as `world` (nullptr: each read() steps the world,
+// in lockstep, as on the virtual clock).
+bool needs_world_thread(const config::RobotConfig& config);
+
 // An arm (R1 or R2), configured and activated. With `type: abb_egm, peer: sim` the
 // simulated controller (drivers/sim/egm_robot) answers over loopback UDP from this process.
 std::unique_ptr<hal::ArmInterface> make_arm(const config::RobotConfig& config, drivers::sim::SimCell* cell,
-                                            drivers::sim::ArmId arm, const rt::Clock& clock, DriverReport* report = nullptr);
+                                            drivers::sim::ArmId arm, const rt::Clock& clock, DriverReport* report = nullptr,
+                                            drivers::sim::SimDeviceThread* world = nullptr);
 
 // The mobile base when it is not `sim` (nullptr for sim: the caller's simulated base is
 // the driver). With `type: mir, peer: sim` the simulated MiR serves the REST API over
@@ -99,12 +111,15 @@ std::unique_ptr<hal::MobileBaseInterface> make_base(const config::RobotConfig& c
 
 // R1's wrist force/torque sensor, configured and activated.
 std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const config::RobotConfig& config,
-                                                                drivers::sim::SimCell* cell, const rt::Clock& clock);
+                                                                drivers::sim::SimCell* cell, const rt::Clock& clock,
+                                                                drivers::sim::SimDeviceThread* world = nullptr);
 // R1's gripper holding the probe tool, configured and activated.
 std::unique_ptr<hal::GripperInterface> make_r1_gripper(const config::RobotConfig& config, drivers::sim::SimCell* cell,
-                                                       const rt::Clock& clock, DriverReport* report = nullptr);
+                                                       const rt::Clock& clock, DriverReport* report = nullptr,
+                                                       drivers::sim::SimDeviceThread* world = nullptr);
 // R2's plate gripper, configured and activated.
 std::unique_ptr<hal::GripperInterface> make_r2_gripper(const config::RobotConfig& config, drivers::sim::SimCell* cell,
-                                                       const rt::Clock& clock, DriverReport* report = nullptr);
+                                                       const rt::Clock& clock, DriverReport* report = nullptr,
+                                                       drivers::sim::SimDeviceThread* world = nullptr);
 
 }  // namespace platehand::app

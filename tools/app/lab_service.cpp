@@ -320,8 +320,12 @@ void LabService::controller_main() {
       // every stream; a faulted device faults the service (the watchdog has stopped).
       {
         const hal::BaseHealth bh = session_->base_health();
+        const hal::LinkHealth ch = session_->camera_health();
+        auto ih = session_->instrument_health();
         const std::lock_guard lock(mismatch_mutex_);
         base_health_ = bh;
+        camera_health_ = ch;
+        instrument_health_ = std::move(ih);
       }
       if (std::chrono::steady_clock::now() - session_built_ > std::chrono::seconds(2)) {
         const std::string cause = current_device_fault();
@@ -885,6 +889,9 @@ std::vector<LabService::DeviceHealth> LabService::device_health(const fsm::Contr
   {
     const std::lock_guard lock(mismatch_mutex_);
     out.push_back({"base", base_health_.ok, base_health_.ok ? "" : base_health_.cause_text(), 0.0});
+    out.push_back({"camera", camera_health_.ok, camera_health_.ok ? "" : camera_health_.cause_text(), 0.0});
+    const auto& [name, ih] = instrument_health_;
+    out.push_back({"instruments", ih.ok, ih.ok ? "" : name + ": " + ih.cause_text(), 0.0});
   }
   return out;
 }
@@ -944,9 +951,8 @@ nlohmann::json LabService::status() {
   drivers["r2_gripper"]["type"] = d.r2_gripper.type;
   drivers["r2_gripper"]["read_errors"] = ms.gripper_read_errors;
   drivers["base"]["type"] = d.base.type;
-  // Watched while they are used (a capture, a request), not between: no health claimed here.
-  drivers["camera"] = {{"type", d.camera.type}, {"health", nullptr}};
-  drivers["instruments"] = {{"type", d.instruments.type}, {"health", nullptr}};
+  drivers["camera"]["type"] = d.camera.type;
+  drivers["instruments"]["type"] = d.instruments.type;
   nlohmann::json stations = nlohmann::json::array();
   for (const auto& st : lab_.stations) {
     const auto& inst = lab_.instrument(st.instrument);

@@ -180,6 +180,8 @@ class LabService {
   std::string gripper_mismatch_;
   bool r1_egm_dropped_ = false;  // controller thread only
   hal::BaseHealth base_health_;  // under mismatch_mutex_; the controller thread refreshes it when idle
+  hal::LinkHealth camera_health_;                         // ... and these two, the same way
+  std::pair<std::string, hal::LinkHealth> instrument_health_;
   std::chrono::steady_clock::time_point session_built_{};
   fsm::ControllerStatus monitor_status_;
   rt::CycleStats monitor_stats_;

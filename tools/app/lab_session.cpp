@@ -52,12 +52,17 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     cell->set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
   }
 
+  // With a simulated peer on the real clock the world steps on its own thread, so the RT
+  // thread's read() is what it is with a real device.
+  if (world_ && needs_world_thread(robot_))
+    world_thread_ = std::make_unique<drivers::sim::SimDeviceThread>(*clock_, robot_.loop.period_ns);
+  drivers::sim::SimDeviceThread* wt = world_thread_.get();
   // Drivers, as robot.yaml's drivers: chooses them.
-  r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_, &driver_report_);
-  r2_ = make_arm(robot_, cell, drivers::sim::ArmId::kR2, *clock_, &driver_report_);
-  r1_ft_ = make_r1_force_torque(robot_, cell, *clock_);
-  r1_gripper_ = make_r1_gripper(robot_, cell, *clock_, &driver_report_);
-  gripper_ = make_r2_gripper(robot_, cell, *clock_, &driver_report_);
+  r1_ = make_arm(robot_, cell, drivers::sim::ArmId::kR1, *clock_, &driver_report_, wt);
+  r2_ = make_arm(robot_, cell, drivers::sim::ArmId::kR2, *clock_, &driver_report_, wt);
+  r1_ft_ = make_r1_force_torque(robot_, cell, *clock_, wt);  // after R1: it samples where R1 was stepped to
+  r1_gripper_ = make_r1_gripper(robot_, cell, *clock_, &driver_report_, wt);
+  gripper_ = make_r2_gripper(robot_, cell, *clock_, &driver_report_, wt);
   const config::DeviceDriverConfig& cam = robot_.drivers.camera;
   if (cam.type == "sim") {
     camera_ = std::make_unique<drivers::sim_camera::SimCameraDriver>(need_world("camera (sim)"), robot_.vision.dictionary, seed);
@@ -177,6 +182,7 @@ LabSession::~LabSession() {
 void LabSession::keep_alive_for_stuck_thread() noexcept {
   // The RT thread is stuck inside a driver call. Everything it can reach stays allocated
   // (deliberately leaked) so that it never runs on freed memory; the process is ending.
+  if (world_thread_) world_thread_->stop();  // it only steps the world and the (kept) drivers
   (void)clock_.release();
   (void)world_.release();
   for (auto* p : {&r1_, &r2_}) (void)p->release();
@@ -204,6 +210,12 @@ nlohmann::json LabSession::stop_and_report_drivers() {
   for (auto& [name, d] : instruments_)
     if (d->is_active()) (void)d->deactivate();
   return driver_report_.snapshot();
+}
+
+std::pair<std::string, hal::LinkHealth> LabSession::instrument_health() {
+  for (auto& [name, d] : instruments_)
+    if (const hal::LinkHealth h = d->health(); !h.ok) return {name, h};
+  return {"", hal::LinkHealth{}};
 }
 
 void LabSession::apply_fault_script() {

@@ -14,6 +14,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
+#include "drivers/sim/device_thread.hpp"
 #include "drivers/sim/sim_drivers.hpp"
 #include "drivers/sim/sim_lab_drivers.hpp"
 #include "drivers/sim/sim_world.hpp"
@@ -69,6 +70,10 @@ class LabSession {
   // Non-RT, on the executor's thread: the base's link as its driver measures it (a
   // network base is asked for its status when it has been quiet).
   hal::BaseHealth base_health() { return base_driver_ ? base_driver_->health() : base_->health(); }
+  // Non-RT, between steps (the executor's thread or the service's idle one): the camera's
+  // and the first unhealthy instrument's link ("" and ok when all are).
+  hal::LinkHealth camera_health() { return camera_->health(); }
+  std::pair<std::string, hal::LinkHealth> instrument_health();
   // Tests: a stuck driver (the simulated arm only).
   void block_r1_reads(bool blocked) noexcept {
     if (auto* sim = dynamic_cast<drivers::sim::SimArmDriver*>(r1_.get())) sim->set_read_blocked(blocked);
@@ -130,6 +135,9 @@ class LabSession {
   std::unique_ptr<drivers::sim::SimMobileBase> base_;
   std::unique_ptr<hal::MobileBaseInterface> base_driver_;  // when drivers.base is not sim
   std::map<std::string, std::unique_ptr<hal::InstrumentInterface>> instruments_;
+  // The world's own thread (a simulated peer on the real clock), stopped before the drivers
+  // whose device sides it steps are destroyed.
+  std::unique_ptr<drivers::sim::SimDeviceThread> world_thread_;
   std::unique_ptr<fsm::ControllerCycle> cycle_;
   std::unique_ptr<rt::RtLoopThread> loop_;
   std::unique_ptr<fsm::executor::ControllerLink> link_;

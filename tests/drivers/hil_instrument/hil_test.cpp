@@ -131,6 +131,55 @@ TEST_F(HilWorldFixture, AServerGoneIsACommunicationErrorNotACrash) {
   EXPECT_NE(sealer.last_error().find(std::to_string(p.port)), std::string::npos);
 }
 
+// One rule for every device: an idle instrument is polled when quiet for kIdlePollS, and
+// kMaxFailedRequests failures in a row fault its link, naming it and the bound.
+TEST_F(HilWorldFixture, AnIdleInstrumentWhoseServerDiedIsFaultedWithinItsBound) {
+  rt::VirtualClock loop_clock(1);
+  auto server = std::make_unique<sim::SimInstrumentServer>(world, sim::SimInstrumentServerParams{});
+  HilInstrumentParams p;
+  p.port = server->bound_port();
+  p.request_timeout_ms = 200;
+  HilInstrumentDriver sealer(p, "plate_sealer", loop_clock);
+  ASSERT_EQ(sealer.configure(), hal::CallbackReturn::kSuccess) << sealer.last_error();
+  ASSERT_EQ(sealer.activate(), hal::CallbackReturn::kSuccess);
+  loop_clock.advance(1'100'000'000);
+  EXPECT_TRUE(sealer.health().ok) << "an idle poll that is answered";
+  server.reset();
+  hal::LinkHealth h;
+  int polls = 0;
+  while (polls < 10 && (h = sealer.health()).ok) {
+    loop_clock.advance(1'100'000'000);
+    ++polls;
+  }
+  EXPECT_FALSE(h.ok);
+  EXPECT_EQ(polls, HilInstrumentDriver::kMaxFailedRequests) << "faulted on the third failed idle poll";
+  EXPECT_NE(std::string(h.cause_text()).find("plate_sealer link lost: 3 failed requests in a row"), std::string::npos)
+      << h.cause_text();
+}
+
+TEST_F(HilWorldFixture, AStreamThatStopsSendingIsFaultedWithinItsBoundAndRecovers) {
+  sim_camera::MjpegServerParams mp;
+  mp.fps = 30.0;
+  sim_camera::MjpegServer server(world, robot.vision.dictionary, 1, mp);
+  opencv_camera::StreamCameraConfig c;
+  c.url = "http://127.0.0.1:" + std::to_string(server.bound_port()) + mp.path;
+  c.width = robot.vision.camera.width_px;
+  c.height = robot.vision.camera.height_px;
+  opencv_camera::StreamCamera camera(c);
+  ASSERT_EQ(camera.configure(), hal::CallbackReturn::kSuccess) << camera.error();
+  ASSERT_EQ(camera.activate(), hal::CallbackReturn::kSuccess);
+  EXPECT_TRUE(camera.health().ok);
+  server.freeze_until(clock.now_ns() + 4'000'000'000);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2600));
+  const hal::LinkHealth frozen = camera.health();
+  EXPECT_FALSE(frozen.ok) << "no frame for over " << opencv_camera::StreamCamera::kSilentBoundS << " s";
+  EXPECT_NE(std::string(frozen.cause_text()).find("sent no frame for"), std::string::npos) << frozen.cause_text();
+  hal::CameraFrame frame;
+  ASSERT_EQ(camera.capture(frame, 4'000'000'000), hal::ReturnType::kOk);  // the stream is back
+  EXPECT_TRUE(camera.health().ok);
+  EXPECT_EQ(camera.deactivate(), hal::CallbackReturn::kSuccess);
+}
+
 TEST_F(HilWorldFixture, TheWristCameraStreamsAsMjpegWithFreshFramesOnly) {
   sim_camera::MjpegServerParams mp;
   mp.fps = 30.0;
