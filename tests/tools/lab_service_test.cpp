@@ -10,6 +10,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
+#include "tools/app/prometheus_text.hpp"
 
 namespace platehand::app {
 namespace {
@@ -31,6 +32,21 @@ std::string wait_for_end(LabService& service, const std::string& id) {
 
 // The service's API from several threads while jobs run and the configuration reloads:
 // run under TSan in tools/test (label concurrency).
+// A counter past 10^6 (17 min of 1 kHz cycles) keeps every digit: rate() over two scrapes
+// needs them. (As a double at the stream's 6 significant digits it read 1.95475e+06.)
+TEST(PrometheusText, CountersAndHistogramCountsAreWrittenAsIntegers) {
+  std::ostringstream out;
+  counter(out, "platehand_loop_cycles_total", "RT loop cycles run", 1'954'751);
+  rt::LatencyHistogram h;
+  for (int i = 0; i < 1'234'567; ++i) h.record(15'000);
+  histogram_from(out, "platehand_loop_wakeup_latency_seconds", "wake-up", h);
+  const std::string text = out.str();
+  EXPECT_NE(text.find("platehand_loop_cycles_total 1954751\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("platehand_loop_wakeup_latency_seconds_count 1234567\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("platehand_loop_wakeup_latency_seconds_bucket{le=\"+Inf\"} 1234567\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("e+"), std::string::npos) << text;
+}
+
 TEST(LabService, ApiCallsFromManyThreadsWhileJobsRunAndTheConfigReloads) {
   ServiceOptions options;
   options.state_dir = fresh_dir("concurrency");

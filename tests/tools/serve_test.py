@@ -8,6 +8,7 @@ usage: serve_test.py PLATEHAND WORKDIR notify|stall|health|api|custody|torn|page
 """
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -264,6 +265,43 @@ def case_api():
     code, text = svc.request("POST", "/api/v1/jobs", {"protocol": "cmc", "runs": 0})
     if code != 400 or json.loads(text)["error"]["field"] != "runs":
         fail("runs 0: %d %s" % (code, text))
+    # Every answer at once, with a JSON body: a POST without a length, a path under the
+    # wrong method, a path that is not there.
+    def raw(method, path, head):
+        with socket.create_connection(("127.0.0.1", svc.port), timeout=10) as c:
+            t0 = time.time()
+            c.sendall(("%s %s HTTP/1.1\r\nHost: x\r\n%s\r\n" % (method, path, head)).encode())
+            data = b""
+            while b"\r\n\r\n" not in data or len(data.split(b"\r\n\r\n", 1)[1]) < 2:
+                chunk = c.recv(65536)
+                if not chunk:
+                    break
+                data += chunk
+            head_text, _, body = data.partition(b"\r\n\r\n")
+            return int(head_text.split()[1]), head_text.decode(), body.decode(), time.time() - t0
+    token_text = open(os.path.join(svc.state_dir, "api-token")).read().strip()
+    code, head, body, took = raw("POST", "/api/v1/jobs", "Authorization: Bearer %s\r\n" % token_text)
+    if code != 411 or took > 2.0 or json.loads(body)["error"]["code"] != "length_required":
+        fail("a POST without a body: %d after %.1f s, %r" % (code, took, body))
+    code, head, body, took = raw("GET", "/api/v1/fault/ack", "")
+    if code != 405 or "Allow: POST" not in head or "takes POST" not in json.loads(body)["error"]["message"]:
+        fail("GET on a POST path: %d %r %r" % (code, head, body))
+    code, head, body, took = raw("GET", "/api/v1/nothing", "")
+    if code != 404 or json.loads(body)["error"]["code"] != "not_found":
+        fail("an unknown path: %d %r" % (code, body))
+    # ctl as its help says: global options before the command, and the server's field kept.
+    token = os.path.join(svc.state_dir, "api-token")
+    ctl = lambda *a: subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "--token-file", token] + list(a),
+                                    capture_output=True, text=True, timeout=120)
+    r = ctl("job", "job-nonexistent")
+    if r.returncode != 1 or "unknown argument" in r.stderr or "404" not in r.stderr:
+        fail("ctl [options] job ID: %d %s" % (r.returncode, r.stderr))
+    r = ctl("abort", "job-nonexistent")
+    if r.returncode != 1 or "unknown argument" in r.stderr:
+        fail("ctl [options] abort ID: %d %s" % (r.returncode, r.stderr))
+    r = ctl("submit", "--protocol", "storage:pick,nowhere:place")
+    if r.returncode != 1 or "unknown station 'nowhere'" not in r.stderr or "(protocol[1].station)" not in r.stderr:
+        fail("ctl submit with a bad station keeps the field: %d %s" % (r.returncode, r.stderr))
     # A short job, followed with SSE to done.
     events = urllib.request.urlopen(svc.url + "/api/v1/events", timeout=60)
     code, text = svc.request("POST", "/api/v1/jobs", {"protocol": SHORT, "strategy": "CV+TF"})
@@ -298,6 +336,27 @@ def case_api():
                  "platehand_placements", "platehand_recoveries", "platehand_driver_errors", "platehand_job_duration_seconds"):
         if name not in families:
             fail("metrics: no family %s (have %s)" % (name, sorted(families)))
+    # Counters and histogram counts are integers as written (a double at 6 significant
+    # digits loses a count's low digits past 10^6), and two scrapes' deltas match the loop's own.
+    def scrape():
+        text = svc.get("/metrics")
+        fams = {f.name: f for f in text_string_to_metric_families(text)}
+        counted = {ln.split()[2]: ln.split()[3] for ln in text.splitlines() if ln.startswith("# TYPE ")}
+        for ln in text.splitlines():
+            if not ln or ln.startswith("#"):
+                continue
+            name = ln.split("{")[0].split(" ")[0]
+            family = next((f for f, t in counted.items() if t in ("counter", "histogram") and
+                           name in (f, f + "_total", f + "_bucket", f + "_count")), None)
+            if family and not ln.rsplit(" ", 1)[1].isdigit():
+                fail("metrics: %r is not written as an integer" % ln)
+        cycles = [x.value for x in fams["platehand_loop_cycles"].samples][0]
+        return cycles, svc.get("/api/v1/status")["loop"]["cycles"]
+    m1, s1 = scrape()
+    time.sleep(1.0)
+    m2, s2 = scrape()
+    if m2 - m1 <= 0 or abs((m2 - m1) - (s2 - s1)) > 0.05 * (s2 - s1) + 50:
+        fail("metrics: loop cycles moved %d between scrapes, the status's %d" % (m2 - m1, s2 - s1))
     success = [s.value for s in families["platehand_placements"].samples if s.labels.get("outcome") == "success"]
     contacts = [s.value for s in families["platehand_contacts_detected"].samples][0]
     if success != [1.0] or contacts < 12:
@@ -380,6 +439,10 @@ def case_fault():
                           "plate_sealer:pick,plate_sealer:place", "--wait"], capture_output=True, text=True, timeout=120)
     if run.returncode != 0 or "done" not in run.stdout:
         fail("ctl submit --wait after the ack: %d %s %s" % (run.returncode, run.stdout, run.stderr))
+    # Readable: each step with its outcome, score and time, no raw JSON.
+    if not re.search(r"run 1 +plate_sealer +pick +picked .* s", run.stdout) or \
+            not re.search(r"run 1 +plate_sealer +place +success +score 1\.0 +[0-9.]+ s", run.stdout) or "{" in run.stdout:
+        fail("ctl submit --wait prints readable steps: %s" % run.stdout)
     status = subprocess.run([PLATEHAND, "ctl", "--url", svc.url, "status"], capture_output=True, text=True, timeout=30)
     if status.returncode != 0 or "plate: plate_sealer" not in status.stdout:
         fail("ctl status: %s %s" % (status.stdout, status.stderr))

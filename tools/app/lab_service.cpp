@@ -2,10 +2,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 #include "fsm/station_fsm.hpp"
 #include "tools/app/driver_registry.hpp"
+#include "tools/app/prometheus_text.hpp"
 #include "tools/app/records_json.hpp"
 
 namespace platehand::app {
@@ -21,25 +23,6 @@ ApiAnswer api_error(int status, const std::string& code, const std::string& mess
   nlohmann::json e = {{"code", code}, {"message", message}};
   if (!field.empty()) e["field"] = field;
   return {status, {{"error", e}}};
-}
-
-// Prometheus text helpers.
-void counter(std::ostringstream& out, const std::string& name, const std::string& help, double value,
-             const std::string& labels = {}) {
-  out << "# HELP " << name << " " << help << "\n# TYPE " << name << " counter\n"
-      << name << (labels.empty() ? "" : "{" + labels + "}") << " " << value << "\n";
-}
-
-void histogram_from(std::ostringstream& out, const std::string& name, const std::string& help,
-                    const rt::LatencyHistogram& h) {
-  out << "# HELP " << name << " " << help << "\n# TYPE " << name << " histogram\n";
-  for (const double edge_us : {10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0, 10000.0, 50000.0}) {
-    out << name << "_bucket{le=\"" << edge_us * 1e-6 << "\"} "
-        << h.count_at_or_below(static_cast<std::int64_t>(edge_us * 1000.0)) << "\n";
-  }
-  out << name << "_bucket{le=\"+Inf\"} " << h.count() << "\n";
-  out << name << "_sum " << static_cast<double>(h.sum_ns()) * 1e-9 << "\n";
-  out << name << "_count " << h.count() << "\n";
 }
 
 std::string label_escape(const std::string& s) {
@@ -1026,15 +1009,15 @@ std::string LabService::metrics() {
   histogram_from(out, "platehand_loop_wakeup_latency_seconds", "RT loop wake-up latency past the deadline", stats.wakeup());
   histogram_from(out, "platehand_loop_execution_seconds", "RT loop cycle execution time", stats.execution());
   const rt::CycleStatsSummary s = stats.summary();
-  counter(out, "platehand_loop_cycles_total", "RT loop cycles run", static_cast<double>(s.cycles));
-  counter(out, "platehand_loop_overruns_total", "RT cycles whose work ended past the next deadline", static_cast<double>(s.overruns));
-  counter(out, "platehand_loop_missed_cycles_total", "RT periods skipped after overruns", static_cast<double>(s.missed_cycles));
+  counter(out, "platehand_loop_cycles_total", "RT loop cycles run", static_cast<std::uint64_t>(s.cycles));
+  counter(out, "platehand_loop_overruns_total", "RT cycles whose work ended past the next deadline", static_cast<std::uint64_t>(s.overruns));
+  counter(out, "platehand_loop_missed_cycles_total", "RT periods skipped after overruns", static_cast<std::uint64_t>(s.missed_cycles));
   out << "# HELP platehand_stale_stream_cycles_total Cycles whose sample from a stream was stale\n"
          "# TYPE platehand_stale_stream_cycles_total counter\n"
       << "platehand_stale_stream_cycles_total{stream=\"r1\"} " << ms.r1_stale_cycles << "\n"
       << "platehand_stale_stream_cycles_total{stream=\"r2\"} " << ms.r2_stale_cycles << "\n"
       << "platehand_stale_stream_cycles_total{stream=\"r1_ft\"} " << ms.r1_ft_stale_cycles << "\n";
-  counter(out, "platehand_contacts_detected_total", "Touches that ended in a detected contact", static_cast<double>(ms.contacts_detected));
+  counter(out, "platehand_contacts_detected_total", "Touches that ended in a detected contact", static_cast<std::uint64_t>(ms.contacts_detected));
   out << "# HELP platehand_driver_errors_total Failed reads and refused writes by device\n"
          "# TYPE platehand_driver_errors_total counter\n"
       << "platehand_driver_errors_total{device=\"r2_gripper\",kind=\"read\"} " << ms.gripper_read_errors << "\n"
@@ -1067,7 +1050,7 @@ std::string LabService::metrics() {
     out << "platehand_job_duration_seconds_bucket{le=\"" << edge << "\"} " << n << "\n";
   }
   out << "platehand_job_duration_seconds_bucket{le=\"+Inf\"} " << job_durations_s_.size() << "\n"
-      << "platehand_job_duration_seconds_sum " << sum << "\n"
+      << "platehand_job_duration_seconds_sum " << std::fixed << std::setprecision(3) << sum << std::defaultfloat << std::setprecision(6) << "\n"
       << "platehand_job_duration_seconds_count " << job_durations_s_.size() << "\n";
   out << "# HELP platehand_faulted Whether an unacknowledged fault holds the service\n# TYPE platehand_faulted gauge\n"
       << "platehand_faulted " << (fault_acknowledged_ ? 0 : 1) << "\n";

@@ -1,9 +1,11 @@
 // platehand ctl: the client of `platehand serve`'s API.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -53,15 +55,89 @@ httplib::Headers headers(const Target& t) {
   throw InputError("--url " + t.url + ": no answer (" + httplib::to_string(e) + "); is `platehand serve` running?");
 }
 
+std::string text_of(const nlohmann::json& j, const char* key) {
+  return j.is_object() && j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
+}
+
+// One step as a line: where, what, its outcome, score and time, and why it failed.
+std::string step_line(const nlohmann::json& st) {
+  char head[160];
+  std::snprintf(head, sizeof head, "%-18s %-6s %-19s", text_of(st, "station").c_str(), text_of(st, "action").c_str(),
+                text_of(st, "outcome").c_str());
+  std::string line = head;
+  if (st.contains("score") && st["score"].is_number()) {
+    char score[40];
+    std::snprintf(score, sizeof score, " score %.1f", st["score"].get<double>());
+    line += score;
+  }
+  if (st.contains("duration_s") && st["duration_s"].is_number()) {
+    char t[40];
+    std::snprintf(t, sizeof t, "  %.1f s", st["duration_s"].get<double>());
+    line += t;
+  }
+  if (!text_of(st, "error").empty()) line += "  [" + text_of(st, "error") + "]";
+  return line;
+}
+
+// A job as its service record tells it: state, every run's steps, the failure's cause.
+void print_job(const nlohmann::json& job) {
+  std::printf("%s %s", text_of(job, "id").c_str(), text_of(job, "state").c_str());
+  if (!text_of(job, "failure").empty()) std::printf(": %s", text_of(job, "failure").c_str());
+  std::printf("\n");
+  if (!job.contains("runs") || !job["runs"].is_array()) return;
+  int run = 0;
+  for (const auto& r : job["runs"]) {
+    ++run;
+    if (!r.contains("steps") || !r["steps"].is_array()) continue;
+    for (const auto& st : r["steps"]) std::printf("  run %d  %s\n", run, step_line(st).c_str());
+  }
+}
+
+// An event of the stream as a readable line.
+std::string event_line(const std::string& type, const nlohmann::json& d) {
+  if (!d.is_object()) return type;
+  if (type == "progress")
+    return text_of(d, "job") + " run " + std::to_string(d.value("run", 0)) + "  " + text_of(d, "station") + " " +
+           text_of(d, "action") + ": " + text_of(d, "state");
+  if (type == "step" && d.contains("step"))
+    return text_of(d, "job") + " run " + std::to_string(d.value("run", 0)) + "  " + step_line(d["step"]);
+  if (type == "job") {
+    std::string line = text_of(d, "id") + " " + text_of(d, "state");
+    if (!text_of(d, "failure").empty()) line += ": " + text_of(d, "failure");
+    if (!text_of(d, "resumes").empty()) line += " (resumes " + text_of(d, "resumes") + ")";
+    return line;
+  }
+  if (type == "state") return "service " + text_of(d, "state");
+  if (type == "custody") {
+    std::string line = "plate at " + text_of(d, "plate_at");
+    if (!text_of(d, "mismatch").empty()) line += "; custody and R2's gripper disagree: " + text_of(d, "mismatch");
+    return line;
+  }
+  if (type == "fault")
+    return d.value("acknowledged", false) ? std::string("fault acknowledged") : "fault: " + text_of(d, "cause");
+  if (type == "reload") return d.value("ok", false) ? std::string("configuration reloaded") : "reload refused: " + text_of(d, "error");
+  if (type == "reset") return "drivers reset";
+  return d.dump();
+}
+
 int print_answer(const httplib::Result& r, bool json, const char* what) {
   nlohmann::json body = nlohmann::json::parse(r->body, nullptr, false);
   if (json) {
     std::printf("%s\n", body.is_discarded() ? r->body.c_str() : body.dump(2).c_str());
   } else if (r->status >= 400) {
-    std::fprintf(stderr, "platehand ctl %s: %d %s\n", what, r->status,
-                 body.is_object() && body.contains("error") ? body["error"].value("message", r->body).c_str() : r->body.c_str());
+    // The server's own words, and the field it named.
+    std::string message = r->body.empty() ? std::string("(no body)") : r->body;
+    if (body.is_object() && body.contains("error") && body["error"].is_object()) {
+      message = body["error"].value("message", message);
+      if (!text_of(body["error"], "field").empty()) message += " (" + text_of(body["error"], "field") + ")";
+    }
+    std::fprintf(stderr, "platehand ctl %s: %d %s\n", what, r->status, message.c_str());
+  } else if (body.is_object() && body.contains("runs")) {
+    print_job(body);
+  } else if (body.is_object() && body.contains("id") && body.contains("state")) {
+    std::printf("%s %s\n", text_of(body, "id").c_str(), text_of(body, "state").c_str());
   } else {
-    std::printf("%s\n", body.dump(2).c_str());
+    std::printf("%s\n", body.is_discarded() ? r->body.c_str() : body.dump(2).c_str());
   }
   return r->status < 300 ? kExitOk : kExitFailure;
 }
@@ -71,30 +147,27 @@ int print_answer(const httplib::Result& r, bool json, const char* what) {
 int cmd_ctl(const Argv& argv) {
   if (argv.empty()) throw UsageError(std::string("ctl needs a command\n") + kHelp);
   if (wants_help(argv, kHelp)) return kExitOk;
-  // Split the global options from the command and its own.
-  std::string command;
-  Argv global, rest;
-  for (std::size_t i = 0; i < argv.size(); ++i) {
-    if (command.empty() && argv[i].rfind("--", 0) != 0) {
-      command = argv[i];
-      continue;
-    }
-    (command.empty() ? global : rest).push_back(argv[i]);
-    const bool takes_value = argv[i] == "--url" || argv[i] == "--token-file" || argv[i] == "--protocol" ||
-                             argv[i] == "--runs" || argv[i] == "--strategy" || argv[i] == "--job" || argv[i] == "--plate-at";
-    if (takes_value && i + 1 < argv.size()) (command.empty() ? global : rest).push_back(argv[++i]);
-  }
-  // Global options may also follow the command.
-  Argv all = global;
-  all.insert(all.end(), rest.begin(), rest.end());
-  std::string positional;
+  // `ctl [global options] <command> [its args]`, options in any place: a value option takes
+  // the next word; the first other word is the command, the second its argument (an ID).
+  static const std::vector<std::string> kValueOptions = {"--url", "--token-file", "--protocol", "--runs",
+                                                         "--strategy", "--job", "--plate-at"};
+  std::string command, positional;
   Argv options;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (all[i].rfind("--", 0) == 0) options.push_back(all[i]);
-    else if (positional.empty() && (options.empty() || options.back() == "--json" || options.back() == "--wait"))
-      positional = all[i];
-    else options.push_back(all[i]);
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    if (a.rfind("--", 0) == 0) {
+      options.push_back(a);
+      if (std::find(kValueOptions.begin(), kValueOptions.end(), a) != kValueOptions.end() && i + 1 < argv.size())
+        options.push_back(argv[++i]);
+    } else if (command.empty()) {
+      command = a;
+    } else if (positional.empty()) {
+      positional = a;
+    } else {
+      throw UsageError("ctl " + command + ": unexpected argument '" + a + "'\n" + kHelp);
+    }
   }
+  if (command.empty()) throw UsageError(std::string("ctl needs a command\n") + kHelp);
   const Args args(options, {"--json", "--wait"},
                   {"--url", "--token-file", "--protocol", "--runs", "--strategy", "--job", "--plate-at"});
   Target t;
@@ -167,7 +240,7 @@ int cmd_ctl(const Argv& argv) {
       const std::string state = job.value("state", "");
       if (state == "queued" || state == "running") continue;
       if (json) std::printf("%s\n", job.dump(2).c_str());
-      else std::printf("%s %s%s\n", id.c_str(), state.c_str(), job.contains("failure") ? (": " + job["failure"].get<std::string>()).c_str() : "");
+      else print_job(job);
       return state == "done" ? kExitOk : kExitFailure;
     }
   }
@@ -218,7 +291,7 @@ int cmd_ctl(const Argv& argv) {
         }
         if (type.empty()) continue;
         if (json) std::printf("{\"event\": \"%s\", \"data\": %s}\n", type.c_str(), payload.c_str());
-        else if (type != "status") std::printf("%-8s %s\n", type.c_str(), payload.c_str());
+        else if (type != "status") std::printf("%-8s %s\n", type.c_str(), event_line(type, nlohmann::json::parse(payload, nullptr, false)).c_str());
         std::fflush(stdout);
         if (!job.empty() && type == "job") {
           const nlohmann::json d = nlohmann::json::parse(payload, nullptr, false);

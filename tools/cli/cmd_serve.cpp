@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <regex>
 #include <string>
 #include <thread>
 
@@ -246,6 +247,41 @@ int cmd_serve(const Argv& argv) {
           return sink.write(out.data(), out.size());
         },
         [&service, sub](bool) { service.events().unsubscribe(sub); });
+  });
+  // Every answer has a JSON body. A POST without Content-Length (nor chunked) would make
+  // the server wait for a body until its read timeout: refuse it at once (411). A path
+  // that exists under another method is 405, naming the methods it takes.
+  static const std::vector<std::pair<std::string, std::regex>> kRoutes = {
+      {"GET", std::regex("/api/v1/status")},           {"POST", std::regex("/api/v1/jobs")},
+      {"GET", std::regex("/api/v1/jobs/[A-Za-z0-9_-]+")}, {"POST", std::regex("/api/v1/jobs/[A-Za-z0-9_-]+/(abort|resume)")},
+      {"POST", std::regex("/api/v1/fault/ack")},       {"POST", std::regex("/api/v1/reset")},
+      {"POST", std::regex("/api/v1/custody/resolve")}, {"GET", std::regex("/metrics")},
+      {"GET", std::regex("/")},                        {"GET", std::regex("/api/v1/events")}};
+  server.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (req.method == "POST" && !req.has_header("Content-Length") && req.get_header_value("Transfer-Encoding") != "chunked") {
+      answer(res, {411, {{"error", {{"code", "length_required"},
+                                    {"message", "a POST needs a Content-Length header (0 for no body) or a chunked body"}}}}});
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  server.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return;
+    if (res.status == 404) {
+      std::string allowed;
+      for (const auto& [method, path] : kRoutes)
+        if (std::regex_match(req.path, path) && allowed.find(method) == std::string::npos) allowed += (allowed.empty() ? "" : ", ") + method;
+      if (!allowed.empty()) {
+        res.set_header("Allow", allowed);
+        answer(res, {405, {{"error", {{"code", "method_not_allowed"},
+                                      {"message", req.method + " " + req.path + ": this path takes " + allowed}}}}});
+        return;
+      }
+      answer(res, {404, {{"error", {{"code", "not_found"}, {"message", "no such path: " + req.path}}}}});
+      return;
+    }
+    const int status = res.status;
+    answer(res, {status, {{"error", {{"code", "http_" + std::to_string(status)}, {"message", "the request could not be served"}}}}});
   });
   server.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
     std::string what = "internal error";
