@@ -1,5 +1,7 @@
 #include "fsm/executor/station_executor.hpp"
 
+#include <csignal>
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -301,10 +303,17 @@ bool StationExecutor::park_arms(bool keep_r2_high) {
   return move_r1_safely(home1) && r2_ok;
 }
 
+std::string StationExecutor::stop_cause() const {
+  const int s = stop_requested();
+  if (s == kStopByOperator) return operator_abort_cause_.empty() ? std::string("aborted by the operator") : operator_abort_cause_;
+  const std::string name = s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : s == SIGHUP ? "SIGHUP" : "signal " + std::to_string(s);
+  return "interrupted (" + name + ")";
+}
+
 bool StationExecutor::wait_for_base(std::string& error) {
   for (;;) {
     if (stop_requested()) {
-      error = "stopped by signal " + std::to_string(stop_requested()) + " while the base drove";
+      error = stop_cause() + " while the base drove";
       return false;
     }
     const hal::BaseMotion m = base_.motion();
@@ -784,7 +793,7 @@ StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v
     link_.hold_for(std::clamp(left_s, 0.0, 1.0));
   }
   rec.ok = device.status().state == hal::InstrumentState::kLoaded;
-  if (stop_requested()) rec.error = "stopped by signal " + std::to_string(stop_requested()) + " while " + v.inst->name + " ran";
+  if (stop_requested()) rec.error = stop_cause() + " while " + v.inst->name + " ran";
   else if (!rec.ok) rec.error = std::string("instrument ") + v.inst->name + " ended its run " + hal::to_string(device.status().state);
   rec.outcome = "ran";
   rec.phases.push_back({"Run", now_s() - rec.start_s});
@@ -824,7 +833,7 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
   StationJob job = out.job;
   while (memory.state != StationState::kDone && memory.state != StationState::kSafeStop) {
     if (stop_requested()) {  // between jobs: the last motion has ended
-      v.error = "stopped by signal " + std::to_string(stop_requested()) + " in " + to_string(memory.state);
+      v.error = stop_cause() + " in " + to_string(memory.state);
       memory.safe_stop_state = memory.state;
       memory.state = StationState::kSafeStop;
       break;
@@ -875,8 +884,7 @@ RunRecord StationExecutor::run_steps(const std::vector<config::ProtocolStep>& st
   for (const auto& step : steps) {
     if (stop_requested()) {
       run.completed = false;
-      run.failure = "stopped by signal " + std::to_string(stop_requested()) + " before " + step.station + " " +
-                    config::to_string(step.action);
+      run.failure = stop_cause() + " before " + step.station + " " + config::to_string(step.action);
       break;
     }
     StepRecord rec = do_step(step, run_index, progress);

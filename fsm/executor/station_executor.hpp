@@ -84,8 +84,16 @@ class StationExecutor {
   ExecutorHooks& hooks() noexcept { return hooks_; }
   // A signal number set asynchronously (SIGINT, SIGTERM): the executor finishes the motion
   // under way, then parks R1, keeps the plate in R2 and stops; the step names the signal.
-  void set_stop_request(const std::atomic<int>* stop) noexcept { stop_ = stop; }
+  // `stop` holds 0 (go on), a signal number, or kStopByOperator; `operator_abort_cause`
+  // names the operator's abort (which API call) in the records.
+  static constexpr int kStopByOperator = -1;
+  void set_stop_request(const std::atomic<int>* stop, std::string operator_abort_cause = {}) {
+    stop_ = stop;
+    operator_abort_cause_ = std::move(operator_abort_cause);
+  }
   int stop_requested() const noexcept { return stop_ ? stop_->load(std::memory_order_relaxed) : 0; }
+  // "interrupted (SIGTERM)" or the operator's abort, for the records.
+  std::string stop_cause() const;
   const std::vector<std::string>& trace() const noexcept { return trace_; }
   Strategy strategy() const noexcept { return strategy_; }
   void set_strategy(Strategy s) noexcept { strategy_ = s; }
@@ -157,6 +165,7 @@ class StationExecutor {
   std::string current_station_;
   std::vector<std::string> trace_;
   const std::atomic<int>* stop_ = nullptr;
+  std::string operator_abort_cause_;
 };
 
 }  // namespace platehand::fsm::executor

@@ -471,6 +471,9 @@ def case_custody():
     end = time.time() + 60
     while time.time() < end and svc.get("/api/v1/status")["custody"]["plate_at"] != "R2":
         time.sleep(0.01)
+    st = svc.get("/api/v1/status")
+    if st["custody"]["interrupted_job"] is not None:
+        fail("a job running normally is reported interrupted: %s" % st["custody"])
     svc.proc.kill()  # kill -9, mid-job
     svc.proc.wait()
     believed = journal_plate(os.path.join(state, "custody.journal"))
@@ -479,17 +482,48 @@ def case_custody():
     c = svc2.get("/api/v1/status")["custody"]
     if c["plate_at"] != believed or c["interrupted_job"] != job_id:
         fail("after kill -9: custody %s; the journal's last record says %s, job %s" % (c, believed, job_id))
+    # The history survived the restart: the interrupted job is listed with its finished
+    # steps, and `ctl resume` goes on from where it stopped, under a new id.
+    recent = {j["id"]: j["state"] for j in svc2.get("/api/v1/status")["recent_jobs"]}
+    if recent.get(job_id) != "interrupted":
+        fail("after the restart the job history lacks %s as interrupted: %s" % (job_id, recent))
+    before = svc2.get("/api/v1/jobs/" + job_id)
+    if [st["action"] for r in before["runs"] for st in r["steps"]][:1] != ["pick"]:
+        fail("the interrupted job's finished steps were not kept: %s" % before)
     code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
     if code != 409 or json.loads(text)["error"]["code"] != "custody_conflict":
         fail("a protocol that contradicts the custody must be refused: %d %s" % (code, text))
-    code, text = svc2.request("POST", "/api/v1/custody/resolve", {"plate_at": "plate_storage"})
-    if code != 200:
-        fail("resolve: %d %s" % (code, text))
-    code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": SHORT})
-    if code != 202 or wait_job(svc2, json.loads(text)["id"])["state"] != "done":
-        fail("after resolving, a job must run: %d %s" % (code, text))
+    token = os.path.join(state, "api-token")
+    r = subprocess.run([PLATEHAND, "ctl", "--url", svc2.url, "--token-file", token, "resume", job_id],
+                       capture_output=True, text=True, timeout=60)
+    m = re.match(r"(job-\d+) queued", r.stdout)
+    if r.returncode != 0 or not m or m.group(1) in recent:
+        fail("ctl resume %s after the restart: %d %r %r (ids before: %s)" % (job_id, r.returncode, r.stdout, r.stderr, sorted(recent)))
+    resumed = wait_job(svc2, m.group(1))
+    if resumed["state"] != "done" or resumed["runs"][0]["steps"][0]["action"] != "place":
+        fail("the resumed job: %s" % resumed)
+    # An operator's abort is recorded as one, naming the API call.
+    code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
+    aborted_id = json.loads(text)["id"]
+    end = time.time() + 60
+    while time.time() < end and svc2.get("/api/v1/status")["custody"]["plate_at"] != "R2":
+        time.sleep(0.01)
+    mid = svc2.get("/api/v1/status")
+    if not any(st["action"] == "pick" and st["run"] == 1 for st in mid["recent_steps"]):
+        fail("mid-run, recent_steps does not list the run's finished pick: %s" % mid["recent_steps"])
+    r = subprocess.run([PLATEHAND, "ctl", "--url", svc2.url, "--token-file", token, "abort", aborted_id],
+                       capture_output=True, text=True, timeout=60)
+    ab = wait_job(svc2, aborted_id)
+    if ab["state"] != "aborted" or "aborted by the operator through POST /api/v1/jobs/%s/abort" % aborted_id not in ab.get("failure", "") \
+            or "signal" in ab.get("failure", ""):
+        fail("an operator abort: %s %s" % (ab["state"], ab.get("failure")))
+    # The abort stopped the job where it was: the custody names the plate's place (R2, or
+    # the instrument it had just been placed in), never nothing.
+    if not svc2.get("/api/v1/status")["custody"]["plate_at"]:
+        fail("after the abort the custody lost the plate: %s" % svc2.get("/api/v1/status")["custody"])
     svc2.stop()
-    print("custody: killed with the plate believed at %s; restart reported it and job %s as interrupted" % (believed, job_id))
+    print("custody: killed with the plate believed at %s; restart reported it and job %s as interrupted, resumed as %s; "
+          "an operator abort recorded as one" % (believed, job_id, m.group(1)))
 
 
 def case_torn():

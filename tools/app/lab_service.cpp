@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 
@@ -99,6 +101,104 @@ LabService::LabService(config::RobotConfig robot, config::LabConfig lab, Service
   if (!journal_->state().open_job.empty())
     log(LogLevel::kWarning, "job " + journal_->state().open_job + " was interrupted (the service stopped during it); "
                                 "the plate is believed " + (journal_->state().plate_at.empty() ? "in storage" : "at " + journal_->state().plate_at));
+  load_jobs();
+}
+
+void LabService::load_jobs() {
+  const std::filesystem::path file = options_.state_dir / "jobs.json";
+  std::ifstream in(file);
+  if (!in) return;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (!j.is_object() || !j.contains("jobs") || !j["jobs"].is_array()) {
+    log(LogLevel::kWarning, file.string() + ": not a job history; starting a new one");
+    return;
+  }
+  next_job_ = std::max<std::uint64_t>(next_job_, j.value("next_job", std::uint64_t{1}));
+  for (const auto& jj : j["jobs"]) {
+    if (!jj.is_object() || !jj.contains("id") || !jj["id"].is_string()) continue;
+    auto job = std::make_shared<Job>();
+    job->id = jj["id"].get<std::string>();
+    job->state = jj.value("state", "failed");
+    job->protocol_name = jj.value("protocol", "custom");
+    job->runs = jj.value("runs_requested", 1);
+    (void)fsm::parse_strategy(jj.value("strategy", "CV+TF").c_str(), job->strategy);
+    job->failure = jj.value("failure", "");
+    job->submitted_unix = jj.value("submitted_unix", 0.0);
+    job->started_unix = jj.value("started_unix", 0.0);
+    job->finished_unix = jj.value("finished_unix", 0.0);
+    bool steps_ok = true;
+    if (jj.contains("steps") && jj["steps"].is_array())
+      for (const auto& st : jj["steps"]) {
+        config::ProtocolStep ps;
+        ps.station = st.value("station", "");
+        const std::string action = st.value("action", "");
+        if (action == "pick") ps.action = config::StepAction::kPick;
+        else if (action == "place") ps.action = config::StepAction::kPlace;
+        else if (action == "run") ps.action = config::StepAction::kRun;
+        else steps_ok = false;
+        job->steps.push_back(ps);
+      }
+    if (!steps_ok) continue;
+    if (jj.contains("runs") && jj["runs"].is_array())
+      for (const auto& rj : jj["runs"]) {
+        RunRecord r;
+        r.index = rj.value("index", 1) - 1;
+        r.completed = rj.value("completed", false);
+        r.sim_time_s = rj.value("sim_time_s", 0.0);
+        r.failure = rj.value("failure", "");
+        if (rj.contains("steps") && rj["steps"].is_array())
+          for (const auto& st : rj["steps"]) r.steps.push_back(step_from_json(st));
+        job->records.push_back(r);
+      }
+    // A job this service never finished: the stop (or a crash) interrupted it, or it
+    // never started.
+    if (job->state == "running") {
+      job->state = "interrupted";
+      if (job->failure.empty()) job->failure = "the service stopped during it";
+    } else if (job->state == "queued") {
+      job->state = "aborted";
+      job->failure = "the service stopped before it started";
+    }
+    if (const auto n = job->id.rfind('-'); n != std::string::npos)
+      next_job_ = std::max<std::uint64_t>(next_job_, std::strtoull(job->id.c_str() + n + 1, nullptr, 10) + 1);
+    job_order_.push_back(job->id);
+    jobs_[job->id] = job;
+  }
+  const std::string interrupted = interrupted_job_locked();
+  log(LogLevel::kInfo, "job history: " + std::to_string(job_order_.size()) + " job(s) from " + file.string() +
+                           (interrupted.empty() ? "" : "; " + interrupted + " was interrupted: `ctl resume " + interrupted + "` goes on with it"));
+}
+
+void LabService::persist_jobs_locked() {
+  nlohmann::json list = nlohmann::json::array();
+  const std::size_t first = job_order_.size() > kJobsKept ? job_order_.size() - kJobsKept : 0;
+  for (std::size_t i = first; i < job_order_.size(); ++i) list.push_back(job_json(*jobs_.at(job_order_[i])));
+  const nlohmann::json j = {{"next_job", next_job_}, {"jobs", list}};
+  const std::filesystem::path file = options_.state_dir / "jobs.json", tmp = options_.state_dir / "jobs.json.tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << j.dump() << "\n";
+    out.flush();
+    if (!out) {
+      log(LogLevel::kWarning, "could not write " + tmp.string() + ": the job history is not kept");
+      return;
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) log(LogLevel::kWarning, "could not replace " + file.string() + ": " + ec.message());
+}
+
+std::string LabService::interrupted_job_locked() const {
+  // The journal's open job, unless it is the one running now; else the newest job, if a
+  // stop interrupted it (a later job, or its resumption, supersedes it).
+  const std::string& open = journal_->state().open_job;
+  if (!open.empty() && !(current_ && current_->id == open)) return open;
+  if (!job_order_.empty()) {
+    const Job& last = *jobs_.at(job_order_.back());
+    if (last.state == "interrupted") return last.id;
+  }
+  return {};
 }
 
 LabService::~LabService() { stop(0); }
@@ -481,6 +581,7 @@ ApiAnswer LabService::submit(const std::string& text) {
     jobs_[job->id] = job;
     job_order_.push_back(job->id);
     queue_.push_back(job);
+    persist_jobs_locked();
   }
   work_.notify_all();
   events_.publish("job", {{"id", job->id}, {"state", "queued"}});
@@ -542,6 +643,7 @@ void LabService::run_job(Job& job) {
     const std::lock_guard lock(mutex_);
     job.state = "running";
     job.started_unix = unix_now();
+    persist_jobs_locked();
   }
   events_.publish("job", {{"id", job.id}, {"state", "running"}});
   log(LogLevel::kInfo, "job " + job.id + " started: " + job.protocol_name + ", " + std::to_string(job.runs) + " run(s), " +
@@ -556,7 +658,7 @@ void LabService::run_job(Job& job) {
     journal_locked(started);
   }
   session_->set_strategy(job.strategy);
-  session_->set_stop_request(&job.abort);
+  session_->set_stop_request(&job.abort, "aborted by the operator through POST /api/v1/jobs/" + job.id + "/abort");
   {
     const std::lock_guard lock(mutex_);
     session_->faults().marker_never_visible = options_.test_marker_never_visible;  // tests; cleared by an ack
@@ -597,12 +699,16 @@ void LabService::run_job(Job& job) {
             const std::lock_guard lock(mutex_);
             if (step.action == "place") placements_by_outcome_[step.outcome.empty() ? "unknown" : step.outcome]++;
             for (const auto& r : step.recoveries) recoveries_by_kind_[r]++;
+            job.current_steps.push_back(step);  // the status lists it at once, and the history keeps it
+            persist_jobs_locked();
           }
           events_.publish("step", {{"job", job.id}, {"run", run + 1}, {"step", step_json(step)}});
         });
     {
       const std::lock_guard lock(mutex_);
       job.records.push_back(rec);
+      job.current_steps.clear();
+      persist_jobs_locked();
     }
     if (!rec.completed) {
       const bool safe_stop = !rec.steps.empty() && rec.steps.back().outcome == "safe_stop";
@@ -634,6 +740,7 @@ void LabService::run_job(Job& job) {
     job.finished_unix = unix_now();
     jobs_by_state_[outcome]++;
     job_durations_s_.push_back(job.finished_unix - job.started_unix);
+    persist_jobs_locked();
     current_station_.clear();
     current_action_.clear();
     current_state_.clear();
@@ -660,6 +767,12 @@ nlohmann::json LabService::job_json(const Job& job) const {
     nlohmann::json run = {{"index", r.index + 1}, {"completed", r.completed}, {"sim_time_s", r.sim_time_s}, {"steps", steps}};
     if (!r.failure.empty()) run["failure"] = r.failure;
     runs.push_back(run);
+  }
+  if (!job.current_steps.empty()) {  // the run under way, as far as it got
+    nlohmann::json steps = nlohmann::json::array();
+    for (const auto& s : job.current_steps) steps.push_back(step_json(s));
+    runs.push_back({{"index", static_cast<int>(job.records.size()) + 1}, {"completed", false}, {"in_progress", true},
+                    {"sim_time_s", 0.0}, {"steps", steps}});
   }
   nlohmann::json protocol = nlohmann::json::array();
   for (const auto& s : job.steps) protocol.push_back({{"station", s.station}, {"action", config::to_string(s.action)}});
@@ -688,10 +801,12 @@ ApiAnswer LabService::abort_job(const std::string& id) {
     std::erase_if(queue_, [&](const auto& q) { return q->id == id; });
     job.state = "aborted";
     job.failure = "aborted before it started";
+    persist_jobs_locked();
     return {200, {{"id", id}, {"state", job.state}}};
   }
   if (job.state == "running") {
-    job.abort.store(15);  // the executor ends the motion under way and parks R1; R2 keeps the plate
+    // The executor ends the motion under way and parks R1; R2 keeps the plate.
+    job.abort.store(fsm::executor::StationExecutor::kStopByOperator);
     return {202, {{"id", id}, {"state", "aborting"}}};
   }
   return api_error(409, "finished", "job '" + id + "' already ended: " + job.state);
@@ -774,6 +889,7 @@ ApiAnswer LabService::resume_job(const std::string& id) {
       job_order_.push_back(rest->id);
       queue_.push_back(rest);
     }
+    persist_jobs_locked();
   }
   work_.notify_all();
   events_.publish("job", {{"id", resumed->id}, {"state", "queued"}, {"resumes", id}});
@@ -916,6 +1032,7 @@ nlohmann::json LabService::status() {
   }
   const std::lock_guard lock(mutex_);
   const auto& cs = journal_->state();
+  const std::string interrupted = interrupted_job_locked();
   nlohmann::json drivers = nlohmann::json::object();
   const auto& d = robot_.drivers;
   for (const DeviceHealth& h : device_health(ms)) {
@@ -955,7 +1072,7 @@ nlohmann::json LabService::status() {
                 {"exec_p99_us", loop.exec_p99_us}, {"overruns", loop.overruns}, {"missed_cycles", loop.missed_cycles},
                 {"longest_gap_us", loop.longest_gap_us}, {"stalled", loop_stalled_.load()}}},
       {"custody", {{"plate_at", starting_plate_location()}, {"journal_records", cs.records}, {"last_event", cs.last_event},
-                   {"last_time_utc", cs.last_time_utc}, {"interrupted_job", cs.open_job.empty() ? nlohmann::json(nullptr) : nlohmann::json(cs.open_job)},
+                   {"last_time_utc", cs.last_time_utc}, {"interrupted_job", interrupted.empty() ? nlohmann::json(nullptr) : nlohmann::json(interrupted)},
                    {"journal_warning", cs.warning.empty() ? nlohmann::json(nullptr) : nlohmann::json(cs.warning)},
                    {"journal", journal_->file().string()},
                    {"gripper_mismatch", gripper_mismatch().empty() ? nlohmann::json(nullptr) : nlohmann::json(gripper_mismatch())}}},
@@ -978,13 +1095,19 @@ nlohmann::json LabService::status() {
   const Job* shown = current_.get();
   if (!shown && !job_order_.empty()) shown = jobs_.at(job_order_.back()).get();
   nlohmann::json recent_steps = nlohmann::json::array();
-  if (shown)
+  if (shown) {
     for (const auto& r : shown->records)
       for (const auto& st : r.steps) {
         nlohmann::json e = step_json(st);
         e["run"] = r.index + 1;
         recent_steps.push_back(e);
       }
+    for (const auto& st : shown->current_steps) {  // the run under way, as its steps finish
+      nlohmann::json e = step_json(st);
+      e["run"] = static_cast<int>(shown->records.size()) + 1;
+      recent_steps.push_back(e);
+    }
+  }
   j["recent_steps"] = recent_steps;
   j["last_station"] = recent_steps.empty() ? nlohmann::json(nullptr) : recent_steps.back()["station"];
   nlohmann::json recent = nlohmann::json::array();

@@ -117,8 +117,16 @@ class LabService {
     std::vector<RunRecord> records;
     double submitted_unix = 0, started_unix = 0, finished_unix = 0;
     std::string failure;
+    std::vector<StepRecord> current_steps;  // the run under way: its steps so far
     std::atomic<int> abort{0};
   };
+  // The job history in the state dir (jobs.json, written whole and renamed into place):
+  // the last kJobsKept jobs and the next id, so ids are never reused and an interrupted job
+  // can be resumed after a restart.
+  static constexpr std::size_t kJobsKept = 50;
+  void persist_jobs_locked();  // under mutex_
+  void load_jobs();            // at construction
+  std::string interrupted_job_locked() const;
 
   void controller_main();
   void run_job(Job& job);

@@ -101,7 +101,9 @@ class LabSession {
   // Applies what faults() holds now (run_protocol does it at each run's start).
   void apply_fault_script();
   void forget_marker_memory() { executor_->forget_marker_memory(); }
-  void set_stop_request(const std::atomic<int>* stop) noexcept { executor_->set_stop_request(stop); }
+  void set_stop_request(const std::atomic<int>* stop, std::string operator_abort_cause = {}) {
+    executor_->set_stop_request(stop, std::move(operator_abort_cause));
+  }
   double sim_time_s() const noexcept { return link_->now_s(); }  // loop time since the session began
   const std::vector<std::string>& trace() const noexcept { return executor_->trace(); }
   std::uint64_t failed_cycles() const noexcept { return loop_->failed_cycles(); }

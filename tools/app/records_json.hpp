@@ -23,4 +23,34 @@ inline nlohmann::json step_json(const fsm::executor::StepRecord& s) {
   return j;
 }
 
+// The inverse of step_json, for a job history read back from the state dir. Fields it
+// lacks keep their defaults.
+inline fsm::executor::StepRecord step_from_json(const nlohmann::json& j) {
+  fsm::executor::StepRecord s;
+  if (!j.is_object()) return s;
+  s.station = j.value("station", "");
+  s.instrument = j.value("instrument", "");
+  s.action = j.value("action", "");
+  s.ok = j.value("ok", false);
+  s.outcome = j.value("outcome", "");
+  s.start_s = j.value("start_s", 0.0);
+  s.duration_s = j.value("duration_s", 0.0);
+  if (j.contains("phases_s") && j["phases_s"].is_object())
+    for (const auto& [k, v] : j["phases_s"].items())
+      if (v.is_number()) s.phases.push_back({k, v.get<double>()});
+  if (j.contains("recoveries") && j["recoveries"].is_array())
+    for (const auto& r : j["recoveries"])
+      if (r.is_string()) s.recoveries.push_back(r.get<std::string>());
+  s.score = j.value("score", -1.0);
+  s.released = j.value("released", false);
+  if (j.contains("plate_offset") && j["plate_offset"].is_object()) {
+    s.dx_mm = j["plate_offset"].value("dx_mm", 0.0);
+    s.dy_mm = j["plate_offset"].value("dy_mm", 0.0);
+    s.dyaw_deg = j["plate_offset"].value("dyaw_deg", 0.0);
+  }
+  s.judgement = j.value("judgement", "");
+  s.error = j.value("error", "");
+  return s;
+}
+
 }  // namespace platehand::app

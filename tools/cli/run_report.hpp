@@ -2,6 +2,7 @@
 // JSON and text reports of protocol runs. Non-RT.
 #include <cstdio>
 #include <map>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -91,22 +92,39 @@ inline nlohmann::json run_report_json(const std::vector<app::RunRecord>& runs, l
           {"placements_scored", scored}, {"placements_below_1", placements_below_one(runs)}};
 }
 
+// A run's label: completed, FAILED, or interrupted (SIGINT) when a signal stopped it.
+inline std::string run_label(const app::RunRecord& r) {
+  if (r.completed) return "completed";
+  if (r.failure.rfind("interrupted (", 0) == 0) return r.failure.substr(0, r.failure.find(')') + 1);
+  return "FAILED";
+}
+
 inline void print_run_summary(const std::vector<app::RunRecord>& runs, long completed, long requested, double sim_s,
                               double wall_s) {
-  std::printf("\n%ld of %ld run(s) completed\n", completed, requested);
+  std::printf("%ld of %ld run(s) completed\n", completed, requested);
   for (const auto& r : runs) {
-    std::printf("run %d: %s, %.1f min simulated\n", r.index + 1, r.completed ? "completed" : "FAILED", r.sim_time_s / 60);
+    std::printf("run %d: %s, %.1f min simulated\n", r.index + 1, run_label(r).c_str(), r.sim_time_s / 60);
     for (const auto& s : r.steps) {
-      std::printf("  %-18s %-6s %7.1f s  %-18s", s.station.c_str(), s.action.c_str(), s.duration_s,
-                  s.outcome.empty() ? (s.ok ? "ok" : "failed") : s.outcome.c_str());
-      if (s.score >= 0) std::printf(" score %.1f (%+.2f, %+.2f mm, %+.2f deg)", s.score, s.dx_mm, s.dy_mm, s.dyaw_deg);
-      if (!s.recoveries.empty()) {
-        std::printf("  recoveries:");
-        for (const auto& x : s.recoveries) std::printf(" %s", x.c_str());
+      // Columns padded only where something follows, so no line ends in spaces.
+      std::string line = "  ";
+      char col[96];
+      std::snprintf(col, sizeof col, "%-18s %-6s %7.1f s  ", s.station.c_str(), s.action.c_str(), s.duration_s);
+      line += col;
+      const std::string outcome = s.outcome.empty() ? (s.ok ? "ok" : "failed") : s.outcome;
+      std::snprintf(col, sizeof col, "%-18s", outcome.c_str());
+      line += col;
+      if (s.score >= 0) {
+        std::snprintf(col, sizeof col, " score %.1f (%+.2f, %+.2f mm, %+.2f deg)", s.score, s.dx_mm, s.dy_mm, s.dyaw_deg);
+        line += col;
       }
-      if (!s.error.empty()) std::printf("  [%s]", s.error.c_str());
-      if (!s.judgement.empty()) std::printf("  referee: %s", s.judgement.c_str());
-      std::printf("\n");
+      if (!s.recoveries.empty()) {
+        line += "  recoveries:";
+        for (const auto& x : s.recoveries) line += " " + x;
+      }
+      if (!s.error.empty()) line += "  [" + s.error + "]";
+      if (!s.judgement.empty()) line += "  referee: " + s.judgement;
+      while (!line.empty() && line.back() == ' ') line.pop_back();
+      std::printf("%s\n", line.c_str());
     }
   }
   const std::vector<std::string> below = placements_below_one(runs);
