@@ -272,10 +272,10 @@ std::string schema_default_text(const std::string& document, const SchemaEntry& 
   return flow(n);
 }
 
-std::string schema_markdown() {
+std::string schema_markdown(const std::vector<std::string>& documents) {
   std::string out;
-  for (const char* document : {"robot", "lab"}) {
-    out += std::string("#### ") + document + ".yaml\n\n";
+  for (const std::string& document : documents) {
+    out += "#### " + document + ".yaml\n\n";
     out += "| key | type | unit | default | bounds | meaning |\n|---|---|---|---|---|---|\n";
     for (const SchemaEntry& e : schema(document)) {
       std::string def = schema_default_text(document, e);

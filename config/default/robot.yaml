@@ -13,6 +13,7 @@ rt:
   priority: 80            # SCHED_FIFO priority 1..99
   cpu: -1                 # pin the RT thread to this CPU; -1 leaves affinity alone
   prefault_stack_kb: 256
+  lock_memory: true       # mlockall(MCL_CURRENT | MCL_FUTURE) at RT start
 
 # One driver per device: {type: T, peer: sim|external, params: {...}} (README: Drivers).
 #   r1, r2:      sim

@@ -38,15 +38,13 @@ TEST(ConfigSchema, EveryKeyOfTheBuiltInFilesIsInTheSchema) {
 // Keys the built-in files leave out on purpose; anything else in the schema must have a
 // built-in default, so `config schema` never shows a key the loader does not know.
 TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
-  const std::set<std::string> optional = {"rt.lock_memory",
-                                          "drivers.*.peer",
+  const std::set<std::string> optional = {"drivers.*.peer",
                                           "drivers.*.params",
                                           "robot.camera_mount_file",
                                           "sim.arms.*.workspace_centre_mm",
                                           "sim.arms.*.max_speed_mm_s",
                                           "sim.arms.*.max_accel_mm_s2",
                                           "vision.calibration_file",
-                                          "cv_tf_docks",
                                           "instruments[].touch_boxes",
                                           "instruments[].box_mm",
                                           "stations[].navigate_mission",

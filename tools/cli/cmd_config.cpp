@@ -85,8 +85,7 @@ int schema(const Argv& argv) {
   if (documents.empty()) documents = {"robot", "lab"};
   if (args.flag("--markdown") && args.flag("--json")) throw UsageError("--markdown and --json exclude each other");
   if (args.flag("--markdown")) {
-    if (documents.size() != 2) throw UsageError("--markdown prints both documents (the README's reference)");
-    std::fputs(config::schema_markdown().c_str(), stdout);
+    std::fputs(config::schema_markdown(documents).c_str(), stdout);  // both: the README's reference
     return kExitOk;
   }
   if (args.flag("--json")) {

@@ -67,7 +67,10 @@ int cmd_ft(const Argv& argv) {
   std::signal(SIGTERM, on_signal);
   const bool live = !json && isatty(STDOUT_FILENO);
   hal::Vector6d sum = hal::Vector6d::Zero();
-  std::uint64_t last_sequence = 0, samples = 0;
+  // The driver's sequence steps once per sample it decoded: that is the count. A poll that
+  // finds it stepped by more than one saw the newest only; the ones between were superseded
+  // (they arrived, the RT loop reads the newest), which is not a drop.
+  std::uint64_t first_sequence = 0, last_sequence = 0, samples = 0, polls_with_a_sample = 0, superseded = 0;
   hal::ForceTorqueState s;
   const std::int64_t start = clock.now_ns();
   std::int64_t first_sample_ns = -1, last_sample_ns = -1, next_print = start;
@@ -76,9 +79,12 @@ int cmd_ft(const Argv& argv) {
     clock.sleep_until(deadline);
     (void)driver.read(hal::CycleInfo{clock.now_ns(), 1'000'000}, s);
     if (s.header.sequence != last_sequence) {
+      if (first_sample_ns < 0) first_sequence = s.header.sequence;
+      else superseded += s.header.sequence - last_sequence - 1;
       last_sequence = s.header.sequence;
+      samples = last_sequence - first_sequence + 1;
       sum += s.wrench_sensor;
-      ++samples;
+      ++polls_with_a_sample;
       last_sample_ns = s.header.stamp_ns;
       if (first_sample_ns < 0) first_sample_ns = last_sample_ns;
     }
@@ -95,7 +101,9 @@ int cmd_ft(const Argv& argv) {
   (void)driver.deactivate();
   const double span_s = samples > 1 ? static_cast<double>(last_sample_ns - first_sample_ns) * 1e-9 : 0.0;
   const double rate_hz = span_s > 0 ? static_cast<double>(samples - 1) / span_s : 0.0;
-  const hal::Vector6d mean = samples > 0 ? hal::Vector6d(sum / static_cast<double>(samples)) : hal::Vector6d::Zero();
+  // The mean of the samples read (a superseded one was never seen).
+  const hal::Vector6d mean =
+      polls_with_a_sample > 0 ? hal::Vector6d(sum / static_cast<double>(polls_with_a_sample)) : hal::Vector6d::Zero();
   const auto& c = driver.counters();
   const auto& b = driver.bus()->counters();
   if (json) {
@@ -105,6 +113,8 @@ int cmd_ft(const Argv& argv) {
     j["serial"] = driver.serial_number();
     j["firmware"] = driver.firmware_version();
     j["samples"] = samples;
+    j["samples_read"] = polls_with_a_sample;  // by the 1 kHz polls
+    j["superseded"] = superseded;             // arrived, replaced by a newer one before a poll: not dropped
     j["rate_hz"] = rate_hz;
     if (samples > 0) {
       j["mean_wrench"] = {{"fx_n", mean(0)}, {"fy_n", mean(1)}, {"fz_n", mean(2)},
@@ -120,10 +130,11 @@ int cmd_ft(const Argv& argv) {
                          {"rx_malformed", b.rx_malformed}, {"tx_queue_full", b.tx_queue_full}, {"bus_off", b.bus_off}};
     std::cout << j.dump(2) << "\n";
   } else {
-    std::printf("%s%llu samples at %.1f Hz; mean F [%.3f %.3f %.3f] N, T [%.4f %.4f %.4f] N m; dropped %llu, orphan %llu, "
-                "overloaded %llu\n",
-                live ? "\n" : "", static_cast<unsigned long long>(samples), rate_hz, mean(0), mean(1), mean(2), mean(3),
-                mean(4), mean(5), static_cast<unsigned long long>(c.dropped_incomplete),
+    std::printf("%s%llu samples at %.1f Hz (%llu read by the 1 kHz polls, %llu superseded before a poll: not lost); "
+                "mean F [%.3f %.3f %.3f] N, T [%.4f %.4f %.4f] N m; dropped %llu, orphan %llu, overloaded %llu\n",
+                live ? "\n" : "", static_cast<unsigned long long>(samples), rate_hz,
+                static_cast<unsigned long long>(polls_with_a_sample), static_cast<unsigned long long>(superseded), mean(0),
+                mean(1), mean(2), mean(3), mean(4), mean(5), static_cast<unsigned long long>(c.dropped_incomplete),
                 static_cast<unsigned long long>(c.orphan_frames), static_cast<unsigned long long>(c.overload_samples));
   }
   if (samples == 0) {

@@ -15,6 +15,7 @@
 #include "tools/app/hil_world.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/run_report.hpp"
 #include "tools/cli/stop_signal.hpp"
 
 namespace platehand::tools {
@@ -127,6 +128,8 @@ int cmd_hil(const Argv& argv) {
                 static_cast<unsigned long long>(report["world_loop"]["cycles"].get<std::uint64_t>()),
                 static_cast<unsigned long long>(report["world_loop"]["missed_cycles"].get<std::uint64_t>()));
   }
+  warn_if_overloaded("platehand hil (the world's loop)", report["world_loop"]["cycles"].get<std::uint64_t>(),
+                     report["world_loop"]["missed_cycles"].get<std::uint64_t>(), -1.0);
   return all_seated ? kExitOk : kExitFailure;
 }
 

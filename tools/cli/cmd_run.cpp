@@ -177,6 +177,7 @@ int cmd_run(const Argv& argv) {
   if (!drivers.empty()) report["drivers"] = drivers;
   report["judged_here"] = session.has_world();  // false: platehand hil's referee judges
   if (StopSignalScope::received()) report["interrupted_by_signal"] = StopSignalScope::received();
+  warn_if_overloaded("platehand run", loop.stats.cycles, loop.stats.missed_cycles, loop.stats.longest_gap_us / 1e3);
   if (json) {
     std::cout << report.dump(2) << std::endl;
   } else {
@@ -187,8 +188,9 @@ int cmd_run(const Argv& argv) {
       std::printf("  no referee in this process: platehand hil judges the placements (its report, at its end)\n");
   }
   if (StopSignalScope::received()) {
-    std::fprintf(stderr, "platehand run: stopped by signal %d after %ld of %ld runs; the arms are parked%s\n",
-                 StopSignalScope::received(), completed, runs, session.plate_in_gripper() ? " and R2 holds the plate" : "");
+    std::fprintf(stderr, "platehand run: interrupted (%s) after %ld of %ld runs; the arms are parked%s\n",
+                 StopSignalScope::received() == SIGINT ? "SIGINT" : StopSignalScope::received() == SIGTERM ? "SIGTERM" : "a signal",
+                 completed, runs, session.plate_in_gripper() ? " and R2 holds the plate" : "");
     return StopSignalScope::exit_code();
   }
   bool ok = true;

@@ -54,6 +54,20 @@ inline void print_loop_summary(const LoopReport& l) {
               static_cast<unsigned long long>(l.failed_cycles));
 }
 
+// Over 1% of the periods missed: the figures of this run came from an overloaded machine.
+// `longest_gap_ms` < 0: not known.
+inline void warn_if_overloaded(const char* who, std::uint64_t cycles, std::uint64_t missed, double longest_gap_ms) {
+  const std::uint64_t periods = cycles + missed;
+  if (periods == 0 || static_cast<double>(missed) <= 0.01 * static_cast<double>(periods)) return;
+  char gap[48] = "";
+  if (longest_gap_ms >= 0) std::snprintf(gap, sizeof gap, ", longest gap %.2f ms", longest_gap_ms);
+  std::fprintf(stderr,
+               "%s: warning: the RT loop missed %llu of %llu periods (%.1f%%%s): this machine was overloaded, and "
+               "timing-dependent results (contacts, streams) are not to be trusted\n",
+               who, static_cast<unsigned long long>(missed), static_cast<unsigned long long>(periods),
+               100.0 * static_cast<double>(missed) / static_cast<double>(periods), gap);
+}
+
 // The referee's verdict over a session: every placement it scored below 1, as
 // "run R STATION place: score S (why)". Empty when all scored 1 (or nothing was scored).
 inline std::vector<std::string> placements_below_one(const std::vector<app::RunRecord>& runs) {

@@ -40,6 +40,7 @@ class PythonRft(threading.Thread):
         self.streaming = False
         self.period = 1e-3
         self.commands = []
+        self.sent_samples = 0
 
     def reply(self, data16):
         self.bus.send(can.Message(arbitration_id=0x01, data=data16[:8], is_extended_id=False))
@@ -69,6 +70,7 @@ class PythonRft(threading.Thread):
             if self.streaming and now >= next_t:
                 body = b"".join(v.to_bytes(2, "big", signed=True) for v in self.wrench_raw)
                 self.reply(bytes([0x0B]) + body + bytes([0, 0, 0]))
+                self.sent_samples += 1
                 next_t += self.period
                 if next_t < now:
                     next_t = now + self.period
@@ -98,6 +100,11 @@ def test_ft_reads_a_python_can_rft(platehand):
         fail(f"asked 500 Hz, measured {j['rate_hz']}")
     if j["dropped_incomplete"] != 0 or j["orphan_frames"] != 0:
         fail(f"drops on a clean stream: {j}")
+    # Every sample that arrived is counted (the sequence's steps), those superseded within
+    # one 1 kHz poll apart: the device kept streaming a little before and after the read.
+    if not (j["samples"] <= device.sent_samples and j["samples"] >= 0.9 * 1.5 * j["rate_hz"]) or \
+            j["samples"] != j["samples_read"] + j["superseded"]:
+        fail(f"samples {j['samples']} (read {j['samples_read']}, superseded {j['superseded']}) of {device.sent_samples} sent")
     if 0x0F not in device.commands or 0x0B not in device.commands or device.commands[-1] != 0x0C:
         fail(f"command sequence {device.commands}")
     print(f"ok: ft read the python-can RFT at {j['rate_hz']:.0f} Hz, wrench exact")
