@@ -107,6 +107,7 @@ hal::ReturnType ImageFolderCamera::grab(cv::Mat& image, std::string& name) {
     name = std::filesystem::path(path).filename().string();
     if (!image.empty()) return hal::ReturnType::kOk;
     error_ = "unreadable image " + path;
+    unreadable_.push_back(name);
   }
   return hal::ReturnType::kDeactivate;
 }

@@ -67,6 +67,8 @@ class ImageFolderCamera final : public FrameSource {
   explicit ImageFolderCamera(std::string folder) : folder_(std::move(folder)) {}
   std::string error() const { return error_; }
   std::size_t size() const noexcept { return files_.size(); }
+  // The images skipped because they did not decode, by file name.
+  const std::vector<std::string>& unreadable() const noexcept { return unreadable_; }
 
  protected:
   hal::CallbackReturn on_configure() override;  // lists *.png/*.jpg/*.bmp/*.pgm sorted by name
@@ -77,6 +79,7 @@ class ImageFolderCamera final : public FrameSource {
   std::vector<std::string> files_;
   std::size_t next_ = 0;
   std::string error_;
+  std::vector<std::string> unreadable_;
 };
 
 // "images:DIR", "video:FILE", "v4l2:/dev/videoN" -> an unconfigured source.

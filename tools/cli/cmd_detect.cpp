@@ -122,6 +122,24 @@ int cmd_detect(const Argv& argv) {
     ++frames;
   }
   if (!args.flag("--json")) std::printf("%ld frames, %ld with markers\n", frames, with_markers);
+  if (const auto* folder = dynamic_cast<const drivers::opencv_camera::ImageFolderCamera*>(source.get());
+      folder && !folder->unreadable().empty()) {
+    std::string names;
+    for (std::size_t i = 0; i < folder->unreadable().size(); ++i) {
+      if (i == 10) {
+        names += ", ... (" + std::to_string(folder->unreadable().size()) + " in all)";
+        break;
+      }
+      names += (i ? ", " : "") + folder->unreadable()[i];
+    }
+    if (frames == 0) throw InputError("--source " + args.text("--source", "") + ": no image could be read (unreadable: " + names + ")");
+    std::fprintf(stderr, "platehand detect: warning: skipped unreadable images: %s\n", names.c_str());
+  }
+  if (frames > 0 && with_markers == 0)
+    std::fprintf(stderr,
+                 "platehand detect: no marker in any of the %ld frames: is the dictionary right? (--dict %s; the built-in "
+                 "lab's instruments carry apriltag_36h11)\n",
+                 frames, options.dictionary.c_str());
   return frames > 0 ? kExitOk : kExitFailure;
 }
 

@@ -8,6 +8,8 @@
 #include <iostream>
 #include <sstream>
 
+#include <regex>
+
 #include <nlohmann/json.hpp>
 
 #include "geometry/touch_localization.hpp"
@@ -114,9 +116,20 @@ int cmd_localize(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--study", "--enforce-level"}, {"--contacts", "--outlier-mm", "--max-tilt-deg"});
   const bool json = args.flag("--json");
-  auto report_error = [&](const std::string& code, const std::string& message, int exit_code) {
+  // Under --json, the README's general contract: code, exit_code, message, and for an error
+  // in the contacts file its file and key (the JSON path the message begins with).
+  auto report_error = [&](const std::string& code, const std::string& message, int exit_code, const std::string& file = {},
+                          const std::string& detail = {}) {
     if (json) {
-      std::cout << nlohmann::json{{"error", {{"code", code}, {"message", message}}}}.dump() << std::endl;
+      nlohmann::json e = {{"code", code}, {"exit_code", exit_code}, {"message", message}};
+      if (!file.empty()) e["file"] = file;
+      if (!detail.empty()) {
+        static const std::regex kKey(R"(^((probe_radius_mm|contacts)(\[\d+\])?(\.[a-z_]+)?(\[\d+\])?))");
+        std::smatch m;
+        if (std::regex_search(detail, m, kKey)) e["key"] = m[1].str();
+        else if (std::regex_search(detail, m, std::regex("unknown key '([^']+)'"))) e["key"] = m[1].str();
+      }
+      std::cout << nlohmann::json{{"error", e}}.dump() << std::endl;
     } else {
       std::fprintf(stderr, "platehand localize: %s (%s)\n", message.c_str(), code.c_str());
     }
@@ -144,7 +157,7 @@ int cmd_localize(const Argv& argv) {
   try {
     set = parse_contacts(buffer.str());
   } catch (const ContactsError& e) {
-    return report_error(e.code, path + ": " + e.message, kExitConfig);
+    return report_error(e.code, path + ": " + e.message, kExitConfig, path, e.message);
   }
   const geometry::LocalizationResult r =
       args.flag("--study") ? geometry::solve_six_point_study(set, options) : geometry::solve_touch_localization(set, options);
@@ -157,7 +170,7 @@ int cmd_localize(const Argv& argv) {
                     options.max_predicted_corner_error_m * 1e3);
       message += why;
     }
-    return report_error(geometry::error_code(r.error), message, kExitConfig);
+    return report_error(geometry::error_code(r.error), message, kExitConfig, path);
   }
   nlohmann::json residuals = nlohmann::json::array(), outliers = nlohmann::json::array(),
                  retouch = nlohmann::json::array();
