@@ -263,6 +263,15 @@ elseif(SCRIPT STREQUAL "vision")
   endif()
   expect_contains("${LAST_OUT}" "\"vs_truth\"")
   expect_contains("${LAST_OUT}" "\"rms_px\"")
+  # The distortion is compared too, by where the same rays land.
+  json_number("${LAST_OUT}" k2 vs_truth distortion k2)
+  json_number("${LAST_OUT}" proj vs_truth projection_rms_px)
+  json_number("${LAST_OUT}" worst vs_truth projection_max_px)
+  # 16 rendered views leave the image's corners uncovered: k2 comes out off (seed 3: +0.156)
+  # and the corners up to 13 px off, which the report now says; bound what it measures.
+  if(proj GREATER 10.0 OR worst LESS proj)
+    message(FATAL_ERROR "calibration vs truth: the same rays land ${proj} px RMS apart, ${worst} px at worst (k2 off by ${k2})")
+  endif()
   # A wrong board (columns x rows) gives tens of px: exit 1 and nothing written, unless --force.
   run_expect(1 calibrate camera --images ${B} --board charuco:6x5:30:22:apriltag_36h11 --out ${B}/wrong.yaml)
   expect_contains("${LAST_ERR}" "nothing written")

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -212,6 +213,44 @@ int cmd_calibrate_camera(const Argv& argv) {
                             {"fx_px", model.K(0, 0) - truth.K(0, 0)}, {"fy_px", model.K(1, 1) - truth.K(1, 1)},
                             {"cx_px", model.K(0, 2) - truth.K(0, 2)}, {"cy_px", model.K(1, 2) - truth.K(1, 2)},
                             {"fx_percent", 100.0 * (model.K(0, 0) - truth.K(0, 0)) / truth.K(0, 0)}};
+      // The distortion too: each coefficient's difference, and (since k1, k2 and k3 trade
+      // off against each other) what matters, where the two lenses put the same rays: over a
+      // grid across the image, the calibrated model's pixel against the true one.
+      std::vector<double> d_est(5, 0.0), d_true(5, 0.0);
+      cv::Mat de, dt;
+      model.distortion.reshape(1, 1).convertTo(de, CV_64F);
+      truth.distortion.reshape(1, 1).convertTo(dt, CV_64F);
+      for (int i = 0; i < 5; ++i) {
+        if (i < de.cols) d_est[static_cast<std::size_t>(i)] = de.at<double>(0, i);
+        if (i < dt.cols) d_true[static_cast<std::size_t>(i)] = dt.at<double>(0, i);
+      }
+      nlohmann::json dd = nlohmann::json::object();
+      const char* names[5] = {"k1", "k2", "p1", "p2", "k3"};
+      for (int i = 0; i < 5; ++i) dd[names[i]] = d_est[static_cast<std::size_t>(i)] - d_true[static_cast<std::size_t>(i)];
+      std::vector<cv::Point2f> grid, rays;
+      for (int y = 0; y <= 10; ++y)
+        for (int x = 0; x <= 10; ++x)
+          grid.emplace_back(static_cast<float>(x * (truth.size.width - 1) / 10.0), static_cast<float>(y * (truth.size.height - 1) / 10.0));
+      cv::Mat Kt(3, 3, CV_64F), Ke(3, 3, CV_64F);
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+          Kt.at<double>(r, c) = truth.K(r, c);
+          Ke.at<double>(r, c) = model.K(r, c);
+        }
+      cv::undistortPoints(grid, rays, Kt, truth.distortion);
+      std::vector<cv::Point3f> object;
+      for (const auto& r : rays) object.emplace_back(r.x, r.y, 1.0f);
+      std::vector<cv::Point2f> by_estimate;
+      cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), Ke, model.distortion, by_estimate);
+      double worst = 0.0, sum2 = 0.0;
+      for (std::size_t i = 0; i < grid.size(); ++i) {
+        const double e = std::hypot(by_estimate[i].x - grid[i].x, by_estimate[i].y - grid[i].y);
+        worst = std::max(worst, e);
+        sum2 += e * e;
+      }
+      report["vs_truth"]["distortion"] = dd;
+      report["vs_truth"]["projection_rms_px"] = std::sqrt(sum2 / static_cast<double>(grid.size()));
+      report["vs_truth"]["projection_max_px"] = worst;
     } catch (const std::exception& e) {
       report["vs_truth"] = {{"file", truth_file.string()}, {"error", e.what()}};
     }
@@ -229,10 +268,15 @@ int cmd_calibrate_camera(const Argv& argv) {
     for (std::size_t i = 0; i < std::min<std::size_t>(5, worst.size()); ++i)
       std::printf(" %s %.3f%s", worst[i]->name.c_str(), worst[i]->rms_px, worst[i]->dropped ? " (dropped)" : "");
     std::printf("\n");
-    if (report.contains("vs_truth") && report["vs_truth"].contains("fx_px"))
-      std::printf("  against %s: fx %+.2f fy %+.2f cx %+.2f cy %+.2f px\n", truth_file.string().c_str(),
-                  report["vs_truth"]["fx_px"].get<double>(), report["vs_truth"]["fy_px"].get<double>(),
-                  report["vs_truth"]["cx_px"].get<double>(), report["vs_truth"]["cy_px"].get<double>());
+    if (report.contains("vs_truth") && report["vs_truth"].contains("fx_px")) {
+      const auto& v = report["vs_truth"];
+      std::printf("  against %s: fx %+.2f fy %+.2f cx %+.2f cy %+.2f px; k1 %+.4f k2 %+.4f p1 %+.5f p2 %+.5f k3 %+.4f;\n"
+                  "  the same rays land %.3f px RMS, %.3f px at worst from where the true lens puts them\n",
+                  truth_file.string().c_str(), v["fx_px"].get<double>(), v["fy_px"].get<double>(), v["cx_px"].get<double>(),
+                  v["cy_px"].get<double>(), v["distortion"]["k1"].get<double>(), v["distortion"]["k2"].get<double>(),
+                  v["distortion"]["p1"].get<double>(), v["distortion"]["p2"].get<double>(), v["distortion"]["k3"].get<double>(),
+                  v["projection_rms_px"].get<double>(), v["projection_max_px"].get<double>());
+    }
     if (write) std::printf("  written to %s%s\n", out.c_str(), accepted ? "" : " (--force: above --max-rms)");
   }
   if (!accepted) {

@@ -201,8 +201,9 @@ int eval_markers(const Argv& argv) {
 }
 
 constexpr const char* kEvalMarkersHelp =
-    "usage: platehand eval markers [--frames N] [--seed S] [--resolution WxH] [--noise SIGMA] [--marker-mm S]\n"
-    "                              [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME] [--json]\n"
+    "usage: platehand eval markers [--frames N] [--frames-per-view K] [--seed S] [--resolution WxH] [--noise SIGMA]\n"
+    "                              [--marker-mm S] [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME]\n"
+    "                              [--json]\n"
     "  Renders frames of one marker from random viewpoints with the simulated camera and reports detection\n"
     "  rate, corner error, pose error (position, rotation), IPPE flips and frame rates. Defaults: --frames 500,\n"
     "  --frames-per-view 5, --seed 1, --resolution 640x480, --noise 2 (grey levels), --marker-mm 40,\n  --refinement edge_fit,"

@@ -36,7 +36,7 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand latency [--config FILE] [--seconds S] [--period-us US] [--rt-policy enforce|best_effort|off]\n"
-    "                         [--priority P] [--cpu N] [--json]\n"
+    "                         [--priority P] [--cpu N] [--vs-cyclictest [--png FILE]] [--json]\n"
     "  Runs the fixed-rate loop on CLOCK_MONOTONIC with mlockall + SCHED_FIFO, touching the\n"
     "  first sim box over and over, and reports wake-up latency and cycle execution time\n"
     "  (p50/p99/p99.9/max) and overruns.\n"
