@@ -517,11 +517,19 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
   };
   TouchLocalizer localizer(touch, [this] { return now_s(); }, o);
   localizer.transfer = [this](const Pose& T_world_tcp) { (void)move_r1_safely(T_world_tcp); };
-  localizer.after_touch = [this](int index, const TouchResult& r) {
-    if (r.failure != TouchFailure::kNone)
+  auto planned_face = std::make_shared<int>(0);
+  localizer.after_touch = [this, planned_face](int index, const TouchResult& r) {
+    if (r.failure != TouchFailure::kNone) {
       log("touch " + std::to_string(index) + " failed: " + to_string(r.failure) + ", trying it again");
+      return;
+    }
+    const Eigen::Vector3d p = r.contact_point_base * 1e3;
+    log("contact " + std::to_string(index) + " face " + std::to_string(*planned_face) + ": probe centre (" + fmt(p.x(), 3) +
+        ", " + fmt(p.y(), 3) + ", " + fmt(p.z(), 3) + ") mm in R1's base at t=" +
+        fmt(static_cast<double>(r.contact_stamp_ns) * 1e-9, 3) + " s, peak force " + fmt(r.peak_force_n, 2) + " N");
   };
-  localizer.before_touch = [this](int, const geometry::PlannedTouch& t, bool) {
+  localizer.before_touch = [this, planned_face](int, const geometry::PlannedTouch& t, bool) {
+    *planned_face = t.face;
     if (hooks_.before_touch) hooks_.before_touch(t);
   };
   if (!retry || !v.touched) {
@@ -546,6 +554,17 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
     }
     v.touch.result = std::move(*solved);
     v.touch.ok = v.touch.result.ok();
+    const geometry::LocalizationResult& sr = v.touch.result;
+    double worst_mm = 0.0;
+    for (int i = 0; i < v.touch.contacts.count; ++i)
+      worst_mm = std::max(worst_mm, std::abs(sr.residuals_m[static_cast<std::size_t>(i)]) * 1e3);
+    const Eigen::Vector3d c = sr.T_ref_inst.translation() * 1e3;
+    const double yaw_deg = std::atan2(sr.T_ref_inst.linear()(1, 0), sr.T_ref_inst.linear()(0, 0)) * 180.0 / 3.14159265358979323846;
+    log("solve: " + std::string(sr.ok() ? "ok" : geometry::error_code(sr.error)) + ", " + std::to_string(v.touch.contacts.count) +
+        " contacts, residual rms " + fmt(sr.rms_residual_m * 1e3, 4) + " mm, max " + fmt(worst_mm, 4) + " mm, outliers " +
+        std::to_string(sr.outlier_count) + "; corner (" + fmt(c.x(), 3) + ", " + fmt(c.y(), 3) + ", " + fmt(c.z(), 3) +
+        ") mm, yaw " + fmt(yaw_deg, 3) + " deg, tilt " + fmt(sr.tilt_rad * 180.0 / 3.14159265358979323846, 3) +
+        " deg in R1's base");
   }
   const geometry::LocalizationResult& r = v.touch.result;
   if (v.touch.touch_failure != TouchFailure::kNone) {
@@ -846,7 +865,11 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
     rec.phases.push_back({to_string(state), now_s() - t0});
     log(std::string(to_string(state)) + " -> " + to_string(event));
     auto [next, o] = station_step(memory, event);
-    if (o.recovery != Recovery::kNone) rec.recoveries.push_back(to_string(o.recovery));
+    if (o.recovery != Recovery::kNone) {
+      rec.recoveries.push_back(to_string(o.recovery));
+      log(std::string("recovery: ") + to_string(o.recovery) + " (after " + to_string(event) + " in " + to_string(state) + ")" +
+          (v.last_fault.empty() ? "" : ": " + v.last_fault));
+    }
     memory = next;
     job = o.job;
   }

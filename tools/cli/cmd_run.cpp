@@ -162,6 +162,10 @@ int cmd_run(const Argv& argv) {
   if (tty && !quiet) std::fprintf(stderr, "\n");
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   if (trace_file != nullptr) {
+    std::fprintf(trace_file,
+                 "# platehand run trace: each line starts with the loop time in s. Lengths in mm and angles in degrees in\n"
+                 "# the frame named, forces in N. Lines: state changes (State -> event), contacts (face, probe centre,\n"
+                 "# time, peak force), solves (residuals, outliers, pose), recoveries, plans and device events.\n");
     for (const std::string& line : session.trace()) std::fprintf(trace_file, "%s\n", line.c_str());
     std::fclose(trace_file);
   }
