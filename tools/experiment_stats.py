@@ -12,6 +12,11 @@ import sys
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+# Every text on a figure at least the axis labels' size: captions and legends included.
+TEXT_PT = 10
+plt.rcParams.update({"font.size": TEXT_PT, "axes.labelsize": TEXT_PT, "legend.fontsize": TEXT_PT,
+                     "legend.title_fontsize": TEXT_PT, "xtick.labelsize": TEXT_PT, "ytick.labelsize": TEXT_PT})
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
@@ -22,6 +27,10 @@ STRATEGIES = ["VL", "CV", "CV+TF"]
 STUDY_TABLE_1 = {"F": 16.5372, "p": 1.9038e-06, "n": 63,
                  "tukey": [("CV", "CV+TF", 0.2619, 0.0477, True), ("CV", "VL", -0.3571, 0.0045, True),
                            ("CV+TF", "VL", -0.6190, 0.0, True)]}
+
+
+# The study's section 4.2: each instrument 10 times, ±10 mm / ±5° re-posing, all seated.
+STUDY_SECTION_4_2 = {"plate_sealer": (1.0, 10), "plate_reader": (1.0, 10), "pipetting_station": (1.0, 10)}
 
 
 def wilson(k, n, z=1.959964):
@@ -100,7 +109,29 @@ def provenance_md(results):
 
 
 def caption(fig, text):
-    fig.text(0.01, 0.01, text, fontsize=7, ha="left", va="bottom", wrap=True)
+    fig.text(0.01, 0.01, text, fontsize=TEXT_PT, ha="left", va="bottom", wrap=True)
+
+
+def score_ci95(scores):
+    """Mean of 1 / 0.5 / 0 scores and a Wilson 95% interval for it, each trial counted as two
+    half-trials (1: two successes, 0.5: one, 0: none). Valid at small n, never of zero width
+    (a t-interval with n = 2 is either all of [0, 1] or nothing)."""
+    n = len(scores)
+    if n == 0:
+        return 0.0, [0.0, 0.0]
+    halves = int(round(2 * sum(scores)))
+    return float(np.mean(scores)), wilson(halves, 2 * n)
+
+
+def readable(name):
+    """An instrument's or phase's name for a figure: words, not snake_case."""
+    return name.replace("_", " ")
+
+
+def mark_values(ax, xs, heights, colors):
+    """A marker at each bar's top, so a bar of zero height is still seen."""
+    for x, h, c in zip(xs, heights, colors):
+        ax.plot([x], [h], marker="_", markersize=14, markeredgewidth=2.5, color=c)
 
 
 def rates(scores):
@@ -161,26 +192,32 @@ def mockup(results, out):
     # Error bars are 95% intervals; legends sit outside the axes so they never cover data.
     reps = results["reps"]
     x = np.arange(len(orient))
-    fig, ax = plt.subplots(figsize=(9, 4.6))
+    fig, ax = plt.subplots(figsize=(10, 5.4))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    score_bars = []  # what the figure draws, into stats.json
     for k, s in enumerate(STRATEGIES):
-        cis = [mean_ci95([t["score"] for t in trials if t["group"] == s and t["orientation_deg"] == o]) for o in orient]
-        # A score lies in [0, 1]: the interval is clipped there.
-        low = [min(c[1], c[0]) for c in cis]
-        high = [min(c[1], 1.0 - c[0]) for c in cis]
-        ax.bar(x + (k - 1) * 0.27, [c[0] for c in cis], 0.27, yerr=[low, high], capsize=2, label=s)
+        cis = [score_ci95([t["score"] for t in trials if t["group"] == s and t["orientation_deg"] == o]) for o in orient]
+        score_bars += [{"strategy": s, "orientation_deg": o, "mean_score": c[0], "ci95": c[1],
+                        "interval": "wilson, each trial two half-trials"} for o, c in zip(orient, cis)]
+        means = [c[0] for c in cis]
+        xs = x + (k - 1) * 0.27
+        ax.bar(xs, means, 0.27, yerr=[[m - c[1][0] for m, c in zip(means, cis)], [c[1][1] - m for m, c in zip(means, cis)]],
+               capsize=2, label=s, color=colors[k])
+        mark_values(ax, xs, means, [colors[k]] * len(xs))
     ax.set_xticks(x, [f"{int(o)}" for o in orient])
     ax.set_xlabel("mockup orientation (deg)")
     ax.set_ylabel("mean score")
-    ax.set_ylim(0, 1.15)
+    ax.set_ylim(-0.03, 1.15)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), title="strategy")
     ax.set_title("Placement score by orientation and strategy (n = {} per bar)".format(reps))
-    caption(fig, "Bars: mean score, error bars: 95% t-interval of the mean, clipped to [0, 1]. " + SCORE_DEFINITION + ".")
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    caption(fig, "Bars: mean score (a mark at each top, so 0 shows); error bars: Wilson 95% interval, each trial "
+                 "counted as two half-trials. " + SCORE_DEFINITION + ".")
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(os.path.join(out, "success_by_orientation.png"), dpi=110)
     plt.close(fig)
 
     # Millimetres and degrees on their own panels: VL's degrees would hide every mm bar.
-    fig, (ax_mm, ax_deg) = plt.subplots(1, 2, figsize=(9, 4.2))
+    fig, (ax_mm, ax_deg) = plt.subplots(1, 2, figsize=(10, 5.0))
     xs = np.arange(3)
     n_per = {s: len(released(trials, s)) for s in STRATEGIES}  # spreads: released trials only
     for off, axis, label in ((-0.2, "dx_mm", "X"), (0.2, "dy_mm", "Y")):
@@ -189,7 +226,7 @@ def mockup(results, out):
                   yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
     ax_mm.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
     ax_mm.set_ylabel("std of the plate's offset (mm)")
-    ax_mm.legend(loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, fontsize=8)
+    ax_mm.legend(loc="upper left", bbox_to_anchor=(0.0, -0.2), ncol=2)
     vals = [std_ci95([t["dyaw_deg"] for t in released(trials, s)]) for s in STRATEGIES]
     ax_deg.bar(xs, [v[0] for v in vals], 0.5, color="tab:green",
                yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
@@ -198,36 +235,40 @@ def mockup(results, out):
     fig.suptitle("Spread of the plate against the instrument")
     caption(fig, "Sample standard deviation (ddof = 1) over the trials that released the plate (n below each group); "
                  "error bars: its 95% chi-square interval.")
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(os.path.join(out, "std_by_strategy.png"), dpi=110)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(9, 4.6))
+    fig, ax = plt.subplots(figsize=(10, 5.4))
     bottom = np.zeros(3)
     for ph in phases:  # execution order, bottom to top
         vals = np.array([time_s[s]["by_action"][ph] for s in STRATEGIES])
-        ax.bar(STRATEGIES, vals, bottom=bottom, label=ph)
+        ax.bar(STRATEGIES, vals, bottom=bottom, label=readable(ph))
         bottom += vals
     totals = [mean_ci95([t["duration_s"] for t in trials if t["group"] == s]) for s in STRATEGIES]
     ax.errorbar(STRATEGIES, [t[0] for t in totals], yerr=[t[1] for t in totals], fmt="none", ecolor="black", capsize=4)
-    ax.set_ylabel("mean execution time (s)")
-    ax.set_xticks(range(3), ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="phase (in order)")
-    caption(fig, "Stacked: mean time per phase, bottom first as executed; error bar: 95% t-interval of the total.")
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    ax.set_ylabel("mean execution time (s, simulated)")
+    ax.set_xticks(range(3), ["{}\n(n = {})".format(s, len([t for t in trials if t["group"] == s])) for s in STRATEGIES])
+    handles, labels = ax.get_legend_handles_labels()
+    # The legend reads as the stack does: the last phase on top.
+    ax.legend(handles[::-1], labels[::-1], loc="upper left", bbox_to_anchor=(1.01, 1.0), title="phase (last on top)")
+    ax.set_title("Execution time by strategy and phase (simulated time)")
+    caption(fig, "Stacked: mean simulated time per phase, executed bottom to top; error bar: 95% t-interval of the "
+                 "mean total (n trials per strategy).")
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(os.path.join(out, "time_by_strategy.png"), dpi=110)
     plt.close(fig)
 
     summary = "experiment mockup: {} reps x {} orientations\n".format(results["reps"], len(orient))
     for s in STRATEGIES:
         ci = per_strategy[s]["success_rate_ci95"]
-        summary += "  {:6s} success_rate {:.3f} [{:.3f}, {:.3f}]  mean_score {:.3f}  std X {} mm  Y {} mm  angle {} deg (n = {} released)  time {:.1f} s\n".format(
-            s, success_rate[s], ci[0], ci[1], mean_score[s], g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]),
-            spreads[s]["x_mm"]["n"], time_s[s]["total"])
+        summary += "  {:6s} success_rate {} [{}, {}]  mean_score {}  std X {} mm  Y {} mm  angle {} deg (n = {} released)  time {} s\n".format(
+            s, g3(success_rate[s]), g3(ci[0]), g3(ci[1]), g3(mean_score[s]), g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]),
+            spreads[s]["x_mm"]["n"], g3(time_s[s]["total"]))
     summary += "  ANOVA F = {}  p = {}\n".format(g3(F), g3(p))
     for r in tukey_rows:
         if "error" not in r:
-            summary += "  Tukey {} vs {}: diff {:+.3f}  p-adj {}  reject {}\n".format(
+            summary += "  Tukey {} vs {}: diff {:+.3g}  p-adj {}  reject {}\n".format(
                 r["group1"], r["group2"], r["meandiff"], g3(r["p_adj"]), "n/a" if r["reject"] is None else r["reject"])
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write("# Mockup instrument experiment (study section 4.1)\n\n")
@@ -278,6 +319,7 @@ def mockup(results, out):
             "per_orientation": per_orientation, "by_orientation": by_orientation, "std_mm": std_mm, "std_deg": std_deg,
             "spread": spreads,
             "time_s": time_s, "anova": {"F": F, "p": p, "n": sum(len(v) for v in score.values())}, "tukey": tukey_rows,
+            "score_by_orientation": score_bars,
             "study_table_1": {"F": STUDY_TABLE_1["F"], "p": STUDY_TABLE_1["p"], "n": STUDY_TABLE_1["n"],
                               "tukey": [{"group1": a, "group2": b, "meandiff": d, "p_adj": q, "reject": r}
                                         for a, b, d, q, r in STUDY_TABLE_1["tukey"]]},
@@ -293,40 +335,51 @@ def instruments(results, out):
     success = mean_score  # as in the mockup report: an alias of the mean score
     offsets = {}
     for n in names:
-        x, y = spread(trials, n, "dx_mm"), spread(trials, n, "dy_mm")
-        offsets[n] = {"dx_mm_std": x["std"], "dy_mm_std": y["std"], "n": x["n"]}
-    fig, ax = plt.subplots(figsize=(7, 4.4))
+        x, y, a = spread(trials, n, "dx_mm"), spread(trials, n, "dy_mm"), spread(trials, n, "dyaw_deg")
+        offsets[n] = {"dx_mm_std": x["std"], "dy_mm_std": y["std"], "dyaw_deg_std": a["std"], "n": x["n"]}
+    fig, ax = plt.subplots(figsize=(8, 5.0))
     cis = [per_instrument[n]["success_rate_ci95"] for n in names]
-    ax.bar(names, [success_rate[n] for n in names],
+    heights = [success_rate[n] for n in names]
+    ax.bar(range(len(names)), heights,
            yerr=[[success_rate[n] - c[0] for n, c in zip(names, cis)], [c[1] - success_rate[n] for n, c in zip(names, cis)]],
            capsize=4)
-    ax.set_xticks(range(len(names)), ["{}\n(n = {})".format(n, per_instrument[n]["n"]) for n in names])
-    ax.set_ylim(0, 1.15)
+    mark_values(ax, range(len(names)), heights, ["tab:blue"] * len(names))
+    ax.set_xticks(range(len(names)), ["{}\n(n = {})".format(readable(n), per_instrument[n]["n"]) for n in names])
+    ax.set_ylim(-0.03, 1.15)
     ax.set_ylabel("success rate (fraction seated, CV+TF)")
-    caption(fig, "Error bars: Wilson 95% interval. " + SCORE_DEFINITION + ".")
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    ax.set_title("Placements seated, by instrument")
+    caption(fig, "Bars: the fraction of placements scored 1 (seated); error bars: Wilson 95% interval.")
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(os.path.join(out, "success_by_instrument.png"), dpi=110)
     plt.close(fig)
     summary = "experiment instruments: {} trials each\n".format(results["trials_per_instrument"])
     for n in names:
         ci = per_instrument[n]["success_rate_ci95"]
-        summary += "  {:18s} success_rate {:.3f} [{:.3f}, {:.3f}]  mean_score {:.3f}\n".format(n, success_rate[n], ci[0], ci[1], mean_score[n])
+        summary += "  {:18s} success_rate {} [{}, {}]  mean_score {}\n".format(n, g3(success_rate[n]), g3(ci[0]), g3(ci[1]), g3(mean_score[n]))
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write("# Real-instrument experiment (study section 4.2)\n\n")
         f.write(provenance_md(results))
-        f.write("- trials: {} per instrument, {} in all\n\n".format(results["trials_per_instrument"], len(trials)))
+        rp = results.get("reposing", {"mm": 10, "deg": 5, "distribution": "uniform"})
+        f.write("- trials: {} per instrument, {} in all; before each, the instrument is put back at its default pose and "
+                "re-posed by ±{} mm / ±{}° ({}), the experiment's own variable (study section 4.2)\n\n".format(
+                    results["trials_per_instrument"], len(trials), g3(rp["mm"]), g3(rp["deg"]), rp["distribution"]))
         f.write("`success_rate`: placements scored 1 (seated), with its Wilson 95% interval; `mean_score`: the mean of "
                 "1 / 0.5 / 0; the standard deviations (ddof = 1) over the trials that released the plate (n released). "
                 "Three significant figures.\n\n"
-                "| instrument | n | success_rate [95% CI] | mean_score | n released | std dx (mm) | std dy (mm) |\n"
-                "|---|---|---|---|---|---|---|\n")
+                "| instrument | n | success_rate [95% CI] | the study | mean_score | n released | std dx (mm) | std dy (mm) | std angle (deg) |\n"
+                "|---|---|---|---|---|---|---|---|---|\n")
         for n in names:
             r = per_instrument[n]
-            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} | {} |\n".format(
-                n, r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
-                g3(r["mean_score"]), offsets[n]["n"], g3(offsets[n]["dx_mm_std"]), g3(offsets[n]["dy_mm_std"])))
-        f.write("\n![Success rate by instrument, Wilson 95% intervals](success_by_instrument.png)\n\n*{}.*\n".format(
-            SCORE_DEFINITION.capitalize()))
+            study = STUDY_SECTION_4_2.get(n)
+            f.write("| {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {} |\n".format(
+                readable(n), r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
+                "{} (n = {})".format(g3(study[0]), study[1]) if study else "n/a",
+                g3(r["mean_score"]), offsets[n]["n"], g3(offsets[n]["dx_mm_std"]), g3(offsets[n]["dy_mm_std"]),
+                g3(offsets[n]["dyaw_deg_std"])))
+        f.write("\nThe study (section 4.2) reports a 100% success rate for each instrument over 10 trials with the "
+                "same re-posing; a rate of 1 in 10 trials has a Wilson 95% interval of [0.72, 1].\n")
+        f.write("\n![Success rate by instrument, Wilson 95% intervals](success_by_instrument.png)\n\n"
+                "*Success rate: the fraction of placements scored 1 (seated in the nest) by the simulator's referee.*\n")
     return {"success_rate": success_rate, "mean_score": mean_score, "success": success, "per_instrument": per_instrument,
             "offsets": offsets, "summary_text": summary}
 

@@ -47,8 +47,20 @@ def main():
     with_zeros = float(np.std([t["dx_mm"] for t in cv], ddof=1))
     if abs(spread["x_mm"]["std"] - with_zeros) < 1e-9:
         fail("CV's std X counts the trials that released nothing")
+    # Every bar's interval is a valid one at small n: never of zero width, always inside [0, 1].
+    for bar in stats["score_by_orientation"]:
+        lo, hi = bar["ci95"]
+        if not (0.0 <= lo <= bar["mean_score"] <= hi <= 1.0) or hi - lo <= 0.0:
+            fail("score interval %s for %s at %s deg" % (bar["ci95"], bar["strategy"], bar["orientation_deg"]))
     with open(os.path.join(stats_out, "report.md")) as f:
         report = f.read()
+    # Three significant figures: no measured figure with more digits in the report's text.
+    import re
+    def significant(num):
+        return len(num.replace(".", "").lstrip("0"))
+    long_numbers = [m for m in re.findall(r"(?<![\w.\-])\d+\.\d+(?![\w.])", report) if significant(m) > 3]
+    if long_numbers:
+        fail("report.md prints figures beyond three significant figures: %s" % long_numbers[:5])
     if "n released" not in report:
         fail("report.md does not say the n behind its spreads")
     print("experiment_stats: spreads over %d released CV trials of %d, std X %.3f mm (%.3f with the zeros)"

@@ -44,7 +44,8 @@ constexpr const char* kHelp =
     "       platehand experiment instruments [--trials N] [--seed S] [--out DIR] [--config FILE] [--lab FILE] [--json]\n"
     "  mockup: mockup1 at seven orientations (-90..+90 deg) x N reps x strategies VL, CV, CV+TF (section 4.1).\n"
     "  instruments: each real instrument re-posed with +-10 mm / +-5 deg noise per trial, CV+TF (section 4.2).\n"
-    "  Both write results.json, report.md and PNG plots into --out (default out/experiment-<name>).\n"
+    "  Both write results.json (every trial), stats.json (the statistics: rates and intervals, spreads, ANOVA\n"
+    "  and Tukey for mockup), report.md and PNG plots into --out (default out/experiment-<name>).\n"
     "  Defaults: --reps 3 (1..1000), --trials 10 (1..10000), --seed 1, the built-in robot.yaml and lab.\n";
 
 std::string stats_script() { return helper_script("experiment_stats.py"); }
@@ -280,6 +281,8 @@ int experiment_instruments(const Argv& argv) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   nlohmann::json results = {{"experiment", "instruments"}, {"trials_per_instrument", n}, {"seed", seed}, {"trials", trials},
                             {"phase_order", phase_order}, {"wall_time_s", wall_s},
+                            // The experiment's own variable (section 4.2): uniform, about the default pose.
+                            {"reposing", {{"mm", 10.0}, {"deg", 5.0}, {"distribution", "uniform in x, y and yaw"}}},
                             {"provenance", provenance("instruments", argv, robot, base_lab)}};
   if (StopSignalScope::received()) return interrupted("instruments", out, results, args.flag("--json"));
   return finish("instruments", out, results, args.flag("--json"));

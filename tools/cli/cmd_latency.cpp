@@ -44,7 +44,8 @@ constexpr const char* kHelp =
     "  (best_effort), --priority rt.priority (80; 1..99), --cpu rt.cpu (-1: no pinning).\n"
     "  --vs-cyclictest: then runs cyclictest (Debian's rt-tests) with the same period, priority, CPU and\n"
     "  duration, reports both wake-up distributions and the ratios of p99 and max (ours / cyclictest),\n"
-    "  and writes both histograms on log axes to --png (default latency_vs_cyclictest.png).\n";
+    "  and draws both as step CCDFs with p50/p99/max and the host, kernel, CPU, policy and load to --png\n"
+    "  (default latency_vs_cyclictest.png).\n";
 
 // Repeats a touch on the top face of box 0 whenever the previous one finished.
 class RepeatingTouch final : public rt::CycleParticipant {
