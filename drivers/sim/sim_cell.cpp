@@ -83,6 +83,18 @@ void SimCell::set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::i
 
 void SimCell::latch_arm_command(ArmId id, const hal::ArmCommand& command) noexcept { arm(id).command = command; }
 
+Eigen::Vector3d SimCell::contact_push(ArmSim& a, std::size_t obstacle_index, double depth_m, const Eigen::Vector3d& normal,
+                                      const Eigen::Vector3d& v_world) noexcept {
+  // Hunt-Crossley: F = k d (1 + 1.5 alpha d'), never pulling.
+  const double depth_rate = -v_world.dot(normal);
+  const double f =
+      std::max(0.0, params_.contact.stiffness_npm * depth_m * (1.0 + 1.5 * params_.contact.hunt_crossley_alpha_spm * depth_rate));
+  a.truth.in_contact = true;
+  a.truth.contact_depth_m = std::max(a.truth.contact_depth_m, depth_m);
+  a.truth.contact_box = static_cast<int>(obstacle_index);
+  return f * normal;
+}
+
 OrientedBox SimCell::carried_plate(const ArmSim& a, const Eigen::Vector3d& p_base) const noexcept {
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
   T_base_tcp.linear() = a.truth.R_base_tcp;
@@ -95,19 +107,11 @@ Eigen::Vector3d SimCell::plate_contact_force(ArmSim& a, const Eigen::Vector3d& p
   const OrientedBox plate = carried_plate(a, p_base);
   const Eigen::Vector3d v_world = a.params.T_world_base.linear() * v_base;
   Eigen::Vector3d f_world = Eigen::Vector3d::Zero();
-  const std::size_t n = obstacle_count() + nest_wall_count_;
-  for (std::size_t i = 0; i < n; ++i) {
-    const OrientedBox& o = i < obstacle_count() ? obstacle(i) : nest_walls_[i - obstacle_count()];
+  for (std::size_t i = 0; i < plate_obstacle_count(); ++i) {
+    const OrientedBox& o = plate_obstacle(i);
     if (!boxes_within(o, plate, 0.0)) continue;
     const BoxContact c = box_box_contact(o, plate);
-    if (!c.in_contact) continue;
-    const double depth_rate = -v_world.dot(c.normal);
-    const double f = std::max(
-        0.0, params_.contact.stiffness_npm * c.depth_m * (1.0 + 1.5 * params_.contact.hunt_crossley_alpha_spm * depth_rate));
-    f_world += f * c.normal;
-    a.truth.in_contact = true;
-    a.truth.contact_depth_m = std::max(a.truth.contact_depth_m, c.depth_m);
-    a.truth.contact_box = static_cast<int>(i);
+    if (c.in_contact) f_world += contact_push(a, i, c.depth_m, c.normal, v_world);
   }
   return a.params.T_world_base.linear().transpose() * f_world;
 }
@@ -117,9 +121,8 @@ void SimCell::settle_carried_plate() noexcept {
   const Eigen::Matrix3d R_world_tcp = r2.params.T_world_base.linear() * r2.truth.R_base_tcp;
   for (int pass = 0; pass < 4; ++pass) {
     bool moved = false;
-    const std::size_t n = obstacle_count() + nest_wall_count_;
-    for (std::size_t i = 0; i < n; ++i) {
-      const OrientedBox& o = i < obstacle_count() ? obstacle(i) : nest_walls_[i - obstacle_count()];
+    for (std::size_t i = 0; i < plate_obstacle_count(); ++i) {
+      const OrientedBox& o = plate_obstacle(i);
       const OrientedBox plate = carried_plate(r2, r2.truth.position_base_m);
       if (!boxes_within(o, plate, 0.0)) continue;
       const BoxContact c = box_box_contact(o, plate);
@@ -134,10 +137,8 @@ void SimCell::settle_carried_plate() noexcept {
 bool SimCell::near_any_box(const ArmSim& a, double margin_m) const noexcept {
   if (carries_plate(a)) {
     const OrientedBox plate = carried_plate(a, a.truth.position_base_m);
-    for (std::size_t i = 0; i < obstacle_count(); ++i)
-      if (boxes_within(obstacle(i), plate, margin_m)) return true;
-    for (std::size_t i = 0; i < nest_wall_count_; ++i)
-      if (boxes_within(nest_walls_[i], plate, margin_m)) return true;
+    for (std::size_t i = 0; i < plate_obstacle_count(); ++i)
+      if (boxes_within(plate_obstacle(i), plate, margin_m)) return true;
     return false;
   }
   if (!a.params.has_probe) return false;
@@ -158,18 +159,9 @@ Eigen::Vector3d SimCell::contact_force(ArmSim& a, const Eigen::Vector3d& p_base,
   const Eigen::Vector3d c_world = a.params.T_world_base * p_base;
   const Eigen::Vector3d v_world = R_wb * v_base;
   Eigen::Vector3d f_world = Eigen::Vector3d::Zero();
-  const std::size_t n_obstacles = boxes_.size() + (has_transient_obstacle_ ? 1 : 0);
-  for (std::size_t i = 0; i < n_obstacles; ++i) {
-    const OrientedBox& obstacle = i < boxes_.size() ? boxes_[i] : transient_obstacle_;
-    const SphereContact c = sphere_box_contact(obstacle, c_world, a.params.probe_sphere_radius_m);
-    if (!c.in_contact) continue;
-    const double depth_rate = -v_world.dot(c.normal);
-    const double f = std::max(
-        0.0, params_.contact.stiffness_npm * c.depth_m * (1.0 + 1.5 * params_.contact.hunt_crossley_alpha_spm * depth_rate));
-    f_world += f * c.normal;
-    a.truth.in_contact = true;
-    a.truth.contact_depth_m = std::max(a.truth.contact_depth_m, c.depth_m);
-    a.truth.contact_box = static_cast<int>(i);
+  for (std::size_t i = 0; i < obstacle_count(); ++i) {
+    const SphereContact c = sphere_box_contact(obstacle(i), c_world, a.params.probe_sphere_radius_m);
+    if (c.in_contact) f_world += contact_push(a, i, c.depth_m, c.normal, v_world);
   }
   return R_wb.transpose() * f_world;
 }

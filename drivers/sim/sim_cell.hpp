@@ -171,6 +171,14 @@ class SimCell {
   bool carries_plate(const ArmSim& a) const noexcept { return &a == &arms_[1] && plate_state_ == PlateState::kGripped; }
   std::size_t obstacle_count() const noexcept { return boxes_.size() + (has_transient_obstacle_ ? 1 : 0); }
   const OrientedBox& obstacle(std::size_t i) const noexcept { return i < boxes_.size() ? boxes_[i] : transient_obstacle_; }
+  // What a carried plate can meet: the obstacles, then the nest's walls and seat.
+  std::size_t plate_obstacle_count() const noexcept { return obstacle_count() + nest_wall_count_; }
+  const OrientedBox& plate_obstacle(std::size_t i) const noexcept {
+    return i < obstacle_count() ? obstacle(i) : nest_walls_[i - obstacle_count()];
+  }
+  // The contact force at one obstacle (world frame), recorded in the arm's truth.
+  Eigen::Vector3d contact_push(ArmSim& a, std::size_t obstacle_index, double depth_m, const Eigen::Vector3d& normal,
+                               const Eigen::Vector3d& v_world) noexcept;
   bool near_any_box(const ArmSim& a, double margin_m) const noexcept;
 
   SimCellParams params_;
