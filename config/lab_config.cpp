@@ -1,5 +1,7 @@
 #include "config/lab_config.hpp"
 
+#include "geometry/marker/dictionary_names.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -96,9 +98,17 @@ InstrumentConfig read_instrument(const YamlReader& r) {
     if (c.boxes.empty()) r.fail("touch_boxes", "needs at least one box");
   }
   const YamlReader m = r.child("marker");
-  m.only_keys({"id", "size_mm", "pose"});
+  m.only_keys({"id", "family", "size_mm", "pose"});
   if (!m.has("id")) m.fail("id", "missing required key (the fiducial id printed on the instrument)");
   c.marker_id = static_cast<int>(m.integer_or("id", -1));
+  if (m.has("family")) {
+    c.marker_family = geometry::marker::canonical_dictionary_name(m.text("family"));
+    if (!geometry::marker::is_known_dictionary(c.marker_family))
+      m.fail("family", "unknown marker family '" + c.marker_family + "' (" + geometry::marker::dictionary_name_list() + ")");
+    const int ids = geometry::marker::dictionary_size(c.marker_family);
+    if (c.marker_id < 0 || c.marker_id >= ids)
+      m.fail("id", c.marker_family + " has ids 0 to " + std::to_string(ids - 1) + ", not " + std::to_string(c.marker_id));
+  }
   c.marker_size_m = m.positive_or("size_mm", 40.0) * kMm;
   c.T_inst_marker = read_pose(m, "pose");
   const YamlReader t = r.child_or_empty("touch");

@@ -31,6 +31,7 @@ struct InstrumentConfig {
   Eigen::Isometry3d T_map_inst = Eigen::Isometry3d::Identity();  // true placement in the room
   std::vector<InstrumentBox> boxes;   // rigid geometry the probe can touch
   int marker_id = 0;
+  std::string marker_family;          // "stag_hd21", "apriltag_36h11", ...; empty: the robot's vision.dictionary
   double marker_size_m = 0.040;
   Eigen::Isometry3d T_inst_marker = Eigen::Isometry3d::Identity();
   geometry::TouchPlanSpec touch;      // relative to the corner, i.e. to the marker through T_inst_marker

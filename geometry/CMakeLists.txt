@@ -15,10 +15,20 @@ target_link_libraries(platehand_geometry PUBLIC Eigen3::Eigen PRIVATE PkgConfig:
 
 # Marker detection and pose: its own OpenCV-linked target. Nothing RT links it.
 if(PLATEHAND_BUILD_VISION)
+  # The STag codebooks (marker/stag/HD*.txt, MIT) are embedded as text.
+  foreach(hd 11 13 15 17 19 21 23)
+    set(stag_file ${CMAKE_CURRENT_SOURCE_DIR}/marker/stag/HD${hd}.txt)
+    file(READ ${stag_file} STAG_HD${hd})
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${stag_file})
+  endforeach()
+  configure_file(marker/stag_codebooks.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/stag_codebooks.cpp @ONLY)
   add_library(platehand_geometry_marker STATIC
     marker/camera_model.cpp
     marker/edge_refine.cpp
     marker/marker_detector.cpp
+    marker/stag.cpp
+    marker/stag_detector.cpp
+    ${CMAKE_CURRENT_BINARY_DIR}/stag_codebooks.cpp
   )
   target_include_directories(platehand_geometry_marker PUBLIC ${PROJECT_SOURCE_DIR})
   target_include_directories(platehand_geometry_marker SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -76,6 +76,8 @@ platehand_test(cycle_test tools/determinism_test.cpp
 if(PLATEHAND_BUILD_VISION)
   platehand_test(lab_test tools/lab_session_test.cpp LIBS platehand_app LABELS lab)
   platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_app platehand_drivers_opencv_camera LABELS vision)
+  platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_app LABELS unit)
+  platehand_test(lab_stag_test tools/lab_session_stag_test.cpp LIBS platehand_app LABELS vision)
 endif()
 
 # The operator-new counter replaces global new/delete: not under sanitizers, which own them.
@@ -90,7 +92,7 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-foreach(check localize evals run run_real_clock vision can config wires)
+foreach(check localize evals run run_real_clock vision stag can config wires)
   add_test(NAME cli.${check}
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
@@ -99,7 +101,7 @@ set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli
 # Whole protocols through the binary: under ASan each takes 1-4 minutes (cli.run 222 s),
 # and the code they drive is the lab, executor and driver code whose own tests ASan runs.
 # The release suite runs them; the sanitizer stage leaves out the label "scenario".
-set_tests_properties(cli.run cli.run_real_clock cli.vision cli.can PROPERTIES LABELS "cli;scenario")
+set_tests_properties(cli.run cli.run_real_clock cli.vision cli.stag cli.can PROPERTIES LABELS "cli;scenario")
 # A real-clock pick and place over the wires: the release suite runs it, the sanitizer
 # builds (whose drivers' own tests do run) leave it out.
 set_tests_properties(cli.wires PROPERTIES LABELS "cli;slow")

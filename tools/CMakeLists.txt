@@ -31,6 +31,7 @@ add_executable(platehand
   cli/cmd_eval.cpp
   cli/opencv_handeye.cpp
   cli/cmd_eval_markers.cpp
+  cli/eval_markers_modes.cpp
   cli/cmd_detect.cpp
   cli/cmd_sim_render_board.cpp
   cli/cmd_calibrate_camera.cpp

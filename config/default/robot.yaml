@@ -108,7 +108,7 @@ insertion:
   search_mm: 3.0        # how far below the expected seat it looks for it before keeping the plate
 
 vision:
-  dictionary: apriltag_36h11   # the study used STag, which has no Debian package
+  dictionary: apriltag_36h11   # or stag_hd21 (the study's STag); a lab instrument's marker.family overrides it
   refinement: edge_fit         # none | subpixel | contour | apriltag | edge_fit (aruco subpixel + border line fit)
   camera: {width: 640, height: 480, fx: 600, fy: 600, cx: 319.5, cy: 239.5, distortion: [-0.08, 0.05, 0.0005, -0.0004, 0.0]}
   # calibration_file: camera.yaml    # OpenCV FileStorage from `platehand calibrate camera`; overrides camera

@@ -93,7 +93,7 @@ robot:
   - {key: insertion.seat_force_n, type: number, unit: N, above: 0, max: 60, meaning: "R2's insertion ends when its robot measures this force on the tool (must be below touch.transfer_contact_force_n); a contact more than half the nest's lip before the seat is the lip: the plate is kept"}
   - {key: insertion.speed_mm_s, type: number, unit: mm/s, above: 0, max: 100, meaning: "R2's speed from the approach pose into the nest"}
   - {key: insertion.search_mm, type: number, unit: mm, above: 0, max: 20, meaning: "how far past the expected seat R2 looks for it; no contact there keeps the plate"}
-  - {key: vision.dictionary, type: text, meaning: "marker dictionary: apriltag_36h11, aruco_4x4_50, ... or OpenCV's DICT_ names"}
+  - {key: vision.dictionary, type: text, meaning: "marker dictionary: apriltag_36h11, aruco_4x4_50, ... or OpenCV's DICT_ names; stag_hd11 ... stag_hd23 for STag"}
   - {key: vision.refinement, type: choice, choices: [none, subpixel, contour, apriltag, edge_fit], meaning: "marker corner refinement"}
   - {key: vision.camera.width, type: integer, unit: px, min: 16, max: 16384, meaning: "the lens the controller believes: image width"}
   - {key: vision.camera.height, type: integer, unit: px, min: 16, max: 16384, meaning: "image height"}
@@ -124,7 +124,8 @@ lab:
   - {key: "instruments[].face3", type: choice, choices: [+y, -y], meaning: "which side face 3 faces in the corner frame"}
   - {key: "instruments[].box_mm", type: numbers, length: 3, unit: mm, above: 0, max: 10000, meaning: "a plain box with its touch corner at the origin (or touch_boxes)"}
   - {key: "instruments[].touch_boxes", type: list, meaning: "boxes [{size_mm, pose}] that make up the touch faces, in the corner frame"}
-  - {key: "instruments[].marker.id", type: integer, min: 0, max: 586, meaning: "the fiducial's id (AprilTag 36h11: 0..586); unique in the lab"}
+  - {key: "instruments[].marker.id", type: integer, min: 0, max: 22308, meaning: "the fiducial's id in its family (AprilTag 36h11: 0..586, STag HD21: 0..11); unique in the lab"}
+  - {key: "instruments[].marker.family", type: text, meaning: "the fiducial's family (stag_hd21, apriltag_36h11, ...); default the robot's vision.dictionary"}
   - {key: "instruments[].marker.size_mm", type: number, unit: mm, above: 0, max: 1000, meaning: "the fiducial's printed side"}
   - {key: "instruments[].marker.pose", type: pose, meaning: "T_inst_marker: the marker in the corner frame"}
   - {key: "instruments[].touch.points_per_face", type: numbers, length: 3, min: 1, max: 24, meaning: "contacts on faces 1, 2, 3: at least 3-2-1; more gives outlier detection"}

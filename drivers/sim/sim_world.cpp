@@ -150,6 +150,7 @@ std::optional<SimWorld::MarkerInView> SimWorld::marker_in_view() {
   const auto& inst = lab_.instrument(lab_.station(station_).instrument);
   MarkerInView m;
   m.id = inst.marker_id;
+  m.family = inst.marker_family;
   m.size_m = inst.marker_size_m;
   m.T_world_marker = T_world_map_locked() * T_map_inst_.at(inst.name) * inst.T_inst_marker;
   return m;

@@ -64,6 +64,7 @@ class SimWorld {
   // The marker of the current station's instrument, in the world frame (none: no station).
   struct MarkerInView {
     int id = -1;
+    std::string family;  // empty: the robot's dictionary
     double size_m = 0.0;
     Eigen::Isometry3d T_world_marker = Eigen::Isometry3d::Identity();
   };

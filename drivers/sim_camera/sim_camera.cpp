@@ -2,12 +2,15 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "geometry/marker/dictionary_names.hpp"
 #include "geometry/marker/marker_detector.hpp"
+#include "geometry/marker/stag.hpp"
 
 namespace platehand::drivers::sim_camera {
 
@@ -226,8 +229,36 @@ void SimCameraRenderer::render(const geometry::Pose& T_world_cam, const std::vec
   img.convertTo(out, CV_8U);  // saturating
 }
 
+namespace {
+// An STag marker drawn from its geometry (geometry/marker/stag.hpp): the black square, the
+// white disc, the code's dots, and the 0.125 S quiet zone, at kTexels texels across.
+TexturedPlane make_stag_plane(const std::string& library, int id, double marker_size_m, const geometry::Pose& T_world_marker) {
+  namespace stag = geometry::marker::stag;
+  const stag::Codebook& book = stag::codebook(library);
+  if (id < 0 || id >= book.size())
+    throw std::invalid_argument(library + " has ids 0 to " + std::to_string(book.size() - 1) + ", not " + std::to_string(id));
+  const stag::Codeword code = book.code(id);
+  constexpr int kTexels = 800;
+  constexpr double kSpan = 1.0 + 2 * stag::kQuietZone;  // printed width, in sides
+  TexturedPlane p;
+  p.texture = cv::Mat(kTexels, kTexels, CV_8U);
+  for (int r = 0; r < kTexels; ++r) {
+    std::uint8_t* row = p.texture.ptr<std::uint8_t>(r);
+    for (int c = 0; c < kTexels; ++c) {
+      const double u = (c + 0.5) / kTexels * kSpan - stag::kQuietZone, v = (r + 0.5) / kTexels * kSpan - stag::kQuietZone;
+      row[c] = stag::is_black(code, u, v) ? 30 : 235;  // printed black is not 0
+    }
+  }
+  p.size_m = cv::Size2d(marker_size_m * kSpan, marker_size_m * kSpan);
+  p.T_world_plane = T_world_marker;
+  return p;
+}
+}  // namespace
+
 TexturedPlane make_marker_plane(const std::string& dictionary, int id, double marker_size_m,
                                 const geometry::Pose& T_world_marker) {
+  const std::string name = geometry::marker::canonical_dictionary_name(dictionary);
+  if (geometry::marker::stag::is_stag(name)) return make_stag_plane(name, id, marker_size_m, T_world_marker);
   const int bits = geometry::marker::dictionary_marker_bits(dictionary);
   cv::Mat bitmap;
   cv::aruco::drawMarker(geometry::marker::dictionary_by_name(dictionary), id, bits + 2, bitmap, 1);

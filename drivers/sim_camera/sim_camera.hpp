@@ -58,7 +58,9 @@ class SimCameraRenderer {
 };
 
 // Marker bitmap with a two-cell white quiet zone, one texel per cell; its plane is
-// (bits + 6) / (bits + 2) times the marker's black-square size.
+// (bits + 6) / (bits + 2) times the marker's black-square size. An STag library
+// ("stag_hd21") draws that marker from its geometry, with its 0.125-side quiet zone.
+// Throws std::invalid_argument for an unknown dictionary or id.
 TexturedPlane make_marker_plane(const std::string& dictionary, int id, double marker_size_m,
                                 const geometry::Pose& T_world_marker);
 

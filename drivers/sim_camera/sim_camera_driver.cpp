@@ -27,9 +27,12 @@ hal::ReturnType SimCameraDriver::capture(hal::CameraFrame& frame, std::int64_t) 
   std::vector<TexturedPlane> planes;
   const auto marker = world_.marker_in_view();
   if (marker && !world_.take_hidden_frame()) {
-    auto it = marker_planes_.find(marker->id);
+    // Each instrument's marker as the lab file prints it (its family, else the robot's).
+    const std::string& family = marker->family.empty() ? dictionary_ : marker->family;
+    const auto key = std::make_pair(family, marker->id);
+    auto it = marker_planes_.find(key);
     if (it == marker_planes_.end())
-      it = marker_planes_.emplace(marker->id, make_marker_plane(dictionary_, marker->id, marker->size_m, geometry::Pose::Identity())).first;
+      it = marker_planes_.emplace(key, make_marker_plane(family, marker->id, marker->size_m, geometry::Pose::Identity())).first;
     TexturedPlane plane = it->second;
     plane.T_world_plane = marker->T_world_marker;
     planes.push_back(plane);

@@ -26,7 +26,7 @@ class SimCameraDriver final : public hal::CameraInterface {
   std::string dictionary_;
   SimCameraRenderer renderer_;
   hal::CameraIntrinsics intrinsics_;
-  std::map<int, TexturedPlane> marker_planes_;  // per marker id, at unit pose
+  std::map<std::pair<std::string, int>, TexturedPlane> marker_planes_;  // per (family, id), at unit pose
   cv::Mat image_;
   std::uint64_t frames_ = 0;
 };

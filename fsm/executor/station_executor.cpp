@@ -1,5 +1,7 @@
 #include "fsm/executor/station_executor.hpp"
 
+#include "geometry/marker/dictionary_names.hpp"
+
 #include <csignal>
 
 #include <algorithm>
@@ -67,10 +69,19 @@ StationExecutor::StationExecutor(const config::RobotConfig& robot, const config:
   for (const auto& i : lab_.instruments)
     if (!instruments_.count(i.name) || !instruments_.at(i.name))
       throw std::invalid_argument("station executor: no driver for instrument '" + i.name + "'");
-  geometry::marker::DetectorOptions det;
-  det.dictionary = robot_.vision.dictionary;
-  det.refinement = geometry::marker::parse_corner_refinement(robot_.vision.refinement);
-  detector_ = std::make_shared<const geometry::marker::MarkerDetector>(det);
+  // One detector per marker family the lab prints (an instrument's own, else the robot's).
+  for (const auto& i : lab_.instruments) {
+    const std::string family = i.marker_family.empty() ? robot_.vision.dictionary : i.marker_family;
+    if (i.marker_id >= geometry::marker::dictionary_size(family))
+      throw std::invalid_argument("instrument '" + i.name + "': marker id " + std::to_string(i.marker_id) + " is not in " + family +
+                                  " (ids 0 to " + std::to_string(geometry::marker::dictionary_size(family) - 1) +
+                                  "); set its marker.family or vision.dictionary");
+    if (detectors_.count(family)) continue;
+    geometry::marker::DetectorOptions det;
+    det.dictionary = family;
+    det.refinement = geometry::marker::parse_corner_refinement(robot_.vision.refinement);
+    detectors_.emplace(family, std::make_shared<const geometry::marker::MarkerDetector>(det));
+  }
   camera_model_ = geometry::marker::CameraModel::from_intrinsics(robot_.vision.camera);
   // R2's gripper is not commanded here: it may hold a plate (check_gripper_against_custody).
 }
@@ -416,7 +427,8 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
     std::optional<std::optional<Pose>> estimate = link_.run_job(
         jobs_,
         [frames = std::move(frames), tool_poses = std::move(tool_poses), X, prior, level_axis, min_frames,
-         marker_id = inst.marker_id, marker_size_m = inst.marker_size_m, detector = detector_,
+         marker_id = inst.marker_id, marker_size_m = inst.marker_size_m,
+         detector = detectors_.at(inst.marker_family.empty() ? robot_.vision.dictionary : inst.marker_family),
          camera_model = camera_model_]() -> std::optional<Pose> {
           geometry::PoseFilterOptions fo;
           fo.level_z = true;

@@ -152,7 +152,8 @@ class StationExecutor {
   StationLimits limits_;
   ExecutorHooks hooks_;
   JobRunner jobs_;
-  std::shared_ptr<const geometry::marker::MarkerDetector> detector_;  // shared with the jobs that use it
+  // Per marker family, shared with the jobs that use them.
+  std::map<std::string, std::shared_ptr<const geometry::marker::MarkerDetector>> detectors_;
   geometry::marker::CameraModel camera_model_;
   std::map<std::string, Eigen::Isometry3d> T_map_inst_taught_;
   std::map<std::string, Eigen::Isometry3d> marker_memory_;  // last T_map_marker estimate per station

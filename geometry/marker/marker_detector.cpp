@@ -44,9 +44,11 @@ const DictionaryEntry kDictionaries[] = {
     {"aruco_4x4_50", cv::aruco::DICT_4X4_50, 4},           {"aruco_5x5_100", cv::aruco::DICT_5X5_100, 5},
     {"aruco_6x6_250", cv::aruco::DICT_6X6_250, 6},         {"aruco_original", cv::aruco::DICT_ARUCO_ORIGINAL, 5},
 };
-static_assert(std::size(kDictionaries) == std::size(kDictionaryNames), "the config's names and the detector's table differ");
+static_assert(std::size(kDictionaries) == kArucoDictionaryCount, "the config's names and the detector's table differ");
 const DictionaryEntry& entry(const std::string& given) {
   const std::string name = canonical_dictionary_name(given);
+  if (stag::is_stag(name))
+    throw std::invalid_argument("'" + name + "' is an STag library, not one of OpenCV's ArUco/AprilTag dictionaries");
   for (const auto& e : kDictionaries)
     if (name == e.name) return e;
   std::string known;
@@ -74,8 +76,16 @@ std::vector<cv::Point3d> marker_object_points(double s) {
 }
 
 MarkerDetector::MarkerDetector(const DetectorOptions& options)
-    : options_(options), dictionary_(dictionary_by_name(options.dictionary)),
-      parameters_(cv::aruco::DetectorParameters::create()), bits_(dictionary_marker_bits(options.dictionary)) {
+    : options_(options), parameters_(cv::aruco::DetectorParameters::create()) {
+  options_.dictionary = canonical_dictionary_name(options_.dictionary);
+  if (stag::is_stag(options_.dictionary)) {
+    stag_ = &stag::codebook(options_.dictionary);
+    options_.stag.edge_fit_corners = options_.refinement == CornerRefinement::kEdgeFit;
+    options_.stag.edge = options_.edge;
+    return;
+  }
+  dictionary_ = dictionary_by_name(options_.dictionary);
+  bits_ = dictionary_marker_bits(options_.dictionary);
   switch (options_.refinement) {
     case CornerRefinement::kNone: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE; break;
     case CornerRefinement::kSubpix: parameters_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX; break;
@@ -172,6 +182,18 @@ std::vector<MarkerObservation> MarkerDetector::detect(const cv::Mat& gray, const
   const cv::Rect full(0, 0, gray.cols, gray.rows);
   const cv::Rect roi = roi_in.area() > 0 ? (roi_in & full) : full;
   if (roi.area() <= 0) return out;
+  if (stag_) {
+    for (const stag::StagCandidate& c : stag::find_stag(gray, camera, *stag_, options_.stag, roi)) {
+      MarkerObservation o;
+      o.id = c.id;
+      o.corners = c.corners;
+      o.corners_refined = options_.stag.edge_fit_corners ? 4 : 0;
+      const auto size = sizes.find(o.id);
+      if (size != sizes.end()) estimate_pose(gray, camera, size->second, priors, o);
+      out.push_back(o);
+    }
+    return out;
+  }
   std::vector<std::vector<cv::Point2f>> corners;
   std::vector<int> ids;
   cv::aruco::detectMarkers(gray(roi), dictionary_, corners, ids, parameters_);
@@ -265,7 +287,36 @@ void MarkerDetector::estimate_pose(const cv::Mat& gray, const CameraModel& camer
     o.T_cam_marker_alternative = to_pose(rvecs[static_cast<std::size_t>(1 - chosen)], tvecs[static_cast<std::size_t>(1 - chosen)]);
   }
   cv::Mat rvec = rvecs[static_cast<std::size_t>(chosen)].clone(), tvec = tvecs[static_cast<std::size_t>(chosen)].clone();
-  if (options_.use_internal_corners) {
+  if (stag_ && options_.stag.ellipse_refinement) {
+    // STag's step: the disc's edge refines the pose the square gave. Near a frontal view
+    // the square's two IPPE solutions are a small tilt apart and each refines to its own
+    // local fit; without a prior deciding, both are refined and the disc picks the one
+    // that fits it better (the ellipse's perspective tells them apart).
+    const std::vector<cv::Point2d> edge = stag::disc_edge_points(gray, o.corners, stag_->code(o.id), options_.stag);
+    cv::Mat r = rvec.clone(), t = tvec.clone();
+    stag::DiscRefineResult d = stag::refine_pose_with_disc(camera, size_m, o.corners, edge, r, t);
+    if (n >= 2 && !o.chose_by_prior) {
+      cv::Mat r2 = rvecs[static_cast<std::size_t>(1 - chosen)].clone(), t2 = tvecs[static_cast<std::size_t>(1 - chosen)].clone();
+      const stag::DiscRefineResult d2 = stag::refine_pose_with_disc(camera, size_m, o.corners, edge, r2, t2);
+      if (d2.refined && (!d.refined || d2.total_rms_px < d.total_rms_px)) {
+        o.T_cam_marker_alternative = to_pose(r, t);
+        r = r2;
+        t = t2;
+        d = d2;
+      }
+    }
+    if (d.refined) {
+      rvec = r;
+      tvec = t;
+      o.disc_edge_points = d.edge_points;
+      o.disc_rms_px = d.disc_rms_px;
+      std::vector<cv::Point2d> reprojected;
+      cv::projectPoints(marker_object_points(size_m), rvec, tvec, camera.K, camera.distortion, reprojected);
+      double sum = 0;
+      for (std::size_t i = 0; i < 4; ++i) sum += cv::norm(reprojected[i] - image[i]);
+      o.reprojection_error_px = sum / 4.0;
+    }
+  } else if (!stag_ && options_.use_internal_corners) {
     // Cell corners inside the marker where the pattern turns (L and X junctions) are
     // located to sub-pixel by cornerSubPix and added to the four outer corners.
     const int cells_n = bits_ + 2;
@@ -317,6 +368,18 @@ std::vector<MarkerObservation> MarkerDetector::track(const cv::Mat& gray, const 
                                                      const std::vector<MarkerObservation>& previous,
                                                      const std::map<int, Pose>& priors) const {
   std::vector<MarkerObservation> out;
+  if (stag_) {
+    // STag has no cell grid to check in place: detect in a window around each old marker.
+    for (const MarkerObservation& before : previous) {
+      std::vector<cv::Point2f> pts(before.corners.begin(), before.corners.end());
+      cv::Rect r = cv::boundingRect(pts);
+      const int grow = std::max(8, r.width / 4);
+      r = cv::Rect(r.x - grow, r.y - grow, r.width + 2 * grow, r.height + 2 * grow);
+      for (const MarkerObservation& o : detect(gray, camera, sizes, r, priors))
+        if (o.id == before.id) out.push_back(o);
+    }
+    return out;
+  }
   for (const MarkerObservation& before : previous) {
     MarkerObservation o;
     o.id = before.id;

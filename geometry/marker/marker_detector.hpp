@@ -1,5 +1,6 @@
 #pragma once
-// Fiducial detection (OpenCV 4.6 contrib aruco, AprilTag 36h11 by default) and marker
+// Fiducial detection (OpenCV 4.6 contrib aruco, AprilTag 36h11 by default; STag through
+// stag_detector.hpp) and marker
 // pose (solvePnP IPPE_SQUARE, both solutions kept, disambiguated by reprojection-error
 // ratio and by a prior pose). Non-RT: runs in the vision worker.
 #include <array>
@@ -13,6 +14,7 @@
 
 #include "geometry/marker/camera_model.hpp"
 #include "geometry/marker/edge_refine.hpp"
+#include "geometry/marker/stag_detector.hpp"
 #include "geometry/se3.hpp"
 
 namespace platehand::geometry::marker {
@@ -22,7 +24,8 @@ CornerRefinement parse_corner_refinement(const std::string& name);  // throws st
 const char* to_string(CornerRefinement refinement) noexcept;
 
 // "apriltag_36h11" (default), "apriltag_25h9", "apriltag_16h5", "apriltag_36h10",
-// "aruco_4x4_50", "aruco_5x5_100", "aruco_6x6_250", "aruco_original". Throws on others.
+// "aruco_4x4_50", "aruco_5x5_100", "aruco_6x6_250", "aruco_original". Throws on others
+// (the STag libraries too: they are no OpenCV dictionary).
 cv::Ptr<cv::aruco::Dictionary> dictionary_by_name(const std::string& name);
 int dictionary_marker_bits(const std::string& name);
 
@@ -31,8 +34,11 @@ struct DetectorOptions {
   CornerRefinement refinement = CornerRefinement::kEdgeFit;  // aruco subpix, then edge fit
   double ambiguity_ratio = 4.0;   // second/first reprojection error below this: ambiguous
   double prior_max_rotation_rad = deg_to_rad(25.0);
-  bool use_internal_corners = true;  // refine the pose with the marker's own cell corners
+  bool use_internal_corners = true;  // refine the pose with the marker's own cell corners (not STag)
   EdgeRefineOptions edge;
+  // STag ("stag_hd11" ... "stag_hd23"): the corners are the border's edge fit when
+  // `refinement` is edge_fit, else the contour's; the disc's edge then refines the pose.
+  stag::StagOptions stag;
 };
 
 struct MarkerObservation {
@@ -46,6 +52,8 @@ struct MarkerObservation {
   bool ambiguous = false;                  // the two IPPE solutions are hard to tell apart
   bool chose_by_prior = false;
   int corners_refined = 0;                 // edge_fit: corners moved by the edge fit (others kept the detector's)
+  int disc_edge_points = 0;                // STag: edge points of the disc in its pose refinement (0: not refined)
+  double disc_rms_px = 0.0;                // STag: their RMS distance from the refined disc's image
 };
 
 class MarkerDetector {
@@ -78,6 +86,7 @@ class MarkerDetector {
   cv::Ptr<cv::aruco::Dictionary> dictionary_;
   cv::Ptr<cv::aruco::DetectorParameters> parameters_;
   int bits_ = 6;
+  const stag::Codebook* stag_ = nullptr;  // set for an STag library (then dictionary_ is empty)
 };
 
 // Marker corners in the marker frame, IPPE_SQUARE order.

@@ -63,7 +63,13 @@ TEST(LabConfig, NegativeSizes) {
   expect_error(replace(default_lab_yaml(), "box_mm: [320, 240, 220]", "box_mm: [320, -240, 220]"), "instruments[2].box_mm[1]",
                "must be > 0 and <= 10000 mm, got -240");
   expect_error(replace(default_lab_yaml(), "speed_mm_s: 400", "speed_mm_s: -400"), "base.speed_mm_s", "must be > 0");
-  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 600,"), "instruments[2].marker.id", "0..586");
+  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 600, family: apriltag_36h11,"), "instruments[2].marker.id",
+               "apriltag_36h11 has ids 0 to 586");
+  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 12, family: stag_hd21,"), "instruments[2].marker.id",
+               "stag_hd21 has ids 0 to 11");
+  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 4, family: stag_hd12,"), "instruments[2].marker.family",
+               "unknown marker family");
+  expect_error(replace(default_lab_yaml(), "marker: {id: 4,", "marker: {id: 30000,"), "instruments[2].marker.id", "22308");
   expect_error(replace(default_lab_yaml(), "pocket_mm: [129.5, 87.0]", "pocket_mm: [100, 87.0]"),
                "instruments[2].nest.pocket_mm", "larger than the ANSI/SLAS plate");
 }

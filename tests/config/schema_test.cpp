@@ -47,6 +47,7 @@ TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
                                           "vision.calibration_file",
                                           "instruments[].touch_boxes",
                                           "instruments[].box_mm",
+                                          "instruments[].marker.family",
                                           "stations[].navigate_mission",
                                           "stations[].dock_mission",
                                           // platehand hil's endpoints: defaults in tools/app/hil_world.hpp

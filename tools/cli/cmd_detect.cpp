@@ -13,6 +13,7 @@
 
 #include "drivers/opencv_camera/frame_source.hpp"
 #include "drivers/sim_camera/sim_camera.hpp"
+#include "geometry/marker/dictionary_names.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
@@ -40,7 +41,8 @@ constexpr const char* kDetectHelp =
     "                        [--marker-mm S] [--refinement R] [--json]\n"
     "  A text line per frame; with --json one JSON object per frame: frame (name or index), markers\n"
     "  [{id, corners, T_cam_marker (4x4, mm), reprojection_error_px, ambiguous}].\n"
-    "  Defaults: --dict apriltag_36h11 (or OpenCV's DICT_ names), --marker-mm 40, --refinement edge_fit\n"
+    "  Defaults: --dict apriltag_36h11 (or OpenCV's DICT_ names; stag_hd11 ... stag_hd23 read STag), --marker-mm 40,\n"
+    "  --refinement edge_fit\n"
     "  (none, subpixel, contour, apriltag, edge_fit).\n";
 }  // namespace
 
@@ -48,19 +50,21 @@ int cmd_detect(const Argv& argv) {
   if (wants_help(argv, kDetectHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--source", "--camera", "--dict", "--marker-mm", "--refinement"});
   const std::string source_spec = args.required_text("--source");
+  // The arguments first (usage errors), then the files they name (input errors).
+  marker::DetectorOptions options;
+  options.dictionary = marker::canonical_dictionary_name(args.text("--dict", options.dictionary));
+  if (!marker::is_known_dictionary(options.dictionary))
+    throw UsageError("--dict: unknown marker dictionary '" + options.dictionary + "' (" + marker::dictionary_name_list() + ")");
+  try {
+    if (args.has("--refinement")) options.refinement = marker::parse_corner_refinement(args.text("--refinement", ""));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
   marker::CameraModel camera;
   try {
     camera = marker::load_camera_model(args.required_text("--camera"));
   } catch (const std::runtime_error& e) {
     throw InputError(std::string("--camera ") + e.what());
-  }
-  marker::DetectorOptions options;
-  options.dictionary = args.text("--dict", options.dictionary);
-  try {
-    marker::dictionary_by_name(options.dictionary);
-    if (args.has("--refinement")) options.refinement = marker::parse_corner_refinement(args.text("--refinement", ""));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
   }
   const double size = args.number("--marker-mm", 40.0, 1.0, 2000.0) * 1e-3;
   std::unique_ptr<drivers::opencv_camera::FrameSource> source;
@@ -79,7 +83,7 @@ int cmd_detect(const Argv& argv) {
   if (source->activate() != hal::CallbackReturn::kSuccess) throw InputError("--source " + args.text("--source", "") + ": the frame source did not start");
   const marker::MarkerDetector detector(options);
   std::map<int, double> sizes;
-  for (int id = 0; id < 1000; ++id) sizes[id] = size;  // every id at the given size
+  for (int id = 0; id < marker::dictionary_size(options.dictionary); ++id) sizes[id] = size;  // every id at the given size
   long frames = 0, with_markers = 0;
   const bool is_live = source_spec.rfind("v4l2:", 0) == 0;
   for (;;) {

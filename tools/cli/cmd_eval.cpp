@@ -37,7 +37,8 @@ constexpr const char* kHelp =
     "      N simulated R1 poses per dataset, D datasets; ours against OpenCV's methods.\n"
     "      Defaults: --poses 15, --datasets 50, --seed 1, --noise-mm 0.5, --noise-deg 0.2.\n"
     "  markers [--frames N] [--seed S] [--resolution WxH] [--noise SIGMA] ...   (platehand eval markers --help)\n"
-    "      Rendered 40 mm AprilTag from random viewpoints: detection rate, pose and corner errors, flips, fps.\n"
+    "      Rendered 40 mm markers (AprilTag, or --dict stag_hd21 ...) from random viewpoints: detection rate,\n"
+    "      pose and corner errors, flips, fps; --jitter (pose spread on static views), --false-positives N.\n"
     "  can-stream [--seconds S] [--bus SPEC] [--rate HZ]   (platehand eval can-stream --help)\n"
     "      A 1 kHz RFT stream from a separate process into the driver: frames lost, send-to-loop latency.\n";
 

@@ -13,10 +13,13 @@
 
 #include "drivers/opencv_camera/frame_source.hpp"
 #include "drivers/sim_camera/sim_camera.hpp"
+#include "geometry/marker/dictionary_names.hpp"
 #include "geometry/marker/marker_detector.hpp"
+#include "geometry/marker/stag.hpp"
 #include "geometry/pose_filter.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/eval_markers_modes.hpp"
 #include "tools/cli/stats.hpp"
 
 namespace platehand::tools {
@@ -53,10 +56,12 @@ cv::Rect roi_around(const std::array<cv::Point2d, 4>& corners, const cv::Size& s
 }
 
 int eval_markers(const Argv& argv) {
-  const Args args(argv, {"--json"}, {"--frames", "--seed", "--resolution", "--noise", "--marker-mm", "--refinement",
-                                     "--dict", "--frames-per-view"});
+  const Args args(argv, {"--json", "--jitter", "--no-ellipse"},
+                  {"--frames", "--seed", "--resolution", "--noise", "--marker-mm", "--refinement", "--dict", "--frames-per-view",
+                   "--false-positives", "--images"});
   const long frames = args.integer("--frames", 500, 1, 100000);
-  const long per_view = args.integer("--frames-per-view", 5, 1, 100);
+  const bool jitter = args.flag("--jitter");
+  const long per_view = args.integer("--frames-per-view", jitter ? 100 : 5, jitter ? 2 : 1, jitter ? 10000 : 100);
   const std::uint64_t seed = args.seed("--seed", 1);
   const double size = args.number("--marker-mm", 40.0, 5.0, 500.0) * 1e-3;
   drivers::sim_camera::SimCameraParams params;
@@ -71,17 +76,38 @@ int eval_markers(const Argv& argv) {
     params.camera.size = cv::Size(w, h);
   }
   marker::DetectorOptions options;
-  options.dictionary = args.text("--dict", options.dictionary);
+  options.dictionary = marker::canonical_dictionary_name(args.text("--dict", options.dictionary));
+  if (!marker::is_known_dictionary(options.dictionary))
+    throw UsageError("--dict: unknown marker dictionary '" + options.dictionary + "' (" + marker::dictionary_name_list() + ")");
   try {
     if (args.has("--refinement")) options.refinement = marker::parse_corner_refinement(args.text("--refinement", ""));
-    marker::dictionary_by_name(options.dictionary);
   } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
+    throw UsageError(std::string("--refinement: ") + e.what());
   }
+  const bool stag = marker::stag::is_stag(options.dictionary);
+  if (args.flag("--no-ellipse")) {
+    if (!stag) throw UsageError("--no-ellipse is STag's (the disc step); --dict " + options.dictionary + " has no disc");
+    options.stag.ellipse_refinement = false;
+  }
+  if (jitter && args.has("--false-positives")) throw UsageError("--jitter and --false-positives are two modes: give one");
+  if (args.has("--images") && !args.has("--false-positives")) throw UsageError("--images adds photos to --false-positives");
+  EvalMarkersSetup setup{params, options, size, seed, per_view, args.flag("--json")};
+  if (jitter) return eval_markers_jitter(setup);
+  if (args.has("--false-positives"))
+    return eval_markers_false_positives(setup, args.integer("--false-positives", 10000, 1, 10000000), args.text("--images", ""));
   marker::DetectorOptions plain = options;
   plain.refinement = marker::CornerRefinement::kSubpix;
   const marker::MarkerDetector detector(options), plain_detector(plain);
   drivers::sim_camera::SimCameraRenderer renderer(params, seed);
+  // Another family is judged on the views where AprilTag 36h11 (our default) detects: the
+  // same view rendered with that marker, through its own renderer (its own noise).
+  const bool against_apriltag = options.dictionary != "apriltag_36h11";
+  const marker::MarkerDetector apriltag_detector{marker::DetectorOptions{}};
+  drivers::sim_camera::SimCameraRenderer apriltag_renderer(params, seed + 1000003);
+  const std::vector<drivers::sim_camera::TexturedPlane> apriltag_planes = {
+      drivers::sim_camera::make_marker_plane("apriltag_36h11", 0, size, Pose::Identity())};
+  long apriltag_detected = 0, detected_where_apriltag = 0;
+  cv::Mat apriltag_image;
   std::mt19937_64 rng(seed * 31 + 7);
   std::uniform_real_distribution<double> u01(0, 1), u(-1, 1);
 
@@ -133,6 +159,13 @@ int eval_markers(const Argv& argv) {
       const marker::MarkerObservation* o = nullptr;
       for (const auto& ob : obs)
         if (ob.id == 0 && ob.has_pose) o = &ob;
+      if (against_apriltag) {
+        apriltag_renderer.render(T_world_cam, apriltag_planes, {}, apriltag_image);
+        bool seen = false;
+        for (const auto& ob : apriltag_detector.detect(apriltag_image, params.camera, sizes)) seen = seen || (ob.id == 0 && ob.has_pose);
+        apriltag_detected += seen;
+        detected_where_apriltag += seen && o;
+      }
       if (!o) continue;
       ++detected;
       have_track = true;
@@ -161,6 +194,7 @@ int eval_markers(const Argv& argv) {
       {"resolution", std::to_string(params.camera.size.width) + "x" + std::to_string(params.camera.size.height)},
       {"noise", params.noise_sigma},
       {"refinement", marker::to_string(options.refinement)},
+      {"dictionary", options.dictionary},
       {"detection_rate", static_cast<double>(detected) / static_cast<double>(frames)},
       // No detection means no error figures (null), never an error of zero.
       {"pos_err_mm", pos_err.empty() ? nlohmann::json(nullptr)
@@ -180,19 +214,29 @@ int eval_markers(const Argv& argv) {
       {"fps_full", full_n ? full_n / full_s : 0.0},
       {"fps_roi", roi_n ? roi_n / roi_s : 0.0},
   };
+  if (stag) report["ellipse_refinement"] = options.stag.ellipse_refinement;
+  if (against_apriltag) {
+    report["apriltag_36h11_detected_frames"] = apriltag_detected;
+    report["detection_where_apriltag_detects"] =
+        apriltag_detected ? nlohmann::json(static_cast<double>(detected_where_apriltag) / static_cast<double>(apriltag_detected))
+                          : nlohmann::json(nullptr);
+  }
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;
   } else {
-    std::printf("eval markers: %ld frames (%ld views), detection rate %.3f\n", frames, views,
+    std::printf("eval markers: %s, %ld frames (%ld views), detection rate %.3f\n", options.dictionary.c_str(), frames, views,
                 report["detection_rate"].get<double>());
+    if (against_apriltag && apriltag_detected)
+      std::printf("  detected in %.3f of the %ld frames where apriltag_36h11 detects at the same view\n",
+                  report["detection_where_apriltag_detects"].get<double>(), apriltag_detected);
     if (pos_err.empty()) {
       std::printf("  no marker was detected: no error figures\n");
     } else {
       std::printf("  position error mean %.3f p95 %.3f max %.3f mm; rotation mean %.3f p95 %.3f max %.3f deg\n",
                   mean_of(pos_err), percentile_of(pos_err, 95), max_of(pos_err), mean_of(rot_err),
                   percentile_of(rot_err, 95), max_of(rot_err));
-      std::printf("  corner error mean %.3f px (plain aruco subpix %.3f px); flips raw %ld, after filter %ld\n",
-                  mean_of(corner_err), mean_of(corner_err_plain), flips_raw, flips_filtered);
+      std::printf("  corner error mean %.3f px (%s %.3f px); flips raw %ld, after filter %ld\n", mean_of(corner_err),
+                  stag ? "contour corners" : "plain aruco subpix", mean_of(corner_err_plain), flips_raw, flips_filtered);
     }
     std::printf("  %.0f fps full frame, %.0f fps with ROI tracking\n", report["fps_full"].get<double>(),
                 report["fps_roi"].get<double>());
@@ -203,12 +247,21 @@ int eval_markers(const Argv& argv) {
 constexpr const char* kEvalMarkersHelp =
     "usage: platehand eval markers [--frames N] [--frames-per-view K] [--seed S] [--resolution WxH] [--noise SIGMA]\n"
     "                              [--marker-mm S] [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME]\n"
-    "                              [--json]\n"
+    "                              [--no-ellipse] [--json]\n"
+    "       platehand eval markers --jitter [--frames-per-view K] [--dict NAME] [--seed S] [--noise SIGMA] [--json]\n"
+    "       platehand eval markers --false-positives N [--images DIR] [--dict NAME] [--seed S] [--json]\n"
     "  Renders frames of one marker from random viewpoints with the simulated camera and reports detection\n"
     "  rate, corner error, pose error (position, rotation), IPPE flips and frame rates. Defaults: --frames 500,\n"
     "  --frames-per-view 5, --seed 1, --resolution 640x480, --noise 2 (grey levels), --marker-mm 40,\n  --refinement edge_fit,"
     "\n"
-    "  --dict apriltag_36h11 (OpenCV's DICT_ names work too).\n";
+    "  --dict apriltag_36h11 (OpenCV's DICT_ names work too; stag_hd11 ... stag_hd23 are STag's libraries).\n"
+    "  Another --dict than apriltag_36h11 is also judged on the frames where AprilTag 36h11 detects at the same view.\n"
+    "  --no-ellipse: STag's pose from its square alone, without the disc's edge.\n"
+    "  --jitter: the pose's spread over --frames-per-view (100) frames of each of 9 static views (0.25, 0.35, 0.45 m\n"
+    "  by 0, 20, 40 deg), for --dict (and, for STag, without the disc step) and AprilTag 36h11 with its edge fit, and\n"
+    "  the median ratio over the views.\n"
+    "  --false-positives N: N marker-free frames (white noise, blobs, clutter of boxes, discs and dark squares;\n"
+    "  --images DIR adds crops of those photos); exit 1 when any frame gives an id.\n";
 }  // namespace
 
 int cmd_eval_markers(const Argv& argv) {

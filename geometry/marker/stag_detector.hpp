@@ -1,0 +1,64 @@
+#pragma once
+// STag detection, written from the paper: quads from our own contour path (an adaptive
+// threshold at three window sizes, polygons of four convex corners), sub-pixel corners
+// from the border's edges, the 48 bits and 24 known points sampled through the square's
+// homography and thresholded together (Otsu), the codeword matched in its four rotations
+// within the library's correction radius. The pose is then refined with the white disc's
+// edge: sub-pixel edge points on its ellipse, and a pose that maps the disc's circle onto
+// them while the square's corners stay consistent. Non-RT: runs in the vision worker.
+#include <array>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "geometry/marker/camera_model.hpp"
+#include "geometry/marker/edge_refine.hpp"
+#include "geometry/marker/stag.hpp"
+
+namespace platehand::geometry::marker::stag {
+
+struct StagOptions {
+  bool ellipse_refinement = true;   // the paper's step; off: the pose from the square alone
+  bool edge_fit_corners = true;     // corners from the border's edges, else the contour's
+  int min_side_px = 12;             // smaller quads cannot be read (a dot is 0.044 of the side)
+  double min_contrast = 25.0;       // grey levels between the known white and black points
+  int max_known_point_errors = 1;   // of the 12 black and the 12 white
+  int disc_edge_points = 180;       // along the disc's edge, at most (one per pixel of its length)
+  double min_disc_edge_fraction = 0.6;  // a disc whose edge is found at fewer angles is no STag
+  EdgeRefineOptions edge;
+};
+
+struct StagCandidate {
+  int id = -1;
+  int bits_corrected = 0;
+  std::array<cv::Point2d, 4> corners{};  // marker order: top-left, top-right, bottom-right, bottom-left of the code
+};
+
+// Candidates inside `roi` (the full image when empty), one per id (the first found).
+std::vector<StagCandidate> find_stag(const cv::Mat& gray, const CameraModel& camera, const Codebook& book,
+                                     const StagOptions& options, const cv::Rect& roi = cv::Rect());
+
+// Sub-pixel points on the disc's edge (distorted pixels) for the marker `code` with these
+// corners; empty when fewer than options.min_disc_edge_fraction of the angles show an edge.
+// Angles where one of the code's dots is within three blur widths of the edge are left
+// out: its blur darkens the edge and moves it inward (by a tenth of a pixel on a 50 px
+// marker, more under motion blur).
+std::vector<cv::Point2d> disc_edge_points(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners, Codeword code,
+                                          const StagOptions& options);
+
+struct DiscRefineResult {
+  bool refined = false;
+  int edge_points = 0;        // used in the final fit
+  double disc_rms_px = 0.0;   // edge points' distance from the projected disc edge
+  double total_rms_px = 0.0;  // over the corners and the edge points, after the fit
+};
+
+// Refines rvec/tvec (the marker frame of marker_object_points(size_m)) so that the disc's
+// circle projects onto `edge_points` and the corners onto `corners`: each edge point's
+// ray meets the marker's plane at the disc's radius, by Eigen's Levenberg-Marquardt over
+// the six pose parameters; edge points far off the first fit are dropped and it is fitted
+// again.
+DiscRefineResult refine_pose_with_disc(const CameraModel& camera, double size_m, const std::array<cv::Point2d, 4>& corners,
+                                       const std::vector<cv::Point2d>& edge_points, cv::Mat& rvec, cv::Mat& tvec);
+
+}  // namespace platehand::geometry::marker::stag

@@ -1,0 +1,24 @@
+#pragma once
+// The two further modes of `platehand eval markers`: --jitter (pose stability over static
+// views) and --false-positives (false ids on marker-free frames). Non-RT.
+#include <string>
+
+#include "drivers/sim_camera/sim_camera.hpp"
+#include "geometry/marker/marker_detector.hpp"
+
+namespace platehand::tools {
+
+struct EvalMarkersSetup {
+  drivers::sim_camera::SimCameraParams params;
+  geometry::marker::DetectorOptions options;
+  double size_m = 0.04;
+  std::uint64_t seed = 1;
+  long frames_per_view = 100;
+  bool json = false;
+};
+
+int eval_markers_jitter(const EvalMarkersSetup& setup);
+// Exit 0 when no frame gave an id, 1 otherwise. `images_dir`: photos to add as a fourth kind.
+int eval_markers_false_positives(const EvalMarkersSetup& setup, long frames, const std::string& images_dir);
+
+}  // namespace platehand::tools
