@@ -110,6 +110,7 @@ EdgeRefineResult refine_corners_by_edges(const cv::Mat& gray, const CameraModel&
     }
     lines[static_cast<std::size_t>(k)] = l;
     line_ok[static_cast<std::size_t>(k)] = std::sqrt(sum_sq / static_cast<double>(und.size())) <= o.max_line_rms_px;
+    if (line_ok[static_cast<std::size_t>(k)]) result.side_points[static_cast<std::size_t>(k)] = std::move(und);
   }
   // Corner k lies on sides k-1 and k. Only a corner whose two sides both fitted moves.
   std::array<cv::Point2d, 4> refined = corners;

@@ -4,6 +4,7 @@
 // at the intersections (as the STag and AprilTag detectors do). Removes the few-tenths
 // pixel bias of plain corner refinement. Pure algorithm; non-RT.
 #include <array>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -32,6 +33,9 @@ struct EdgeRefineOptions {
 // What the edge fit did, corner by corner.
 struct EdgeRefineResult {
   std::array<bool, 4> refined{};  // corner k moved to the intersection of its two fitted sides
+  // Side k (corner k to k + 1): its edge points (undistorted normalised coordinates) when
+  // its line fitted, else empty. A pose fit can use them directly.
+  std::array<std::vector<cv::Point2d>, 4> side_points;
   int refined_count() const noexcept { return refined[0] + refined[1] + refined[2] + refined[3]; }
   bool all() const noexcept { return refined_count() == 4; }
 };

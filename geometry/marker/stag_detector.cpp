@@ -384,7 +384,10 @@ struct DiscFit {
   double corner_weight = 1.0;
 
   int inputs() const { return 6; }
-  int values() const { return 8 + static_cast<int>(rays.size()); }
+  std::array<std::vector<cv::Point2d>, 4> sides;  // the square's edge points per side (normalised)
+  double focal_px = 0.0;
+  int side_count() const { return static_cast<int>(sides[0].size() + sides[1].size() + sides[2].size() + sides[3].size()); }
+  int values() const { return 8 + static_cast<int>(rays.size()) + side_count(); }
   int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
     const cv::Vec3d rvec(x[0], x[1], x[2]), tvec(x[3], x[4], x[5]);
     std::vector<cv::Point2d> projected;
@@ -412,6 +415,21 @@ struct DiscFit {
     cv::projectPoints(on_circle, rvec, tvec, camera->K, camera->distortion, circle_px);
     for (std::size_t i = 0; i < rays.size(); ++i)
       f[static_cast<Eigen::Index>(8 + i)] = sign[i] != 0.0 ? sign[i] * cv::norm(pixels[i] - circle_px[i]) : 1e3;
+    // Each side point's distance from its side's line (a line stays one in the undistorted
+    // image), in pixels.
+    Eigen::Index at = 8 + static_cast<Eigen::Index>(rays.size());
+    std::array<cv::Vec3d, 4> corner_cam;
+    for (std::size_t k = 0; k < 4; ++k) {
+      const cv::Vec3d X(corner_object[k].x, corner_object[k].y, corner_object[k].z);
+      corner_cam[k] = R * X + tvec;
+    }
+    for (std::size_t k = 0; k < 4; ++k) {
+      if (sides[k].empty()) continue;
+      const cv::Vec3d a = corner_cam[k] / corner_cam[k][2], b = corner_cam[(k + 1) % 4] / corner_cam[(k + 1) % 4][2];
+      cv::Vec3d line = a.cross(b);
+      line /= std::hypot(line[0], line[1]);
+      for (const cv::Point2d& p : sides[k]) f[at++] = (line[0] * p.x + line[1] * p.y + line[2]) * focal_px;
+    }
     return 0;
   }
 };
@@ -428,7 +446,8 @@ Eigen::VectorXd minimise(const DiscFit& fit, Eigen::VectorXd x) {
 }  // namespace
 
 DiscRefineResult refine_pose_with_disc(const CameraModel& camera, double size_m, const std::array<cv::Point2d, 4>& corners,
-                                       const std::vector<cv::Point2d>& edge_points, cv::Mat& rvec, cv::Mat& tvec) {
+                                       const std::vector<cv::Point2d>& edge_points, cv::Mat& rvec, cv::Mat& tvec,
+                                       const std::array<std::vector<cv::Point2d>, 4>& side_points) {
   DiscRefineResult result;
   if (edge_points.size() < 8) return result;
   std::vector<cv::Point2d> normalised;
@@ -439,7 +458,10 @@ DiscRefineResult refine_pose_with_disc(const CameraModel& camera, double size_m,
   fit.corners = corners;
   fit.rays = normalised;
   fit.pixels = edge_points;
-  fit.corner_weight = std::sqrt(std::max(1.0, static_cast<double>(edge_points.size()) / 16.0));
+  fit.sides = side_points;
+  fit.focal_px = 0.5 * (camera.K(0, 0) + camera.K(1, 1));
+  // With the sides' own points in the fit the corners add little; without, they stand for them.
+  fit.corner_weight = fit.side_count() > 0 ? 1.0 : std::sqrt(std::max(1.0, static_cast<double>(edge_points.size()) / 16.0));
   fit.radius_m = kDiscRadius * size_m;
   Eigen::VectorXd x(6);
   for (int k = 0; k < 3; ++k) {

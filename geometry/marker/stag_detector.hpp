@@ -20,6 +20,7 @@ namespace platehand::geometry::marker::stag {
 struct StagOptions {
   bool ellipse_refinement = true;   // the paper's step; off: the pose from the square alone
   bool edge_fit_corners = true;     // corners from the border's edges, else the contour's
+  bool fit_sides = true;            // the disc's pose fit also fits the square's edge points
   int min_side_px = 12;             // smaller quads cannot be read (a dot is 0.044 of the side)
   double min_contrast = 25.0;       // grey levels between the known white and black points
   int max_known_point_errors = 1;   // of the 12 black and the 12 white
@@ -58,7 +59,10 @@ struct DiscRefineResult {
 // ray meets the marker's plane at the disc's radius, by Eigen's Levenberg-Marquardt over
 // the six pose parameters; edge points far off the first fit are dropped and it is fitted
 // again.
+// `side_points` (optional, from EdgeRefineResult): the square's own edge points, each a
+// residual from its side's projected line.
 DiscRefineResult refine_pose_with_disc(const CameraModel& camera, double size_m, const std::array<cv::Point2d, 4>& corners,
-                                       const std::vector<cv::Point2d>& edge_points, cv::Mat& rvec, cv::Mat& tvec);
+                                       const std::vector<cv::Point2d>& edge_points, cv::Mat& rvec, cv::Mat& tvec,
+                                       const std::array<std::vector<cv::Point2d>, 4>& side_points = {});
 
 }  // namespace platehand::geometry::marker::stag
