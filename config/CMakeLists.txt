@@ -19,4 +19,4 @@ add_library(platehand_config STATIC
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_files.cpp
 )
 target_include_directories(platehand_config PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_config PUBLIC platehand_config_reader yaml-cpp platehand_geometry platehand_rt platehand_fsm)
+target_link_libraries(platehand_config PUBLIC platehand_config_reader yaml-cpp platehand_geometry platehand_rt)

@@ -27,6 +27,12 @@ const InstrumentConfig& LabConfig::instrument(const std::string& name) const {
     if (i.name == name) return i;
   throw std::out_of_range("no instrument '" + name + "'");
 }
+const InstrumentConfig* LabConfig::storage() const noexcept {
+  for (const auto& i : instruments)
+    if (i.kind == InstrumentKind::kStorage) return &i;
+  return nullptr;
+}
+
 bool LabConfig::has_instrument(const std::string& name) const noexcept {
   for (const auto& i : instruments)
     if (i.name == name) return true;

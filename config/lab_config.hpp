@@ -80,6 +80,8 @@ struct LabConfig {
 
   const InstrumentConfig& instrument(const std::string& name) const;  // std::out_of_range if none
   bool has_instrument(const std::string& name) const noexcept;
+  // The storage instrument a fresh plate starts in (the first of kind storage), or null.
+  const InstrumentConfig* storage() const noexcept;
   const StationConfig& station(const std::string& name) const;
 };
 

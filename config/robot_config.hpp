@@ -6,7 +6,7 @@
 
 #include "config/yaml_reader.hpp"
 #include "hal/camera.hpp"
-#include "fsm/touch_routine.hpp"
+#include "fsm/touch_params.hpp"
 #include "rt/rt_setup.hpp"
 
 namespace platehand::config {

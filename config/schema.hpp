@@ -37,7 +37,7 @@ const SchemaEntry* find_schema_entry(const std::string& document, const std::str
 void check_against_schema(const YamlReader& root, const std::string& document);
 // The built-in default of an entry as flow YAML ("" when the built-in file leaves it out).
 std::string schema_default_text(const std::string& document, const SchemaEntry& entry);
-// The README's configuration reference (GitHub markdown tables, both documents).
+// docs/configuration.md's reference (GitHub markdown tables, both documents).
 std::string schema_markdown(const std::vector<std::string>& documents = {"robot", "lab"});
 
 const std::string& schema_yaml();  // the compiled-in schema file's text

@@ -6,19 +6,10 @@
 
 #include <Eigen/Core>
 
+#include "fsm/touch_params.hpp"
 #include "hal/arm.hpp"
 
 namespace platehand::fsm {
-
-struct ContactDetectorParams {
-  double approach_speed_mps = 0.010;
-  double arm_fraction = 0.6;         // armed once v_along >= arm_fraction * approach speed
-  double zero_band_fraction = 0.1;   // v_along <= this * approach speed counts as zero (hysteresis)
-  int debounce_samples = 2;          // consecutive at-zero samples that confirm a crossing...
-  double force_confirm_n = 1.0;      // ...or one at-zero sample with this much reaction force
-  double force_backstop_n = 8.0;     // reaction force along -approach that declares contact anyway
-  double max_travel_m = 0.020;       // beyond this from the start point: a miss
-};
 
 enum class DetectorEvent : std::uint8_t { kNone, kContact, kMiss };
 enum class ContactVia : std::uint8_t { kNone, kZeroCrossing, kForceBackstop };

@@ -48,19 +48,6 @@ struct TouchRequest {
   double retract_distance_m = 0.015;       // back along -approach from the contact
 };
 
-struct TouchParams {
-  geometry::MotionLimits transfer_limits{0.15, 0.6, 6.0, 1.0, 4.0};
-  double stiffness_npm = 800.0;
-  double damping_nspm = 40.0;
-  double force_limit_n = 15.0;       // impedance spring saturation
-  double abort_force_n = 14.0;       // measured force that fails the touch (before contact is confirmed)
-  double transfer_contact_force_n = 10.0;  // measured force that stops a transfer move (an unexpected contact)
-  double settle_time_s = 0.03;
-  double arrive_tolerance_m = 0.001;   // a position move is done when the arm is this close
-  double phase_timeout_margin_s = 2.0;
-  ContactDetectorParams detector;
-};
-
 struct TouchResult {
   TouchFailure failure = TouchFailure::kNone;
   bool has_contact = false;

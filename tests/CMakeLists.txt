@@ -45,7 +45,7 @@ set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 
 # ABB EGM against the simulated robot controller over loopback UDP (real clock).
 platehand_test(egm_test drivers/abb_egm/egm_test.cpp
-  LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto LABELS network)
+  LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto platehand_fsm LABELS network)
 
 # OnRobot grippers: libmodbus client against the simulated Compute Box's libmodbus server.
 platehand_test(onrobot_test drivers/onrobot/onrobot_test.cpp
@@ -149,7 +149,7 @@ add_test(NAME layering.no_driver_below_tools
                  -P ${PROJECT_SOURCE_DIR}/tests/tools/layering_check.cmake)
 set_tests_properties(layering.no_driver_below_tools PROPERTIES LABELS unit)
 
-# The README's configuration reference is generated from the schema; drift fails.
+# docs/configuration.md's reference is generated from the schema; drift fails.
 add_test(NAME docs.readme_config_reference
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DPLATEHAND=$<TARGET_FILE:platehand>
                  -P ${PROJECT_SOURCE_DIR}/tests/tools/readme_schema_check.cmake)

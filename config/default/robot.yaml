@@ -15,7 +15,7 @@ rt:
   prefault_stack_kb: 256
   lock_memory: true       # mlockall(MCL_CURRENT | MCL_FUTURE) at RT start
 
-# One driver per device: {type: T, peer: sim|external, params: {...}} (README: Drivers).
+# One driver per device: {type: T, peer: sim|external, params: {...}} (docs/drivers.md).
 #   r1, r2:      sim
 #   r1_ft:       sim | robotous_rft (Robotous RFT over CAN)
 #   r1_gripper:  sim (R1's parallel gripper holding the probe tool)

@@ -17,7 +17,7 @@ robot:
   - {key: rt.cpu, type: integer, min: -1, max: 1023, meaning: "pin the RT thread to this CPU; -1 leaves affinity alone"}
   - {key: rt.prefault_stack_kb, type: number, unit: KiB, min: 0, max: 65536, meaning: "stack touched at start so the loop never page-faults"}
   - {key: rt.lock_memory, type: bool, meaning: "mlockall(MCL_CURRENT | MCL_FUTURE) at RT start"}
-  - {key: drivers.*.type, type: text, meaning: "the driver for that device (README: Drivers); sim is the simulated world"}
+  - {key: drivers.*.type, type: text, meaning: "the driver for that device (docs/drivers.md); sim is the simulated world"}
   - {key: drivers.*.peer, type: choice, choices: [sim, external], meaning: "bus drivers: sim answers on the bus from this process; external expects a real device"}
   - {key: drivers.*.params, type: map, meaning: "the driver's own parameters, checked by that driver"}
   - {key: robot.r1_base, type: pose, meaning: "T_world_R1base: where the controller believes R1's base is on the mobile base"}

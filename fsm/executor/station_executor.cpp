@@ -24,7 +24,6 @@ constexpr double kFrameRateHz = 30.0;
 constexpr double kOpenWidthM = 0.105;
 constexpr double kCloseWidthM = 0.075;
 constexpr double kGripForceN = 20.0;
-const Eigen::Vector3d kHomeTcp(0.30, 0.0, 0.45);  // each arm's park position, in its base frame
 
 Eigen::Matrix3d down() { return Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 hal::GripperCommand open_command() {
@@ -908,13 +907,8 @@ RunRecord StationExecutor::run_steps(const std::vector<config::ProtocolStep>& st
   RunRecord run;
   run.index = run_index;
   const double t0 = now_s();
-  if (!plate_held_ && plate_location_.empty()) {
-    for (const auto& i : lab_.instruments)
-      if (i.kind == config::InstrumentKind::kStorage) {
-        plate_location_ = i.name;  // a fresh plate waits in storage at the start of each run
-        break;
-      }
-  }
+  if (!plate_held_ && plate_location_.empty() && lab_.storage())
+    plate_location_ = lab_.storage()->name;  // a fresh plate waits in storage at the start of each run
   run.completed = true;
   for (const auto& step : steps) {
     if (stop_requested()) {

@@ -31,6 +31,10 @@
 
 namespace platehand::fsm::executor {
 
+// Each arm's park position (tool pointing down), in its base frame: where the executor
+// parks them and where a simulated world starts them.
+inline const Eigen::Vector3d kHomeTcp{0.30, 0.0, 0.45};
+
 struct ExecutorDevices {
   ControllerLink* link = nullptr;
   hal::CameraInterface* camera = nullptr;

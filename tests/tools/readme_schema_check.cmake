@@ -1,15 +1,15 @@
-# The README's configuration reference is `platehand config schema --markdown`, verbatim,
+# docs/configuration.md's reference is `platehand config schema --markdown`, verbatim,
 # between its BEGIN/END markers. Regenerate it with that command when the schema changes.
 execute_process(COMMAND ${PLATEHAND} config schema --markdown OUTPUT_VARIABLE generated RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "platehand config schema --markdown failed (${rc})")
 endif()
-file(READ ${SOURCE_DIR}/README.md readme)
+file(READ ${SOURCE_DIR}/docs/configuration.md readme)
 set(begin_marker "<!-- BEGIN config schema (platehand config schema --markdown) -->\n")
 string(FIND "${readme}" "${begin_marker}" begin)
 string(FIND "${readme}" "<!-- END config schema -->" end)
 if(begin EQUAL -1 OR end EQUAL -1)
-  message(FATAL_ERROR "README.md: the config schema markers are missing")
+  message(FATAL_ERROR "docs/configuration.md: the config schema markers are missing")
 endif()
 string(LENGTH "${begin_marker}" marker_length)
 math(EXPR start "${begin} + ${marker_length}")
@@ -17,6 +17,6 @@ math(EXPR length "${end} - ${start}")
 string(SUBSTRING "${readme}" ${start} ${length} section)
 if(NOT section STREQUAL generated)
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/config_reference.generated.md "${generated}")
-  message(FATAL_ERROR "README.md's configuration reference differs from `platehand config schema --markdown` "
+  message(FATAL_ERROR "docs/configuration.md's reference differs from `platehand config schema --markdown` "
                       "(written to ${CMAKE_CURRENT_BINARY_DIR}/config_reference.generated.md): paste that between the markers")
 endif()

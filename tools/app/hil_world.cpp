@@ -1,5 +1,7 @@
 #include "tools/app/hil_world.hpp"
 
+#include "fsm/executor/station_executor.hpp"
+
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -284,7 +286,7 @@ HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& la
   // The arms at home and a plate in storage: the state a controller's session starts from.
   const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
   for (auto arm : {drivers::sim::ArmId::kR1, drivers::sim::ArmId::kR2})
-    cell.set_arm_pose(arm, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_.now_ns());
+    cell.set_arm_pose(arm, geometry::make_pose(down, fsm::executor::kHomeTcp), clock_.now_ns());
   // The world's own truth: every instrument off its lab-file pose (the controller's map) by
   // a seeded error, so the controller finds each as it would in a real lab.
   std::mt19937_64 map_rng(seed * 0x9E3779B97F4A7C15ULL + 0x5851F42D4C957F2DULL);
@@ -299,11 +301,7 @@ HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& la
     world_->set_instrument_pose(i.name, T_map_true);
     truth_error_[i.name] = {{"dx_mm", dx * 1e3}, {"dy_mm", dy * 1e3}, {"dyaw_deg", geometry::rad_to_deg(dyaw)}};
   }
-  for (const auto& i : lab_.instruments)
-    if (i.kind == config::InstrumentKind::kStorage) {
-      world_->put_plate_in(i.name);
-      break;
-    }
+  if (const auto* storage = lab_.storage()) world_->put_plate_in(storage->name);
 
   Devices& d = *devices_;
   auto egm = [&](drivers::sim::ArmId arm, int port) {

@@ -467,19 +467,13 @@ void LabService::controller_main() {
 std::string LabService::starting_plate_location() const {
   const std::string& believed = journal_->state().plate_at;
   if (!believed.empty()) return believed;
-  for (const auto& i : lab_.instruments)
-    if (i.kind == config::InstrumentKind::kStorage) return i.name;
-  return "none";
+  return lab_.storage() ? lab_.storage()->name : "none";
 }
 
 std::string LabService::custody_conflict(const std::vector<config::ProtocolStep>& steps) const {
   if (std::string m = gripper_mismatch(); !m.empty()) return "custody and R2's gripper disagree: " + m;
   std::string at = starting_plate_location();
-  const std::string storage = [&] {
-    for (const auto& i : lab_.instruments)
-      if (i.kind == config::InstrumentKind::kStorage) return i.name;
-    return std::string();
-  }();
+  const std::string storage = lab_.storage() ? lab_.storage()->name : std::string();
   for (std::size_t k = 0; k < steps.size(); ++k) {
     const auto& step = steps[k];
     const std::string inst = lab_.station(step.station).instrument;

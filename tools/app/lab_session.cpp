@@ -48,8 +48,8 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     cell = &world_->cell();
     // Arms at home before the loop starts (the world's initial state).
     const Eigen::Matrix3d down = Eigen::AngleAxisd(geometry::kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
-    cell->set_arm_pose(drivers::sim::ArmId::kR1, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
-    cell->set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, Eigen::Vector3d(0.30, 0.0, 0.45)), clock_->now_ns());
+    cell->set_arm_pose(drivers::sim::ArmId::kR1, geometry::make_pose(down, fsm::executor::kHomeTcp), clock_->now_ns());
+    cell->set_arm_pose(drivers::sim::ArmId::kR2, geometry::make_pose(down, fsm::executor::kHomeTcp), clock_->now_ns());
   }
 
   // With a simulated peer on the real clock the world steps on its own thread, so the RT
@@ -145,11 +145,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
   executor_ = std::make_unique<fsm::executor::StationExecutor>(robot_, lab_, devices, strategy);
   if (world_) install_referee_hooks();
   // The plate starts in storage: the world puts it there (platehand hil does the same).
-  for (const auto& i : lab_.instruments)
-    if (i.kind == config::InstrumentKind::kStorage) {
-      put_plate_in(i.name);
-      break;
-    }
+  if (const auto* storage = lab_.storage()) put_plate_in(storage->name);
   link_->hold_for(0.05);
   // R2's gripper has been left as it is: what it reports must agree with that start.
   (void)executor_->check_gripper_against_custody();
@@ -324,12 +320,8 @@ RunRecord LabSession::run_steps(const std::vector<config::ProtocolStep>& steps, 
                                const std::function<void(const StepRecord&)>& after_step) {
   apply_fault_script();
   if (world_ && !executor_->plate_in_gripper() && world_->plate_location().empty() && !steps.empty() &&
-      steps.front().action == config::StepAction::kPick)
-    for (const auto& i : lab_.instruments)
-      if (i.kind == config::InstrumentKind::kStorage) {
-        put_plate_in(i.name);  // a fresh plate in storage for each run
-        break;
-      }
+      steps.front().action == config::StepAction::kPick && lab_.storage())
+    put_plate_in(lab_.storage()->name);  // a fresh plate in storage for each run
   return executor_->run_steps(steps, run_index, progress, [this, &after_step](StepRecord& rec) {
     judge(rec);
     if (after_step) after_step(rec);
@@ -340,12 +332,8 @@ void LabSession::idle(double seconds) { link_->hold_for(seconds); }
 
 RunRecord LabSession::run_protocol(int run_index, const ProgressFn& progress) {
   apply_fault_script();
-  if (world_ && !executor_->plate_in_gripper() && world_->plate_location().empty())
-    for (const auto& i : lab_.instruments)
-      if (i.kind == config::InstrumentKind::kStorage) {
-        put_plate_in(i.name);  // a fresh plate in storage for each run
-        break;
-      }
+  if (world_ && !executor_->plate_in_gripper() && world_->plate_location().empty() && lab_.storage())
+    put_plate_in(lab_.storage()->name);  // a fresh plate in storage for each run
   return executor_->run_protocol(run_index, progress, [this](StepRecord& rec) { judge(rec); });
 }
 

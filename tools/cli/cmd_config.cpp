@@ -26,7 +26,7 @@ const char* kHelp =
     "          params, the sim: block, the calibration files, the plate's path through the\n"
     "          protocol) without starting anything. Exit 0 valid, 3 not (naming file and key).\n"
     "  schema  every key with type, unit, built-in default, bounds and meaning; --markdown\n"
-    "          is the README's configuration reference, --json for scripts. Default: both.\n";
+    "          is docs/configuration.md's reference, --json for scripts. Default: both.\n";
 
 config::YamlReader merged(const std::string& document, const std::string& path) {
   const std::string& text = document == "robot" ? config::default_robot_yaml() : config::default_lab_yaml();
@@ -85,7 +85,7 @@ int schema(const Argv& argv) {
   if (documents.empty()) documents = {"robot", "lab"};
   if (args.flag("--markdown") && args.flag("--json")) throw UsageError("--markdown and --json exclude each other");
   if (args.flag("--markdown")) {
-    std::fputs(config::schema_markdown(documents).c_str(), stdout);  // both: the README's reference
+    std::fputs(config::schema_markdown(documents).c_str(), stdout);  // both: docs/configuration.md's reference
     return kExitOk;
   }
   if (args.flag("--json")) {

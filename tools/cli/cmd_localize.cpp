@@ -116,7 +116,7 @@ int cmd_localize(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--study", "--enforce-level"}, {"--contacts", "--outlier-mm", "--max-tilt-deg"});
   const bool json = args.flag("--json");
-  // Under --json, the README's general contract: code, exit_code, message, and for an error
+  // Under --json, the general contract (README: Commands): code, exit_code, message, and for an error
   // in the contacts file its file and key (the JSON path the message begins with).
   auto report_error = [&](const std::string& code, const std::string& message, int exit_code, const std::string& file = {},
                           const std::string& detail = {}) {

@@ -50,12 +50,7 @@ fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
 // The plate's path through the protocol must make sense before anything moves: a pick
 // where a plate is, a place with a plate in R2, a run on a loaded instrument.
 void check_protocol_custody(const config::LabConfig& lab) {
-  std::string at;  // where the plate is: an instrument, "R2" or nowhere
-  for (const auto& i : lab.instruments)
-    if (i.kind == config::InstrumentKind::kStorage) {
-      at = i.name;
-      break;
-    }
+  std::string at = lab.storage() ? lab.storage()->name : "";  // where the plate is: an instrument, "R2" or nowhere
   for (std::size_t k = 0; k < lab.protocol.size(); ++k) {
     const auto& step = lab.protocol[k];
     const std::string inst = lab.station(step.station).instrument;
