@@ -3,7 +3,7 @@
 // space (approach). Run: build/bin/bench_rt_cycle
 #include <benchmark/benchmark.h>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/sim_touch_session.hpp"
 

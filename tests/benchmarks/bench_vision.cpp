@@ -3,7 +3,7 @@
 // disc refinement). Run: build/bin/bench_vision
 #include <benchmark/benchmark.h>
 
-#include "drivers/sim_camera/sim_camera.hpp"
+#include "drivers/sim/render/sim_camera.hpp"
 #include "geometry/marker/marker_detector.hpp"
 
 namespace platehand {

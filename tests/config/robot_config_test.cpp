@@ -1,5 +1,5 @@
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 
 #include <fstream>
 

@@ -6,9 +6,9 @@
 
 #include <gtest/gtest.h>
 
-#include "drivers/sim/sim_cell.hpp"
-#include "drivers/sim/sim_drivers.hpp"
-#include "drivers/sim/placement_judge.hpp"
+#include "drivers/sim/world/sim_cell.hpp"
+#include "drivers/sim/in_process/sim_drivers.hpp"
+#include "drivers/sim/referee/placement_judge.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "fsm/executor/controller_link.hpp"
 #include "geometry/se3.hpp"

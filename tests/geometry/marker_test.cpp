@@ -7,7 +7,7 @@
 
 #include "drivers/opencv_camera/capture_thread.hpp"
 #include "drivers/opencv_camera/frame_source.hpp"
-#include "drivers/sim_camera/sim_camera.hpp"
+#include "drivers/sim/render/sim_camera.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "geometry/pose_filter.hpp"
 

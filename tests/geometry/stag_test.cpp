@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "drivers/sim_camera/sim_camera.hpp"
+#include "drivers/sim/render/sim_camera.hpp"
 #include "geometry/marker/dictionary_names.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "geometry/marker/stag.hpp"

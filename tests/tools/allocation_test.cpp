@@ -10,16 +10,16 @@
 
 #include <gtest/gtest.h>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/abb_egm/egm_driver.hpp"
 #include "drivers/can/candump_log.hpp"
 #include "drivers/can/udp_multicast_protocol.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
-#include "drivers/sim/cia402_drive.hpp"
-#include "drivers/sim/device_thread.hpp"
-#include "drivers/sim/egm_robot.hpp"
-#include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim/device_ends/cia402_drive.hpp"
+#include "drivers/sim/world/device_thread.hpp"
+#include "drivers/sim/device_ends/egm_robot.hpp"
+#include "drivers/sim/in_process/sim_drivers.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "geometry/se3.hpp"
 #include "tools/app/driver_registry.hpp"

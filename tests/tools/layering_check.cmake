@@ -3,9 +3,8 @@ cmake_minimum_required(VERSION 3.25)
 #  1. no file in rt/ hal/ fsm/ geometry/ config/ includes a drivers/ header;
 #  2. no target defined outside drivers/, tools/ and tests/ links a driver library,
 #     directly or through another target;
-#  3. no real driver (a folder of drivers/ other than the simulated world's sim/ and its
-#     rendered camera sim_camera/) includes a header of the simulated world, and no real
-#     driver's target links one.
+#  3. no real driver (a folder of drivers/ other than the simulated world's sim/)
+#     includes a header of the simulated world, and no real driver's target links one.
 # usage: cmake -DSOURCE_DIR=... -DGRAPH=.../platehand_link_graph.txt -P layering_check.cmake
 set(errors "")
 foreach(layer rt hal fsm geometry config)
@@ -22,12 +21,12 @@ endforeach()
 file(GLOB driver_dirs LIST_DIRECTORIES true "${SOURCE_DIR}/drivers/*")
 foreach(dir IN LISTS driver_dirs)
   get_filename_component(name "${dir}" NAME)
-  if(NOT IS_DIRECTORY "${dir}" OR name STREQUAL "sim" OR name STREQUAL "sim_camera")
+  if(NOT IS_DIRECTORY "${dir}" OR name STREQUAL "sim")
     continue()
   endif()
   file(GLOB_RECURSE files "${dir}/*.hpp" "${dir}/*.cpp")
   foreach(f IN LISTS files)
-    file(STRINGS "${f}" hits REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]drivers/sim(_camera)?/")
+    file(STRINGS "${f}" hits REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]drivers/sim/")
     if(hits)
       file(RELATIVE_PATH rel "${SOURCE_DIR}" "${f}")
       list(APPEND errors "${rel} (a real driver) includes the simulated world: ${hits}")
@@ -53,7 +52,7 @@ foreach(line IN LISTS lines)
 endforeach()
 
 foreach(t IN LISTS all)
-  if(dir_${t} MATCHES "^drivers/" AND NOT dir_${t} MATCHES "^drivers/sim(_camera)?(/|$)")
+  if(dir_${t} MATCHES "^drivers/" AND NOT dir_${t} MATCHES "^drivers/sim(/|$)")
     foreach(x IN LISTS links_${t})
       if(x MATCHES "^platehand_drivers_sim")
         list(APPEND errors "${t} (a real driver, in ${dir_${t}}/) links the simulated world's ${x}")

@@ -13,7 +13,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_cell.hpp"
+#include "drivers/sim/world/sim_cell.hpp"
 #include "hal/arm.hpp"
 #include "hal/force_torque.hpp"
 #include "hal/gripper.hpp"

@@ -10,7 +10,7 @@
 #include "drivers/hil_instrument/hil_instrument_driver.hpp"
 #include "drivers/opencv_camera/frame_source.hpp"
 #include "drivers/opencv_camera/stream_camera.hpp"
-#include "drivers/sim_camera/sim_camera_driver.hpp"
+#include "drivers/sim/in_process/sim_camera_driver.hpp"
 #include "geometry/se3.hpp"
 #include "tools/app/driver_registry.hpp"
 

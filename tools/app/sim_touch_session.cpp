@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "tools/app/driver_registry.hpp"
 
 namespace platehand::app {

@@ -10,8 +10,8 @@
 #include <memory>
 
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_cell.hpp"
-#include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim/world/sim_cell.hpp"
+#include "drivers/sim/in_process/sim_drivers.hpp"
 #include "fsm/touch_cycle.hpp"
 #include "rt/clock.hpp"
 #include "rt/handoff.hpp"

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "geometry/hand_eye.hpp"
 #include "fsm/executor/touch_localizer.hpp"

@@ -20,7 +20,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "geometry/se3.hpp"
 #include "tools/app/lab_session.hpp"
 #include "tools/cli/stop_signal.hpp"

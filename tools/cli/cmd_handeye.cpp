@@ -11,10 +11,10 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_drivers.hpp"
-#include "drivers/sim_camera/sim_camera.hpp"
+#include "drivers/sim/in_process/sim_drivers.hpp"
+#include "drivers/sim/render/sim_camera.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "fsm/executor/controller_link.hpp"
 #include "geometry/hand_eye.hpp"

@@ -11,7 +11,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "tools/app/hil_world.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"

@@ -16,9 +16,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
-#include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim/in_process/sim_drivers.hpp"
 #include "fsm/touch_cycle.hpp"
 #include "rt/clock.hpp"
 #include "rt/loop.hpp"

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/sim_touch_session.hpp"
 #include "tools/app/driver_registry.hpp"

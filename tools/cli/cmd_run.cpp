@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "drivers/sim/sim_params.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "tools/app/lab_session.hpp"

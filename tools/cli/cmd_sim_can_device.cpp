@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "drivers/can/can_bus.hpp"
-#include "drivers/sim/cia402_drive.hpp"
-#include "drivers/sim/rft_device.hpp"
+#include "drivers/sim/device_ends/cia402_drive.hpp"
+#include "drivers/sim/device_ends/rft_device.hpp"
 #include "rt/clock.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/can_common.hpp"

@@ -16,7 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/opencv_camera/frame_source.hpp"
-#include "drivers/sim_camera/sim_camera.hpp"
+#include "drivers/sim/render/sim_camera.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"

@@ -3,7 +3,7 @@
 // views) and --false-positives (false ids on marker-free frames). Non-RT.
 #include <string>
 
-#include "drivers/sim_camera/sim_camera.hpp"
+#include "drivers/sim/render/sim_camera.hpp"
 #include "geometry/marker/marker_detector.hpp"
 
 namespace platehand::tools {

@@ -4,7 +4,7 @@
 #include "drivers/can/other_buses.hpp"
 #include "drivers/canopen_gripper/canopen_codec.hpp"
 #include "drivers/canopen_gripper/gripper_driver.hpp"
-#include "drivers/sim/cia402_drive.hpp"
+#include "drivers/sim/device_ends/cia402_drive.hpp"
 #include "rt/clock.hpp"
 
 namespace platehand::drivers::canopen {

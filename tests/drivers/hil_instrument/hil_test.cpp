@@ -16,10 +16,10 @@
 #include "drivers/opencv_camera/camera_params.hpp"
 #include "drivers/opencv_camera/frame_stamp.hpp"
 #include "drivers/opencv_camera/stream_camera.hpp"
-#include "drivers/sim/instrument_server.hpp"
-#include "drivers/sim/sim_params.hpp"
-#include "drivers/sim/sim_world.hpp"
-#include "drivers/sim_camera/mjpeg_server.hpp"
+#include "drivers/sim/device_ends/instrument_server.hpp"
+#include "drivers/sim/world/sim_params.hpp"
+#include "drivers/sim/world/sim_world.hpp"
+#include "drivers/sim/device_ends/mjpeg_server.hpp"
 #include "rt/clock.hpp"
 
 namespace platehand::drivers::hil_instrument {

@@ -11,7 +11,7 @@
 #include "config/yaml_reader.hpp"
 #include "drivers/mir/mir_driver.hpp"
 #include "drivers/mir/mir_json.hpp"
-#include "drivers/sim/mir_device.hpp"
+#include "drivers/sim/device_ends/mir_device.hpp"
 #include "geometry/se3.hpp"
 #include "rt/clock.hpp"
 

@@ -9,7 +9,7 @@
 #include "config/yaml_reader.hpp"
 #include "drivers/onrobot/onrobot_codec.hpp"
 #include "drivers/onrobot/onrobot_driver.hpp"
-#include "drivers/sim/onrobot_device.hpp"
+#include "drivers/sim/device_ends/onrobot_device.hpp"
 #include "rt/clock.hpp"
 
 namespace platehand::drivers::onrobot {

@@ -3,11 +3,11 @@
 #include "drivers/can/can_bus.hpp"
 #include "drivers/can/other_buses.hpp"
 #include "fsm/touch_cycle.hpp"
-#include "drivers/sim/sim_drivers.hpp"
+#include "drivers/sim/in_process/sim_drivers.hpp"
 #include "rt/loop.hpp"
 #include "drivers/robotous_rft/rft_codec.hpp"
 #include "drivers/robotous_rft/rft_driver.hpp"
-#include "drivers/sim/rft_device.hpp"
+#include "drivers/sim/device_ends/rft_device.hpp"
 #include "rt/clock.hpp"
 
 namespace platehand::drivers::robotous_rft {
