@@ -45,21 +45,35 @@ def free_port():
 
 class Service:
     def __init__(self, state_dir, extra=(), env=None, config=None):
+        self.state_dir = state_dir
+        self.extra = list(extra)
+        self.env = env or os.environ.copy()
+        self.config = config
+        self.spawn()
+
+    def spawn(self):
+        # free_port() frees the port it found: another test running beside this one can
+        # take it before serve binds. wait_up() then starts again on a fresh port.
         self.port = free_port()
         self.url = "http://127.0.0.1:%d" % self.port
-        self.state_dir = state_dir
-        args = [PLATEHAND, "serve", "--listen", "127.0.0.1:%d" % self.port, "--state-dir", state_dir]
-        if config:
-            args += ["--config", config]
+        args = [PLATEHAND, "serve", "--listen", "127.0.0.1:%d" % self.port, "--state-dir", self.state_dir]
+        if self.config:
+            args += ["--config", self.config]
         self.log = open(os.path.join(WORK, "serve-%d.log" % self.port), "w")
-        self.proc = subprocess.Popen(args + list(extra), env=env or os.environ.copy(), stdout=self.log, stderr=self.log)
+        self.proc = subprocess.Popen(args + self.extra, env=self.env, stdout=self.log, stderr=self.log)
         STARTED.append(self.proc)
 
     def wait_up(self, timeout=30):
         end = time.time() + timeout
+        respawns = 0
         while time.time() < end:
             if self.proc.poll() is not None:
-                fail("serve exited with %s:\n%s" % (self.proc.returncode, open(self.log.name).read()))
+                text = open(self.log.name).read()
+                if "cannot bind" in text and respawns < 3:
+                    respawns += 1
+                    self.spawn()
+                    continue
+                fail("serve exited with %s:\n%s" % (self.proc.returncode, text))
             try:
                 self.get("/api/v1/status")
                 return
