@@ -1,5 +1,6 @@
 // ABB EGM: the codec (units, every refusal), the params, and the driver against the
 // simulated robot controller over loopback UDP on the real clock.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -259,11 +260,18 @@ class EgmLoopback : public ::testing::Test {
     ASSERT_EQ(r, hal::CallbackReturn::kSuccess) << driver_->last_error();
   }
   // One 1 ms tick: world, controller, then the HAL read and write as the RT loop does.
+  // The world integrates up to the real clock's now, so a machine slower than the world
+  // (a sanitizer, in contact, where the cell sub-steps at 25 us) falls further behind at
+  // every tick, each integrating a longer gap. One integration taking over 50 ms marks
+  // the machine overloaded and the loops stop, so that the test reports that instead of
+  // running on for ever.
   void tick(const std::function<hal::ArmCommand(const hal::ArmState&)>& command) {
     next_ += std::chrono::milliseconds(1);
     std::this_thread::sleep_until(next_);
     const std::int64_t now = clock_.now_ns();
+    const auto integration_start = std::chrono::steady_clock::now();
     cell_->advance_arm(sim::ArmId::kR1, now);
+    if (std::chrono::steady_clock::now() - integration_start > std::chrono::milliseconds(50)) overloaded_ = true;
     robot_->poll(now);
     if (!command) return;
     hal::CycleInfo info{now, 1'000'000};
@@ -287,7 +295,7 @@ class EgmLoopback : public ::testing::Test {
   }
   void tick_for(double seconds, const std::function<hal::ArmCommand(const hal::ArmState&)>& command) {
     if (next_.time_since_epoch().count() == 0) next_ = std::chrono::steady_clock::now();
-    for (int i = 0; i < static_cast<int>(seconds * 1000); ++i) tick(command);
+    for (int i = 0; i < static_cast<int>(seconds * 1000) && !overloaded_; ++i) tick(command);
   }
   rt::MonotonicClock clock_;
   std::unique_ptr<sim::SimCell> cell_;
@@ -296,6 +304,7 @@ class EgmLoopback : public ::testing::Test {
   hal::ArmState state_;
   hal::ReturnType last_read_ = hal::ReturnType::kOk, last_write_ = hal::ReturnType::kOk;
   std::chrono::steady_clock::time_point next_{};
+  std::atomic<bool> overloaded_{false};  // set by tick(); the pump thread of start_at() ticks too
 };
 
 TEST_F(EgmLoopback, ThePositionTargetIsTrackedAndFeedbackArrivesEveryFourthCycle) {
@@ -426,6 +435,7 @@ TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
     above.translation().z() = std::max(standoff.translation().z(), face_base.z()) + 0.03;
     if (!driver_->is_active()) start_at(above);
     else move_to(above);
+    if (overloaded_) GTEST_SKIP() << "overloaded machine: the test's 1 ms loop fell 50 ms behind the world it drives";
     sim::SimForceTorqueDriver ft(*cell_, sim::ArmId::kR1);
     ASSERT_EQ(ft.configure(), hal::CallbackReturn::kSuccess);
     ASSERT_EQ(ft.activate(), hal::CallbackReturn::kSuccess);
@@ -446,7 +456,7 @@ TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
     // load, reported as such, not the admittance's physics.
     std::uint64_t late_ticks = 0;
     std::int64_t last_ns = clock_.now_ns();
-    for (int i = 0; i < 6000 && !finished; ++i) {
+    for (int i = 0; i < 6000 && !finished && !overloaded_; ++i) {
       tick(nullptr);
       rt::CycleTime time;
       time.cycle = cycle++;
@@ -461,6 +471,7 @@ TEST_F(EgmLoopback, TheTouchRoutineFindsTheFaceThroughTheAdmittance) {
       (void)touch.write(time);
       finished = touch.last_outputs().finished;
     }
+    if (overloaded_) GTEST_SKIP() << "overloaded machine: one tick's world integration took over 50 ms";
     const fsm::TouchResult& r = touch.routine().result();
     const double error = (r.contact_point_base - face_base).dot(n_base) - radius;
     const bool overloaded = late_ticks * 100 > cycle;  // over 1 % of the ticks late
