@@ -28,14 +28,6 @@ namespace {
 using geometry::Pose;
 namespace marker = geometry::marker;
 
-// Camera pose looking at `target` from `eye`, with a roll about the optical axis.
-Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double roll) {
-  Eigen::Matrix3d R;
-  R.col(2) = (target - eye).normalized();
-  R.col(0) = R.col(2).unitOrthogonal();
-  R.col(1) = R.col(2).cross(R.col(0));
-  return geometry::make_pose(R * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix(), eye);
-}
 
 std::array<cv::Point2d, 4> true_corners(const Pose& T_cam_marker, double size, const marker::CameraModel& cam) {
   std::vector<cv::Point3d> c;

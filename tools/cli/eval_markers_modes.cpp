@@ -26,13 +26,6 @@ using geometry::Pose;
 namespace marker = geometry::marker;
 namespace sim_camera = drivers::sim_camera;
 
-Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double roll) {
-  Eigen::Matrix3d R;
-  R.col(2) = (target - eye).normalized();
-  R.col(0) = R.col(2).unitOrthogonal();
-  R.col(1) = R.col(2).cross(R.col(0));
-  return geometry::make_pose(R * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix(), eye);
-}
 
 struct Spread {
   int frames = 0;            // frames with a pose
@@ -77,6 +70,14 @@ struct Variant {
   marker::DetectorOptions options;
 };
 }  // namespace
+
+Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double roll) {
+  Eigen::Matrix3d R;
+  R.col(2) = (target - eye).normalized();
+  R.col(0) = R.col(2).unitOrthogonal();
+  R.col(1) = R.col(2).cross(R.col(0));
+  return geometry::make_pose(R * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix(), eye);
+}
 
 int eval_markers_jitter(const EvalMarkersSetup& setup) {
   // The variants measured on the same views: the chosen family (and, for STag, without its

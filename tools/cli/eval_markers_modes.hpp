@@ -17,6 +17,10 @@ struct EvalMarkersSetup {
   bool json = false;
 };
 
+// The camera's pose looking at `target` from `eye`, with a roll about the optical axis:
+// the viewpoints of every eval markers mode.
+geometry::Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double roll);
+
 int eval_markers_jitter(const EvalMarkersSetup& setup);
 // Exit 0 when no frame gave an id, 1 otherwise. `images_dir`: photos to add as a fourth kind.
 int eval_markers_false_positives(const EvalMarkersSetup& setup, long frames, const std::string& images_dir);
