@@ -28,6 +28,8 @@ if(PLATEHAND_BUILD_VISION)
     marker/marker_detector.cpp
     marker/stag.cpp
     marker/stag_detector.cpp
+    marker/stag_edges.cpp
+    marker/stag_pose.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/stag_codebooks.cpp
   )
   target_include_directories(platehand_geometry_marker PUBLIC ${PROJECT_SOURCE_DIR})

@@ -292,7 +292,7 @@ void MarkerDetector::estimate_pose(const cv::Mat& gray, const CameraModel& camer
     // the square's two IPPE solutions are a small tilt apart and each refines to its own
     // local fit; without a prior deciding, both are refined and the disc picks the one
     // that fits it better (the ellipse's perspective tells them apart).
-    const std::vector<cv::Point2d> edge = stag::disc_edge_points(gray, o.corners, stag_->code(o.id), options_.stag);
+    const stag::StagEdgePoints edge = stag::stag_edge_points(gray, o.corners, stag_->code(o.id), options_.stag, options_.stag.fit_dots);
     std::array<std::vector<cv::Point2d>, 4> sides;
     if (options_.stag.edge_fit_corners && options_.stag.fit_sides) {
       std::array<cv::Point2d, 4> again = o.corners;
@@ -315,7 +315,8 @@ void MarkerDetector::estimate_pose(const cv::Mat& gray, const CameraModel& camer
     if (d.refined) {
       rvec = r;
       tvec = t;
-      o.disc_edge_points = d.edge_points;
+      o.disc_edge_points = d.edge_points - d.dot_points;
+      o.dot_edge_points = d.dot_points;
       o.disc_rms_px = d.disc_rms_px;
       std::vector<cv::Point2d> reprojected;
       cv::projectPoints(marker_object_points(size_m), rvec, tvec, camera.K, camera.distortion, reprojected);

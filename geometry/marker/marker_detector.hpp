@@ -53,6 +53,7 @@ struct MarkerObservation {
   bool chose_by_prior = false;
   int corners_refined = 0;                 // edge_fit: corners moved by the edge fit (others kept the detector's)
   int disc_edge_points = 0;                // STag: edge points of the disc in its pose refinement (0: not refined)
+  int dot_edge_points = 0;                 // STag: edge points of the code's dots in it
   double disc_rms_px = 0.0;                // STag: their RMS distance from the refined disc's image
 };
 

@@ -24,8 +24,10 @@ struct StagOptions {
   int min_side_px = 12;             // smaller quads cannot be read (a dot is 0.044 of the side)
   double min_contrast = 25.0;       // grey levels between the known white and black points
   int max_known_point_errors = 1;   // of the 12 black and the 12 white
-  int disc_edge_points = 180;       // along the disc's edge, at most (one per pixel of its length)
+  int disc_edge_points = 360;       // along the disc's edge, at most (two per pixel of its length)
   double min_disc_edge_fraction = 0.6;  // a disc whose edge is found at fewer angles is no STag
+  bool fit_dots = true;             // the pose fit also fits the free arcs of the code's dots
+  int dot_edge_points_per_dot = 24; // at most (one per pixel of a dot's circumference)
   EdgeRefineOptions edge;
 };
 
@@ -41,28 +43,47 @@ std::vector<StagCandidate> find_stag(const cv::Mat& gray, const CameraModel& cam
 
 // Sub-pixel points on the disc's edge (distorted pixels) for the marker `code` with these
 // corners; empty when fewer than options.min_disc_edge_fraction of the angles show an edge.
-// Angles where one of the code's dots is within three blur widths of the edge are left
+// Angles where one of the code's dots is within two blur widths of the edge are left
 // out: its blur darkens the edge and moves it inward (by a tenth of a pixel on a 50 px
 // marker, more under motion blur).
 std::vector<cv::Point2d> disc_edge_points(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners, Codeword code,
                                           const StagOptions& options);
 
+// The disc's edge points and, with `with_dots`, points on the code's dots' edges: only
+// where a dot's edge is free, with plain white for two blur widths beyond it (not
+// towards a neighbour it touches, nor towards the disc's edge). Printed markers join close
+// dots into blobs; those joins are left out too. The dots are the marker's only features
+// inside the disc: without them the pose's tilt rests on the disc and the square alone.
+struct StagEdgePoints {
+  std::vector<cv::Point2d> disc;  // distorted pixels
+  std::vector<cv::Point2d> dots;  // distorted pixels
+  std::vector<int> dot_bits;      // the bit each dot point belongs to
+};
+StagEdgePoints stag_edge_points(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners, Codeword code,
+                                const StagOptions& options, bool with_dots);
+
 struct DiscRefineResult {
   bool refined = false;
   int edge_points = 0;        // used in the final fit
+  int dot_points = 0;         // of which on the dots
   double disc_rms_px = 0.0;   // edge points' distance from the projected disc edge
   double total_rms_px = 0.0;  // over the corners and the edge points, after the fit
 };
 
 // Refines rvec/tvec (the marker frame of marker_object_points(size_m)) so that the disc's
-// circle projects onto `edge_points` and the corners onto `corners`: each edge point's
-// ray meets the marker's plane at the disc's radius, by Eigen's Levenberg-Marquardt over
-// the six pose parameters; edge points far off the first fit are dropped and it is fitted
-// again.
+// circle projects onto the disc's edge points, each dot's circle onto its points, and the
+// corners onto `corners`: each edge point's ray meets the marker's plane, and its distance
+// from the circle's image is measured along the line it was found on. Eigen's
+// Levenberg-Marquardt over the six pose parameters and, with dot points, the dots' radius
+// (blur shrinks a small dark dot's half-level edge by a fraction of a pixel, the same on
+// every dot). Edge points far off the first fit are dropped and it is fitted again. All
+// residuals weigh alike: weighting each kind by its own scatter made the rotation jitter
+// worse (0.81 of AprilTag's against 0.71), since neighbouring edge points share pixels
+// and their scatter understates their error.
 // `side_points` (optional, from EdgeRefineResult): the square's own edge points, each a
 // residual from its side's projected line.
 DiscRefineResult refine_pose_with_disc(const CameraModel& camera, double size_m, const std::array<cv::Point2d, 4>& corners,
-                                       const std::vector<cv::Point2d>& edge_points, cv::Mat& rvec, cv::Mat& tvec,
+                                       const StagEdgePoints& edges, cv::Mat& rvec, cv::Mat& tvec,
                                        const std::array<std::vector<cv::Point2d>, 4>& side_points = {});
 
 }  // namespace platehand::geometry::marker::stag

@@ -2,6 +2,7 @@
 // published numbers, the simulated camera's markers, the disc's pose refinement, ROI
 // tracking, and no id from marker-free frames.
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 #include "geometry/marker/dictionary_names.hpp"
 #include "geometry/marker/marker_detector.hpp"
 #include "geometry/marker/stag.hpp"
+#include "geometry/marker/stag_detector.hpp"
 
 namespace platehand::geometry::marker {
 namespace {
@@ -206,6 +208,56 @@ TEST(StagPose, TheSimulatedCamerasMarkerGivesAnAccuratePoseRefinedByTheDisc) {
       ASSERT_EQ(tracked.size(), 1u);
       EXPECT_LT(translation_error(tracked[0].T_cam_marker, obs[0].T_cam_marker), 1e-6);
     }
+}
+
+TEST(StagPose, TheDotsEdgePointsLieOnTheirOwnDots) {
+  drivers::sim_camera::SimCameraParams params;
+  drivers::sim_camera::SimCameraRenderer renderer(params, 3);
+  const int id = 7;
+  const stag::Codeword code = stag::codebook("stag_hd21").code(id);
+  const std::vector<drivers::sim_camera::TexturedPlane> planes = {
+      drivers::sim_camera::make_marker_plane("stag_hd21", id, 0.04, Pose::Identity())};
+  const Pose T_world_cam = look_at(Eigen::Vector3d(0.08, 0.03, 0.22), Eigen::Vector3d::Zero(), 0.2);
+  const Pose T_cam_marker = T_world_cam.inverse();
+  cv::Mat img, gray;
+  renderer.render(T_world_cam, planes, {}, img);
+  if (img.channels() == 3)
+    cv::cvtColor(img, gray, cv::COLOR_BGR2GRAY);
+  else
+    gray = img;
+  DetectorOptions options;
+  options.dictionary = "stag_hd21";
+  const MarkerDetector detector(options);
+  const auto obs = detector.detect(img, params.camera, {{id, 0.04}});
+  ASSERT_EQ(obs.size(), 1u);
+  EXPECT_GT(obs[0].dot_edge_points, 16) << "the dots took part in the pose";
+  const stag::StagEdgePoints edges = stag::stag_edge_points(gray, obs[0].corners, code, options.stag, true);
+  ASSERT_GE(edges.dots.size(), 16u);
+  ASSERT_EQ(edges.dots.size(), edges.dot_bits.size());
+  std::vector<cv::Point2d> rays;
+  cv::undistortPoints(edges.dots, rays, params.camera.K, params.camera.distortion);
+  const Pose T_marker_cam = T_cam_marker.inverse();
+  double sum = 0, sum2 = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const int bit = edges.dot_bits[i];
+    ASSERT_TRUE((code >> bit) & 1U) << "a point on a dot that is not printed";
+    // The ray through the point meets the marker's plane at q; its distance from the
+    // dot's circle, in pixels at that depth.
+    const Eigen::Vector3d o = T_marker_cam.translation(), d = T_marker_cam.linear() * Eigen::Vector3d(rays[i].x, rays[i].y, 1.0);
+    const Eigen::Vector3d q = o - o.z() / d.z() * d;
+    const stag::SquarePoint c = stag::bit_centres()[static_cast<std::size_t>(bit)];
+    const double off_m = std::hypot(q.x() - (c.u - 0.5) * 0.04, q.y() + (c.v - 0.5) * 0.04) - stag::kDotRadius * 0.04;
+    const double off_px = off_m * params.camera.K(0, 0) / (T_cam_marker * q).z();
+    sum += off_px;
+    sum2 += off_px * off_px;
+  }
+  const double n = static_cast<double>(rays.size());
+  const double mean = sum / n, spread = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  // Blur shrinks a small dark dot's half-level edge (the pose fit takes the dots' radius
+  // as a parameter for it); the points' scatter about it is the image's noise.
+  EXPECT_LT(std::abs(mean), 0.3) << "px";
+  EXPECT_LT(spread, 0.15) << "px";
+  std::printf("dot edge points: %zu, offset %.3f px, scatter %.3f px\n", edges.dots.size(), mean, spread);
 }
 
 TEST(StagFalsePositives, NoiseAndClutterGiveNoId) {

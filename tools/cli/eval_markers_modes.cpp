@@ -31,6 +31,8 @@ struct Spread {
   int frames = 0;            // frames with a pose
   double position_mm = 0.0;  // RMS distance of the positions from their mean (3D)
   double rotation_deg = 0.0; // RMS angle of the rotations from their mean
+  double tilt_deg = 0.0;     // of which about axes in the marker's plane
+  double in_plane_deg = 0.0; // and about its normal
 };
 
 Spread spread_of(const std::vector<Pose>& poses) {
@@ -52,15 +54,21 @@ Spread spread_of(const std::vector<Pose>& poses) {
     R = U * svd.matrixV().transpose();
   }
   const Pose mean_pose = geometry::make_pose(R, mean);
-  double p2 = 0, r2 = 0;
+  double p2 = 0, r2 = 0, tilt2 = 0, normal2 = 0;
   for (const Pose& p : poses) {
     p2 += (p.translation() - mean).squaredNorm();
     const double a = geometry::rotation_error_rad(p, mean_pose);
     r2 += a * a;
+    const Eigen::AngleAxisd off(R.transpose() * p.linear());  // in the marker's frame: z is its normal
+    const Eigen::Vector3d w = off.angle() * off.axis();
+    tilt2 += w.head<2>().squaredNorm();
+    normal2 += w[2] * w[2];
   }
   const double n = static_cast<double>(poses.size() - 1);
   s.position_mm = std::sqrt(p2 / n) * 1e3;
   s.rotation_deg = geometry::rad_to_deg(std::sqrt(r2 / n));
+  s.tilt_deg = geometry::rad_to_deg(std::sqrt(tilt2 / n));
+  s.in_plane_deg = geometry::rad_to_deg(std::sqrt(normal2 / n));
   return s;
 }
 
@@ -141,7 +149,8 @@ int eval_markers_jitter(const EvalMarkersSetup& setup) {
     for (std::size_t i = 0; i < views.size(); ++i) {
       const Spread& s = spreads[v][i];
       per_view.push_back({{"distance_m", views[i].distance_m}, {"angle_deg", views[i].angle_deg}, {"frames", s.frames},
-                          {"position_std_mm", s.position_mm}, {"rotation_std_deg", s.rotation_deg}});
+                          {"position_std_mm", s.position_mm}, {"rotation_std_deg", s.rotation_deg},
+                          {"tilt_std_deg", s.tilt_deg}, {"in_plane_std_deg", s.in_plane_deg}});
       if (s.frames >= 2) {
         pos.push_back(s.position_mm);
         rot.push_back(s.rotation_deg);
