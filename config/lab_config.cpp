@@ -74,7 +74,7 @@ bool on_a_face(const InstrumentConfig& inst, const geometry::PlannedTouch& t) {
 
 InstrumentConfig read_instrument(const YamlReader& r) {
   r.only_keys({"name", "kind", "pose_in_map", "box_mm", "face3", "touch_boxes", "marker", "touch", "handover", "approach",
-               "nest", "run_s"});
+               "nest", "run_s", "slots"});
   InstrumentConfig c;
   c.name = r.text("name");
   const std::string kind = r.text_or("kind", "processor");
@@ -153,6 +153,9 @@ InstrumentConfig read_instrument(const YamlReader& r) {
   c.nest.chamfer_m = n.non_negative_or("chamfer_mm", 2.0) * kMm;
   c.nest.lip_m = n.positive_or("lip_mm", 3.0) * kMm;
   c.run_s = r.non_negative_or("run_s", 0.0);
+  c.slots = static_cast<int>(r.integer_or("slots", 1));
+  if (c.slots < 1) r.fail("slots", "must be at least 1");
+  if (c.kind == InstrumentKind::kProcessor && c.slots != 1) r.fail("slots", "a processor's site holds one plate (slots: 1)");
   return c;
 }
 }  // namespace

@@ -39,6 +39,7 @@ struct InstrumentConfig {
   geometry::HandoverApproach approach;
   NestGeometry nest;
   double run_s = 0.0;
+  int slots = 1;  // plates it holds: 1 for a processor; storage and discard have several
 };
 
 struct StationConfig {

@@ -9,6 +9,8 @@ add_library(platehand_fsm STATIC
 target_include_directories(platehand_fsm PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_fsm PUBLIC platehand_hal platehand_geometry platehand_rt)
 
+add_subdirectory(scheduler)
+
 if(PLATEHAND_BUILD_VISION)
   add_subdirectory(executor)
 endif()

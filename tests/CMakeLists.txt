@@ -62,6 +62,7 @@ if(PLATEHAND_BUILD_VISION)
     LABELS network)
 endif()
 
+platehand_test(scheduler_test fsm/scheduler_test.cpp LIBS platehand_scheduler LABELS unit)
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_app LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp

@@ -50,9 +50,10 @@ add_executable(platehand
   cli/cmd_gripper.cpp
   cli/cmd_sim_can_device.cpp
   cli/cmd_eval_can_stream.cpp
+  cli/cmd_eval_schedule.cpp
   cli/cmd_hil.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_app platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs
                                         PkgConfig::SYSTEMD PkgConfig::HTTPLIB)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -97,6 +97,20 @@ elseif(SCRIPT STREQUAL "evals")
   json_number("${LAST_OUT}" ours ours trans_err_mm)
   json_number("${LAST_OUT}" tsai opencv_park trans_err_mm)
   run_expect(2 eval nothing)
+  # The scheduler on the default lab's timing model: within 15 % of the bound at 8 plates,
+  # 1.5x sequential; bad counts and a full storage are errors naming them.
+  run_expect(0 eval schedule --plates 1,8 --json)
+  string(JSON ratio GET "${LAST_OUT}" batches 1 ratio_to_bound)
+  string(JSON speedup GET "${LAST_OUT}" batches 1 speedup_over_sequential)
+  string(JSON binding GET "${LAST_OUT}" batches 1 bound_binding)
+  if(ratio GREATER 1.15 OR speedup LESS 1.5 OR NOT binding STREQUAL "site pipetting_station")
+    message(FATAL_ERROR "eval schedule: ratio ${ratio}, speedup ${speedup}, binding ${binding}")
+  endif()
+  run_expect(2 eval schedule --plates 0)
+  expect_contains("${LAST_ERR}" "--plates: '0'")
+  run_expect(3 eval schedule --plates 13)
+  expect_contains("${LAST_ERR}" "site 'storage': 13 plates start there, it has 12 slot(s)")
+  run_expect(2 eval schedule --localize sometimes)
 elseif(SCRIPT STREQUAL "run_real_clock")
   # loop.clock: real on a one-step lab: about the simulated time in wall time, with the
   # loop statistics (missed cycles within a few percent even on a loaded CI machine).

@@ -40,7 +40,10 @@ constexpr const char* kHelp =
     "      Rendered 40 mm markers (AprilTag, or --dict stag_hd21 ...) from random viewpoints: detection rate,\n"
     "      pose and corner errors, flips, fps; --jitter (pose spread on static views), --false-positives N.\n"
     "  can-stream [--seconds S] [--bus SPEC] [--rate HZ]   (platehand eval can-stream --help)\n"
-    "      A 1 kHz RFT stream from a separate process into the driver: frames lost, send-to-loop latency.\n";
+    "      A 1 kHz RFT stream from a separate process into the driver: frames lost, send-to-loop latency.\n"
+    "  schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit]   (platehand eval schedule --help)\n"
+    "      Batches through the scheduler on the lab's timing model: makespan against its lower bound and\n"
+    "      against sequential execution, utilisation.\n";
 
 std::array<int, 3> parse_plan(const std::string& text) {
   std::array<int, 3> plan{};
@@ -337,15 +340,14 @@ int cmd_eval(const Argv& argv) {
     return argv.empty() ? kExitUsage : kExitOk;
   }
   const Argv rest(argv.begin() + 1, argv.end());
-  // markers and can-stream have their own help; the others are described here.
+  // markers, can-stream and schedule have their own help; the others are described here.
   if (argv[0] == "markers") return cmd_eval_markers(rest);
   if (argv[0] == "can-stream") return cmd_eval_can_stream(rest);
+  if (argv[0] == "schedule") return cmd_eval_schedule(rest);
   if (wants_help(rest, kHelp)) return kExitOk;
   if (argv[0] == "localize") return eval_localize(rest);
   if (argv[0] == "handeye") return eval_handeye(rest);
-  if (argv[0] == "markers") return cmd_eval_markers(rest);
-  if (argv[0] == "can-stream") return cmd_eval_can_stream(rest);
-  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers, can-stream)");
+  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers, can-stream, schedule)");
 }
 
 }  // namespace platehand::tools

@@ -1,0 +1,125 @@
+// platehand eval schedule: the batch scheduler on the lab's timing model, against the
+// lower bound on any schedule's makespan and against sequential execution.
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "config/lab_config.hpp"
+#include "fsm/scheduler/lab_from_config.hpp"
+#include "fsm/scheduler/schedule.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+
+namespace platehand::tools {
+
+namespace {
+namespace sched = fsm::scheduler;
+
+constexpr const char* kHelp =
+    "usage: platehand eval schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit] [--json]\n"
+    "  Runs batches of N copies of the lab's protocol through the scheduler on its timing model\n"
+    "  (drives between the stations' waypoints at the base's speed; the executor's phase times for\n"
+    "  docking, the marker look, the touch, pick and place), with the dispatching scheduler and\n"
+    "  with sequential execution, and reports each batch's makespan, plates per hour, the lower\n"
+    "  bound on any schedule's makespan and what binds it, the ratio to it, and the utilisation\n"
+    "  of every instrument and the robot. These are the scheduler's own figures: the robot's are\n"
+    "  measured by running the batch. --localize: on_change (default) reuses a touch pose when a\n"
+    "  marker look agrees; every_visit touches at every visit, as the study does.\n";
+
+std::vector<int> parse_plates(const std::string& text) {
+  std::vector<int> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    int n = 0;
+    try {
+      n = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || item.empty() || n < 1 || n > 1000)
+      throw UsageError("--plates: '" + item + "' is not a plate count from 1 to 1000 (a list such as 1,4,8)");
+    out.push_back(n);
+  }
+  if (out.empty()) throw UsageError("--plates: give one or more plate counts, such as 1,4,8");
+  return out;
+}
+
+nlohmann::json result_json(const sched::LabModel& lab, const sched::ScheduleResult& r) {
+  nlohmann::json util = nlohmann::json::object();
+  for (std::size_t s = 0; s < lab.sites.size(); ++s)
+    if (lab.sites[s].kind == sched::SiteKind::kProcessor)
+      util[lab.sites[s].name] = r.makespan_s > 0 ? r.site_busy_s[s] / r.makespan_s : 0.0;
+  util["robot"] = r.makespan_s > 0 ? r.robot_busy_s / r.makespan_s : 0.0;
+  double in_lab = 0;
+  for (const double t : r.plate_in_lab_s) in_lab += t;
+  return {{"stop", sched::to_string(r.stop)},
+          {"makespan_s", r.makespan_s},
+          {"plates_per_hour", r.plates_per_hour()},
+          {"utilisation", util},
+          {"mean_time_in_lab_s", r.plate_in_lab_s.empty() ? 0.0 : in_lab / static_cast<double>(r.plate_in_lab_s.size())}};
+}
+}  // namespace
+
+int cmd_eval_schedule(const Argv& argv) {
+  if (wants_help(argv, kHelp)) return kExitOk;
+  const Args args(argv, {"--json"}, {"--plates", "--lab", "--localize"});
+  const std::vector<int> counts = parse_plates(args.text("--plates", "1,4,8"));
+  const std::string mode = args.text("--localize", "on_change");
+  if (mode != "on_change" && mode != "every_visit") throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
+  const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  sched::LabModel model;
+  try {
+    model = sched::lab_model(lab, sched::ActionTimes{}, mode == "on_change" ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(lab.source + ": " + e.what());
+  }
+  nlohmann::json report = {{"lab", lab.source}, {"localize", mode}, {"batches", nlohmann::json::array()}};
+  for (const int n : counts) {
+    sched::Batch batch;
+    sched::ScheduleResult dispatch, sequential;
+    sched::LowerBound bound;
+    try {
+      batch = sched::protocol_batch(lab, model, n);
+      dispatch = sched::run_schedule(model, batch, sched::Policy::kDispatch);
+      sequential = sched::run_schedule(model, batch, sched::Policy::kSequential);
+      bound = sched::lower_bound(model, batch);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(lab.source + ", " + std::to_string(n) + " plates: " + e.what());
+    }
+    report["batches"].push_back({{"plates", n},
+                                 {"dispatch", result_json(model, dispatch)},
+                                 {"sequential", result_json(model, sequential)},
+                                 {"lower_bound_s", bound.makespan_s},
+                                 {"bound_binding", bound.binding},
+                                 {"bound_parts", {{"robot_s", bound.robot_s}, {"critical_path_s", bound.critical_path_s}}},
+                                 {"ratio_to_bound", dispatch.makespan_s / bound.makespan_s},
+                                 {"speedup_over_sequential", sequential.makespan_s / dispatch.makespan_s},
+                                 {"speedup_the_bound_allows", sequential.makespan_s / bound.makespan_s}});
+  }
+  if (args.flag("--json")) {
+    std::cout << report.dump(2) << std::endl;
+    return kExitOk;
+  }
+  std::printf("eval schedule: %s, localize %s (the scheduler's timing model)\n", lab.source.c_str(), mode.c_str());
+  std::printf("  %6s %12s %10s %12s %10s %9s %-28s %8s\n", "plates", "makespan", "plates/h", "sequential", "speedup", "bound",
+              "binding", "ratio");
+  for (const auto& b : report["batches"])
+    std::printf("  %6d %10.1f m %10.2f %10.1f m %9.2fx %7.1f m %-28s %8.3f\n", b["plates"].get<int>(),
+                b["dispatch"]["makespan_s"].get<double>() / 60, b["dispatch"]["plates_per_hour"].get<double>(),
+                b["sequential"]["makespan_s"].get<double>() / 60, b["speedup_over_sequential"].get<double>(),
+                b["lower_bound_s"].get<double>() / 60, b["bound_binding"].get<std::string>().c_str(),
+                b["ratio_to_bound"].get<double>());
+  const auto& last = report["batches"].back();
+  std::printf("  utilisation at %d plates:", last["plates"].get<int>());
+  for (const auto& [name, u] : last["dispatch"]["utilisation"].items()) std::printf(" %s %.2f", name.c_str(), u.get<double>());
+  std::printf("\n");
+  return kExitOk;
+}
+
+}  // namespace platehand::tools
