@@ -13,6 +13,14 @@
 
 namespace platehand::config {
 
+const char* to_string(LocalizeMode mode) noexcept {
+  switch (mode) {
+    case LocalizeMode::kEveryVisit: return "every_visit";
+    case LocalizeMode::kOnChange: return "on_change";
+  }
+  return "?";
+}
+
 const char* to_string(StepAction a) noexcept {
   switch (a) {
     case StepAction::kPick: return "pick";
@@ -164,7 +172,7 @@ LabConfig parse_lab(const YamlReader& root) {
   LabConfig lab;
   lab.source = root.file();
   root.only_keys({"name", "base", "instruments", "stations", "protocol", "plate_grip_error_mm",
-                  "marker_moved_threshold_mm", "residual_threshold_mm", "cv_tf_docks"});
+                  "marker_moved_threshold_mm", "residual_threshold_mm", "cv_tf_docks", "localize"});
   check_against_schema(root, "lab");  // types and bounds of every key (config/default/schema.yaml)
   const YamlReader b = root.child_or_empty("base");
   b.only_keys({"slam_error_mm", "slam_error_deg", "vl_error_mm", "vl_error_deg", "speed_mm_s", "dock_time_s"});
@@ -178,6 +186,10 @@ LabConfig parse_lab(const YamlReader& root) {
   lab.marker_moved_threshold_m = root.positive_or("marker_moved_threshold_mm", 15.0) * kMm;
   lab.residual_threshold_m = root.positive_or("residual_threshold_mm", 0.25) * kMm;
   lab.cv_tf_docks = root.boolean_or("cv_tf_docks", true);
+  const std::string localize = root.text_or("localize", "on_change");
+  if (localize == "on_change") lab.localize = LocalizeMode::kOnChange;
+  else if (localize == "every_visit") lab.localize = LocalizeMode::kEveryVisit;
+  else root.fail("localize", "must be 'every_visit' or 'on_change', got '" + localize + "'");
   std::set<std::string> names;
   std::map<int, std::string> marker_owner;  // the camera tells instruments apart by marker id
   for (const YamlReader& r : root.sequence("instruments")) {

@@ -58,6 +58,12 @@ struct BaseConfig {
   double dock_time_s = 8.0;
 };
 
+// CV+TF at an instrument it has touched before: touch again at every visit (the study),
+// or only when one marker look disagrees with the remembered pose (then the touch pose,
+// held relative to the marker, is placed on the new look).
+enum class LocalizeMode { kEveryVisit, kOnChange };
+const char* to_string(LocalizeMode mode) noexcept;
+
 enum class StepAction { kPick, kPlace, kRun };
 const char* to_string(StepAction action) noexcept;
 
@@ -78,6 +84,7 @@ struct LabConfig {
   // CV+TF docks at the VL marker before the camera step, as the study does for the real
   // instruments (section 4.2); its mockup test (section 4.1) navigated CV+TF by SLAM alone.
   bool cv_tf_docks = true;
+  LocalizeMode localize = LocalizeMode::kOnChange;
 
   const InstrumentConfig& instrument(const std::string& name) const;  // std::out_of_range if none
   bool has_instrument(const std::string& name) const noexcept;

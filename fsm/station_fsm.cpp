@@ -47,6 +47,7 @@ const char* to_string(StationEvent e) noexcept {
     case StationEvent::kResidualHigh: return "residual_high";
     case StationEvent::kStepFailed: return "step_failed";
     case StationEvent::kAbort: return "abort";
+    case StationEvent::kPoseConfirmed: return "pose_confirmed";
   }
   return "?";
 }
@@ -94,28 +95,20 @@ constexpr Cell self() { return {kSelf, false, true}; }
 constexpr Cell to(S s) { return {s, false, false}; }
 
 // Rows: state. Columns: step_done, marker_not_found, search_exhausted, instrument_moved,
-// touch_retry, residual_high, step_failed, abort.
+// touch_retry, residual_high, step_failed, abort, pose_confirmed.
+constexpr Cell kStop = to(S::kSafeStop);
 constexpr std::array<std::array<Cell, kStationEventCount>, kStationStateCount> kTable = {{
-    /* Navigate */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop)},
-    /* DockVL   */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop)},
-    /* Marker   */ {next(), to(S::kMarkerSearch), to(S::kSafeStop), to(S::kLocalizeMarker), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop)},
-    /* Search   */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kLocalizeMarker), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop)},
-    /* Touch    */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kLocalizeMarker), self(), to(S::kLocalizeMarker),
-                    to(S::kSafeStop), to(S::kSafeStop)},
-    /* Solve    */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop),
-                    to(S::kLocalizeMarker), to(S::kSafeStop), to(S::kSafeStop)},
-    /* Place    */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop)},
-    /* Pick     */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop)},
-    /* Retract  */ {next(), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop), to(S::kSafeStop),
-                    to(S::kSafeStop), to(S::kSafeStop)},
-    /* Done     */ {self(), self(), self(), self(), self(), self(), self(), self()},
-    /* SafeStop */ {self(), self(), self(), self(), self(), self(), self(), self()},
+    /* Navigate */ {next(), kStop, kStop, kStop, kStop, kStop, kStop, kStop, kStop},
+    /* DockVL   */ {next(), kStop, kStop, kStop, kStop, kStop, kStop, kStop, kStop},
+    /* Marker   */ {next(), to(S::kMarkerSearch), kStop, to(S::kLocalizeMarker), kStop, kStop, kStop, kStop, to(S::kSolvePose)},
+    /* Search   */ {next(), kStop, kStop, to(S::kLocalizeMarker), kStop, kStop, kStop, kStop, to(S::kSolvePose)},
+    /* Touch    */ {next(), kStop, kStop, to(S::kLocalizeMarker), self(), to(S::kLocalizeMarker), kStop, kStop, kStop},
+    /* Solve    */ {next(), kStop, kStop, kStop, kStop, to(S::kLocalizeMarker), kStop, kStop, kStop},
+    /* Place    */ {next(), kStop, kStop, kStop, kStop, kStop, kStop, kStop, kStop},
+    /* Pick     */ {next(), kStop, kStop, kStop, kStop, kStop, kStop, kStop, kStop},
+    /* Retract  */ {next(), kStop, kStop, kStop, kStop, kStop, kStop, kStop, kStop},
+    /* Done     */ {self(), self(), self(), self(), self(), self(), self(), self(), self()},
+    /* SafeStop */ {self(), self(), self(), self(), self(), self(), self(), self(), self()},
 }};
 
 Recovery recovery_for(S from, E e, S to) noexcept {

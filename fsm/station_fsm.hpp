@@ -1,7 +1,9 @@
 #pragma once
 // The station state machine (study Figures 2 and 5): Navigate -> DockVL -> LocalizeMarker
 // -> Touch -> SolvePose -> PlacePlate | PickPlate -> Retract -> Done, with the strategy
-// deciding which perception steps run, and a recovery transition for each failure.
+// deciding which perception steps run, and a recovery transition for each failure. At an
+// instrument touched before, a marker look that agrees with it (pose_confirmed) goes from
+// LocalizeMarker or MarkerSearch straight to SolvePose (lab.yaml `localize: on_change`).
 // Pure step(memory, event) -> (memory, outputs) over a transition table; deterministic.
 #include <array>
 #include <cstdint>
@@ -32,9 +34,10 @@ enum class StationEvent : std::uint8_t {
   kResidualHigh,      // the touch fit does not hold together: localise again
   kStepFailed,        // the current job failed with no recovery of its own
   kAbort,
+  kPoseConfirmed,     // the marker look agrees with the instrument's remembered touch pose: no touch
 };
-inline constexpr std::size_t kStationEventCount = 8;
-static_assert(static_cast<std::size_t>(StationEvent::kAbort) + 1 == kStationEventCount, "kStationEventCount is stale");
+inline constexpr std::size_t kStationEventCount = 9;
+static_assert(static_cast<std::size_t>(StationEvent::kPoseConfirmed) + 1 == kStationEventCount, "kStationEventCount is stale");
 
 // The job the executor should run on entering the new state.
 enum class StationJob : std::uint8_t {

@@ -51,6 +51,7 @@ add_executable(platehand
   cli/cmd_sim_can_device.cpp
   cli/cmd_eval_can_stream.cpp
   cli/cmd_eval_schedule.cpp
+  cli/schedule_gantt.cpp
   cli/cmd_hil.cpp
 )
 target_link_libraries(platehand PRIVATE platehand_app platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera

@@ -12,6 +12,7 @@ base:
 plate_grip_error_mm: 0.3
 marker_moved_threshold_mm: 30   # above twice the VL docking error, or docking noise reads as a move
 residual_threshold_mm: 0.25
+localize: on_change             # CV+TF touches a known instrument again only when its marker moved (every_visit: the study)
 cv_tf_docks: true               # CV+TF docks at the VL marker before looking for the instrument's marker
 instruments:
   - name: plate_storage

@@ -12,6 +12,7 @@ base:
 plate_grip_error_mm: 0.3
 marker_moved_threshold_mm: 200   # the experiment turns the cube on purpose
 residual_threshold_mm: 0.25
+localize: every_visit            # the study touches at every visit
 cv_tf_docks: false               # section 4.1: only VL docks at the VL marker; CV and CV+TF use SLAM alone
 instruments:
   - name: mockup1

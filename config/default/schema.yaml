@@ -118,6 +118,7 @@ lab:
   - {key: marker_moved_threshold_mm, type: number, unit: mm, above: 0, max: 1000, meaning: "a marker further than this from its last pose means the instrument moved (CV+TF re-touches)"}
   - {key: residual_threshold_mm, type: number, unit: mm, above: 0, max: 10, meaning: "a touch solve with an RMS residual above this is refused"}
   - {key: cv_tf_docks, type: bool, meaning: "CV+TF docks at the VL marker before looking for the instrument's marker"}
+  - {key: localize, type: choice, choices: [every_visit, on_change], meaning: "CV+TF at an instrument touched before: every_visit touches again (the study); on_change reuses the touch pose, placed on one marker look, unless the marker is marker_moved_threshold_mm from its last pose"}
   - {key: "instruments[].name", type: text, meaning: "unique instrument name"}
   - {key: "instruments[].kind", type: choice, choices: [storage, processor, discard], meaning: "storage gives plates, processor takes, runs and gives them, discard takes them"}
   - {key: "instruments[].pose_in_map", type: pose, meaning: "sim: the instrument's true touch corner in the map"}

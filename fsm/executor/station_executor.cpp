@@ -482,13 +482,25 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
   T_world_inst_localised_ = robot_.robot.T_world_R1base * *found * inst.T_inst_marker.inverse();
   const Pose T_map_marker = T_world_map_believed().inverse() * T_world_R1_0 * *found;
   const bool docked = strategy_ != Strategy::kCv;
-  const bool moved = docked && memory != marker_memory_.end() &&
-                     geometry::translation_error(T_map_marker, memory->second) > lab_.marker_moved_threshold_m;
+  // Before the memory takes this look (`memory` points into the map).
+  const double from_memory_m = memory != marker_memory_.end() ? geometry::translation_error(T_map_marker, memory->second) : 0.0;
+  const bool moved = docked && memory != marker_memory_.end() && from_memory_m > lab_.marker_moved_threshold_m;
   marker_memory_[v.station->name] = T_map_marker;
   if (moved) {
-    log("instrument moved: marker " + fmt(geometry::translation_error(T_map_marker, memory->second) * 1e3) +
-        " mm from memory");
+    touch_memory_.erase(v.station->name);  // the touch pose is stale: touch again
+    log("instrument moved: marker " + fmt(from_memory_m * 1e3) + " mm from memory");
     return StationEvent::kInstrumentMoved;
+  }
+  // Touched before and the marker agrees with memory: the touch pose, held relative to the
+  // marker, goes on this look, so a base that docked a little differently (or an
+  // instrument nudged by less than the threshold) is followed by the camera.
+  const auto touched = touch_memory_.find(v.station->name);
+  if (strategy_ == Strategy::kCvTf && lab_.localize == config::LocalizeMode::kOnChange && memory != marker_memory_.end() &&
+      touched != touch_memory_.end()) {
+    v.T_R1_0_inst = *found * touched->second;
+    T_world_inst_localised_ = robot_.robot.T_world_R1base * *v.T_R1_0_inst;
+    log("instrument known: marker " + fmt(from_memory_m * 1e3) + " mm from memory, the touch pose is placed on this look");
+    return StationEvent::kPoseConfirmed;
   }
   return StationEvent::kStepDone;
 }
@@ -609,6 +621,7 @@ StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
   }
   v.T_R1_0_inst = r.T_ref_inst;
   T_world_inst_localised_ = robot_.robot.T_world_R1base * r.T_ref_inst;
+  if (v.T_R1_0_marker) touch_memory_[v.station->name] = v.T_R1_0_marker->inverse() * r.T_ref_inst;
   return StationEvent::kStepDone;
 }
 
@@ -884,6 +897,8 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
     memory = next;
     job = o.job;
   }
+  // A visit that failed forgets the instrument's touch pose: the next one touches.
+  if (memory.state == StationState::kSafeStop || !v.error.empty()) touch_memory_.erase(v.station->name);
   if (memory.state == StationState::kSafeStop) {
     job_safe_stop(v, rec);
     rec.ok = false;

@@ -83,7 +83,12 @@ class StationExecutor {
   // The operator teaches VL's handover for an instrument where it stands (the study
   // hard-codes it before each test, section 2.5). Without a teach VL uses the lab file.
   void teach_vl_handover(const std::string& instrument, const Eigen::Isometry3d& T_map_inst);
-  void forget_marker_memory() { marker_memory_.clear(); }
+  // Forgets every instrument's remembered marker and touch pose: the next visit to each
+  // looks and touches afresh.
+  void forget_instrument_memory() {
+    marker_memory_.clear();
+    touch_memory_.clear();
+  }
 
   ExecutorHooks& hooks() noexcept { return hooks_; }
   // A signal number set asynchronously (SIGINT, SIGTERM): the executor finishes the motion
@@ -161,6 +166,9 @@ class StationExecutor {
   geometry::marker::CameraModel camera_model_;
   std::map<std::string, Eigen::Isometry3d> T_map_inst_taught_;
   std::map<std::string, Eigen::Isometry3d> marker_memory_;  // last T_map_marker estimate per station
+  // Per station, from its last good touch: the instrument in its marker's frame
+  // (T_marker_inst), placed on a later visit's marker look (lab.yaml localize: on_change).
+  std::map<std::string, Eigen::Isometry3d> touch_memory_;
   bool plate_held_ = false;
   std::string plate_location_;
   std::string custody_mismatch_;

@@ -6,10 +6,10 @@
 
 namespace platehand::fsm::scheduler {
 
-LabModel lab_model(const config::LabConfig& lab, const ActionTimes& times, LocalizeMode localize) {
+LabModel lab_model(const config::LabConfig& lab, const ActionTimes& times, std::optional<LocalizeMode> localize) {
   LabModel m;
   m.times = times;
-  m.localize = localize;
+  m.localize = localize.value_or(lab.localize);
   if (!(lab.base.speed_mps > 0)) throw std::invalid_argument("base.speed_mm_s must be above 0");
   for (const config::StationConfig& st : lab.stations) {
     const config::InstrumentConfig& ins = lab.instrument(st.instrument);

@@ -2,6 +2,7 @@
 // The scheduler's lab from lab.yaml: one site per station (its instrument's kind, slots
 // and run time), travel between the stations' waypoints at the base's speed, and the
 // protocol as a plate's route. Non-RT; throws std::invalid_argument naming what is wrong.
+#include <optional>
 #include <string>
 
 #include "config/lab_config.hpp"
@@ -9,7 +10,8 @@
 
 namespace platehand::fsm::scheduler {
 
-LabModel lab_model(const config::LabConfig& lab, const ActionTimes& times, LocalizeMode localize);
+// `localize`: the lab's own (lab.yaml `localize`) unless given.
+LabModel lab_model(const config::LabConfig& lab, const ActionTimes& times, std::optional<LocalizeMode> localize = std::nullopt);
 
 // The protocol's stations in order: where its first pick is, then each place. A run step
 // at a station makes the instrument's run_s that site's run time.

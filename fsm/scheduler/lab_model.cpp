@@ -6,14 +6,6 @@
 
 namespace platehand::fsm::scheduler {
 
-const char* to_string(LocalizeMode mode) noexcept {
-  switch (mode) {
-    case LocalizeMode::kEveryVisit: return "every_visit";
-    case LocalizeMode::kOnChange: return "on_change";
-  }
-  return "?";
-}
-
 SiteIndex LabModel::site(const std::string& name) const {
   for (std::size_t i = 0; i < sites.size(); ++i)
     if (sites[i].name == name) return static_cast<SiteIndex>(i);

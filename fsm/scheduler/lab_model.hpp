@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "config/lab_config.hpp"
+
 namespace platehand::fsm::scheduler {
 
 using SiteIndex = int;
@@ -20,9 +22,8 @@ struct Site {
 };
 
 // Whether the robot touches an instrument again on every visit (the study) or only when
-// one marker look disagrees with the pose it remembers.
-enum class LocalizeMode { kEveryVisit, kOnChange };
-const char* to_string(LocalizeMode mode) noexcept;
+// one marker look disagrees with the pose it remembers (lab.yaml `localize`).
+using config::LocalizeMode;
 
 // The robot's action times in seconds, per phase of the station executor; estimates that
 // the executor's measured phase times replace (ActionTimeEstimator).

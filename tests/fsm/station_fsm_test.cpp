@@ -34,6 +34,7 @@ S expected(S s, E e, Strategy st, StationAction a, bool cv_tf_docks) {
   if (e == E::kInstrumentMoved && (s == S::kLocalizeMarker || s == S::kMarkerSearch || s == S::kTouch)) return S::kLocalizeMarker;
   if (e == E::kTouchRetry && s == S::kTouch) return S::kTouch;
   if (e == E::kResidualHigh && (s == S::kTouch || s == S::kSolvePose)) return S::kLocalizeMarker;
+  if (e == E::kPoseConfirmed && (s == S::kLocalizeMarker || s == S::kMarkerSearch)) return S::kSolvePose;
   return S::kSafeStop;
 }
 
@@ -50,7 +51,7 @@ TEST(StationFsm, EveryStateEventPairForEveryStrategyAndAction) {
                 << to_string(st) << (docks ? " docking " : " SLAM only ") << to_string(s) << " + " << to_string(e);
             ++checked;
           }
-  EXPECT_EQ(checked, 2 * 3 * 2 * 11 * 8);
+  EXPECT_EQ(checked, 2 * 3 * 2 * 11 * 9);
 }
 
 std::vector<S> happy_path(Strategy st, StationAction a) {

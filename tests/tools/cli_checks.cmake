@@ -111,6 +111,13 @@ elseif(SCRIPT STREQUAL "evals")
   run_expect(3 eval schedule --plates 13)
   expect_contains("${LAST_ERR}" "site 'storage': 13 plates start there, it has 12 slot(s)")
   run_expect(2 eval schedule --localize sometimes)
+  file(REMOVE_RECURSE ${CMAKE_CURRENT_BINARY_DIR}/schedule_out)
+  run_expect(0 eval schedule --plates 2 --localize every_visit --out ${CMAKE_CURRENT_BINARY_DIR}/schedule_out)
+  foreach(f report.md results.json gantt_2_dispatch.png gantt_2_sequential.png)
+    if(NOT EXISTS ${CMAKE_CURRENT_BINARY_DIR}/schedule_out/${f})
+      message(FATAL_ERROR "eval schedule --out wrote no ${f}")
+    endif()
+  endforeach()
 elseif(SCRIPT STREQUAL "run_real_clock")
   # loop.clock: real on a one-step lab: about the simulated time in wall time, with the
   # loop statistics (missed cycles within a few percent even on a loaded CI machine).

@@ -21,6 +21,9 @@ class LabSessionTest : public ::testing::Test {
   bool has(const StepRecord& r, const std::string& recovery) {
     return std::find(r.recoveries.begin(), r.recoveries.end(), recovery) != r.recoveries.end();
   }
+  static bool touched(const StepRecord& r) {
+    return std::any_of(r.phases.begin(), r.phases.end(), [](const auto& p) { return p.state == "Touch"; });
+  }
 };
 
 TEST_F(LabSessionTest, PickAndPlaceSucceedWithoutRecoveries) {
@@ -154,6 +157,40 @@ TEST_F(LabSessionTest, MovedInstrumentIsFullyRelocalized) {
   const StepRecord again = s.do_step(pick_storage, 0);
   EXPECT_TRUE(again.ok) << again.error;
   EXPECT_TRUE(has(again, "full_relocalization"));
+  EXPECT_TRUE(touched(again)) << "a moved instrument is touched again, not placed on its old touch pose";
+}
+
+// localize: on_change. At an instrument touched before, a marker look that agrees with
+// memory places the remembered touch pose on the new look: no touch; a nudge below the
+// threshold is followed by the camera; every_visit touches every time (the study).
+TEST_F(LabSessionTest, AKnownInstrumentIsNotTouchedAgainWhileItsMarkerAgrees) {
+  const config::ProtocolStep pick_sealer{"plate_sealer", config::StepAction::kPick};
+  LabSession s(robot, lab, 5, fsm::Strategy::kCvTf);
+  ASSERT_TRUE(s.do_step(pick_storage, 0).ok);
+  const StepRecord first = s.do_step(place_sealer, 0);
+  ASSERT_TRUE(first.ok) << first.error;
+  EXPECT_TRUE(touched(first));
+  const StepRecord pick = s.do_step(pick_sealer, 0);
+  ASSERT_TRUE(pick.ok) << pick.error;
+  EXPECT_FALSE(touched(pick));
+  Eigen::Isometry3d nudged = s.instrument_pose("plate_sealer");
+  nudged.translation() += Eigen::Vector3d(0.004, -0.003, 0.0);
+  nudged.rotate(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitZ()));
+  s.set_instrument_pose("plate_sealer", nudged);
+  const StepRecord again = s.do_step(place_sealer, 0);
+  ASSERT_TRUE(again.ok) << again.error;
+  EXPECT_FALSE(touched(again));
+  EXPECT_EQ(again.score, 1.0) << "placed on the look, not on the pose before the nudge";
+  EXPECT_LT(again.duration_s, first.duration_s - 20.0) << "the touch is what the time was";
+
+  config::LabConfig study = lab;
+  study.localize = config::LocalizeMode::kEveryVisit;
+  LabSession every(robot, study, 5, fsm::Strategy::kCvTf);
+  ASSERT_TRUE(every.do_step(pick_storage, 0).ok);
+  ASSERT_TRUE(every.do_step(place_sealer, 0).ok);
+  const StepRecord touched_again = every.do_step(pick_sealer, 0);
+  ASSERT_TRUE(touched_again.ok) << touched_again.error;
+  EXPECT_TRUE(touched(touched_again));
 }
 
 TEST_F(LabSessionTest, UnrecoverableEndsInASafeStateWithTheCause) {

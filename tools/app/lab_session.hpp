@@ -100,7 +100,7 @@ class LabSession {
   FaultScript& faults() noexcept { return faults_; }
   // Applies what faults() holds now (run_protocol does it at each run's start).
   void apply_fault_script();
-  void forget_marker_memory() { executor_->forget_marker_memory(); }
+  void forget_instrument_memory() { executor_->forget_instrument_memory(); }
   void set_stop_request(const std::atomic<int>* stop, std::string operator_abort_cause = {}) {
     executor_->set_stop_request(stop, std::move(operator_abort_cause));
   }

@@ -1,6 +1,8 @@
 // platehand eval schedule: the batch scheduler on the lab's timing model, against the
 // lower bound on any schedule's makespan and against sequential execution.
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -13,6 +15,7 @@
 #include "fsm/scheduler/schedule.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/schedule_gantt.hpp"
 
 namespace platehand::tools {
 
@@ -20,15 +23,17 @@ namespace {
 namespace sched = fsm::scheduler;
 
 constexpr const char* kHelp =
-    "usage: platehand eval schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit] [--json]\n"
+    "usage: platehand eval schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit] [--out DIR] [--json]\n"
     "  Runs batches of N copies of the lab's protocol through the scheduler on its timing model\n"
     "  (drives between the stations' waypoints at the base's speed; the executor's phase times for\n"
     "  docking, the marker look, the touch, pick and place), with the dispatching scheduler and\n"
     "  with sequential execution, and reports each batch's makespan, plates per hour, the lower\n"
     "  bound on any schedule's makespan and what binds it, the ratio to it, and the utilisation\n"
     "  of every instrument and the robot. These are the scheduler's own figures: the robot's are\n"
-    "  measured by running the batch. --localize: on_change (default) reuses a touch pose when a\n"
-    "  marker look agrees; every_visit touches at every visit, as the study does.\n";
+    "  measured by running the batch. --localize (default: the lab's `localize`): on_change reuses a\n"
+    "  touch pose when a marker look agrees; every_visit touches at every visit, as the study does.\n"
+    "  --out DIR: also writes DIR/report.md, DIR/results.json and a Gantt chart per batch and\n"
+    "  policy (DIR/gantt_<N>_dispatch.png, DIR/gantt_<N>_sequential.png).\n";
 
 std::vector<int> parse_plates(const std::string& text) {
   std::vector<int> out;
@@ -68,11 +73,17 @@ nlohmann::json result_json(const sched::LabModel& lab, const sched::ScheduleResu
 
 int cmd_eval_schedule(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--plates", "--lab", "--localize"});
+  const Args args(argv, {"--json"}, {"--plates", "--lab", "--localize", "--out"});
+  const std::string out = args.text("--out", "");
+  if (!out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec || !std::filesystem::is_directory(out)) throw UsageError("--out: cannot make directory '" + out + "'");
+  }
   const std::vector<int> counts = parse_plates(args.text("--plates", "1,4,8"));
-  const std::string mode = args.text("--localize", "on_change");
-  if (mode != "on_change" && mode != "every_visit") throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  const std::string mode = args.text("--localize", config::to_string(lab.localize));
+  if (mode != "on_change" && mode != "every_visit") throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
   sched::LabModel model;
   try {
     model = sched::lab_model(lab, sched::ActionTimes{}, mode == "on_change" ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit);
@@ -92,6 +103,15 @@ int cmd_eval_schedule(const Argv& argv) {
     } catch (const std::invalid_argument& e) {
       throw InputError(lab.source + ", " + std::to_string(n) + " plates: " + e.what());
     }
+    if (!out.empty()) {
+      const std::string stem = out + "/gantt_" + std::to_string(n);
+      char title[200];
+      std::snprintf(title, sizeof title, "%d plates, dispatch: %.1f min (bound %.1f min, %s)", n, dispatch.makespan_s / 60,
+                    bound.makespan_s / 60, bound.binding.c_str());
+      write_gantt_png(stem + "_dispatch.png", model, batch, dispatch, title);
+      std::snprintf(title, sizeof title, "%d plates, sequential: %.1f min", n, sequential.makespan_s / 60);
+      write_gantt_png(stem + "_sequential.png", model, batch, sequential, title);
+    }
     report["batches"].push_back({{"plates", n},
                                  {"dispatch", result_json(model, dispatch)},
                                  {"sequential", result_json(model, sequential)},
@@ -101,6 +121,28 @@ int cmd_eval_schedule(const Argv& argv) {
                                  {"ratio_to_bound", dispatch.makespan_s / bound.makespan_s},
                                  {"speedup_over_sequential", sequential.makespan_s / dispatch.makespan_s},
                                  {"speedup_the_bound_allows", sequential.makespan_s / bound.makespan_s}});
+  }
+  if (!out.empty()) {
+    std::ofstream(out + "/results.json") << report.dump(2) << "\n";
+    std::ofstream md(out + "/report.md");
+    md << "# eval schedule\n\n" << lab.source << ", localize " << mode
+       << ", on the scheduler's timing model (docs/scheduling.md).\n\n"
+          "| plates | makespan (min) | plates/h | sequential (min) | speedup | the bound allows | bound (min) | binding | ratio |\n"
+          "|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& b : report["batches"]) {
+      char row[400];
+      std::snprintf(row, sizeof row, "| %d | %.1f | %.2f | %.1f | %.2fx | %.2fx | %.1f | %s | %.3f |\n", b["plates"].get<int>(),
+                    b["dispatch"]["makespan_s"].get<double>() / 60, b["dispatch"]["plates_per_hour"].get<double>(),
+                    b["sequential"]["makespan_s"].get<double>() / 60, b["speedup_over_sequential"].get<double>(),
+                    b["speedup_the_bound_allows"].get<double>(), b["lower_bound_s"].get<double>() / 60,
+                    b["bound_binding"].get<std::string>().c_str(), b["ratio_to_bound"].get<double>());
+      md << row;
+    }
+    md << "\nGantt charts: ";
+    for (const auto& b : report["batches"])
+      md << "[" << b["plates"].get<int>() << " plates](gantt_" << b["plates"].get<int>() << "_dispatch.png) ";
+    md << "(and `_sequential.png`).\n";
+    if (!md) throw std::runtime_error("cannot write " + out + "/report.md");
   }
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;

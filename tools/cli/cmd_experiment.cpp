@@ -262,6 +262,7 @@ int experiment_instruments(const Argv& argv) {
     if (inst.kind != config::InstrumentKind::kProcessor || StopSignalScope::received()) continue;
     config::LabConfig lab = base_lab;
     lab.protocol = {{station.name, config::StepAction::kPlace}};
+    lab.localize = config::LocalizeMode::kEveryVisit;  // the study touches at every trial (section 4.2)
     app::LabSession session(robot, lab, seed * 131 + std::hash<std::string>{}(inst.name) % 1000, fsm::Strategy::kCvTf);
     session.set_stop_request(&g_stop_signal);
     for (long t = 0; t < n && !StopSignalScope::received(); ++t) {
