@@ -4,6 +4,7 @@ add_library(platehand_scheduler STATIC
   scheduler.cpp
   schedule.cpp
   lab_from_config.cpp
+  action_times.cpp
 )
 target_include_directories(platehand_scheduler PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_scheduler PUBLIC platehand_config)

@@ -31,7 +31,7 @@ LabModel lab_model(const config::LabConfig& lab, const ActionTimes& times, std::
   for (std::size_t a = 0; a < n; ++a)
     for (std::size_t b = 0; b < n; ++b) {
       const Eigen::Vector3d d = lab.stations[a].T_map_waypoint.translation() - lab.stations[b].T_map_waypoint.translation();
-      m.travel_s[a][b] = d.head<2>().norm() / lab.base.speed_mps;
+      m.travel_s[a][b] = a == b ? times.redock_drive_s : d.head<2>().norm() / lab.base.speed_mps + times.drive_overhead_s;
     }
   m.start_site = 0;
   for (std::size_t i = 0; i < m.sites.size(); ++i)

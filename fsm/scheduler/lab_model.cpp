@@ -38,6 +38,8 @@ void validate(const LabModel& lab, const Batch& batch) {
   require_time(t.pick_s, "times.pick_s");
   require_time(t.place_s, "times.place_s");
   require_time(t.retract_s, "times.retract_s");
+  require_time(t.drive_overhead_s, "times.drive_overhead_s");
+  require_time(t.redock_drive_s, "times.redock_drive_s");
   std::set<std::string> ids;
   std::vector<int> starting(static_cast<std::size_t>(n), 0), ending(static_cast<std::size_t>(n), 0);
   for (const PlateSpec& p : batch.plates) {

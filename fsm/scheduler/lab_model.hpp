@@ -34,12 +34,15 @@ struct ActionTimes {
   double pick_s = 8.1;          // grasp and lift
   double place_s = 13.1;        // place and release
   double retract_s = 5.0;       // after either
+  double drive_overhead_s = 8.2;  // each drive between two stations, beyond distance / speed
+  double redock_drive_s = 4.8;    // the drive to the waypoint the base is at (every visit drives)
 };
 
 struct LabModel {
   std::vector<Site> sites;
-  // travel_s[a][b]: driving from site a's station to site b's (0 on the diagonal); the
-  // robot starts at site `start_site`'s station.
+  // travel_s[a][b]: driving from site a's station to site b's, its overhead included; the
+  // diagonal is the drive to the waypoint the base is at. The robot starts at site
+  // `start_site`'s station.
   std::vector<std::vector<double>> travel_s;
   SiteIndex start_site = 0;
   ActionTimes times;
@@ -48,9 +51,9 @@ struct LabModel {
   int site_count() const noexcept { return static_cast<int>(sites.size()); }
   // Arriving at a site's station: docking and localisation. `known`: the robot has a
   // pose for it from an earlier visit (with kOnChange, one look confirms it).
+  bool touches(bool known) const noexcept { return localize == LocalizeMode::kEveryVisit || !known; }
   double visit_s(bool known) const noexcept {
-    const bool touch = localize == LocalizeMode::kEveryVisit || !known;
-    return times.dock_s + times.marker_look_s + (touch ? times.touch_s : 0.0);
+    return times.dock_s + times.marker_look_s + (touches(known) ? times.touch_s : 0.0);
   }
   double pick_total_s() const noexcept { return times.pick_s + times.retract_s; }
   double place_total_s() const noexcept { return times.place_s + times.retract_s; }

@@ -26,7 +26,8 @@ ScheduleResult run_schedule(const LabModel& lab, const Batch& batch, Policy poli
     }
     const Transfer& t = d.transfer;
     r.transfers.push_back(t);
-    r.robot_busy_s += (t.end_s - t.start_s) - (t.pick_start_s - t.arrive_s);
+    // Less its wait for the plate's run.
+    r.robot_busy_s += (t.end_s - t.start_s) - std::max(0.0, t.ready_s - t.arrive_s);
     r.site_busy_s[static_cast<std::size_t>(t.to)] += lab.sites[static_cast<std::size_t>(t.to)].run_s;
     auto& first = first_pick[static_cast<std::size_t>(t.plate)];
     if (first < 0) first = t.pick_start_s;
@@ -45,6 +46,7 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
   validate(lab, batch);
   LowerBound b;
   const double visit = lab.visit_s(true);
+  const double touch_again = lab.touches(true) ? lab.times.touch_s : 0.0;  // every_visit
   const auto& T = lab.travel_s;
   auto travel = [&](SiteIndex a, SiteIndex c) { return T[static_cast<std::size_t>(a)][static_cast<std::size_t>(c)]; };
   auto run = [&](SiteIndex s) { return lab.sites[static_cast<std::size_t>(s)].run_s; };
@@ -61,7 +63,8 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
     for (std::size_t k = 1; k < p.route.size(); ++k) {
       t += pick + travel(p.route[k - 1], p.route[k]) + visit + first_touch(p.route[k]) + place;
       end[k] = t;
-      if (k + 1 < p.route.size()) t += run(p.route[k]);
+      // The visit for the next pick may come during the run, its touch only after it.
+      if (k + 1 < p.route.size()) t += run(p.route[k]) + touch_again;
     }
     return end;
   };
@@ -71,16 +74,22 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
   }
   // The robot: each transfer at its shortest, one touch per site, the first drive.
   std::set<SiteIndex> sites_used;
-  double first_drive = std::numeric_limits<double>::infinity();
+  // Into each site: the shortest drive there from anywhere (the diagonal: re-docking where
+  // the robot is).
+  std::vector<double> shortest_in(lab.sites.size(), std::numeric_limits<double>::infinity());
+  for (SiteIndex a = 0; a < lab.site_count(); ++a)
+    for (SiteIndex c = 0; c < lab.site_count(); ++c)
+      shortest_in[static_cast<std::size_t>(c)] = std::min(shortest_in[static_cast<std::size_t>(c)], travel(a, c));
   for (const PlateSpec& p : batch.plates) {
-    first_drive = std::min(first_drive, travel(lab.start_site, p.route.front()) + visit);
     for (std::size_t k = 0; k < p.route.size(); ++k) {
       sites_used.insert(p.route[k]);
-      if (k > 0) b.robot_s += pick + travel(p.route[k - 1], p.route[k]) + visit + place;
+      // Each transfer: to the plate and its visit, the pick, the drive, the visit, the place.
+      if (k > 0)
+        b.robot_s += shortest_in[static_cast<std::size_t>(p.route[k - 1])] + visit + pick + travel(p.route[k - 1], p.route[k]) +
+                     visit + place;
     }
   }
   if (lab.localize == LocalizeMode::kOnChange) b.robot_s += lab.times.touch_s * static_cast<double>(sites_used.size());
-  if (!batch.plates.empty()) b.robot_s += first_drive;
   // Each single-slot site that plates pass through.
   b.site_s.assign(lab.sites.size(), 0.0);
   for (SiteIndex x = 0; x < lab.site_count(); ++x) {
@@ -100,13 +109,13 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
       }
     }
     if (visits == 0) continue;
-    // The turnaround between two runs: pick the one that ran, carry it to its next site,
-    // fetch the next plate where it waits, bring it here.
+    // The turnaround between two runs: (every_visit: touch X again,) pick the one that
+    // ran, carry it to its next site, fetch the next plate where it waits, bring it here.
     double turnaround = std::numeric_limits<double>::infinity();
     for (const SiteIndex s : after)
       for (const SiteIndex q : before) {
-        const double fetch = s == q ? 0.0 : travel(s, q) + visit;
-        turnaround = std::min(turnaround, pick + travel(x, s) + visit + place + fetch + pick + travel(q, x) + visit + place);
+        const double fetch = travel(s, q) + visit;
+        turnaround = std::min(turnaround, touch_again + pick + travel(x, s) + visit + place + fetch + pick + travel(q, x) + visit + place);
       }
     b.site_s[static_cast<std::size_t>(x)] = head + visits * run(x) + (visits - 1) * turnaround + tail;
   }

@@ -26,8 +26,8 @@ ScheduleResult run_schedule(const LabModel& lab, const Batch& batch, Policy poli
 //   between two runs the robot's shortest turnaround (pick the plate that ran, place it at
 //   its next site, fetch the next plate from its previous site, place it), and after the
 //   last run the shortest way out to the end of a route;
-// - the robot's: every transfer's pick, drive and place at their shortest, a touch at
-//   each site once (kOnChange) and the first drive;
+// - the robot's: every transfer's drive to the plate, visit, pick, drive and place at
+//   their shortest, and a touch at each site once (kOnChange);
 // - a plate's critical path alone in the lab (with a touch at each site's first visit
 //   when it is the batch's only plate).
 // Every visit is costed at its cheapest (docking and a look; the touch too for

@@ -49,21 +49,23 @@ bool all_done(const Batch& batch, const LabState& state) noexcept {
   return true;
 }
 
-Transfer plan_transfer(const LabModel& lab, const Batch& batch, const LabState& state, PlateIndex p) noexcept {
+Transfer plan_transfer(const LabModel& lab, const Batch& batch, const LabState& state, PlateIndex p, Policy policy) noexcept {
   const PlateSpec& spec = batch.plates[static_cast<std::size_t>(p)];
   const PlateState& plate = state.plates[static_cast<std::size_t>(p)];
   Transfer t;
   t.plate = p;
   t.from = spec.route[static_cast<std::size_t>(plate.stage)];
   t.to = spec.route[static_cast<std::size_t>(plate.stage + 1)];
-  t.start_s = state.now_s;
   const auto f = static_cast<std::size_t>(t.from), to = static_cast<std::size_t>(t.to);
-  // Already docked and localised there (it just placed at this site): no drive, no look.
-  const bool there = state.robot_site == t.from && state.known[f];
-  const double arrive = there ? state.now_s
-                              : state.now_s + lab.travel_s[static_cast<std::size_t>(state.robot_site)][f] + lab.visit_s(state.known[f] != 0);
-  t.arrive_s = arrive;
-  t.pick_start_s = std::max(arrive, plate.ready_s);
+  // Sequential runs as the executor runs a protocol today: the visit starts when the
+  // plate's run has ended. Otherwise the robot may drive, dock and look while it runs.
+  t.start_s = policy == Policy::kSequential ? std::max(state.now_s, plate.ready_s) : state.now_s;
+  // The executor drives to the station and docks and looks at every visit, also at the
+  // station it is at (travel_s's diagonal holds that drive).
+  t.arrive_s = t.start_s + lab.travel_s[static_cast<std::size_t>(state.robot_site)][f] + lab.times.dock_s + lab.times.marker_look_s;
+  t.ready_s = plate.ready_s;
+  // The touch is contact with the instrument: never while it runs.
+  t.pick_start_s = std::max(t.arrive_s, plate.ready_s) + (lab.touches(state.known[f] != 0) ? lab.times.touch_s : 0.0);
   t.pick_end_s = t.pick_start_s + lab.pick_total_s();
   t.place_start_s = t.pick_end_s + lab.travel_s[f][to] + lab.visit_s(state.known[to] != 0);
   t.end_s = t.place_start_s + lab.place_total_s();
@@ -156,7 +158,7 @@ std::vector<Transfer> safe_transfers(const LabModel& lab, const Batch& batch, co
     const auto& route = batch.plates[static_cast<std::size_t>(p)].route;
     const auto to = static_cast<std::size_t>(route[static_cast<std::size_t>(state.plates[static_cast<std::size_t>(p)].stage + 1)]);
     if (state.occupancy[to] >= lab.sites[to].capacity) continue;  // its next site is full
-    candidates.push_back(plan_transfer(lab, batch, state, p));
+    candidates.push_back(plan_transfer(lab, batch, state, p, policy));
   }
   auto rank = [&](const Transfer& t) {
     return std::make_tuple(t.pick_start_s, t.end_s, -state.plates[static_cast<std::size_t>(t.plate)].stage, t.plate);

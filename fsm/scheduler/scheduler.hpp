@@ -12,7 +12,8 @@
 //   kPilotMaxPlates, each of the best kPilotCandidates is followed by the rank rule to
 //   the end and the one that finishes first is taken (a pilot method); larger batches
 //   take the first. So the choice is deterministic for a given state.
-// - kSequential is the study's way, the baseline: one plate at a time, start to end.
+// - kSequential is the study's way, the baseline: one plate at a time, start to end, each
+//   visit after the step before it (the instrument's run included) has ended.
 //
 // Pure functions of their arguments; non-RT (called between jobs).
 #include <cstddef>
@@ -43,22 +44,32 @@ LabState initial_state(const LabModel& lab, const Batch& batch);
 bool plate_done(const Batch& batch, const LabState& state, PlateIndex p) noexcept;
 bool all_done(const Batch& batch, const LabState& state) noexcept;
 
-// One transfer as the timing model runs it: the robot drives to `from` (unless there),
-// docks and localises, waits for the plate's run to end, picks, drives to `to`, docks,
-// localises and places.
+// One transfer as the timing model runs it: the robot drives to `from` (also when it is
+// there: the executor drives to the waypoint at every visit), docks and looks, waits for
+// the plate's run to end, touches if it must (never a running instrument), picks, drives
+// to `to`, docks, localises and places.
 struct Transfer {
   PlateIndex plate = -1;
   SiteIndex from = -1, to = -1;
   double start_s = 0.0;       // the robot leaves
-  double arrive_s = 0.0;      // docked and localised at `from`
+  double arrive_s = 0.0;      // docked and looked at `from`
+  double ready_s = 0.0;       // the plate's run there ends
   double pick_start_s = 0.0;  // after its arrival and the plate's run, whichever is later
   double pick_end_s = 0.0;
   double place_start_s = 0.0;
   double end_s = 0.0;         // place and retract done; the plate's run at `to` starts
 };
 
+enum class Policy { kDispatch, kSequential };
+inline constexpr int kPilotMaxPlates = 16;
+inline constexpr std::size_t kPilotCandidates = 4;
+const char* to_string(Policy policy) noexcept;
+
 // Times of moving plate p to its next site from `state` (the plate must not be done).
-Transfer plan_transfer(const LabModel& lab, const Batch& batch, const LabState& state, PlateIndex p) noexcept;
+// kSequential starts the visit only when the plate's run has ended, as the executor runs a
+// protocol today; kDispatch lets the robot drive, dock and look while it runs.
+Transfer plan_transfer(const LabModel& lab, const Batch& batch, const LabState& state, PlateIndex p,
+                       Policy policy = Policy::kDispatch) noexcept;
 // The state after the transfer (the plate at its next site, running there).
 void apply(const LabModel& lab, const Batch& batch, const Transfer& transfer, LabState& state) noexcept;
 
@@ -67,11 +78,6 @@ void apply(const LabModel& lab, const Batch& batch, const Transfer& transfer, La
 // first; at most `max_nodes` states are visited, beyond which the answer is false (the
 // caller then keeps to a move already known safe).
 bool is_completable(const LabModel& lab, const Batch& batch, const LabState& state, int max_nodes = 20000);
-
-enum class Policy { kDispatch, kSequential };
-inline constexpr int kPilotMaxPlates = 16;
-inline constexpr std::size_t kPilotCandidates = 4;
-const char* to_string(Policy policy) noexcept;
 
 enum class DecisionKind {
   kTransfer,  // do `transfer`

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "config/lab_config.hpp"
+#include "fsm/scheduler/action_times.hpp"
 #include "fsm/scheduler/lab_from_config.hpp"
 #include "fsm/scheduler/schedule.hpp"
 #include "fsm/scheduler/scheduler.hpp"
@@ -33,7 +34,7 @@ LabModel simple_lab(const std::vector<double>& runs, int slots, double travel, d
   const std::size_t n = lab.sites.size();
   lab.travel_s.assign(n, std::vector<double>(n, travel));
   for (std::size_t i = 0; i < n; ++i) lab.travel_s[i][i] = 0.0;
-  lab.times = ActionTimes{dock, 0.0, 0.0, 1.0, 1.0, 0.0};
+  lab.times = ActionTimes{dock, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0};  // the travel table holds the drives
   return lab;
 }
 
@@ -292,6 +293,32 @@ TEST(SchedulerOnTheDefaultLab, TheProtocolIsTheCmcRoute) {
   EXPECT_EQ(model.sites[static_cast<std::size_t>(model.site("pipetting_station"))].run_s, 420.0);
   EXPECT_EQ(model.sites[static_cast<std::size_t>(model.site("storage"))].capacity, 12);
   EXPECT_EQ(model.start_site, model.site("storage"));
+}
+
+TEST(ActionTimeEstimator, MeansOfTheMeasuredPhasesWithThePriorAsOneSample) {
+  const LabModel lab = simple_lab({100.0}, 4, 10.0);  // S, X0, D; 10 s drives
+  ActionTimes prior;
+  prior.touch_s = 30.0;
+  prior.pick_s = 10.0;
+  prior.drive_overhead_s = 0.0;
+  ActionTimeEstimator e(prior);
+  executor::StepRecord pick_s{}, place_x{}, pick_x{}, failed{};
+  pick_s.ok = true, pick_s.action = "pick", pick_s.station = "S";
+  pick_s.phases = {{"Navigate", 1.0}, {"DockVL", 8.0}, {"LocalizeMarker", 4.0}, {"Touch", 25.0}, {"SolvePose", 1.0}, {"PickPlate", 6.0}};
+  place_x.ok = true, place_x.action = "place", place_x.station = "X0";
+  place_x.phases = {{"Navigate", 14.0}, {"Touch", 28.0}, {"PlacePlate", 12.0}};
+  pick_x.ok = true, pick_x.action = "pick", pick_x.station = "X0";  // a reused pose: no touch
+  pick_x.phases = {{"Navigate", 5.0}, {"LocalizeMarker", 4.0}, {"PickPlate", 8.0}};
+  failed.ok = false, failed.action = "pick", failed.station = "X0";
+  failed.phases = {{"PickPlate", 100.0}};
+  e.observe_run(lab, {pick_s, place_x, pick_x, failed});
+  EXPECT_EQ(e.visits(), 3);
+  const ActionTimes t = e.estimate();
+  EXPECT_DOUBLE_EQ(t.touch_s, (30.0 + 26.0 + 28.0) / 3) << "touch and solve together, the prior once, no reused visit";
+  EXPECT_DOUBLE_EQ(t.pick_s, (10.0 + 6.0 + 8.0) / 3) << "the failed step is left out";
+  EXPECT_DOUBLE_EQ(t.drive_overhead_s, (0.0 + 4.0) / 2) << "14 s for a 10 s drive";
+  EXPECT_DOUBLE_EQ(t.redock_drive_s, (prior.redock_drive_s + 5.0) / 2) << "a drive to where the base is";
+  EXPECT_DOUBLE_EQ(t.dock_s, (prior.dock_s + 8.0) / 2);
 }
 
 }  // namespace

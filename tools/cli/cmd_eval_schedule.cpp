@@ -11,8 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include "config/lab_config.hpp"
+#include "fsm/scheduler/action_times.hpp"
 #include "fsm/scheduler/lab_from_config.hpp"
 #include "fsm/scheduler/schedule.hpp"
+#include "tools/app/records_json.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/schedule_gantt.hpp"
@@ -23,7 +25,8 @@ namespace {
 namespace sched = fsm::scheduler;
 
 constexpr const char* kHelp =
-    "usage: platehand eval schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit] [--out DIR] [--json]\n"
+    "usage: platehand eval schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit]\n"
+    "                               [--phase-times RUN_JSON] [--out DIR] [--json]\n"
     "  Runs batches of N copies of the lab's protocol through the scheduler on its timing model\n"
     "  (drives between the stations' waypoints at the base's speed; the executor's phase times for\n"
     "  docking, the marker look, the touch, pick and place), with the dispatching scheduler and\n"
@@ -32,6 +35,10 @@ constexpr const char* kHelp =
     "  of every instrument and the robot. These are the scheduler's own figures: the robot's are\n"
     "  measured by running the batch. --localize (default: the lab's `localize`): on_change reuses a\n"
     "  touch pose when a marker look agrees; every_visit touches at every visit, as the study does.\n"
+    "  --phase-times RUN_JSON: the action times from a `platehand run --json` report of this lab\n"
+    "  (each phase's mean over its successful visits, the built-in times counting as one; each\n"
+    "  drive's excess over distance / speed as the drives' overhead, a drive where the base is as the\n"
+    "  re-docking drive), instead of the built-in ones.\n"
     "  --out DIR: also writes DIR/report.md, DIR/results.json and a Gantt chart per batch and\n"
     "  policy (DIR/gantt_<N>_dispatch.png, DIR/gantt_<N>_sequential.png).\n";
 
@@ -73,7 +80,7 @@ nlohmann::json result_json(const sched::LabModel& lab, const sched::ScheduleResu
 
 int cmd_eval_schedule(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--plates", "--lab", "--localize", "--out"});
+  const Args args(argv, {"--json"}, {"--plates", "--lab", "--localize", "--out", "--phase-times"});
   const std::string out = args.text("--out", "");
   if (!out.empty()) {
     std::error_code ec;
@@ -84,13 +91,47 @@ int cmd_eval_schedule(const Argv& argv) {
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const std::string mode = args.text("--localize", config::to_string(lab.localize));
   if (mode != "on_change" && mode != "every_visit") throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
+  const sched::LocalizeMode localize = mode == "on_change" ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit;
   sched::LabModel model;
+  int measured_visits = 0;
   try {
-    model = sched::lab_model(lab, sched::ActionTimes{}, mode == "on_change" ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit);
+    model = sched::lab_model(lab, sched::ActionTimes{}, localize);
+    if (args.has("--phase-times")) {
+      const std::string path = args.text("--phase-times", "");
+      std::ifstream in(path);
+      if (!in) throw UsageError("--phase-times: cannot read '" + path + "'");
+      const nlohmann::json run = nlohmann::json::parse(in, nullptr, false);
+      if (run.is_discarded() || !run.contains("runs") || !run["runs"].is_array())
+        throw InputError(path + ": not a `platehand run --json` report (no \"runs\" list)");
+      sched::ActionTimeEstimator estimator;
+      for (const auto& r : run["runs"]) {
+        std::vector<fsm::executor::StepRecord> steps;
+        if (r.contains("steps") && r["steps"].is_array())
+          for (const auto& s : r["steps"]) steps.push_back(app::step_from_json(s));
+        estimator.observe_run(model, steps);
+      }
+      if (estimator.visits() == 0) throw InputError(path + ": no successful pick or place to take times from");
+      measured_visits = estimator.visits();
+      model = sched::lab_model(lab, estimator.estimate(), localize);
+    }
   } catch (const std::invalid_argument& e) {
     throw InputError(lab.source + ": " + e.what());
   }
-  nlohmann::json report = {{"lab", lab.source}, {"localize", mode}, {"batches", nlohmann::json::array()}};
+  const sched::ActionTimes& t = model.times;
+  nlohmann::json report = {{"lab", lab.source},
+                           {"localize", mode},
+                           {"action_times_s",
+                            {{"from", measured_visits > 0 ? args.text("--phase-times", "") : std::string("built-in")},
+                             {"visits_measured", measured_visits},
+                             {"dock", t.dock_s},
+                             {"marker_look", t.marker_look_s},
+                             {"touch", t.touch_s},
+                             {"pick", t.pick_s},
+                             {"place", t.place_s},
+                             {"retract", t.retract_s},
+                             {"drive_overhead", t.drive_overhead_s},
+                             {"redock_drive", t.redock_drive_s}}},
+                           {"batches", nlohmann::json::array()}};
   for (const int n : counts) {
     sched::Batch batch;
     sched::ScheduleResult dispatch, sequential;
@@ -149,6 +190,10 @@ int cmd_eval_schedule(const Argv& argv) {
     return kExitOk;
   }
   std::printf("eval schedule: %s, localize %s (the scheduler's timing model)\n", lab.source.c_str(), mode.c_str());
+  std::printf("  action times (%s): dock %.1f, look %.1f, touch %.1f, pick %.1f, place %.1f, retract %.1f, drive +%.1f, "
+              "re-dock drive %.1f s\n",
+              measured_visits > 0 ? ("from " + std::to_string(measured_visits) + " measured visits").c_str() : "built-in", t.dock_s,
+              t.marker_look_s, t.touch_s, t.pick_s, t.place_s, t.retract_s, t.drive_overhead_s, t.redock_drive_s);
   std::printf("  %6s %12s %10s %12s %10s %9s %-28s %8s\n", "plates", "makespan", "plates/h", "sequential", "speedup", "bound",
               "binding", "ratio");
   for (const auto& b : report["batches"])

@@ -64,10 +64,12 @@ void write_gantt_png(const std::string& path, const sched::LabModel& lab, const 
     cv::rectangle(img, {x0, y}, {x1, y + row_h - 12}, cv::Scalar(255, 255, 255), 1);
   };
   for (const sched::Transfer& t : schedule.transfers) {
-    // The robot: its drive and visit, a wait for the run (grey), then pick, drive and place.
+    // The robot: its drive, dock and look, a wait for the run (grey), then the touch if it
+    // must, pick, drive and place.
+    const double resume = std::max(t.arrive_s, t.ready_s);
     bar(0, t.start_s, t.arrive_s, t.plate, false);
-    if (t.pick_start_s > t.arrive_s) bar(0, t.arrive_s, t.pick_start_s, t.plate, true);
-    bar(0, t.pick_start_s, t.end_s, t.plate, false);
+    if (resume > t.arrive_s) bar(0, t.arrive_s, resume, t.plate, true);
+    bar(0, resume, t.end_s, t.plate, false);
     const double run = lab.sites[static_cast<std::size_t>(t.to)].run_s;
     const auto row = std::find(rows.begin(), rows.end(), t.to);
     if (row != rows.end() && run > 0) bar(1 + static_cast<int>(row - rows.begin()), t.end_s, t.end_s + run, t.plate, false);
