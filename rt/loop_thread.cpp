@@ -5,6 +5,8 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "rt/invariant.hpp"
+
 namespace platehand::rt {
 
 namespace {
@@ -117,8 +119,8 @@ void RtLoopThread::run_lockstep() noexcept {
 }
 
 std::uint32_t RtLoopThread::advance_virtual(std::int64_t until_ns, std::uint32_t stop_events) {
-  if (!clock_.is_virtual()) throw std::logic_error("advance_virtual needs the virtual clock");
-  if (!running()) throw std::logic_error("advance_virtual before the RT thread started");
+  PLATEHAND_DEMAND_WHY(clock_.is_virtual(), "advance_virtual needs the virtual clock");
+  PLATEHAND_DEMAND_WHY(running(), "advance_virtual before the RT thread started");
   grant_until_ns_.store(until_ns, std::memory_order_release);
   grant_stop_events_.store(stop_events, std::memory_order_release);
   const std::uint64_t seq = grant_seq_.fetch_add(1, std::memory_order_acq_rel) + 1;

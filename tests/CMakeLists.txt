@@ -13,7 +13,7 @@ endfunction()
 
 platehand_test(hal_test hal/lifecycle_test.cpp hal/stream_monitor_test.cpp hal/command_check_test.cpp
   LIBS platehand_hal LABELS unit)
-platehand_test(rt_test rt/clock_test.cpp rt/loop_test.cpp rt/cycle_stats_test.cpp rt/rt_setup_test.cpp
+platehand_test(rt_test rt/clock_test.cpp rt/loop_test.cpp rt/cycle_stats_test.cpp rt/rt_setup_test.cpp rt/invariant_test.cpp
   LIBS platehand_rt LABELS unit)
 # Lock-free hand-off and the threaded log: the TSan build runs these.
 platehand_test(rt_concurrency_test rt/spsc_ring_test.cpp rt/latest_mailbox_test.cpp rt/stamped_history_test.cpp rt/rt_log_test.cpp

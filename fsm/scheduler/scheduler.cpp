@@ -7,6 +7,8 @@
 #include <tuple>
 #include <unordered_set>
 
+#include "rt/invariant.hpp"
+
 namespace platehand::fsm::scheduler {
 
 const char* to_string(Policy policy) noexcept {
@@ -50,6 +52,7 @@ bool all_done(const Batch& batch, const LabState& state) noexcept {
 }
 
 Transfer plan_transfer(const LabModel& lab, const Batch& batch, const LabState& state, PlateIndex p, Policy policy) noexcept {
+  PLATEHAND_DEMAND(p >= 0 && p < batch.plate_count() && !plate_done(batch, state, p));
   const PlateSpec& spec = batch.plates[static_cast<std::size_t>(p)];
   const PlateState& plate = state.plates[static_cast<std::size_t>(p)];
   Transfer t;

@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "rt/invariant.hpp"
+
 namespace platehand::geometry::marker::stag {
 
 namespace detail {
@@ -48,13 +50,11 @@ Codebook::Codebook(int distance) : distance_(distance) {
     pos = end + 1;
     ++line;
     if (word.empty()) continue;
-    if (word.size() != kBits)
-      throw std::invalid_argument("STag HD" + std::to_string(distance) + " line " + std::to_string(line) + " has " +
-                                  std::to_string(word.size()) + " characters, not 48");
+    // The codebooks are embedded at build time: a bad line is a broken build, not input.
+    PLATEHAND_DEMAND_WHY(word.size() == kBits, "an embedded STag codeword is not 48 characters");
     Codeword c = 0;
     for (std::size_t i = 0; i < word.size(); ++i) {
-      if (word[i] != '0' && word[i] != '1')
-        throw std::invalid_argument("STag HD" + std::to_string(distance) + " line " + std::to_string(line) + " is not 0/1");
+      PLATEHAND_DEMAND_WHY(word[i] == '0' || word[i] == '1', "an embedded STag codeword is not 0/1");
       if (word[i] == '1') c |= Codeword{1} << i;
     }
     codes_.push_back(c);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -118,60 +119,38 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       x.after_s = f.non_negative_or("after_s", 0.0);
       if (x.after_s > 3600.0) f.fail("after_s", "must be 0..3600 s");
     }
+    // One table row per fault kind: its key, its kind, the arm it defaults to (none: it
+    // takes no arm), whether it takes ms and whether 0 ms is allowed (0: for good).
+    struct FaultKind {
+      const char* key;
+      HilFault::Kind kind;
+      const char* default_arm;
+      bool takes_ms, zero_ms_ok;
+    };
+    static constexpr FaultKind kKinds[] = {
+        {"egm_drop", HilFault::Kind::kEgmDrop, "r1", true, false},
+        {"ft_stop", HilFault::Kind::kFtStop, nullptr, true, true},
+        {"can_bus_off", HilFault::Kind::kCanBusOff, nullptr, true, false},
+        {"gripper_timeout", HilFault::Kind::kGripperTimeout, "r2", true, false},
+        {"camera_freeze", HilFault::Kind::kCameraFreeze, nullptr, true, false},
+        {"instrument_moved", HilFault::Kind::kInstrumentMoved, nullptr, false, false},
+        {"mir_abort", HilFault::Kind::kMirAbort, nullptr, false, false},
+    };
+    const FaultKind* spec = nullptr;
     int kinds = 0;
-    for (const char* k : {"egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze", "instrument_moved", "mir_abort"})
-      kinds += f.has(k) ? 1 : 0;
+    for (const FaultKind& k : kKinds)
+      if (f.has(k.key)) {
+        spec = &k;
+        ++kinds;
+      }
     if (kinds != 1)
       f.fail("egm_drop",
              "give exactly one fault: egm_drop, ft_stop, can_bus_off, gripper_timeout, camera_freeze, instrument_moved or "
              "mir_abort");
-    auto arm_of = [](const config::YamlReader& r) {
-      const std::string arm = r.text_or("arm", "r1");
-      if (arm != "r1" && arm != "r2") r.fail("arm", "must be r1 or r2, got '" + arm + "'");
-      return arm;
-    };
-    auto ms_of = [](const config::YamlReader& r, bool zero_ok) {
-      const double ms = zero_ok ? r.non_negative_or("ms", 0.0) : r.positive("ms");
-      if (ms > 3'600'000.0) r.fail("ms", "must be at most 3600000 (an hour)");
-      return ms;
-    };
-    if (f.has("egm_drop")) {
-      const auto r = f.child("egm_drop");
-      r.only_keys({"arm", "ms"});
-      x.kind = HilFault::Kind::kEgmDrop;
-      x.arm = arm_of(r);
-      x.ms = ms_of(r, false);
-      x.label = "egm_drop " + x.arm + " " + std::to_string(static_cast<long>(x.ms)) + " ms";
-    } else if (f.has("ft_stop")) {
-      const auto r = f.child("ft_stop");
-      r.only_keys({"ms"});
-      x.kind = HilFault::Kind::kFtStop;
-      x.ms = ms_of(r, true);
-      x.label = x.ms > 0 ? "ft_stop " + std::to_string(static_cast<long>(x.ms)) + " ms" : "ft_stop for good";
-    } else if (f.has("can_bus_off")) {
-      const auto r = f.child("can_bus_off");
-      r.only_keys({"ms"});
-      x.kind = HilFault::Kind::kCanBusOff;
-      x.ms = ms_of(r, false);
-      x.label = "can_bus_off " + std::to_string(static_cast<long>(x.ms)) + " ms";
-    } else if (f.has("gripper_timeout")) {
-      const auto r = f.child("gripper_timeout");
-      r.only_keys({"arm", "ms"});
-      x.kind = HilFault::Kind::kGripperTimeout;
-      x.arm = r.text_or("arm", "r2");
-      if (x.arm != "r1" && x.arm != "r2") r.fail("arm", "must be r1 or r2, got '" + x.arm + "'");
-      x.ms = ms_of(r, false);
-      x.label = "gripper_timeout " + x.arm + " " + std::to_string(static_cast<long>(x.ms)) + " ms";
-    } else if (f.has("camera_freeze")) {
-      const auto r = f.child("camera_freeze");
-      r.only_keys({"ms"});
-      x.kind = HilFault::Kind::kCameraFreeze;
-      x.ms = ms_of(r, false);
-      x.label = "camera_freeze " + std::to_string(static_cast<long>(x.ms)) + " ms";
-    } else if (f.has("instrument_moved")) {
-      const auto r = f.child("instrument_moved");
+    x.kind = spec->kind;
+    const config::YamlReader r = f.child_or_empty(spec->key);
+    if (spec->kind == HilFault::Kind::kInstrumentMoved) {
       r.only_keys({"instrument", "dx_mm", "dy_mm", "dyaw_deg"});
-      x.kind = HilFault::Kind::kInstrumentMoved;
       x.instrument = r.text("instrument");
       if (!lab.has_instrument(x.instrument)) r.fail("instrument", "the lab has no instrument '" + x.instrument + "'");
       x.dx_mm = r.number_or("dx_mm", 0.0);
@@ -183,9 +162,21 @@ std::vector<HilFault> load_hil_faults(const std::string& path, const config::Lab
       o << "instrument_moved " << x.instrument << " by (" << x.dx_mm << ", " << x.dy_mm << ") mm, " << x.dyaw_deg << " deg";
       x.label = o.str();
     } else {
-      f.child_or_empty("mir_abort").only_keys({});
-      x.kind = HilFault::Kind::kMirAbort;
-      x.label = "mir_abort (the next mission)";
+      if (spec->default_arm) r.only_keys({"arm", "ms"});
+      else if (spec->takes_ms) r.only_keys({"ms"});
+      else r.only_keys({});
+      x.label = spec->key;
+      if (spec->default_arm) {
+        x.arm = r.text_or("arm", spec->default_arm);
+        if (x.arm != "r1" && x.arm != "r2") r.fail("arm", "must be r1 or r2, got '" + x.arm + "'");
+        x.label += " " + x.arm;
+      }
+      if (spec->takes_ms) {
+        x.ms = spec->zero_ms_ok ? r.non_negative_or("ms", 0.0) : r.positive("ms");
+        if (x.ms > 3'600'000.0) r.fail("ms", "must be at most 3600000 (an hour)");
+        x.label += x.ms > 0 ? " " + std::to_string(static_cast<long>(x.ms)) + " ms" : " for good";
+      }
+      if (spec->kind == HilFault::Kind::kMirAbort) x.label += " (the next mission)";
     }
     x.label += x.at_s >= 0 ? " at " + std::to_string(x.at_s) + " s"
                            : " on " + x.on_instrument + "." + x.on_call + " #" + std::to_string(x.nth) +

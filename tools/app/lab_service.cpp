@@ -570,16 +570,20 @@ ApiAnswer LabService::submit(const std::string& text) {
                              "; if the plate is elsewhere, tell the service with POST /api/v1/custody/resolve");
       }
     }
-    job->id = "job-" + std::to_string(next_job_++);
-    job->submitted_unix = unix_now();
-    jobs_[job->id] = job;
-    job_order_.push_back(job->id);
-    queue_.push_back(job);
+    enqueue_locked(job);
     persist_jobs_locked();
   }
   work_.notify_all();
   events_.publish("job", {{"id", job->id}, {"state", "queued"}});
   return {202, {{"id", job->id}, {"state", "queued"}, {"href", "/api/v1/jobs/" + job->id}}};
+}
+
+void LabService::enqueue_locked(const std::shared_ptr<Job>& job) {
+  job->id = "job-" + std::to_string(next_job_++);
+  job->submitted_unix = unix_now();
+  jobs_[job->id] = job;
+  job_order_.push_back(job->id);
+  queue_.push_back(job);
 }
 
 void LabService::journal(CustodyRecord r) {
@@ -865,11 +869,7 @@ ApiAnswer LabService::resume_job(const std::string& id) {
       if (runs_left > 0 && queue_.size() + 2 > options_.queue_capacity)
         return api_error(429, "queue_full", "resuming needs two queue places");
     }
-    job->id = "job-" + std::to_string(next_job_++);
-    job->submitted_unix = unix_now();
-    jobs_[job->id] = job;
-    job_order_.push_back(job->id);
-    queue_.push_back(job);
+    enqueue_locked(job);
     resumed = job;
     if (partial_run && runs_left > 0) {
       auto rest = std::make_shared<Job>();
@@ -877,11 +877,7 @@ ApiAnswer LabService::resume_job(const std::string& id) {
       rest->strategy = old.strategy;
       rest->steps = old.steps;
       rest->runs = runs_left;
-      rest->id = "job-" + std::to_string(next_job_++);
-      rest->submitted_unix = unix_now();
-      jobs_[rest->id] = rest;
-      job_order_.push_back(rest->id);
-      queue_.push_back(rest);
+      enqueue_locked(rest);
     }
     persist_jobs_locked();
   }

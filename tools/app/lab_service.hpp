@@ -125,6 +125,8 @@ class LabService {
   // can be resumed after a restart.
   static constexpr std::size_t kJobsKept = 50;
   void persist_jobs_locked();  // under mutex_
+  // Names the job (job-N), stamps it and puts it at the back of the queue; under mutex_.
+  void enqueue_locked(const std::shared_ptr<Job>& job);
   void load_jobs();            // at construction
   std::string interrupted_job_locked() const;
 
