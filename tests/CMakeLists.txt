@@ -70,7 +70,7 @@ platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.c
 platehand_test(service_test tools/custody_journal_test.cpp
   LIBS platehand_app LABELS unit)
 platehand_test(lab_service_test tools/lab_service_test.cpp
-  LIBS platehand_app LABELS concurrency)
+  LIBS platehand_service LABELS concurrency)
 platehand_test(cycle_test tools/determinism_test.cpp
   LIBS platehand_app LABELS unit)
 

@@ -5,7 +5,6 @@ add_library(platehand_app STATIC
   app/lab_session.cpp
   app/driver_registry.cpp
   app/custody_journal.cpp
-  app/lab_service.cpp
   app/hil_world.cpp
   cli/args.cpp
 )
@@ -13,6 +12,18 @@ target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_onrobot platehand_drivers_mir platehand_drivers_hil_instrument platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
                                            platehand_geometry_marker platehand_drivers_sim_camera platehand_drivers_opencv_camera
                                            platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
+
+# The boot service's controller (`platehand serve`): the job queue and its controller
+# thread, the job API, custody, events, status and metrics. No HTTP here.
+add_library(platehand_service STATIC
+  service/lab_service.cpp
+  service/service_jobs.cpp
+  service/service_custody.cpp
+  service/service_status.cpp
+  service/event_bus.cpp
+)
+target_include_directories(platehand_service PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_service PUBLIC platehand_app)
 
 # serve: systemd's notify protocol and the HTTP API (Debian's libsystemd-dev, libcpp-httplib-dev).
 find_package(PkgConfig REQUIRED)
@@ -54,7 +65,7 @@ add_executable(platehand
   cli/schedule_gantt.cpp
   cli/cmd_hil.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_app platehand_service platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs
                                         PkgConfig::SYSTEMD PkgConfig::HTTPLIB)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,4 +1,4 @@
-#include "tools/app/lab_service.hpp"
+#include "tools/service/lab_service.hpp"
 
 #include <unistd.h>
 

@@ -24,7 +24,7 @@
 
 #include "config/lab_config.hpp"
 #include "tools/app/driver_registry.hpp"
-#include "tools/app/lab_service.hpp"
+#include "tools/service/lab_service.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -157,9 +157,10 @@ int cmd_serve(const Argv& argv) {
   options.robot_file = robot_file;
   options.lab_file = lab_file;
   options.seed = args.seed("--seed", 1);
-  options.test_stall_rt_after_s = args.number("--test-stall-rt-after", -1.0, -1.0, 1e6);
-  options.test_drop_r1_egm_after_s = args.number("--test-drop-r1-egm-after", -1.0, -1.0, 1e6);
-  options.test_marker_never_visible = args.flag("--test-marker-never-visible");
+  app::ServiceTestFaults test_faults;
+  test_faults.stall_rt_after_s = args.number("--test-stall-rt-after", -1.0, -1.0, 1e6);
+  test_faults.drop_r1_egm_after_s = args.number("--test-drop-r1-egm-after", -1.0, -1.0, 1e6);
+  test_faults.marker_never_visible = args.flag("--test-marker-never-visible");
   options.log = log_line;
 
   // Signals go to one thread (sigwait), never to the RT or HTTP threads.
@@ -173,6 +174,7 @@ int cmd_serve(const Argv& argv) {
   // 2.-3. Drivers configured and active, the RT thread cycling.
   notify("STATUS=bringing up the drivers");
   app::LabService service(robot, lab, options);
+  service.set_test_faults(test_faults);
   service.start();
 
   // 4. The API.

@@ -24,6 +24,7 @@
 #include "config/robot_config.hpp"
 #include "tools/app/custody_journal.hpp"
 #include "tools/app/lab_session.hpp"
+#include "tools/service/event_bus.hpp"
 
 namespace platehand::app {
 
@@ -39,25 +40,6 @@ struct ApiAnswer {
   nlohmann::json body;
 };
 
-// Events for the SSE stream: a bounded queue per subscriber, dropped when it falls behind.
-class EventBus {
- public:
-  struct Subscriber {
-    std::mutex mutex;
-    std::condition_variable ready;
-    std::deque<std::string> queue;  // rendered "event: T\ndata: JSON\n\n"
-    bool closed = false;
-  };
-  std::shared_ptr<Subscriber> subscribe();
-  void unsubscribe(const std::shared_ptr<Subscriber>& s);
-  void publish(const std::string& type, const nlohmann::json& data);
-  void close_all();
-
- private:
-  std::mutex mutex_;
-  std::vector<std::shared_ptr<Subscriber>> subscribers_;
-};
-
 struct ServiceOptions {
   std::filesystem::path state_dir = "state";
   std::size_t queue_capacity = 4;
@@ -65,15 +47,22 @@ struct ServiceOptions {
   std::string robot_file;  // for reload and status; "" = built-in
   std::string lab_file;
   LogFn log;
-  double test_stall_rt_after_s = -1.0;  // tests: block the RT thread in a driver after this long
-  double test_drop_r1_egm_after_s = -1.0;  // tests: R1's in-process EGM peer goes silent after this long
-  bool test_marker_never_visible = false;  // tests: the next job's camera never sees a marker, until a fault ack
+};
+
+// Faults a test injects into a running service (serve's hidden --test-* flags): kept out
+// of ServiceOptions so that a production configuration cannot carry them.
+struct ServiceTestFaults {
+  double stall_rt_after_s = -1.0;     // block the RT thread in a driver after this long
+  double drop_r1_egm_after_s = -1.0;  // R1's in-process EGM peer goes silent after this long
+  bool marker_never_visible = false;  // the next job's camera never sees a marker, until a fault ack
 };
 
 class LabService {
  public:
   LabService(config::RobotConfig robot, config::LabConfig lab, ServiceOptions options);
   ~LabService();
+  // Tests only: faults to inject (call before start()).
+  void set_test_faults(const ServiceTestFaults& faults) { test_faults_ = faults; }
 
   // Builds the session (drivers configured and active, RT thread started) and starts the
   // controller thread. Throws what the session throws.
@@ -161,6 +150,7 @@ class LabService {
   config::RobotConfig robot_;
   config::LabConfig lab_;
   ServiceOptions options_;
+  ServiceTestFaults test_faults_;
   std::unique_ptr<LabSession> session_;
   std::unique_ptr<CustodyJournal> journal_;
   std::thread controller_;
