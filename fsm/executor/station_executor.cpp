@@ -845,6 +845,10 @@ StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v
   return rec;
 }
 
+std::string to_text(const Progress& p) {
+  return "run " + std::to_string(p.run) + "  " + p.station + "  " + p.action + "  " + p.state + "  t=" + fmt(p.t_s) + " s";
+}
+
 StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress) {
   StepRecord rec;
   rec.run = run_index;
@@ -864,8 +868,7 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
   v.station = &station;
   v.inst = &lab_.instrument(station.instrument);
   auto report = [&](const std::string& state) {
-    if (progress) progress("run " + std::to_string(run_index + 1) + "  " + step.station + "  " + rec.action + "  " + state +
-                           "  t=" + fmt(now_s()) + " s");
+    if (progress) progress(Progress{run_index + 1, step.station, rec.action, state, now_s()});
   };
   if (step.action == config::StepAction::kRun) {
     report("Run");

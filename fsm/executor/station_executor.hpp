@@ -49,7 +49,17 @@ struct ExecutorHooks {
   std::function<void()> after_touches;  // a touch job ended
 };
 
-using ProgressFn = std::function<void(const std::string& line)>;
+// Where the executor is, at each state change of a visit (and a Run step). Text only at
+// the edges: to_text for a terminal, the service's SSE fields from the members.
+struct Progress {
+  int run = 0;         // from 1
+  std::string station;
+  std::string action;  // pick, place or run
+  std::string state;   // the station machine's state ("Navigate" ... "Retract"), or "Run"
+  double t_s = 0.0;    // loop time
+};
+std::string to_text(const Progress& p);  // "run N  station  action  state  t=X s"
+using ProgressFn = std::function<void(const Progress& progress)>;
 // Called after each step with its record, before the next starts: a referee records its score
 // there (LabSession::judge), and the service journals custody. The referee only scores: the
 // run goes on or stops on rec.ok, which is the controller's own view of the step.

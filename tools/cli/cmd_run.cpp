@@ -138,10 +138,11 @@ int cmd_run(const Argv& argv) {
   const StopSignalScope stop;  // Ctrl-C / SIGTERM: a safe stop, a partial summary, exit 130 / 143
   session.set_stop_request(&g_stop_signal);
   std::string last;
-  const app::ProgressFn progress = [&](const std::string& line) {
+  const app::ProgressFn progress = [&](const fsm::executor::Progress& p) {
     if (quiet) return;
+    const std::string line = fsm::executor::to_text(p);
     // Same station and state: overwrite the line on a terminal, skip it in a log.
-    const std::string key = line.substr(0, line.rfind("  t="));
+    const std::string key = std::to_string(p.run) + p.station + p.action + p.state;
     if (key == last && !tty) return;
     std::fprintf(stderr, tty ? "\r\033[K%s" : "%s\n", line.c_str());
     last = key;

@@ -296,27 +296,15 @@ void LabService::run_job(Job& job) {
     }
     const RunRecord rec = session_->run_steps(
         job.steps, run,
-        [&](const std::string& line) {
-          // "run N  station  action  state  t=X s"
-          std::vector<std::string> parts;
-          std::size_t pos = 0;
-          while (pos < line.size()) {
-            const std::size_t next = line.find("  ", pos);
-            parts.push_back(line.substr(pos, next == std::string::npos ? std::string::npos : next - pos));
-            if (next == std::string::npos) break;
-            pos = next + 2;
-          }
+        [&](const fsm::executor::Progress& p) {
           {
             const std::lock_guard lock(mutex_);
-            if (parts.size() >= 4) {
-              current_station_ = parts[1];
-              current_action_ = parts[2];
-              current_state_ = parts[3];
-            }
+            current_station_ = p.station;
+            current_action_ = p.action;
+            current_state_ = p.state;
           }
-          events_.publish("progress", {{"job", job.id}, {"run", run + 1}, {"station", parts.size() > 1 ? parts[1] : ""},
-                                       {"action", parts.size() > 2 ? parts[2] : ""}, {"state", parts.size() > 3 ? parts[3] : ""},
-                                       {"line", line}});
+          events_.publish("progress", {{"job", job.id}, {"run", run + 1}, {"station", p.station}, {"action", p.action},
+                                       {"state", p.state}, {"line", fsm::executor::to_text(p)}});
         },
         [&](const StepRecord& step) {
           journal_step(job, step);
