@@ -19,6 +19,7 @@
 // streaming, hold or brake) and return kSuccess to land in unconfigured, from where
 // configure() can be tried again, or kFailure/kError to land in finalized.
 #include <cstdint>
+#include <string>
 
 namespace platehand::hal {
 
@@ -41,6 +42,9 @@ class LifecycleComponent {
 
   LifecycleState lifecycle_state() const noexcept { return lifecycle_state_; }
   bool is_active() const noexcept { return lifecycle_state_ == LifecycleState::kActive; }
+  // Non-RT. Why the last transition (or request) failed, in words, so that whoever brought
+  // the component up can say it; "" when it keeps no reason.
+  virtual std::string last_error() const { return {}; }
 
  protected:
   // Overridable hooks; default to success.

@@ -67,7 +67,7 @@ class EgmArmDriver final : public hal::ArmInterface {
   void set_bring_up_pump(std::function<void()> pump) { pump_ = std::move(pump); }
 
   const EgmCounters& counters() const noexcept { return counters_; }
-  const std::string& last_error() const noexcept { return last_error_; }  // why a transition failed
+  std::string last_error() const override { return last_error_; }  // why a transition failed
   hal::CommandCheck last_rejection() const noexcept { return last_rejection_; }
   // Receive-to-reply time of each EgmRobot in the I/O thread (what this side adds to the
   // controller's round trip). Read after deactivate().

@@ -52,7 +52,7 @@ class GripperDriver final : public hal::GripperInterface {
   [[nodiscard]] hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;
 
   void set_bring_up_pump(std::function<void()> pump) { pump_ = std::move(pump); }
-  const std::string& last_error() const noexcept { return last_error_; }
+  std::string last_error() const override { return last_error_; }
   const GripperCounters& counters() const noexcept { return counters_; }
   DriveState drive_state() const noexcept { return decode_drive_state(statusword_); }
   std::uint8_t nmt_state() const noexcept { return nmt_state_; }

@@ -33,7 +33,7 @@ class HilInstrumentDriver final : public hal::InstrumentInterface {
   static constexpr double kLinkLostAfterS = 5.0;
   static constexpr double kIdlePollS = 1.0;
 
-  const std::string& last_error() const noexcept { return last_error_; }
+  std::string last_error() const override { return last_error_; }
   std::uint64_t failed_requests() const noexcept { return failed_requests_; }
 
  private:

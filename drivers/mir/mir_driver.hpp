@@ -40,7 +40,7 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   hal::BaseHealth health() override;
   static constexpr double kIdlePollFactor = 4.0;
 
-  const std::string& last_error() const noexcept { return last_error_; }
+  std::string last_error() const override { return last_error_; }
   std::uint64_t failed_requests() const noexcept { return failed_requests_; }
 
  private:

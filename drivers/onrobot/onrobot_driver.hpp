@@ -46,7 +46,7 @@ class OnRobotGripperDriver final : public hal::GripperInterface {
   [[nodiscard]] hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override;  // RT
 
   const OnRobotCounters& counters() const noexcept { return counters_; }
-  const std::string& last_error() const noexcept { return last_error_; }
+  std::string last_error() const override { return last_error_; }
   const OnRobotParams& params() const noexcept { return params_; }
 
  private:

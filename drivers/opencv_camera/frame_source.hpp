@@ -50,6 +50,7 @@ class VideoCaptureCamera final : public FrameSource {
  public:
   explicit VideoCaptureCamera(VideoCaptureConfig config) : config_(std::move(config)) {}
   std::string error() const { return error_; }
+  std::string last_error() const override { return error_; }
 
  protected:
   hal::CallbackReturn on_configure() override;  // opens; a missing device fails with error()
@@ -66,6 +67,7 @@ class ImageFolderCamera final : public FrameSource {
  public:
   explicit ImageFolderCamera(std::string folder) : folder_(std::move(folder)) {}
   std::string error() const { return error_; }
+  std::string last_error() const override { return error_; }
   std::size_t size() const noexcept { return files_.size(); }
   // The images skipped because they did not decode, by file name.
   const std::vector<std::string>& unreadable() const noexcept { return unreadable_; }

@@ -48,6 +48,7 @@ class StreamCamera final : public hal::CameraInterface {
   static constexpr double kSilentBoundS = 2.0;
   void set_intrinsics(const hal::CameraIntrinsics& intrinsics) noexcept { intrinsics_ = intrinsics; }
   std::string error() const;
+  std::string last_error() const override { return error(); }
   std::uint64_t frames_received() const noexcept { return received_.load(); }
   std::uint64_t reconnects() const noexcept { return reconnects_.load(); }
   std::uint64_t capture_timeouts() const noexcept { return timeouts_.load(); }

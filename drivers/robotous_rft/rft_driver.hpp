@@ -52,7 +52,7 @@ class RftDriver final : public hal::ForceTorqueInterface {
   // (udp:): CLOCK_REALTIME at the read() that delivered it minus the second frame's stamp.
   const rt::LatencyHistogram& sample_latency() const noexcept { return latency_; }
   const can::CanBus* bus() const noexcept { return bus_.get(); }
-  const std::string& last_error() const noexcept { return last_error_; }  // why a transition failed
+  std::string last_error() const override { return last_error_; }  // why a transition failed
   const RftParams& params() const noexcept { return params_; }
 
  private:

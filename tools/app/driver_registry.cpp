@@ -91,9 +91,12 @@ void require_no_params(const DeviceDriverConfig& d) {
   if (d.peer != "sim") throw config::ConfigError(d.file, d.path + ".peer", "a sim driver has no external peer");
 }
 
-// Configure and activate; `why` says what went wrong when a step fails.
-template <typename Why>
-void bring_up(hal::LifecycleComponent& c, const std::string& label, Why why) {
+// Configure and activate; a failed step names the component's own reason.
+void bring_up(hal::LifecycleComponent& c, const std::string& label) {
+  auto why = [&c] {
+    const std::string e = c.last_error();
+    return e.empty() ? std::string("it gave no reason") : e;
+  };
   if (c.configure() != hal::CallbackReturn::kSuccess) throw DeviceBringUpError(label + ": configure failed: " + why());
   if (c.activate() != hal::CallbackReturn::kSuccess) throw DeviceBringUpError(label + ": activate failed: " + why());
 }
@@ -111,6 +114,7 @@ class WithSimPeer : public Interface {
     if (world) world->add([this](std::int64_t now) { device_->poll(now); });
     else driver_->set_bring_up_pump([this] { device_->poll(clock_.now_ns()); });
   }
+  std::string last_error() const override { return driver_->last_error(); }
 
  protected:
   void poll_peer() noexcept {
@@ -170,7 +174,7 @@ class EgmWithSimController final : public hal::ArmInterface {
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept override {
     return driver_->write(cycle, command);
   }
-  const std::string& last_error() const noexcept { return driver_->last_error(); }
+  std::string last_error() const override { return driver_->last_error(); }
   const drivers::abb_egm::EgmArmDriver& driver() const noexcept { return *driver_; }
   const drivers::sim::SimEgmRobot* robot() const noexcept { return robot_.get(); }
   drivers::sim::SimEgmRobot* robot() noexcept { return robot_.get(); }
@@ -230,7 +234,7 @@ class OnRobotWithSimBox final : public hal::GripperInterface {
   hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
     return driver_->write(cycle, command);
   }
-  const std::string& last_error() const noexcept { return driver_->last_error(); }
+  std::string last_error() const override { return driver_->last_error(); }
   const drivers::onrobot::OnRobotGripperDriver& driver() const noexcept { return *driver_; }
   drivers::sim::SimOnRobotComputeBox& box() noexcept { return *box_; }
 
@@ -263,14 +267,14 @@ std::unique_ptr<hal::GripperInterface> make_onrobot(const DeviceDriverConfig& d,
       throw DeviceBringUpError(label + ": " + e.what());
     }
     OnRobotWithSimBox* raw = g.get();
-    bring_up(*g, label, [raw] { return raw->last_error(); });
+    bring_up(*g, label);
     if (report) report->add(device, [raw] { return onrobot_counters(raw->driver()); });
     if (report && device == "r2_gripper") report->sim_faults.stall_r2_gripper_ms = [raw](int ms) { raw->box().stall_for_ms(ms); };
     return g;
   }
   auto g = std::make_unique<drivers::onrobot::OnRobotGripperDriver>(params, clock);
   drivers::onrobot::OnRobotGripperDriver* raw = g.get();
-  bring_up(*g, label + " at " + params.host + ":" + std::to_string(params.port), [raw] { return raw->last_error(); });
+  bring_up(*g, label + " at " + params.host + ":" + std::to_string(params.port));
   if (report) report->add(device, [raw] { return onrobot_counters(*raw); });
   return g;
 }
@@ -312,7 +316,7 @@ class MirWithSimRobot final : public hal::MobileBaseInterface {
     mir_->poll();
     return driver_->pose_estimate();
   }
-  const std::string& last_error() const noexcept { return driver_->last_error(); }
+  std::string last_error() const override { return driver_->last_error(); }
   const drivers::mir::MirBaseDriver& driver() const noexcept { return *driver_; }
   drivers::sim::SimMir& robot() noexcept { return *mir_; }
 
@@ -491,12 +495,10 @@ std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, c
   const auto params = drivers::mir::parse_mir_params(d.params_reader(), config_dir(d));
   std::unique_ptr<hal::MobileBaseInterface> out;
   std::string label;
-  std::function<std::string()> why;
   if (d.peer == "sim") {
     if (simulated_base == nullptr) throw std::logic_error("base (mir, peer: sim): this process has no simulated world");
     auto m = std::make_unique<MirWithSimRobot>(params, *simulated_base, lab.stations, clock);
     MirWithSimRobot* raw = m.get();
-    why = [raw] { return raw->last_error(); };
     if (report) {
       report->add("base", [raw] { return nlohmann::json{{"type", "mir"}, {"failed_requests", raw->driver().failed_requests()}}; });
       report->sim_faults.abort_next_base_mission = [raw] { raw->robot().abort_next_mission(); };
@@ -506,12 +508,11 @@ std::unique_ptr<hal::MobileBaseInterface> make_base(const RobotConfig& config, c
   } else {
     auto m = std::make_unique<drivers::mir::MirBaseDriver>(params, lab.stations, clock);
     drivers::mir::MirBaseDriver* raw = m.get();
-    why = [raw] { return raw->last_error(); };
     if (report) report->add("base", [raw] { return nlohmann::json{{"type", "mir"}, {"failed_requests", raw->failed_requests()}}; });
     label = "base (mir at " + params.host + ":" + std::to_string(params.port) + ")";
     out = std::move(m);
   }
-  bring_up(*out, label, why);
+  bring_up(*out, label);
   return out;
 }
 
@@ -540,7 +541,7 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
   if (d.type == "sim") {
     auto a = std::make_unique<drivers::sim::SimArmDriver>(need_world(cell, device + " (sim)"), arm, clock);
     if (world) a->step_on(*world);
-    bring_up(*a, device + " (sim)", [] { return std::string("the simulated arm refused"); });
+    bring_up(*a, device + " (sim)");
     return a;
   }
   if (d.type != "abb_egm") unknown_type(d, device);
@@ -552,7 +553,7 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
     auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
     auto out = std::make_unique<EgmWithSimController>(std::move(driver), need_world(cell, device + " (abb_egm, peer: sim)"), arm, clock, world);
     EgmWithSimController* raw = out.get();
-    bring_up(*out, device + " (abb_egm, simulated controller)", [raw] { return raw->last_error(); });
+    bring_up(*out, device + " (abb_egm, simulated controller)");
     if (report)
       report->add(device, [raw] {
         nlohmann::json j = egm_counters(raw->driver());
@@ -571,8 +572,7 @@ std::unique_ptr<hal::ArmInterface> make_arm(const RobotConfig& config, drivers::
   }
   auto driver = std::make_unique<drivers::abb_egm::EgmArmDriver>(params, clock);
   drivers::abb_egm::EgmArmDriver* raw = driver.get();
-  bring_up(*driver, device + " (abb_egm on UDP " + params.listen_address + ":" + std::to_string(params.port) + ")",
-           [raw] { return raw->last_error(); });
+  bring_up(*driver, device + " (abb_egm on UDP " + params.listen_address + ":" + std::to_string(params.port) + ")");
   if (report) report->add(device, [raw] { return egm_counters(*raw); });
   return driver;
 }
@@ -583,14 +583,13 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
   if (d.type == "sim") {
     auto ft = std::make_unique<drivers::sim::SimForceTorqueDriver>(need_world(cell, "r1_ft (sim)"), drivers::sim::ArmId::kR1);
     if (world) ft->step_on(*world);
-    bring_up(*ft, "r1_ft (sim)", [] { return std::string("the simulated sensor refused"); });
+    bring_up(*ft, "r1_ft (sim)");
     return ft;
   }
   if (d.type != "robotous_rft") unknown_type(d, "r1_ft");
   const auto params = drivers::robotous_rft::parse_rft_params(d.params_reader());
   auto driver = std::make_unique<drivers::robotous_rft::RftDriver>(params, clock);
   std::unique_ptr<hal::ForceTorqueInterface> out;
-  drivers::robotous_rft::RftDriver* raw = driver.get();
   if (d.peer == "sim") {
     drivers::sim::SimRftDeviceParams device;
     device.ids = params.ids;
@@ -601,7 +600,7 @@ std::unique_ptr<hal::ForceTorqueInterface> make_r1_force_torque(const RobotConfi
   } else {
     out = std::move(driver);
   }
-  bring_up(*out, "r1_ft (robotous_rft on " + params.bus + ")", [raw] { return raw->last_error(); });
+  bring_up(*out, "r1_ft (robotous_rft on " + params.bus + ")");
   return out;
 }
 
@@ -614,7 +613,7 @@ std::unique_ptr<hal::GripperInterface> make_r1_gripper(const RobotConfig& config
   if (d.type != "sim") unknown_type(d, "r1_gripper");
   auto g = std::make_unique<drivers::sim::SimToolGripperDriver>(need_world(cell, "r1_gripper (sim)"));
   if (world) g->step_on(*world);
-  bring_up(*g, "r1_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
+  bring_up(*g, "r1_gripper (sim)");
   return g;
 }
 
@@ -625,7 +624,7 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
   if (d.type == "sim") {
     auto g = std::make_unique<drivers::sim::SimGripperDriver>(need_world(cell, "r2_gripper (sim)"));
     if (world) g->step_on(*world);
-    bring_up(*g, "r2_gripper (sim)", [] { return std::string("the simulated gripper refused"); });
+    bring_up(*g, "r2_gripper (sim)");
     return g;
   }
   if (d.type == "onrobot")
@@ -646,7 +645,7 @@ std::unique_ptr<hal::GripperInterface> make_r2_gripper(const RobotConfig& config
   } else {
     out = std::move(driver);
   }
-  bring_up(*out, "r2_gripper (canopen_402 on " + params.bus + ")", [raw] { return raw->last_error(); });
+  bring_up(*out, "r2_gripper (canopen_402 on " + params.bus + ")");
   if (report) report->add("r2_gripper", [raw] { return canopen_gripper_counters(*raw); });
   return out;
 }

@@ -94,9 +94,7 @@ LabSession::LabSession(const config::RobotConfig& robot, const config::LabConfig
     auto source = drivers::opencv_camera::make_frame_source(p.spec, p.width, p.height, p.fps);
     source->set_intrinsics(robot_.vision.camera);
     if (source->configure() != hal::CallbackReturn::kSuccess || source->activate() != hal::CallbackReturn::kSuccess) {
-      std::string why = "could not open it";
-      if (auto* v = dynamic_cast<drivers::opencv_camera::VideoCaptureCamera*>(source.get())) why = v->error();
-      if (auto* f = dynamic_cast<drivers::opencv_camera::ImageFolderCamera*>(source.get())) why = f->error();
+      const std::string why = source->last_error().empty() ? "could not open it" : source->last_error();
       throw DeviceBringUpError("camera (" + cam.type + " " + p.spec + "): " + why);
     }
     camera_ = std::move(source);
