@@ -13,6 +13,8 @@ endif()
 set(PLATEHAND_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' or 'thread'")
 option(PLATEHAND_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PLATEHAND_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+# The marker-accuracy sweeps (ctest label "vision"); the sanitizer builds leave them out, as tools/test runs them in release only.
+option(PLATEHAND_BUILD_VISION_SWEEPS "Build the vision-label test binaries" ON)
 option(PLATEHAND_BUILD_VISION "Build the OpenCV-linked marker target (geometry/marker) and what needs it" ON)
 # Fuzz build (clang): only the wire codecs and their libFuzzer targets.
 option(PLATEHAND_FUZZ "Build only the wire codecs and their libFuzzer targets (clang)" OFF)

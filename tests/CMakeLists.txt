@@ -76,9 +76,11 @@ platehand_test(cycle_test tools/determinism_test.cpp
 
 if(PLATEHAND_BUILD_VISION)
   platehand_test(lab_test tools/lab_session_test.cpp LIBS platehand_app LABELS lab)
-  platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_app platehand_drivers_opencv_camera LABELS vision)
   platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_app LABELS unit)
-  platehand_test(lab_stag_test tools/lab_session_stag_test.cpp LIBS platehand_app LABELS vision)
+  if(PLATEHAND_BUILD_VISION_SWEEPS)
+    platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_app platehand_drivers_opencv_camera LABELS vision)
+    platehand_test(lab_stag_test tools/lab_session_stag_test.cpp LIBS platehand_app LABELS vision)
+  endif()
 endif()
 
 # The operator-new counter replaces global new/delete: not under sanitizers, which own them.

@@ -166,13 +166,10 @@ TEST_F(LabSessionTest, MovedInstrumentIsFullyRelocalized) {
 TEST_F(LabSessionTest, AKnownInstrumentIsNotTouchedAgainWhileItsMarkerAgrees) {
   const config::ProtocolStep pick_sealer{"plate_sealer", config::StepAction::kPick};
   LabSession s(robot, lab, 5, fsm::Strategy::kCvTf);
-  ASSERT_TRUE(s.do_step(pick_storage, 0).ok);
-  const StepRecord first = s.do_step(place_sealer, 0);
+  s.put_plate_in("plate_sealer");
+  const StepRecord first = s.do_step(pick_sealer, 0);
   ASSERT_TRUE(first.ok) << first.error;
   EXPECT_TRUE(touched(first));
-  const StepRecord pick = s.do_step(pick_sealer, 0);
-  ASSERT_TRUE(pick.ok) << pick.error;
-  EXPECT_FALSE(touched(pick));
   Eigen::Isometry3d nudged = s.instrument_pose("plate_sealer");
   nudged.translation() += Eigen::Vector3d(0.004, -0.003, 0.0);
   nudged.rotate(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitZ()));
@@ -181,16 +178,16 @@ TEST_F(LabSessionTest, AKnownInstrumentIsNotTouchedAgainWhileItsMarkerAgrees) {
   ASSERT_TRUE(again.ok) << again.error;
   EXPECT_FALSE(touched(again));
   EXPECT_EQ(again.score, 1.0) << "placed on the look, not on the pose before the nudge";
-  EXPECT_LT(again.duration_s, first.duration_s - 20.0) << "the touch is what the time was";
 
   config::LabConfig study = lab;
   study.localize = config::LocalizeMode::kEveryVisit;
   LabSession every(robot, study, 5, fsm::Strategy::kCvTf);
-  ASSERT_TRUE(every.do_step(pick_storage, 0).ok);
-  ASSERT_TRUE(every.do_step(place_sealer, 0).ok);
-  const StepRecord touched_again = every.do_step(pick_sealer, 0);
+  every.put_plate_in("plate_sealer");
+  ASSERT_TRUE(every.do_step(pick_sealer, 0).ok);
+  const StepRecord touched_again = every.do_step(place_sealer, 0);
   ASSERT_TRUE(touched_again.ok) << touched_again.error;
   EXPECT_TRUE(touched(touched_again));
+  EXPECT_LT(again.duration_s, touched_again.duration_s - 20.0) << "the touch is what the time was";
 }
 
 TEST_F(LabSessionTest, UnrecoverableEndsInASafeStateWithTheCause) {
