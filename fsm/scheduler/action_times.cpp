@@ -30,11 +30,7 @@ void ActionTimeEstimator::observe(const LabModel& lab, const executor::StepRecor
       add(kRedock, p.seconds);
     } else if (p.state == "Navigate" && !previous_station.empty()) {
       // The drive beyond its distance time: turning, settling.
-      SiteIndex from = -1, to = -1;
-      for (int s = 0; s < lab.site_count(); ++s) {
-        if (lab.sites[static_cast<std::size_t>(s)].name == previous_station) from = s;
-        if (lab.sites[static_cast<std::size_t>(s)].name == step.station) to = s;
-      }
+      const SiteIndex from = lab.find_site(previous_station), to = lab.find_site(step.station);
       // The model's travel holds its own overhead estimate: the distance time is the rest.
       if (from >= 0 && to >= 0)
         add(kDrive, std::max(0.0, p.seconds - (lab.travel_s[static_cast<std::size_t>(from)][static_cast<std::size_t>(to)] -

@@ -6,10 +6,16 @@
 
 namespace platehand::fsm::scheduler {
 
-SiteIndex LabModel::site(const std::string& name) const {
+SiteIndex LabModel::find_site(const std::string& name) const noexcept {
   for (std::size_t i = 0; i < sites.size(); ++i)
     if (sites[i].name == name) return static_cast<SiteIndex>(i);
-  throw std::invalid_argument("no site '" + name + "' in the lab");
+  return -1;
+}
+
+SiteIndex LabModel::site(const std::string& name) const {
+  const SiteIndex i = find_site(name);
+  if (i < 0) throw std::invalid_argument("no site '" + name + "' in the lab");
+  return i;
 }
 
 namespace {

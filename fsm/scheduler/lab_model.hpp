@@ -57,7 +57,8 @@ struct LabModel {
   }
   double pick_total_s() const noexcept { return times.pick_s + times.retract_s; }
   double place_total_s() const noexcept { return times.place_s + times.retract_s; }
-  SiteIndex site(const std::string& name) const;  // std::invalid_argument naming it
+  SiteIndex site(const std::string& name) const;       // std::invalid_argument naming it
+  SiteIndex find_site(const std::string& name) const noexcept;  // -1 if none
 };
 
 struct PlateSpec {

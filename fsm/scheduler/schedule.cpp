@@ -68,9 +68,15 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
     }
     return end;
   };
-  for (const PlateSpec& p : batch.plates) {
-    const double path = place_ends(p).back();
-    if (path > b.critical_path_s) b.critical_path_s = path;
+  // Each plate's place ends, once: the critical path, the sites' heads and tails use them.
+  std::vector<std::vector<double>> ends;
+  std::size_t longest = 0;
+  for (std::size_t p = 0; p < batch.plates.size(); ++p) {
+    ends.push_back(place_ends(batch.plates[p]));
+    if (ends[p].back() > b.critical_path_s) {
+      b.critical_path_s = ends[p].back();
+      longest = p;
+    }
   }
   // The robot: each transfer at its shortest, one touch per site, the first drive.
   std::set<SiteIndex> sites_used;
@@ -97,8 +103,9 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
     int visits = 0;
     double head = std::numeric_limits<double>::infinity(), tail = head;
     std::set<SiteIndex> before, after;
-    for (const PlateSpec& p : batch.plates) {
-      const std::vector<double> end = place_ends(p);
+    for (std::size_t i = 0; i < batch.plates.size(); ++i) {
+      const PlateSpec& p = batch.plates[i];
+      const std::vector<double>& end = ends[i];
       for (std::size_t k = 1; k + 1 < p.route.size(); ++k) {
         if (p.route[k] != x) continue;
         ++visits;
@@ -120,12 +127,7 @@ LowerBound lower_bound(const LabModel& lab, const Batch& batch) {
     b.site_s[static_cast<std::size_t>(x)] = head + visits * run(x) + (visits - 1) * turnaround + tail;
   }
   b.makespan_s = b.critical_path_s;
-  b.binding = "plate critical path";
-  for (std::size_t p = 0; p < batch.plates.size(); ++p)
-    if (place_ends(batch.plates[p]).back() >= b.critical_path_s) {
-      b.binding = "plate " + batch.plates[p].id;
-      break;
-    }
+  b.binding = batch.plates.empty() ? std::string("plate critical path") : "plate " + batch.plates[longest].id;
   if (b.robot_s > b.makespan_s) {
     b.makespan_s = b.robot_s;
     b.binding = "robot";
