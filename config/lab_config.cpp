@@ -30,6 +30,15 @@ const char* to_string(StepAction a) noexcept {
   return "?";
 }
 
+bool parse_step_action(const std::string& text, StepAction& out) noexcept {
+  for (const StepAction a : {StepAction::kPick, StepAction::kPlace, StepAction::kRun})
+    if (text == to_string(a)) {
+      out = a;
+      return true;
+    }
+  return false;
+}
+
 const InstrumentConfig& LabConfig::instrument(const std::string& name) const {
   for (const auto& i : instruments)
     if (i.name == name) return i;
@@ -227,10 +236,7 @@ LabConfig parse_lab(const YamlReader& root) {
     p.station = r.text("station");
     if (!station_names.count(p.station)) r.fail("station", "unknown station '" + p.station + "'");
     const std::string a = r.text("action");
-    if (a == "pick") p.action = StepAction::kPick;
-    else if (a == "place") p.action = StepAction::kPlace;
-    else if (a == "run") p.action = StepAction::kRun;
-    else r.fail("action", "must be pick, place or run, got '" + a + "'");
+    if (!parse_step_action(a, p.action)) r.fail("action", "must be pick, place or run, got '" + a + "'");
     lab.protocol.push_back(p);
   }
   return lab;

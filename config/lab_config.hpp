@@ -66,6 +66,7 @@ const char* to_string(LocalizeMode mode) noexcept;
 
 enum class StepAction { kPick, kPlace, kRun };
 const char* to_string(StepAction action) noexcept;
+bool parse_step_action(const std::string& text, StepAction& out) noexcept;  // "pick", "place", "run"
 
 struct ProtocolStep {
   std::string station;

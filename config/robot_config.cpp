@@ -32,7 +32,7 @@ void read_touch(const YamlReader& t, TouchConfig& c) {
   c.max_travel_m = t.positive_or("max_travel_mm", c.max_travel_m / kMm) * kMm;
   c.standoff_m = t.positive_or("standoff_mm", c.standoff_m / kMm) * kMm;
   c.retract_m = t.non_negative_or("retract_mm", c.retract_m / kMm) * kMm;
-  fsm::TouchParams& p = c.params;
+  TouchParams& p = c.params;
   // Lengths are mm in every key, so the gains are per mm too.
   p.stiffness_npm = t.positive_or("stiffness_n_per_mm", p.stiffness_npm * kMm) / kMm;
   p.damping_nspm = t.non_negative_or("damping_n_s_per_mm", p.damping_nspm * kMm) / kMm;
@@ -135,20 +135,21 @@ RobotConfig parse(const YamlReader& root) {
 
   const YamlReader drivers = root.child_or_empty("drivers");
   drivers.only_keys({"r1", "r1_ft", "r1_gripper", "r2", "r2_gripper", "camera", "base", "instruments"});
-  DeviceDriverConfig* devices[] = {&c.drivers.r1,         &c.drivers.r1_ft,  &c.drivers.r1_gripper, &c.drivers.r2,
-                                   &c.drivers.r2_gripper, &c.drivers.camera, &c.drivers.base,       &c.drivers.instruments};
-  for (std::size_t i = 0; i < std::size(kDriverDevices); ++i) {
-    DeviceDriverConfig& d = *devices[i];
+  for (const DriverDevice which : kDriverDeviceList) {
+    DeviceDriverConfig& d = c.drivers.of(which);
+    const char* key = to_string(which);
     d.file = drivers.file();
-    d.path = drivers.key_path(kDriverDevices[i]);
+    d.path = drivers.key_path(key);
     d.params = YAML::Node(YAML::NodeType::Map);
-    if (!drivers.has(kDriverDevices[i])) continue;
-    const YamlReader device = drivers.child(kDriverDevices[i]);
+    if (!drivers.has(key)) continue;
+    const YamlReader device = drivers.child(key);
     device.only_keys({"type", "peer", "params"});
     d.type = device.text_or("type", "sim");
-    d.peer = device.text_or("peer", "sim");
+    const std::string peer = device.text_or("peer", "sim");
     d.peer_given = device.has("peer");
-    if (d.peer != "sim" && d.peer != "external") device.fail("peer", "must be sim or external, got '" + d.peer + "'");
+    if (peer == "sim") d.peer = PeerKind::kSim;
+    else if (peer == "external") d.peer = PeerKind::kExternal;
+    else device.fail("peer", "must be sim or external, got '" + peer + "'");
     if (device.has("params")) {
       const YamlReader params = device.child("params");
       if (!params.node().IsMap()) device.fail("params", "expected a map of the driver's parameters");
@@ -169,6 +170,36 @@ RobotConfig parse(const YamlReader& root) {
   return c;
 }
 }  // namespace
+
+const char* to_string(PeerKind peer) noexcept { return peer == PeerKind::kSim ? "sim" : "external"; }
+
+const char* to_string(DriverDevice device) noexcept {
+  switch (device) {
+    case DriverDevice::kR1: return "r1";
+    case DriverDevice::kR1Ft: return "r1_ft";
+    case DriverDevice::kR1Gripper: return "r1_gripper";
+    case DriverDevice::kR2: return "r2";
+    case DriverDevice::kR2Gripper: return "r2_gripper";
+    case DriverDevice::kCamera: return "camera";
+    case DriverDevice::kBase: return "base";
+    case DriverDevice::kInstruments: return "instruments";
+  }
+  return "?";
+}
+
+const DeviceDriverConfig& DriverConfig::of(DriverDevice device) const noexcept {
+  switch (device) {
+    case DriverDevice::kR1: return r1;
+    case DriverDevice::kR1Ft: return r1_ft;
+    case DriverDevice::kR1Gripper: return r1_gripper;
+    case DriverDevice::kR2: return r2;
+    case DriverDevice::kR2Gripper: return r2_gripper;
+    case DriverDevice::kCamera: return camera;
+    case DriverDevice::kBase: return base;
+    case DriverDevice::kInstruments: return instruments;
+  }
+  return r1;  // unreachable: every enumerator is listed
+}
 
 Eigen::Isometry3d read_pose(const YamlReader& node, const std::string& key) {
   const YamlReader pose = node.child(key);

@@ -4,9 +4,9 @@
 #include <cstdint>
 #include <string>
 
+#include "config/touch_params.hpp"
 #include "config/yaml_reader.hpp"
 #include "hal/camera.hpp"
-#include "fsm/touch_params.hpp"
 #include "rt/rt_setup.hpp"
 
 namespace platehand::config {
@@ -20,14 +20,26 @@ struct LoopConfig {
   double progress_timeout_s = 10.0;  // virtual clock: no cycle for this long (wall) fails the run
 };
 
+// Who answers a bus driver's wire: the simulated world in this process, or a real device
+// (or another process).
+enum class PeerKind : std::uint8_t { kSim, kExternal };
+const char* to_string(PeerKind peer) noexcept;
+
+// The devices a driver can be chosen for, in robot.yaml's `drivers:` order.
+enum class DriverDevice : std::uint8_t { kR1, kR1Ft, kR1Gripper, kR2, kR2Gripper, kCamera, kBase, kInstruments };
+inline constexpr DriverDevice kDriverDeviceList[] = {DriverDevice::kR1,         DriverDevice::kR1Ft,  DriverDevice::kR1Gripper,
+                                                     DriverDevice::kR2,         DriverDevice::kR2Gripper, DriverDevice::kCamera,
+                                                     DriverDevice::kBase,       DriverDevice::kInstruments};
+const char* to_string(DriverDevice device) noexcept;  // its key under drivers: ("r1_ft")
+
 // One device's driver: `drivers.<device>: {type: T, peer: sim|external, params: {...}}`.
-// The config layer checks the shape; the composition root (tools/app/driver_registry)
+// The config layer checks the shape; the composition root (tools/bringup/device_table)
 // knows the types and has each driver parse and validate its own params.
 struct DeviceDriverConfig {
   std::string type = "sim";
   // For a bus driver: `sim` = the simulated world answers on that bus from this
   // process (in-process peer); `external` = a real device or another process does.
-  std::string peer = "sim";
+  PeerKind peer = PeerKind::kSim;
   bool peer_given = false;  // the file names a peer (only bus drivers have one)
   YAML::Node params;     // empty map when absent
   std::string file;      // where it came from, for error messages
@@ -45,12 +57,15 @@ struct DriverConfig {
   DeviceDriverConfig camera;      // R1's wrist camera
   DeviceDriverConfig base;        // the mobile base
   DeviceDriverConfig instruments; // the lab's instruments (one driver type for all today)
+  const DeviceDriverConfig& of(DriverDevice device) const noexcept;
+  DeviceDriverConfig& of(DriverDevice device) noexcept {
+    return const_cast<DeviceDriverConfig&>(static_cast<const DriverConfig&>(*this).of(device));
+  }
 };
-inline constexpr const char* kDriverDevices[] = {"r1",     "r1_ft", "r1_gripper", "r2",
-                                                 "r2_gripper", "camera", "base",   "instruments"};
+
 
 struct TouchConfig {
-  fsm::TouchParams params;
+  TouchParams params;
   double approach_speed_mps = 0.010;
   double max_travel_m = 0.020;
   double standoff_m = 0.008;

@@ -11,6 +11,31 @@
 
 namespace platehand::config {
 
+const char* to_string(SchemaType t) noexcept {
+  switch (t) {
+    case SchemaType::kNumber: return "number";
+    case SchemaType::kInteger: return "integer";
+    case SchemaType::kText: return "text";
+    case SchemaType::kBool: return "bool";
+    case SchemaType::kChoice: return "choice";
+    case SchemaType::kPose: return "pose";
+    case SchemaType::kNumbers: return "numbers";
+    case SchemaType::kList: return "list";
+    case SchemaType::kMap: return "map";
+  }
+  return "text";
+}
+
+bool parse_schema_type(const std::string& text, SchemaType& out) noexcept {
+  for (const SchemaType t : {SchemaType::kNumber, SchemaType::kInteger, SchemaType::kText, SchemaType::kBool, SchemaType::kChoice,
+                             SchemaType::kPose, SchemaType::kNumbers, SchemaType::kList, SchemaType::kMap})
+    if (text == to_string(t)) {
+      out = t;
+      return true;
+    }
+  return false;
+}
+
 namespace {
 
 std::string number_text(double v) {
@@ -26,7 +51,8 @@ std::map<std::string, std::vector<SchemaEntry>> parse_schema() {
     for (const YAML::Node& n : root[document]) {
       SchemaEntry e;
       e.key = n["key"].as<std::string>();
-      e.type = n["type"].as<std::string>();
+      if (!parse_schema_type(n["type"].as<std::string>(), e.type))
+        throw std::logic_error("schema.yaml: " + e.key + " has an unknown type '" + n["type"].as<std::string>() + "'");
       if (n["unit"]) e.unit = n["unit"].as<std::string>();
       if (n["meaning"]) e.meaning = n["meaning"].as<std::string>();
       if (n["min"]) e.min = n["min"].as<double>();
@@ -119,30 +145,30 @@ void check_bounds(const YamlReader& root, const SchemaEntry& e, double v, const 
 }
 
 void check_value(const YamlReader& root, const SchemaEntry& e, const YAML::Node& n, const std::string& path) {
-  if (e.type == "number") {
+  if (e.type == SchemaType::kNumber) {
     check_bounds(root, e, scalar_number(root, n, path), path);
-  } else if (e.type == "integer") {
+  } else if (e.type == SchemaType::kInteger) {
     const double v = scalar_number(root, n, path);
     if (std::floor(v) != v) fail(root, path, "must be a whole number, got " + n.Scalar());
     check_bounds(root, e, v, path);
-  } else if (e.type == "bool") {
+  } else if (e.type == SchemaType::kBool) {
     bool b = false;
     if (!n.IsScalar() || !YAML::convert<bool>::decode(n, b)) fail(root, path, "expected true or false");
-  } else if (e.type == "text" || e.type == "choice") {
+  } else if (e.type == SchemaType::kText || e.type == SchemaType::kChoice) {
     if (!n.IsScalar()) fail(root, path, "expected a text value");
-    if (e.type == "choice") {
+    if (e.type == SchemaType::kChoice) {
       bool known = false;
       for (const auto& c : e.choices) known = known || c == n.Scalar();
       if (!known) fail(root, path, "must be " + e.bounds_text() + ", got '" + n.Scalar() + "'");
     }
-  } else if (e.type == "numbers") {
+  } else if (e.type == SchemaType::kNumbers) {
     if (!n.IsSequence() || static_cast<int>(n.size()) != e.length)
       fail(root, path, "expected a list of " + std::to_string(e.length) + " numbers");
     for (std::size_t i = 0; i < n.size(); ++i) {
       const std::string p = path + "[" + std::to_string(i) + "]";
       check_bounds(root, e, scalar_number(root, n[i], p), p);
     }
-  } else if (e.type == "pose") {
+  } else if (e.type == SchemaType::kPose) {
     if (!n.IsMap()) fail(root, path, "expected {xyz_mm: [x, y, z], rpy_deg: [r, p, y]}");
     for (const char* part : {"xyz_mm", "rpy_deg"}) {
       const YAML::Node v = n[part];
@@ -280,7 +306,7 @@ std::string schema_markdown(const std::vector<std::string>& documents) {
     for (const SchemaEntry& e : schema(document)) {
       std::string def = schema_default_text(document, e);
       if (def.size() > 60) def = def.substr(0, 57) + "...";
-      std::string type = e.type == "numbers" ? "numbers[" + std::to_string(e.length) + "]" : e.type;
+      std::string type = e.type == SchemaType::kNumbers ? "numbers[" + std::to_string(e.length) + "]" : to_string(e.type);
       out += "| `" + e.key + "` | " + type + " | " + e.unit + " | " + (def.empty() ? "" : "`" + escape_cell(def) + "`") +
              " | " + escape_cell(e.bounds_text()) + " | " + escape_cell(e.meaning) + " |\n";
     }

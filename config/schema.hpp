@@ -3,6 +3,7 @@
 // bounds and meaning (config/default/schema.yaml, compiled in). The loaders check each
 // value against it, CLI flags that set the same quantity take their bounds from it, and
 // `platehand config schema` prints it with the built-in defaults. Non-RT.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,9 +12,14 @@
 
 namespace platehand::config {
 
+// What a key holds. Text ("number", ...) only in schema.yaml and the generated reference.
+enum class SchemaType : std::uint8_t { kNumber, kInteger, kText, kBool, kChoice, kPose, kNumbers, kList, kMap };
+const char* to_string(SchemaType type) noexcept;
+bool parse_schema_type(const std::string& text, SchemaType& out) noexcept;
+
 struct SchemaEntry {
   std::string key;      // dotted; `[]` any list element, `*` any map key
-  std::string type;     // number integer text bool choice pose numbers list map
+  SchemaType type = SchemaType::kText;
   std::string unit;
   std::string meaning;
   std::optional<double> min, max, above;  // inclusive, inclusive, exclusive lower

@@ -1,3 +1,9 @@
+# What a driver folder offers the composition root (tools/bringup): the entry contract
+# and the `peer: sim` interfaces the simulated world implements.
+add_library(platehand_drivers_entry STATIC driver_entry.cpp)
+target_include_directories(platehand_drivers_entry PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_drivers_entry PUBLIC platehand_hal platehand_rt platehand_config nlohmann_json::nlohmann_json)
+
 add_subdirectory(can)
 add_subdirectory(robotous_rft)
 add_subdirectory(canopen_gripper)

@@ -64,28 +64,30 @@ endif()
 
 platehand_test(scheduler_test fsm/scheduler_test.cpp LIBS platehand_scheduler LABELS unit)
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
-  LIBS platehand_fsm platehand_app LABELS unit)
+  LIBS platehand_fsm platehand_session LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp
   LIBS platehand_config platehand_drivers_sim LABELS unit)
 platehand_test(service_test tools/custody_journal_test.cpp
-  LIBS platehand_app LABELS unit)
+  LIBS platehand_service LABELS unit)
 platehand_test(lab_service_test tools/lab_service_test.cpp
   LIBS platehand_service LABELS concurrency)
+platehand_test(bringup_test tools/bringup/device_table_test.cpp
+  LIBS platehand_bringup LABELS unit)
 platehand_test(cycle_test tools/determinism_test.cpp
-  LIBS platehand_app LABELS unit)
+  LIBS platehand_session LABELS unit)
 
 if(PLATEHAND_BUILD_VISION)
-  platehand_test(lab_test tools/lab_session_test.cpp LIBS platehand_app LABELS lab)
-  platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_app LABELS unit)
+  platehand_test(lab_test tools/lab_session_test.cpp LIBS platehand_session LABELS lab)
+  platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_session LABELS unit)
   if(PLATEHAND_BUILD_VISION_SWEEPS)
-    platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_app platehand_drivers_opencv_camera LABELS vision)
-    platehand_test(lab_stag_test tools/lab_session_stag_test.cpp LIBS platehand_app LABELS vision)
+    platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_session platehand_drivers_opencv_camera LABELS vision)
+    platehand_test(lab_stag_test tools/lab_session_stag_test.cpp LIBS platehand_session LABELS vision)
   endif()
 endif()
 
 # The operator-new counter replaces global new/delete: not under sanitizers, which own them.
 if(PLATEHAND_SANITIZE STREQUAL "")
-  platehand_test(allocation_test tools/allocation_test.cpp LIBS platehand_app LABELS unit)
+  platehand_test(allocation_test tools/allocation_test.cpp LIBS platehand_session LABELS unit)
 endif()
 
 # The binary's commands, end to end: exit codes and JSON fields.

@@ -1,21 +1,28 @@
-# Composition of the layers for the binary and the tests (not RT-critical glue).
+# The composition root for devices: the device table over every driver folder's entry.
+add_library(platehand_bringup STATIC bringup/device_table.cpp)
+target_include_directories(platehand_bringup PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_bringup PUBLIC platehand_config platehand_drivers_entry platehand_drivers_sim platehand_drivers_sim_camera
+                                               platehand_drivers_abb_egm_entry platehand_drivers_onrobot_entry
+                                               platehand_drivers_canopen_gripper_entry platehand_drivers_robotous_rft_entry
+                                               platehand_drivers_mir_entry platehand_drivers_opencv_camera_entry
+                                               platehand_drivers_hil_instrument_entry platehand_geometry_marker)
+
+# A session: the lab (world, drivers, RT thread, executor) or the touch rig, composed for
+# the binary and the tests. Not RT-critical glue.
 find_package(ZLIB REQUIRED)
-add_library(platehand_app STATIC
-  app/sim_touch_session.cpp
-  app/lab_session.cpp
-  app/driver_registry.cpp
-  app/custody_journal.cpp
-  app/hil_world.cpp
+add_library(platehand_session STATIC
+  session/sim_touch_session.cpp
+  session/lab_session.cpp
   cli/args.cpp
 )
-target_include_directories(platehand_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_app PUBLIC platehand_config platehand_fsm platehand_geometry platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_onrobot platehand_drivers_mir platehand_drivers_hil_instrument platehand_drivers_robotous_rft platehand_drivers_canopen_gripper platehand_drivers_can platehand_rt
-                                           platehand_geometry_marker platehand_drivers_sim_camera platehand_drivers_opencv_camera
-                                           platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
+target_include_directories(platehand_session PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_session PUBLIC platehand_bringup platehand_config platehand_fsm platehand_geometry platehand_drivers_sim
+                                               platehand_rt platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
 # The boot service's controller (`platehand serve`): the job queue and its controller
 # thread, the job API, custody, events, status and metrics. No HTTP here.
 add_library(platehand_service STATIC
+  service/custody_journal.cpp
   service/lab_service.cpp
   service/service_jobs.cpp
   service/service_custody.cpp
@@ -23,7 +30,7 @@ add_library(platehand_service STATIC
   service/event_bus.cpp
 )
 target_include_directories(platehand_service PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_service PUBLIC platehand_app)
+target_link_libraries(platehand_service PUBLIC platehand_session)
 
 # serve: systemd's notify protocol and the HTTP API (Debian's libsystemd-dev, libcpp-httplib-dev).
 find_package(PkgConfig REQUIRED)
@@ -65,7 +72,7 @@ add_executable(platehand
   cli/schedule_gantt.cpp
   cli/cmd_hil.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_app platehand_service platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_session platehand_service platehand_drivers_sim_hil platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs
                                         PkgConfig::SYSTEMD PkgConfig::HTTPLIB)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -13,3 +13,9 @@ target_include_directories(platehand_drivers_abb_egm PUBLIC ${PROJECT_SOURCE_DIR
 target_link_libraries(platehand_drivers_abb_egm
   PUBLIC platehand_hal platehand_rt platehand_config_reader Eigen3::Eigen Threads::Threads
   PRIVATE platehand_drivers_abb_egm_proto)
+
+# Its entry in the device table (tools/bringup).
+if(NOT PLATEHAND_FUZZ)
+  add_library(platehand_drivers_abb_egm_entry STATIC abb_egm_entry.cpp)
+  target_link_libraries(platehand_drivers_abb_egm_entry PUBLIC platehand_drivers_abb_egm platehand_drivers_entry)
+endif()

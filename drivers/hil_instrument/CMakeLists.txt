@@ -12,4 +12,7 @@ if(NOT PLATEHAND_FUZZ)
   target_link_libraries(platehand_drivers_hil_instrument
     PUBLIC platehand_drivers_hil_instrument_json platehand_hal platehand_rt platehand_config_reader Threads::Threads
     PkgConfig::HTTPLIB)
+  # Its entry in the device table (tools/bringup).
+  add_library(platehand_drivers_hil_instrument_entry STATIC hil_instrument_entry.cpp)
+  target_link_libraries(platehand_drivers_hil_instrument_entry PUBLIC platehand_drivers_hil_instrument platehand_drivers_entry)
 endif()

@@ -11,4 +11,7 @@ if(NOT PLATEHAND_FUZZ)
   target_include_directories(platehand_drivers_mir PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(platehand_drivers_mir
     PUBLIC platehand_drivers_mir_json platehand_hal platehand_rt platehand_config platehand_geometry Threads::Threads PkgConfig::HTTPLIB)
+  # Its entry in the device table (tools/bringup).
+  add_library(platehand_drivers_mir_entry STATIC mir_entry.cpp)
+  target_link_libraries(platehand_drivers_mir_entry PUBLIC platehand_drivers_mir platehand_drivers_entry)
 endif()

@@ -11,4 +11,7 @@ if(NOT PLATEHAND_FUZZ)
   target_link_libraries(platehand_drivers_onrobot
     PUBLIC platehand_drivers_onrobot_codec platehand_hal platehand_rt platehand_config_reader Threads::Threads
     PkgConfig::MODBUS)
+  # Its entry in the device table (tools/bringup).
+  add_library(platehand_drivers_onrobot_entry STATIC onrobot_entry.cpp)
+  target_link_libraries(platehand_drivers_onrobot_entry PUBLIC platehand_drivers_onrobot platehand_drivers_entry)
 endif()

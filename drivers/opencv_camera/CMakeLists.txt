@@ -8,3 +8,7 @@ target_include_directories(platehand_drivers_opencv_camera PUBLIC ${PROJECT_SOUR
 target_include_directories(platehand_drivers_opencv_camera SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(platehand_drivers_opencv_camera PUBLIC platehand_hal platehand_rt platehand_config_reader platehand_drivers_frame_stamp opencv_core opencv_imgproc
                                                               opencv_imgcodecs opencv_videoio)
+
+# Its entry in the device table (tools/bringup).
+add_library(platehand_drivers_opencv_camera_entry STATIC opencv_camera_entry.cpp)
+target_link_libraries(platehand_drivers_opencv_camera_entry PUBLIC platehand_drivers_opencv_camera platehand_drivers_entry)

@@ -4,7 +4,8 @@
 #   device_ends/ the wire-side simulators real drivers talk to (EGM robot, RFT, CiA 402 drive,
 #                OnRobot Compute Box, MiR, HIL instrument server, MJPEG camera, HTTP listener)
 #   render/      the camera renderer
-#   referee/     the placement judge (truth and scoring only)
+#   referee/     the placement judge and the session referee (truth and scoring only)
+#   hil/         `platehand hil`'s world: the device ends on their wires, in a process of their own
 add_library(platehand_drivers_sim STATIC
   world/box_contact.cpp
   world/sim_cell.cpp
@@ -14,10 +15,14 @@ add_library(platehand_drivers_sim STATIC
   world/sim_world.cpp
   in_process/sim_drivers.cpp
   in_process/sim_lab_drivers.cpp
+  in_process/in_process_world.cpp
+  in_process/sim_entry.cpp
   referee/placement_judge.cpp
+  referee/session_referee.cpp
 )
 target_include_directories(platehand_drivers_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_drivers_sim PUBLIC platehand_hal platehand_rt platehand_config platehand_geometry PkgConfig::CCD)
+target_link_libraries(platehand_drivers_sim PUBLIC platehand_hal platehand_rt platehand_config platehand_geometry platehand_drivers_entry
+                                                   platehand_drivers_can PkgConfig::CCD)
 
 # Device sides of the CAN devices, answering from the simulated world.
 target_sources(platehand_drivers_sim PRIVATE device_ends/rft_device.cpp device_ends/cia402_drive.cpp)
@@ -45,10 +50,16 @@ if(PLATEHAND_BUILD_VISION)
   # The simulated wrist camera: the renderer, its HAL driver and its MJPEG-over-HTTP end
   # (platehand hil's camera). OpenCV-linked, non-RT.
   add_library(platehand_drivers_sim_camera STATIC render/sim_camera.cpp in_process/sim_camera_driver.cpp
-                                                  device_ends/mjpeg_server.cpp)
+                                                  in_process/sim_camera_entry.cpp device_ends/mjpeg_server.cpp)
   target_include_directories(platehand_drivers_sim_camera PUBLIC ${PROJECT_SOURCE_DIR})
   target_include_directories(platehand_drivers_sim_camera SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(platehand_drivers_sim_camera PUBLIC platehand_geometry_marker platehand_drivers_sim opencv_imgproc
                                                            opencv_imgcodecs PkgConfig::HTTPLIB Threads::Threads
                                                            platehand_drivers_frame_stamp)
+
+  # `platehand hil`'s world: every device end on its real wire, in a process of its own;
+  # its endpoints, its fault script, and the robot.yaml it writes for the controller.
+  add_library(platehand_drivers_sim_hil STATIC hil/hil_world.cpp hil/hil_endpoints.cpp hil/hil_faults.cpp hil/hil_robot_yaml.cpp)
+  target_include_directories(platehand_drivers_sim_hil PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(platehand_drivers_sim_hil PUBLIC platehand_drivers_sim platehand_drivers_sim_camera yaml-cpp nlohmann_json::nlohmann_json)
 endif()

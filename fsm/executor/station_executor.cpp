@@ -729,7 +729,7 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
   }
   plate_held_ = false;
   plate_location_ = v.inst->name;
-  rec.outcome = "placed";
+  rec.outcome = StepOutcome::kPlaced;
   (void)move_r2(tcp.T_R2_0_retreat, 0.002);
   // The instrument's own sensor says whether a plate sits in its nest.
   const hal::InstrumentError delivered = device.labware_delivered();
@@ -784,7 +784,7 @@ StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
   }
   plate_held_ = true;
   plate_location_.clear();
-  rec.outcome = "picked";
+  rec.outcome = StepOutcome::kPicked;
   (void)move_r2(tcp.T_R2_0_retreat, 0.002);
   if (const auto e = device.labware_removed(); e != hal::InstrumentError::kNone)
     log(std::string("instrument ") + v.inst->name + " refused LabwareRemoved (" + hal::to_string(e) + ")");
@@ -800,7 +800,7 @@ StationEvent StationExecutor::job_retract(Visit&) {
 void StationExecutor::job_safe_stop(Visit& v, StepRecord& rec) {
   // R1 out of the way; R2 keeps the plate if it has one (held, parked above the base).
   (void)park_arms(true);
-  rec.outcome = "safe_stop";
+  rec.outcome = StepOutcome::kSafeStop;
   log("SAFE STOP at " + v.station->name + (plate_held_ ? " (plate held by R2)" : ""));
 }
 
@@ -838,7 +838,7 @@ StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v
   rec.ok = device.status().state == hal::InstrumentState::kLoaded;
   if (stop_requested()) rec.error = stop_cause() + " while " + v.inst->name + " ran";
   else if (!rec.ok) rec.error = std::string("instrument ") + v.inst->name + " ended its run " + hal::to_string(device.status().state);
-  rec.outcome = "ran";
+  rec.outcome = StepOutcome::kRan;
   rec.phases.push_back({"Run", now_s() - rec.start_s});
   rec.duration_s = now_s() - rec.start_s;
   log("ran " + v.inst->name);
@@ -846,21 +846,21 @@ StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v
 }
 
 std::string to_text(const Progress& p) {
-  return "run " + std::to_string(p.run) + "  " + p.station + "  " + p.action + "  " + p.state + "  t=" + fmt(p.t_s) + " s";
+  return "run " + std::to_string(p.run) + "  " + p.station + "  " + config::to_string(p.action) + "  " + p.state + "  t=" + fmt(p.t_s) + " s";
 }
 
 StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress) {
   StepRecord rec;
   rec.run = run_index;
   rec.station = step.station;
-  rec.action = config::to_string(step.action);
-  rec.strategy = to_string(strategy_);
+  rec.action = step.action;
+  rec.strategy = strategy_;
   rec.start_s = now_s();
   const config::StationConfig& station = lab_.station(step.station);
   rec.instrument = station.instrument;
   if (!custody_mismatch_.empty()) {  // nothing moves until the operator resolves it
     rec.ok = false;
-    rec.outcome = "refused";
+    rec.outcome = StepOutcome::kRefused;
     rec.error = "refused to move: " + custody_mismatch_ + "; resolve the custody first";
     return rec;
   }
@@ -940,8 +940,8 @@ RunRecord StationExecutor::run_steps(const std::vector<config::ProtocolStep>& st
     run.steps.push_back(std::move(rec));
     if (!ok) {
       run.completed = false;
-      run.failure = run.steps.back().station + " " + run.steps.back().action + ": " +
-                    (run.steps.back().error.empty() ? run.steps.back().outcome : run.steps.back().error);
+      run.failure = run.steps.back().station + " " + config::to_string(run.steps.back().action) + ": " +
+                    (run.steps.back().error.empty() ? std::string(to_string(run.steps.back().outcome)) : run.steps.back().error);
       break;
     }
   }

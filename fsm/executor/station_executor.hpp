@@ -54,7 +54,7 @@ struct ExecutorHooks {
 struct Progress {
   int run = 0;         // from 1
   std::string station;
-  std::string action;  // pick, place or run
+  config::StepAction action = config::StepAction::kPick;
   std::string state;   // the station machine's state ("Navigate" ... "Retract"), or "Run"
   double t_s = 0.0;    // loop time
 };

@@ -13,7 +13,7 @@ void ActionTimeEstimator::add(Phase phase, double seconds) noexcept {
 }
 
 void ActionTimeEstimator::observe(const LabModel& lab, const executor::StepRecord& step, const std::string& previous_station) {
-  if (!step.ok || (step.action != "pick" && step.action != "place")) return;
+  if (!step.ok || step.action == config::StepAction::kRun) return;
   ++visits_;
   double touch = 0.0;
   bool touched = false;
@@ -45,7 +45,7 @@ void ActionTimeEstimator::observe_run(const LabModel& lab, const std::vector<exe
   std::string previous;
   for (const executor::StepRecord& s : steps) {
     observe(lab, s, previous);
-    if (s.action == "pick" || s.action == "place") previous = s.station;
+    if (s.action != config::StepAction::kRun) previous = s.station;
   }
 }
 

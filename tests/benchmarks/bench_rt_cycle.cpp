@@ -5,7 +5,7 @@
 
 #include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/sim_touch_session.hpp"
+#include "tools/session/sim_touch_session.hpp"
 
 namespace platehand {
 namespace {

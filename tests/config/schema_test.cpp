@@ -50,7 +50,7 @@ TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
                                           "instruments[].marker.family",
                                           "stations[].navigate_mission",
                                           "stations[].dock_mission",
-                                          // platehand hil's endpoints: defaults in tools/app/hil_world.hpp
+                                          // platehand hil's endpoints: defaults in drivers/sim/hil/hil_world.hpp
                                           "sim.hil.bind_address", "sim.hil.controller_address", "sim.hil.egm_r1_port",
                                           "sim.hil.egm_r2_port", "sim.hil.ft_bus", "sim.hil.r1_gripper_port",
                                           "sim.hil.r2_gripper", "sim.hil.r2_gripper_port", "sim.hil.camera_port", "sim.hil.camera_fps",
@@ -112,7 +112,7 @@ TEST(ConfigSchema, EveryBoundIsEnforcedAtLoad) {
   for (const char* document : {"robot", "lab"}) {
     const YAML::Node root = YAML::Load(std::string(document) == "robot" ? default_robot_yaml() : default_lab_yaml());
     for (const SchemaEntry& e : schema(document)) {
-      if ((e.type != "number" && e.type != "integer") || schema_default_text(document, e).empty()) continue;
+      if ((e.type != config::SchemaType::kNumber && e.type != config::SchemaType::kInteger) || schema_default_text(document, e).empty()) continue;
       for (const double bad : {e.max ? *e.max * 2 + 1 : 0.0, e.min ? *e.min - 1 : (e.above ? *e.above : 0.0)}) {
         if (bad == 0.0 && !(e.min || e.above)) continue;
         if (!(e.max || e.min || e.above)) continue;

@@ -303,13 +303,13 @@ TEST(ActionTimeEstimator, MeansOfTheMeasuredPhasesWithThePriorAsOneSample) {
   prior.drive_overhead_s = 0.0;
   ActionTimeEstimator e(prior);
   executor::StepRecord pick_s{}, place_x{}, pick_x{}, failed{};
-  pick_s.ok = true, pick_s.action = "pick", pick_s.station = "S";
+  pick_s.ok = true, pick_s.action = config::StepAction::kPick, pick_s.station = "S";
   pick_s.phases = {{"Navigate", 1.0}, {"DockVL", 8.0}, {"LocalizeMarker", 4.0}, {"Touch", 25.0}, {"SolvePose", 1.0}, {"PickPlate", 6.0}};
-  place_x.ok = true, place_x.action = "place", place_x.station = "X0";
+  place_x.ok = true, place_x.action = config::StepAction::kPlace, place_x.station = "X0";
   place_x.phases = {{"Navigate", 14.0}, {"Touch", 28.0}, {"PlacePlate", 12.0}};
-  pick_x.ok = true, pick_x.action = "pick", pick_x.station = "X0";  // a reused pose: no touch
+  pick_x.ok = true, pick_x.action = config::StepAction::kPick, pick_x.station = "X0";  // a reused pose: no touch
   pick_x.phases = {{"Navigate", 5.0}, {"LocalizeMarker", 4.0}, {"PickPlate", 8.0}};
-  failed.ok = false, failed.action = "pick", failed.station = "X0";
+  failed.ok = false, failed.action = config::StepAction::kPick, failed.station = "X0";
   failed.phases = {{"PickPlate", 100.0}};
   e.observe_run(lab, {pick_s, place_x, pick_x, failed});
   EXPECT_EQ(e.visits(), 3);

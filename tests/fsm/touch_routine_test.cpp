@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "config/robot_config.hpp"
-#include "tools/app/sim_touch_session.hpp"
+#include "tools/session/sim_touch_session.hpp"
 
 namespace platehand::fsm {
 namespace {

@@ -22,8 +22,8 @@
 #include "drivers/sim/in_process/sim_drivers.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "geometry/se3.hpp"
-#include "tools/app/driver_registry.hpp"
-#include "tools/app/sim_touch_session.hpp"
+#include "tools/bringup/device_table.hpp"
+#include "tools/session/sim_touch_session.hpp"
 
 namespace {
 std::atomic<bool> g_counting{false};
@@ -301,13 +301,15 @@ TEST(Allocation, ASimulatedPeerOnTheRealClockRunsOnTheWorldsThreadNotInRead) {
   config::RobotConfig c = config::default_robot_config();
   c.loop.clock = config::ClockKind::kReal;
   c.drivers.r1.type = "abb_egm";
-  c.drivers.r1.peer = "sim";
-  ASSERT_TRUE(app::needs_world_thread(c));
+  c.drivers.r1.peer = config::PeerKind::kSim;
+  ASSERT_TRUE(bringup::needs_world_thread(c));
   rt::MonotonicClock clock;
   drivers::sim::SimCell cell(drivers::sim::default_cell_params());
   drivers::sim::SimDeviceThread world(clock, 1'000'000);
-  const auto r1 = app::make_arm(c, &cell, drivers::sim::ArmId::kR1, clock, nullptr, &world);
-  const auto r2 = app::make_arm(c, &cell, drivers::sim::ArmId::kR2, clock, nullptr, &world);
+  drivers::sim::InProcessWorld in_process(cell, nullptr, &world);
+  const bringup::BringUpContext ctx{c, nullptr, clock, nullptr, &in_process, &in_process, 1};
+  const auto r1 = bringup::make_arm(config::DriverDevice::kR1, ctx);
+  const auto r2 = bringup::make_arm(config::DriverDevice::kR2, ctx);
   hal::ArmState s1, s2;
   hal::ArmCommand hold1, hold2;
   std::uint64_t fresh1 = 0, fresh2 = 0, last1 = 0, last2 = 0;

@@ -10,7 +10,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/prometheus_text.hpp"
+#include "tools/service/prometheus_text.hpp"
 
 namespace platehand::app {
 namespace {

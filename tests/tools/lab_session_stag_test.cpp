@@ -5,7 +5,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/lab_session.hpp"
+#include "tools/session/lab_session.hpp"
 
 namespace platehand::app {
 namespace {
@@ -19,7 +19,7 @@ TEST(LabSessionStag, TheCmcProtocolWithStagMarkersOnEveryInstrumentPlacesEveryPl
   ASSERT_TRUE(run.completed) << run.failure;
   int placements = 0;
   for (const auto& step : run.steps)
-    if (step.action == "place") {
+    if (step.action == config::StepAction::kPlace) {
       ++placements;
       EXPECT_EQ(step.score, 1.0) << step.station << ": " << step.judgement;
     }

@@ -6,7 +6,7 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/lab_session.hpp"
+#include "tools/session/lab_session.hpp"
 
 namespace platehand::app {
 namespace {
@@ -51,9 +51,9 @@ TEST_F(LabSessionTest, CustodyThatDisagreesWithR2sGripperRefusesToMoveNamingBoth
   EXPECT_NE(m.find("custody says R2 holds none (the plate is in plate_storage)"), std::string::npos) << m;
   const StepRecord refused = s.do_step(pick_storage, 0);
   EXPECT_FALSE(refused.ok);
-  EXPECT_EQ(refused.outcome, "refused");
+  EXPECT_EQ(refused.outcome, fsm::executor::StepOutcome::kRefused);
   EXPECT_NE(refused.error.find("resolve the custody"), std::string::npos) << refused.error;
-  EXPECT_EQ(s.world().plate_location(), "R2");
+  EXPECT_EQ(s.world().plate_location().text(), "R2");
   EXPECT_TRUE(s.world().placements().empty());
   s.adopt_custody("R2");  // the operator's resolution
   EXPECT_EQ(s.check_custody(), "");
@@ -67,8 +67,8 @@ TEST_F(LabSessionTest, CustodyThatSaysR2HoldsAPlateItDoesNotGripRefusesToMove) {
   s.adopt_custody("R2");
   const std::string m = s.check_custody();
   EXPECT_NE(m.find("custody says R2 holds the plate but R2's gripper reports no grip"), std::string::npos) << m;
-  EXPECT_EQ(s.do_step(place_sealer, 0).outcome, "refused");
-  EXPECT_EQ(s.world().plate_location(), "plate_storage");
+  EXPECT_EQ(s.do_step(place_sealer, 0).outcome, fsm::executor::StepOutcome::kRefused);
+  EXPECT_EQ(s.world().plate_location().text(), "plate_storage");
 }
 
 // The referee only scores. A plate caught on the chamfer (0.5) is what the instrument's own
@@ -106,7 +106,7 @@ TEST_F(LabSessionTest, APlateThatMeetsTheNestsLipIsKeptNotReleased) {
   EXPECT_NE(place.error.find("R2 blocked"), std::string::npos) << place.error;
   EXPECT_NE(place.error.find("mm before the seat in pipetting_station"), std::string::npos) << place.error;
   EXPECT_NE(place.error.find("the plate is kept"), std::string::npos) << place.error;
-  EXPECT_EQ(s.world().plate_location(), "R2");
+  EXPECT_EQ(s.world().plate_location().text(), "R2");
   EXPECT_TRUE(s.world().placements().empty());
   EXPECT_LT(s.world().arm_truth().peak_contact_force_n[1], robot.touch.params.transfer_contact_force_n);
 }
@@ -196,7 +196,7 @@ TEST_F(LabSessionTest, UnrecoverableEndsInASafeStateWithTheCause) {
   s.faults().marker_never_visible = true;
   const StepRecord place = s.do_step(place_sealer, 0);
   EXPECT_FALSE(place.ok);
-  EXPECT_EQ(place.outcome, "safe_stop");
+  EXPECT_EQ(place.outcome, fsm::executor::StepOutcome::kSafeStop);
   EXPECT_TRUE(has(place, "safe_state"));
   EXPECT_NE(place.error.find("search_exhausted"), std::string::npos) << place.error;
   EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
@@ -212,7 +212,7 @@ TEST_F(LabSessionTest, AnAbortedMirMissionStopsSafelyNamingTheRobotsReason) {
   s.faults().abort_next_base_mission = true;
   const StepRecord place = s.do_step(place_sealer, 0);
   EXPECT_FALSE(place.ok);
-  EXPECT_EQ(place.outcome, "safe_stop");
+  EXPECT_EQ(place.outcome, fsm::executor::StepOutcome::kSafeStop);
   EXPECT_NE(place.error.find("aborted by the MiR"), std::string::npos) << place.error;
   EXPECT_NE(place.error.find("path blocked"), std::string::npos) << place.error;
   EXPECT_TRUE(s.plate_in_gripper());  // held, not dropped
@@ -245,7 +245,7 @@ TEST_F(LabSessionTest, NoTouchWithoutTheProbeToolInR1sGripper) {
   s.world().drop_probe_tool();
   const StepRecord pick = s.do_step(pick_storage, 0);
   EXPECT_FALSE(pick.ok);
-  EXPECT_EQ(pick.outcome, "safe_stop");
+  EXPECT_EQ(pick.outcome, fsm::executor::StepOutcome::kSafeStop);
   EXPECT_NE(pick.error.find("probe tool"), std::string::npos) << pick.error;
 }
 

@@ -3,8 +3,12 @@ cmake_minimum_required(VERSION 3.25)
 #  1. no file in rt/ hal/ fsm/ geometry/ config/ includes a drivers/ header;
 #  2. no target defined outside drivers/, tools/ and tests/ links a driver library,
 #     directly or through another target;
-#  3. no real driver (a folder of drivers/ other than the simulated world's sim/)
-#     includes a header of the simulated world, and no real driver's target links one.
+#  3. no real driver (a folder of drivers/ other than the simulated world's sim/, or
+#     drivers/'s own composition contract) includes a header of the simulated world,
+#     and no real driver's target links one;
+#  4. no include runs up a layer: hal < rt < geometry < config < fsm, and drivers/
+#     includes nothing of tools/;
+#  5. nothing outside drivers/sim/ and tools/ (and the tests) includes drivers/sim/.
 # usage: cmake -DSOURCE_DIR=... -DGRAPH=.../platehand_link_graph.txt -P layering_check.cmake
 set(errors "")
 foreach(layer rt hal fsm geometry config)
@@ -32,6 +36,47 @@ foreach(dir IN LISTS driver_dirs)
       list(APPEND errors "${rel} (a real driver) includes the simulated world: ${hits}")
     endif()
   endforeach()
+endforeach()
+
+# 4. Each layer includes only itself and the layers below it.
+set(below_hal "hal")
+set(below_rt "rt;hal")
+set(below_geometry "geometry;rt;hal")
+set(below_config "config;geometry;rt;hal")
+set(below_fsm "fsm;config;geometry;rt;hal")
+foreach(layer hal rt geometry config fsm)
+  file(GLOB_RECURSE files "${SOURCE_DIR}/${layer}/*.hpp" "${SOURCE_DIR}/${layer}/*.cpp" "${SOURCE_DIR}/${layer}/*.in")
+  foreach(f IN LISTS files)
+    file(STRINGS "${f}" hits REGEX "^[ \t]*#[ \t]*include[ \t]*\"(rt|hal|geometry|config|fsm|drivers|tools)/")
+    foreach(h IN LISTS hits)
+      string(REGEX REPLACE "^[^\"]*\"([a-z]+)/.*$" "\\1" to "${h}")
+      if(NOT to IN_LIST below_${layer})
+        file(RELATIVE_PATH rel "${SOURCE_DIR}" "${f}")
+        list(APPEND errors "${rel} (${layer}/) includes up a layer: ${h}")
+      endif()
+    endforeach()
+  endforeach()
+endforeach()
+file(GLOB_RECURSE files "${SOURCE_DIR}/drivers/*.hpp" "${SOURCE_DIR}/drivers/*.cpp")
+foreach(f IN LISTS files)
+  file(STRINGS "${f}" hits REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]tools/")
+  if(hits)
+    file(RELATIVE_PATH rel "${SOURCE_DIR}" "${f}")
+    list(APPEND errors "${rel} (drivers/) includes the composition in tools/: ${hits}")
+  endif()
+endforeach()
+
+# 5. Only the simulated world itself and the composition reach into drivers/sim/.
+file(GLOB_RECURSE files "${SOURCE_DIR}/*.hpp" "${SOURCE_DIR}/*.cpp")
+foreach(f IN LISTS files)
+  file(RELATIVE_PATH rel "${SOURCE_DIR}" "${f}")
+  if(rel MATCHES "^(drivers/sim|tools|tests|build[^/]*)/")
+    continue()
+  endif()
+  file(STRINGS "${f}" hits REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]drivers/sim/")
+  if(hits)
+    list(APPEND errors "${rel} includes the simulated world (only drivers/sim/ and tools/ may): ${hits}")
+  endif()
 endforeach()
 
 file(STRINGS "${GRAPH}" lines)

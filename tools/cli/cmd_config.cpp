@@ -9,7 +9,7 @@
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "config/schema.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -41,7 +41,7 @@ int print(const Argv& argv) {
   const bool robot = argv[0] == "robot";
   const std::string path = args.text(robot ? "--config" : "--lab", "");
   // Validate first: print shows only a configuration that would load.
-  if (robot) (void)app::load_robot_config_checked(path);
+  if (robot) (void)bringup::load_robot_config_checked(path);
   else (void)(path.empty() ? config::default_lab_config() : config::load_lab_config(path));
   YAML::Emitter out;
   out << merged(argv[0], path).node();
@@ -53,7 +53,7 @@ int print(const Argv& argv) {
 int check(const Argv& argv) {
   const Args args(argv, {"--json"}, {"--config", "--lab"});
   const std::string robot_path = args.text("--config", ""), lab_path = args.text("--lab", "");
-  const config::RobotConfig robot = app::load_robot_config_checked(robot_path);
+  const config::RobotConfig robot = bringup::load_robot_config_checked(robot_path);
   const config::LabConfig lab = lab_path.empty() ? config::default_lab_config() : config::load_lab_config(lab_path);
   check_protocol_custody(lab);
   if (args.flag("--json")) {
@@ -93,7 +93,7 @@ int schema(const Argv& argv) {
     for (const auto& d : documents) {
       nlohmann::json list = nlohmann::json::array();
       for (const config::SchemaEntry& e : config::schema(d)) {
-        nlohmann::json j = {{"key", e.key}, {"type", e.type}, {"meaning", e.meaning}};
+        nlohmann::json j = {{"key", e.key}, {"type", config::to_string(e.type)}, {"meaning", e.meaning}};
         if (!e.unit.empty()) j["unit"] = e.unit;
         if (e.min) j["min"] = *e.min;
         if (e.max) j["max"] = *e.max;
@@ -115,7 +115,7 @@ int schema(const Argv& argv) {
       const std::string def = config::schema_default_text(d, e);
       const std::string bounds = e.bounds_text();
       std::printf("  %s  (%s%s%s)%s%s\n      %s\n", e.key.c_str(),
-                  e.type == "numbers" ? ("numbers[" + std::to_string(e.length) + "]").c_str() : e.type.c_str(),
+                  e.type == config::SchemaType::kNumbers ? ("numbers[" + std::to_string(e.length) + "]").c_str() : config::to_string(e.type),
                   e.unit.empty() ? "" : ", ", e.unit.c_str(), def.empty() ? "" : ("  default " + def).c_str(),
                   bounds.empty() ? "" : ("  " + bounds).c_str(), e.meaning.c_str());
     }

@@ -11,8 +11,8 @@
 #include "config/robot_config.hpp"
 #include "geometry/hand_eye.hpp"
 #include "fsm/executor/touch_localizer.hpp"
-#include "tools/app/sim_touch_session.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/session/sim_touch_session.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/opencv_handeye.hpp"
@@ -85,7 +85,7 @@ int eval_localize(const Argv& argv) {
                   {"--config", "--trials", "--seed", "--outlier-rate", "--plan", "--prior-error-mm", "--prior-error-deg",
                    "--tilt-deg"});
   const config::RobotConfig cfg =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "eval localize needs a box");
   const long trials = args.integer("--trials", 1000, 1, 1'000'000);

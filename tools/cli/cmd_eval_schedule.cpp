@@ -14,7 +14,7 @@
 #include "fsm/scheduler/action_times.hpp"
 #include "fsm/scheduler/lab_from_config.hpp"
 #include "fsm/scheduler/schedule.hpp"
-#include "tools/app/records_json.hpp"
+#include "tools/session/records_json.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/schedule_gantt.hpp"

@@ -22,9 +22,9 @@
 #include "config/robot_config.hpp"
 #include "drivers/sim/world/sim_params.hpp"
 #include "geometry/se3.hpp"
-#include "tools/app/lab_session.hpp"
+#include "tools/session/lab_session.hpp"
 #include "tools/cli/stop_signal.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/helper_scripts.hpp"
 #include "tools/cli/commands.hpp"
@@ -112,7 +112,7 @@ Trial place_once(app::LabSession& session, const std::string& group, double orie
     t.phases[p.state] += p.seconds;
   }
   t.recoveries = rec.recoveries;
-  t.outcome = rec.outcome;
+  t.outcome = fsm::executor::to_string(rec.outcome);
   t.error = rec.error;
   session.remove_plate();
   return t;
@@ -196,7 +196,7 @@ int experiment_mockup(const Argv& argv) {
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::filesystem::path out = args.text("--out", "out/experiment-mockup");
   const config::RobotConfig robot =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig lab = config::load_lab_config_text(config::mockup_lab_yaml(), "<built-in mockup_lab.yaml>");
   preflight_out_dir(out);
   preflight_stats();
@@ -246,7 +246,7 @@ int experiment_instruments(const Argv& argv) {
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::filesystem::path out = args.text("--out", "out/experiment-instruments");
   const config::RobotConfig robot =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const config::LabConfig base_lab =
       args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   preflight_out_dir(out);

@@ -22,7 +22,7 @@
 #include "rt/clock.hpp"
 #include "rt/loop.hpp"
 #include "rt/loop_thread.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -74,7 +74,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
     if (::access(parent.c_str(), W_OK) != 0) throw UsageError("--write " + path + ": cannot write in " + parent.string());
   }
   const config::RobotConfig cfg =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long poses = args.integer("--poses", 15, 4, 200);
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);

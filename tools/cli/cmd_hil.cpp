@@ -12,7 +12,7 @@
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/sim/world/sim_params.hpp"
-#include "tools/app/hil_world.hpp"
+#include "drivers/sim/hil/hil_world.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
@@ -64,20 +64,20 @@ int cmd_hil(const Argv& argv) {
   const std::string robot_path = args.text("--config", "");
   const config::RobotConfig robot = robot_path.empty() ? config::default_robot_config() : config::load_robot_config(robot_path);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
-  const app::HilEndpoints endpoints = app::parse_hil_endpoints(robot);
+  const drivers::sim::HilEndpoints endpoints = drivers::sim::parse_hil_endpoints(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
   const double duration_s = args.number("--duration", 0.0, 0.0, 86400.0);
-  std::vector<app::HilFault> faults;
-  if (args.has("--faults")) faults = app::load_hil_faults(args.text("--faults", ""), lab);
+  std::vector<drivers::sim::HilFault> faults;
+  if (args.has("--faults")) faults = drivers::sim::load_hil_faults(args.text("--faults", ""), lab);
   const bool json = args.flag("--json");
 
-  app::HilWorld world(robot, lab, seed, endpoints, faults);
+  drivers::sim::HilWorld world(robot, lab, seed, endpoints, faults);
   std::FILE* info = json ? stderr : stdout;
   std::fprintf(info, "platehand hil: serving the simulated world (lab %s, seed %llu)\n", lab.source.c_str(),
                static_cast<unsigned long long>(seed));
   for (const std::string& line : world.endpoint_lines()) std::fprintf(info, "  %s\n", line.c_str());
-  for (const app::HilFault& f : faults) std::fprintf(info, "  fault scripted: %s\n", f.label.c_str());
+  for (const drivers::sim::HilFault& f : faults) std::fprintf(info, "  fault scripted: %s\n", f.label.c_str());
   if (args.has("--write-robot")) {
     const std::string path = args.text("--write-robot", "");
     write_file_atomically(path, world.controller_robot_yaml(robot_path));

@@ -24,8 +24,8 @@
 #include "rt/loop.hpp"
 #include "rt/rt_log.hpp"
 #include "rt/rt_setup.hpp"
-#include "tools/app/driver_registry.hpp"
-#include "tools/app/sim_touch_session.hpp"
+#include "tools/bringup/device_table.hpp"
+#include "tools/session/sim_touch_session.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/helper_scripts.hpp"
 #include "tools/cli/schema_args.hpp"
@@ -158,7 +158,7 @@ int cmd_latency(const Argv& argv) {
   const Args args(argv, {"--json", "--vs-cyclictest"},
                   {"--config", "--seconds", "--period-us", "--rt-policy", "--priority", "--cpu", "--png"});
   config::RobotConfig cfg =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const double seconds = args.number("--seconds", 5.0, 0.01, 3600.0);
   cfg.loop.period_ns =
@@ -182,8 +182,10 @@ int cmd_latency(const Argv& argv) {
   if (arm.configure() != hal::CallbackReturn::kSuccess || arm.activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("the simulated arm R1 did not activate");
   // The configured wrist sensor: a bus driver's frames then cross the real transport per cycle.
-  const std::unique_ptr<hal::ForceTorqueInterface> ft = app::make_r1_force_torque(cfg, &cell, clock);
-  fsm::TouchCycle touch(arm, *ft, cfg.touch.params, cfg.loop.stale_after_ns, app::force_torque_stale_after_ns(cfg));
+  drivers::sim::InProcessWorld in_process(cell, nullptr, nullptr);
+  const std::unique_ptr<hal::ForceTorqueInterface> ft =
+      bringup::make_r1_force_torque({cfg, nullptr, clock, nullptr, &in_process, &in_process, sim_world.cell.seed});
+  fsm::TouchCycle touch(arm, *ft, cfg.touch.params, cfg.loop.stale_after_ns, bringup::force_torque_stale_after_ns(cfg));
   const auto& box = cell.box(0);
   const Eigen::Isometry3d T_base_world = cell.arm_params(drivers::sim::ArmId::kR1).T_world_base.inverse();
   fsm::TouchRequest request;

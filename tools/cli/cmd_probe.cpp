@@ -8,8 +8,8 @@
 
 #include "drivers/sim/world/sim_params.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/sim_touch_session.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/session/sim_touch_session.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/schema_args.hpp"
 #include "tools/cli/commands.hpp"
@@ -39,7 +39,7 @@ int cmd_probe(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"}, {"--config", "--trials", "--seed", "--speed"});
   const config::RobotConfig cfg =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long trials = args.integer("--trials", 200, 1, 1'000'000);
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);

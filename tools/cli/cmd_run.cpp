@@ -9,8 +9,8 @@
 #include "drivers/sim/world/sim_params.hpp"
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/lab_session.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/session/lab_session.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
@@ -117,12 +117,12 @@ int cmd_run(const Argv& argv) {
     if (trace_file == nullptr) throw UsageError("--trace: cannot write '" + args.text("--trace", "") + "'");
   }
   const config::RobotConfig robot =
-      app::load_robot_config_checked(args.text("--config", ""));
+      bringup::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   check_protocol_custody(lab);
   const long runs = args.integer("--runs", 1, 1, 1000);
-  if (runs > 1 && app::world_is_remote(robot))
+  if (runs > 1 && bringup::world_is_remote(robot))
     throw UsageError("--runs: with drivers.instruments: hil the plate is platehand hil's, which starts one run's plate "
                      "in storage; run once per platehand hil");
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
@@ -142,7 +142,7 @@ int cmd_run(const Argv& argv) {
     if (quiet) return;
     const std::string line = fsm::executor::to_text(p);
     // Same station and state: overwrite the line on a terminal, skip it in a log.
-    const std::string key = std::to_string(p.run) + p.station + p.action + p.state;
+    const std::string key = std::to_string(p.run) + p.station + config::to_string(p.action) + p.state;
     if (key == last && !tty) return;
     std::fprintf(stderr, tty ? "\r\033[K%s" : "%s\n", line.c_str());
     last = key;

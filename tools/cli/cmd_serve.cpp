@@ -23,7 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "config/lab_config.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/service/lab_service.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
@@ -128,7 +128,7 @@ int cmd_serve(const Argv& argv) {
 
   // 1. Configuration (exit 3 naming file and key).
   const std::string robot_file = args.text("--config", ""), lab_file = args.text("--lab", "");
-  config::RobotConfig robot = app::load_robot_config_checked(robot_file);
+  config::RobotConfig robot = bringup::load_robot_config_checked(robot_file);
   config::LabConfig lab = lab_file.empty() ? config::default_lab_config() : config::load_lab_config(lab_file);
   check_protocol_custody(lab);
   const std::string listen = args.text("--listen", "127.0.0.1:8080");

@@ -13,7 +13,7 @@
 #include "config/yaml_reader.hpp"
 #include "rt/loop_thread.hpp"
 #include "drivers/can/can_bus.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 
@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
       return report_error(c.name, json, kExitConfig, "input error: ", e.what());
     } catch (const platehand::config::ConfigError& e) {
       return report_error(c.name, json, kExitConfig, "config error: ", e.what(), e.file(), e.key());
-    } catch (const platehand::app::DeviceBringUpError& e) {
+    } catch (const platehand::bringup::DeviceBringUpError& e) {
       return report_error(c.name, json, kExitConfig, "device error: ", e.what());
     } catch (const platehand::drivers::can::BusError& e) {
       return report_error(c.name, json, kExitConfig, "bus error: ", e.what());

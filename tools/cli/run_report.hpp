@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "fsm/station_fsm.hpp"
-#include "tools/app/lab_session.hpp"
-#include "tools/app/records_json.hpp"
+#include "tools/session/lab_session.hpp"
+#include "tools/session/records_json.hpp"
 
 namespace platehand::tools {
 
@@ -77,7 +77,7 @@ inline std::vector<std::string> placements_below_one(const std::vector<app::RunR
       if (s.score >= 0.0 && s.score < 1.0) {
         char score[16];
         std::snprintf(score, sizeof score, "%.1f", s.score);
-        out.push_back("run " + std::to_string(r.index + 1) + " " + s.station + " " + s.action + ": score " + score +
+        out.push_back("run " + std::to_string(r.index + 1) + " " + s.station + " " + config::to_string(s.action) + ": score " + score +
                       (s.judgement.empty() ? "" : " (" + s.judgement + ")"));
       }
   return out;
@@ -90,7 +90,7 @@ inline nlohmann::json run_report_json(const std::vector<app::RunRecord>& runs, l
     nlohmann::json steps = nlohmann::json::array(), outcomes = nlohmann::json::array(), recoveries = nlohmann::json::array();
     for (const auto& s : r.steps) {
       steps.push_back(step_json(s));
-      if (s.score >= 0) outcomes.push_back({{"station", s.station}, {"score", s.score}, {"outcome", s.outcome}});
+      if (s.score >= 0) outcomes.push_back({{"station", s.station}, {"score", s.score}, {"outcome", fsm::executor::to_string(s.outcome)}});
       for (const auto& rec : s.recoveries) recoveries.push_back({{"station", s.station}, {"recovery", rec}});
     }
     nlohmann::json j = {{"index", r.index + 1}, {"completed", r.completed}, {"sim_time_s", r.sim_time_s},
@@ -122,9 +122,10 @@ inline void print_run_summary(const std::vector<app::RunRecord>& runs, long comp
       // Columns padded only where something follows, so no line ends in spaces.
       std::string line = "  ";
       char col[96];
-      std::snprintf(col, sizeof col, "%-18s %-6s %7.1f s  ", s.station.c_str(), s.action.c_str(), s.duration_s);
+      std::snprintf(col, sizeof col, "%-18s %-6s %7.1f s  ", s.station.c_str(), config::to_string(s.action), s.duration_s);
       line += col;
-      const std::string outcome = s.outcome.empty() ? (s.ok ? "ok" : "failed") : s.outcome;
+      const std::string outcome =
+          s.outcome == fsm::executor::StepOutcome::kNone ? (s.ok ? "ok" : "failed") : fsm::executor::to_string(s.outcome);
       std::snprintf(col, sizeof col, "%-18s", outcome.c_str());
       line += col;
       if (s.score >= 0) {

@@ -7,8 +7,8 @@
 #include <sstream>
 
 #include "fsm/station_fsm.hpp"
-#include "tools/app/driver_registry.hpp"
-#include "tools/app/records_json.hpp"
+#include "tools/bringup/device_table.hpp"
+#include "tools/session/records_json.hpp"
 #include "tools/service/service_internal.hpp"
 
 namespace platehand::app {
@@ -68,7 +68,7 @@ void LabService::stop(int signal_number) {
     stop_requested_.store(true);
     if (current_) current_->abort.store(signal_number ? signal_number : 15);
     for (auto& q : queue_) {
-      q->state = "aborted";
+      q->state = JobState::kAborted;
       q->failure = "the service stopped before the job started";
     }
     queue_.clear();
@@ -104,7 +104,7 @@ void LabService::request_reload() {
 
 void LabService::do_reload() {
   try {
-    config::RobotConfig robot = load_robot_config_checked(options_.robot_file);
+    config::RobotConfig robot = bringup::load_robot_config_checked(options_.robot_file);
     config::LabConfig lab = options_.lab_file.empty() ? config::default_lab_config() : config::load_lab_config(options_.lab_file);
     {
       // Between jobs; HTTP threads see either the old session or the new one, never a freed one.
@@ -251,7 +251,7 @@ void LabService::controller_main() {
         fault_cause_ = std::string("controller error: ") + e.what();
         fault_acknowledged_ = false;
         if (current_) {
-          current_->state = "failed";
+          current_->state = JobState::kFailed;
           current_->failure = e.what();
           current_.reset();
         }
@@ -266,11 +266,11 @@ void LabService::controller_main() {
 void LabService::run_job(Job& job) {
   {
     const std::lock_guard lock(mutex_);
-    job.state = "running";
+    job.state = JobState::kRunning;
     job.started_unix = unix_now();
     persist_jobs_locked();
   }
-  events_.publish("job", {{"id", job.id}, {"state", "running"}});
+  events_.publish("job", {{"id", job.id}, {"state", to_string(JobState::kRunning)}});
   log(LogLevel::kInfo, "job " + job.id + " started: " + job.protocol_name + ", " + std::to_string(job.runs) + " run(s), " +
                            fsm::to_string(job.strategy));
   CustodyRecord started;
@@ -288,7 +288,7 @@ void LabService::run_job(Job& job) {
     const std::lock_guard lock(mutex_);
     session_->faults().marker_never_visible = test_faults_.marker_never_visible;  // tests; cleared by an ack
   }
-  std::string outcome = "done";
+  JobState outcome = JobState::kDone;
   for (int run = 0; run < job.runs; ++run) {
     {
       const std::lock_guard lock(mutex_);
@@ -300,17 +300,19 @@ void LabService::run_job(Job& job) {
           {
             const std::lock_guard lock(mutex_);
             current_station_ = p.station;
-            current_action_ = p.action;
+            current_action_ = config::to_string(p.action);
             current_state_ = p.state;
           }
-          events_.publish("progress", {{"job", job.id}, {"run", run + 1}, {"station", p.station}, {"action", p.action},
+          events_.publish("progress", {{"job", job.id}, {"run", run + 1}, {"station", p.station}, {"action", config::to_string(p.action)},
                                        {"state", p.state}, {"line", fsm::executor::to_text(p)}});
         },
         [&](const StepRecord& step) {
           journal_step(job, step);
           {
             const std::lock_guard lock(mutex_);
-            if (step.action == "place") placements_by_outcome_[step.outcome.empty() ? "unknown" : step.outcome]++;
+            if (step.action == config::StepAction::kPlace)
+              placements_by_outcome_[step.outcome == fsm::executor::StepOutcome::kNone ? "unknown"
+                                                                                       : fsm::executor::to_string(step.outcome)]++;
             for (const auto& r : step.recoveries) recoveries_by_kind_[r]++;
             job.current_steps.push_back(step);  // the status lists it at once, and the history keeps it
             persist_jobs_locked();
@@ -324,9 +326,9 @@ void LabService::run_job(Job& job) {
       persist_jobs_locked();
     }
     if (!rec.completed) {
-      const bool safe_stop = !rec.steps.empty() && rec.steps.back().outcome == "safe_stop";
-      if (job.abort.load()) outcome = stop_requested_.load() ? "interrupted" : "aborted";
-      else outcome = "failed";
+      const bool safe_stop = !rec.steps.empty() && rec.steps.back().outcome == fsm::executor::StepOutcome::kSafeStop;
+      if (job.abort.load()) outcome = stop_requested_.load() ? JobState::kInterrupted : JobState::kAborted;
+      else outcome = JobState::kFailed;
       const std::lock_guard lock(mutex_);
       job.failure = rec.failure;
       if (safe_stop && !job.abort.load()) {
@@ -340,7 +342,7 @@ void LabService::run_job(Job& job) {
   CustodyRecord finished;
   finished.job = job.id;
   finished.event = "job_finished";
-  finished.outcome = outcome;
+  finished.outcome = to_string(outcome);
   {
     const std::lock_guard lock(mutex_);
     finished.detail = job.failure;
@@ -351,7 +353,7 @@ void LabService::run_job(Job& job) {
     const std::lock_guard lock(mutex_);
     job.state = outcome;
     job.finished_unix = unix_now();
-    jobs_by_state_[outcome]++;
+    jobs_by_state_[to_string(outcome)]++;
     job_durations_s_.push_back(job.finished_unix - job.started_unix);
     persist_jobs_locked();
     current_station_.clear();
@@ -367,9 +369,9 @@ void LabService::run_job(Job& job) {
     log(LogLevel::kError, "job " + job.id + " ended in SafeStop: " + job.failure + "; acknowledge with POST /api/v1/fault/ack");
     events_.publish("fault", {{"cause", job.failure}, {"job", job.id}});
   }
-  log(outcome == "done" ? LogLevel::kInfo : LogLevel::kWarning,
-      "job " + job.id + " " + outcome + (job.failure.empty() ? "" : ": " + job.failure));
-  events_.publish("job", {{"id", job.id}, {"state", outcome}, {"failure", job.failure}});
+  log(outcome == JobState::kDone ? LogLevel::kInfo : LogLevel::kWarning,
+      "job " + job.id + " " + to_string(outcome) + (job.failure.empty() ? "" : ": " + job.failure));
+  events_.publish("job", {{"id", job.id}, {"state", to_string(outcome)}, {"failure", job.failure}});
 }
 
 ApiAnswer LabService::acknowledge_fault() {

@@ -22,8 +22,8 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "tools/app/custody_journal.hpp"
-#include "tools/app/lab_session.hpp"
+#include "tools/service/custody_journal.hpp"
+#include "tools/session/lab_session.hpp"
 #include "tools/service/event_bus.hpp"
 
 namespace platehand::app {
@@ -56,6 +56,11 @@ struct ServiceTestFaults {
   double drop_r1_egm_after_s = -1.0;  // R1's in-process EGM peer goes silent after this long
   bool marker_never_visible = false;  // the next job's camera never sees a marker, until a fault ack
 };
+
+// A job's life: queued, running, then how it ended. Text only at the API edge.
+enum class JobState : std::uint8_t { kQueued, kRunning, kDone, kFailed, kAborted, kInterrupted };
+const char* to_string(JobState state) noexcept;
+bool parse_job_state(const std::string& text, JobState& out) noexcept;
 
 class LabService {
  public:
@@ -102,7 +107,7 @@ class LabService {
     std::string protocol_name;  // "cmc" or "custom"
     int runs = 1;
     fsm::Strategy strategy = fsm::Strategy::kCvTf;
-    std::string state = "queued";  // queued running done failed aborted interrupted
+    JobState state = JobState::kQueued;
     std::vector<RunRecord> records;
     double submitted_unix = 0, started_unix = 0, finished_unix = 0;
     std::string failure;

@@ -89,10 +89,10 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
   CustodyRecord r;
   r.job = job.id;
   r.at = rec.instrument;
-  r.outcome = rec.outcome;
+  r.outcome = fsm::executor::to_string(rec.outcome);
   r.score = rec.score;
   const bool holding = session_->plate_in_gripper();
-  if (rec.action == "pick") {
+  if (rec.action == config::StepAction::kPick) {
     r.event = holding ? "picked" : "parked";
     if (holding) {
       r.plate_at = "R2";
@@ -101,7 +101,7 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
       r.plate_at = starting_plate_location();
     }
     if (!holding) r.detail = rec.error;
-  } else if (rec.action == "place") {
+  } else if (rec.action == config::StepAction::kPlace) {
     if (holding) {
       r.event = "held_in_r2";
       r.plate_at = "R2";
@@ -118,7 +118,7 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
     CustodyRecord parked;
     parked.job = job.id;
     parked.event = "parked";
-    parked.detail = rec.error.empty() ? rec.outcome : rec.error;
+    parked.detail = rec.error.empty() ? std::string(fsm::executor::to_string(rec.outcome)) : rec.error;
     const std::lock_guard lock(mutex_);
     parked.plate_at = journal_->state().plate_at;
     journal_locked(parked);

@@ -5,10 +5,32 @@
 #include <filesystem>
 #include <fstream>
 
-#include "tools/app/records_json.hpp"
+#include "tools/session/records_json.hpp"
 #include "tools/service/service_internal.hpp"
 
 namespace platehand::app {
+
+const char* to_string(JobState s) noexcept {
+  switch (s) {
+    case JobState::kQueued: return "queued";
+    case JobState::kRunning: return "running";
+    case JobState::kDone: return "done";
+    case JobState::kFailed: return "failed";
+    case JobState::kAborted: return "aborted";
+    case JobState::kInterrupted: return "interrupted";
+  }
+  return "failed";
+}
+
+bool parse_job_state(const std::string& text, JobState& out) noexcept {
+  for (const JobState s : {JobState::kQueued, JobState::kRunning, JobState::kDone, JobState::kFailed, JobState::kAborted,
+                           JobState::kInterrupted})
+    if (text == to_string(s)) {
+      out = s;
+      return true;
+    }
+  return false;
+}
 
 void LabService::load_jobs() {
   const std::filesystem::path file = options_.state_dir / "jobs.json";
@@ -24,7 +46,7 @@ void LabService::load_jobs() {
     if (!jj.is_object() || !jj.contains("id") || !jj["id"].is_string()) continue;
     auto job = std::make_shared<Job>();
     job->id = jj["id"].get<std::string>();
-    job->state = jj.value("state", "failed");
+    if (!parse_job_state(jj.value("state", "failed"), job->state)) job->state = JobState::kFailed;
     job->protocol_name = jj.value("protocol", "custom");
     job->runs = jj.value("runs_requested", 1);
     (void)fsm::parse_strategy(jj.value("strategy", "CV+TF").c_str(), job->strategy);
@@ -38,10 +60,7 @@ void LabService::load_jobs() {
         config::ProtocolStep ps;
         ps.station = st.value("station", "");
         const std::string action = st.value("action", "");
-        if (action == "pick") ps.action = config::StepAction::kPick;
-        else if (action == "place") ps.action = config::StepAction::kPlace;
-        else if (action == "run") ps.action = config::StepAction::kRun;
-        else steps_ok = false;
+        if (!config::parse_step_action(action, ps.action)) steps_ok = false;
         job->steps.push_back(ps);
       }
     if (!steps_ok) continue;
@@ -58,11 +77,11 @@ void LabService::load_jobs() {
       }
     // A job this service never finished: the stop (or a crash) interrupted it, or it
     // never started.
-    if (job->state == "running") {
-      job->state = "interrupted";
+    if (job->state == JobState::kRunning) {
+      job->state = JobState::kInterrupted;
       if (job->failure.empty()) job->failure = "the service stopped during it";
-    } else if (job->state == "queued") {
-      job->state = "aborted";
+    } else if (job->state == JobState::kQueued) {
+      job->state = JobState::kAborted;
       job->failure = "the service stopped before it started";
     }
     if (const auto n = job->id.rfind('-'); n != std::string::npos)
@@ -102,7 +121,7 @@ std::string LabService::interrupted_job_locked() const {
   if (!open.empty() && !(current_ && current_->id == open)) return open;
   if (!job_order_.empty()) {
     const Job& last = *jobs_.at(job_order_.back());
-    if (last.state == "interrupted") return last.id;
+    if (last.state == JobState::kInterrupted) return last.id;
   }
   return {};
 }
@@ -147,10 +166,7 @@ ApiAnswer LabService::submit(const std::string& text) {
         for (const auto& st : lab_.stations) known = known || st.name == step.station;
         if (!known) return bad(field + ".station", "unknown station '" + step.station + "'");
         const std::string a = s["action"].get<std::string>();
-        if (a == "pick") step.action = config::StepAction::kPick;
-        else if (a == "place") step.action = config::StepAction::kPlace;
-        else if (a == "run") step.action = config::StepAction::kRun;
-        else return bad(field + ".action", "must be pick, place or run, got '" + a + "'");
+        if (!config::parse_step_action(a, step.action)) return bad(field + ".action", "must be pick, place or run, got '" + a + "'");
         job->steps.push_back(step);
       }
       job->protocol_name = "custom";
@@ -185,8 +201,8 @@ ApiAnswer LabService::submit(const std::string& text) {
     persist_jobs_locked();
   }
   work_.notify_all();
-  events_.publish("job", {{"id", job->id}, {"state", "queued"}});
-  return {202, {{"id", job->id}, {"state", "queued"}, {"href", "/api/v1/jobs/" + job->id}}};
+  events_.publish("job", {{"id", job->id}, {"state", to_string(JobState::kQueued)}});
+  return {202, {{"id", job->id}, {"state", to_string(JobState::kQueued)}, {"href", "/api/v1/jobs/" + job->id}}};
 }
 
 void LabService::enqueue_locked(const std::shared_ptr<Job>& job) {
@@ -214,7 +230,7 @@ nlohmann::json LabService::job_json(const Job& job) const {
   }
   nlohmann::json protocol = nlohmann::json::array();
   for (const auto& s : job.steps) protocol.push_back({{"station", s.station}, {"action", config::to_string(s.action)}});
-  nlohmann::json j = {{"id", job.id}, {"state", job.state}, {"protocol", job.protocol_name}, {"steps", protocol},
+  nlohmann::json j = {{"id", job.id}, {"state", to_string(job.state)}, {"protocol", job.protocol_name}, {"steps", protocol},
                       {"runs_requested", job.runs}, {"strategy", fsm::to_string(job.strategy)}, {"runs", runs},
                       {"submitted_unix", job.submitted_unix}};
   if (job.started_unix > 0) j["started_unix"] = job.started_unix;
@@ -235,19 +251,19 @@ ApiAnswer LabService::abort_job(const std::string& id) {
   const auto it = jobs_.find(id);
   if (it == jobs_.end()) return api_error(404, "not_found", "no job '" + id + "'");
   Job& job = *it->second;
-  if (job.state == "queued") {
+  if (job.state == JobState::kQueued) {
     std::erase_if(queue_, [&](const auto& q) { return q->id == id; });
-    job.state = "aborted";
+    job.state = JobState::kAborted;
     job.failure = "aborted before it started";
     persist_jobs_locked();
-    return {200, {{"id", id}, {"state", job.state}}};
+    return {200, {{"id", id}, {"state", to_string(job.state)}}};
   }
-  if (job.state == "running") {
+  if (job.state == JobState::kRunning) {
     // The executor ends the motion under way and parks R1; R2 keeps the plate.
     job.abort.store(fsm::executor::StationExecutor::kStopByOperator);
     return {202, {{"id", id}, {"state", "aborting"}}};
   }
-  return api_error(409, "finished", "job '" + id + "' already ended: " + job.state);
+  return api_error(409, "finished", "job '" + id + "' already ended: " + to_string(job.state));
 }
 
 ApiAnswer LabService::resume_job(const std::string& id) {
@@ -257,8 +273,8 @@ ApiAnswer LabService::resume_job(const std::string& id) {
     const auto it = jobs_.find(id);
     if (it == jobs_.end()) return api_error(404, "not_found", "no job '" + id + "'");
     const Job& old = *it->second;
-    if (old.state != "failed" && old.state != "aborted" && old.state != "interrupted")
-      return api_error(409, "not_resumable", "job '" + id + "' is " + old.state +
+    if (old.state != JobState::kFailed && old.state != JobState::kAborted && old.state != JobState::kInterrupted)
+      return api_error(409, "not_resumable", "job '" + id + "' is " + to_string(old.state) +
                                                                           "; only failed, aborted or interrupted jobs resume");
     if (!fault_acknowledged_)
       return api_error(409, "faulted", "acknowledge the fault first: " + fault_cause_);
@@ -305,9 +321,9 @@ ApiAnswer LabService::resume_job(const std::string& id) {
     persist_jobs_locked();
   }
   work_.notify_all();
-  events_.publish("job", {{"id", resumed->id}, {"state", "queued"}, {"resumes", id}});
+  events_.publish("job", {{"id", resumed->id}, {"state", to_string(JobState::kQueued)}, {"resumes", id}});
   log(LogLevel::kInfo, "job " + id + " resumed as " + resumed->id + " (" + std::to_string(resumed->steps.size()) + " steps)");
-  return {202, {{"id", resumed->id}, {"state", "queued"}, {"resumes", id}, {"href", "/api/v1/jobs/" + resumed->id}}};
+  return {202, {{"id", resumed->id}, {"state", to_string(JobState::kQueued)}, {"resumes", id}, {"href", "/api/v1/jobs/" + resumed->id}}};
 }
 
 }  // namespace platehand::app

@@ -5,9 +5,9 @@
 #include <iomanip>
 #include <sstream>
 
-#include "tools/app/driver_registry.hpp"
-#include "tools/app/prometheus_text.hpp"
-#include "tools/app/records_json.hpp"
+#include "tools/bringup/device_table.hpp"
+#include "tools/service/prometheus_text.hpp"
+#include "tools/session/records_json.hpp"
 #include "tools/service/service_internal.hpp"
 
 namespace platehand::app {
@@ -29,9 +29,9 @@ std::vector<LabService::DeviceHealth> LabService::device_health(const fsm::Contr
     }
     out.push_back(h);
   };
-  stream("r1", ms.r1_state.header.stamp_ns, arm_stale_after_ns(robot_));
-  stream("r1_ft", ms.r1_ft_stamp_ns, force_torque_stale_after_ns(robot_));
-  stream("r2", ms.r2_state.header.stamp_ns, arm_stale_after_ns(robot_));
+  stream("r1", ms.r1_state.header.stamp_ns, bringup::arm_stale_after_ns(robot_));
+  stream("r1_ft", ms.r1_ft_stamp_ns, bringup::force_torque_stale_after_ns(robot_));
+  stream("r2", ms.r2_state.header.stamp_ns, bringup::arm_stale_after_ns(robot_));
   auto gripper = [&](const char* device, const hal::GripperState& g) {
     DeviceHealth h{device, !g.fault && !stalled, "", 0.0};
     if (stalled) h.cause = "the RT loop is stalled in a driver call";
@@ -140,8 +140,8 @@ nlohmann::json LabService::status() {
   if (current_) {
     nlohmann::json steps = nlohmann::json::array();
     for (const auto& r : current_->records)
-      for (const auto& s : r.steps) steps.push_back({{"run", r.index + 1}, {"station", s.station}, {"action", s.action},
-                                                     {"outcome", s.outcome}, {"duration_s", s.duration_s}});
+      for (const auto& s : r.steps) steps.push_back({{"run", r.index + 1}, {"station", s.station}, {"action", config::to_string(s.action)},
+                                                     {"outcome", fsm::executor::to_string(s.outcome)}, {"duration_s", s.duration_s}});
     j["job"] = {{"id", current_->id}, {"run", current_run_}, {"station", current_station_}, {"action", current_action_},
                 {"state", current_state_}, {"steps_done", steps}};
   } else {
@@ -169,7 +169,7 @@ nlohmann::json LabService::status() {
   nlohmann::json recent = nlohmann::json::array();
   for (auto it = job_order_.rbegin(); it != job_order_.rend() && recent.size() < 10; ++it) {
     const Job& jb = *jobs_.at(*it);
-    recent.push_back({{"id", jb.id}, {"state", jb.state}, {"protocol", jb.protocol_name}});
+    recent.push_back({{"id", jb.id}, {"state", to_string(jb.state)}, {"protocol", jb.protocol_name}});
   }
   j["recent_jobs"] = recent;
   return j;

@@ -38,7 +38,7 @@ void read_arm(const YamlReader& node, SimArmParams& arm, bool is_probe_arm) {
 }
 
 void read_sim(const YamlReader& sim, SimCellParams& p) {
-  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes", "camera_mount", "camera", "hil"});  // hil: tools/app/hil_world
+  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes", "camera_mount", "camera", "hil"});  // hil: drivers/sim/hil/hil_world
   const long seed = sim.integer_or("seed", static_cast<long>(p.seed));
   if (seed < 0) sim.fail("seed", "must not be negative");
   p.seed = static_cast<std::uint64_t>(seed);

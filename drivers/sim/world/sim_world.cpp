@@ -73,7 +73,7 @@ void SimWorld::push_scene_locked() {
     lip.boxes[lip.box_count++] = nest_floor(nest, outset);
   }
   push_edit(lip);
-  if (!plate_location_.empty() && plate_location_ != "R2") {
+  if (plate_location_.kind == PlateLocation::Kind::kInstrument || plate_location_.kind == PlateLocation::Kind::kFloor) {
     push_plate_pose_locked();
   }
 }
@@ -94,7 +94,7 @@ void SimWorld::sync_locked() {
   CellEvent ev;
   while (cell_->events().pop_from_non_rt(ev)) {
     if (ev.kind == CellEvent::Kind::kPlateCaptured) {
-      plate_location_ = "R2";
+      plate_location_ = {PlateLocation::Kind::kR2, {}};
       plate_seated_ = false;
       continue;
     }
@@ -106,13 +106,13 @@ void SimWorld::sync_locked() {
       const NestPocket nest = nest_locked(inst);
       rec.instrument = inst.name;
       rec.outcome = judge_placement(nest, ev.T_world_plate);
-      plate_location_ = inst.name;
+      plate_location_ = PlateLocation::in(inst.name);
       // The nest's sensor sees where the plate came to rest, not the judge's score.
       plate_seated_ = nest_sensor_reads_seated(nest, rec.outcome.T_world_plate_final);
       T_map_plate_ = T_map_base_true_ * rec.outcome.T_world_plate_final;
     } else {
       rec.outcome.reason = "released away from any instrument";
-      plate_location_ = "floor";
+      plate_location_ = {PlateLocation::Kind::kFloor, {}};
       T_map_plate_ = T_map_base_true_ * ev.T_world_plate;
     }
     placements_.push_back(rec);
@@ -179,14 +179,14 @@ bool SimWorld::take_lost_frame() {
 bool SimWorld::plate_seated_in(const std::string& instrument) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  return plate_location_ == instrument && plate_seated_;
+  return plate_location_.is_in(instrument) && plate_seated_;
 }
 
 void SimWorld::plate_into_bin(const std::string& instrument) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  if (plate_location_ != instrument) return;
-  plate_location_.clear();
+  if (!plate_location_.is_in(instrument)) return;
+  plate_location_ = {};
   plate_seated_ = false;
   push_edit(SceneEdit::Kind::kPlateGone);
 }
@@ -221,7 +221,7 @@ void SimWorld::put_plate_in(const std::string& instrument) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
   const auto& inst = lab_.instrument(instrument);
-  plate_location_ = instrument;
+  plate_location_ = PlateLocation::in(instrument);
   plate_seated_ = true;
   T_map_plate_ = T_map_inst_.at(instrument) * inst.T_inst_handover * Eigen::Translation3d(0, 0, kPlateHalfHeight);
   instruments_.at(instrument).set_state(InstrumentState::kLoaded);
@@ -231,7 +231,7 @@ void SimWorld::put_plate_in(const std::string& instrument) {
 void SimWorld::put_plate_in_r2() {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  plate_location_ = "R2";
+  plate_location_ = {PlateLocation::Kind::kR2, {}};
   plate_seated_ = false;
   push_edit(SceneEdit::Kind::kPlateIntoR2);
 }
@@ -239,13 +239,24 @@ void SimWorld::put_plate_in_r2() {
 void SimWorld::remove_plate() {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  if (instruments_.count(plate_location_)) instruments_.at(plate_location_).set_state(InstrumentState::kIdle);
-  plate_location_.clear();
+  if (plate_location_.kind == PlateLocation::Kind::kInstrument && instruments_.count(plate_location_.instrument))
+    instruments_.at(plate_location_.instrument).set_state(InstrumentState::kIdle);
+  plate_location_ = {};
   plate_seated_ = false;
   push_edit(SceneEdit::Kind::kPlateGone);
 }
 
-std::string SimWorld::plate_location() {
+std::string PlateLocation::text() const {
+  switch (kind) {
+    case Kind::kNowhere: return "";
+    case Kind::kInstrument: return instrument;
+    case Kind::kR2: return "R2";
+    case Kind::kFloor: return "floor";
+  }
+  return "";
+}
+
+PlateLocation SimWorld::plate_location() {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
   return plate_location_;

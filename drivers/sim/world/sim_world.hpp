@@ -45,6 +45,19 @@ struct WorldFaults {
   std::int64_t camera_clock_offset_ns = 0;
 };
 
+// Where the plate is, in the world's truth.
+struct PlateLocation {
+  enum class Kind : std::uint8_t { kNowhere, kInstrument, kR2, kFloor };
+  Kind kind = Kind::kNowhere;
+  std::string instrument;  // with kInstrument
+
+  static PlateLocation in(std::string instrument) { return {Kind::kInstrument, std::move(instrument)}; }
+  bool is_in(const std::string& name) const noexcept { return kind == Kind::kInstrument && instrument == name; }
+  bool nowhere() const noexcept { return kind == Kind::kNowhere; }
+  bool operator==(const PlateLocation&) const = default;
+  std::string text() const;  // the instrument, "R2", "floor" or "" (nowhere): for reports
+};
+
 class SimWorld {
  public:
   SimWorld(const SimWorldParams& params, const config::LabConfig& lab, std::uint64_t seed, const rt::Clock& clock);
@@ -84,7 +97,7 @@ class SimWorld {
   void put_plate_in(const std::string& instrument);  // seated in its nest
   void put_plate_in_r2();                            // between R2's fingers (close them first)
   void remove_plate();
-  std::string plate_location();                      // an instrument, "R2", "floor" or "" (none)
+  PlateLocation plate_location();
   std::vector<PlacementRecord> placements();         // every release, judged, in order
   WorldFaults& faults() noexcept { return faults_; }
   std::int64_t camera_clock_offset_ns();
@@ -118,7 +131,7 @@ class SimWorld {
   std::vector<OrientedBox> boxes_;
   CellTruth truth_;
   // The plate when not in R2: where it lies in the map and in which instrument.
-  std::string plate_location_;
+  PlateLocation plate_location_;
   Eigen::Isometry3d T_map_plate_ = Eigen::Isometry3d::Identity();
   bool plate_seated_ = false;
   std::vector<PlacementRecord> placements_;

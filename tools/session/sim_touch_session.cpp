@@ -1,11 +1,11 @@
-#include "tools/app/sim_touch_session.hpp"
+#include "tools/session/sim_touch_session.hpp"
 
 #include <chrono>
 #include <stdexcept>
 #include <thread>
 
 #include "drivers/sim/world/sim_params.hpp"
-#include "tools/app/driver_registry.hpp"
+#include "tools/bringup/device_table.hpp"
 
 namespace platehand::app {
 
@@ -34,9 +34,11 @@ TouchRig::TouchRig(const config::RobotConfig& config, std::uint64_t seed, rt::Cl
   arm = std::make_unique<drivers::sim::SimArmDriver>(*cell, drivers::sim::ArmId::kR1, clock);
   if (arm->configure() != hal::CallbackReturn::kSuccess || arm->activate() != hal::CallbackReturn::kSuccess)
     throw std::runtime_error("sim arm R1 failed to activate");
-  force_torque = make_r1_force_torque(config, cell.get(), clock);
+  in_process = std::make_unique<drivers::sim::InProcessWorld>(*cell, nullptr, nullptr);
+  const bringup::BringUpContext ctx{config, nullptr, clock, nullptr, in_process.get(), in_process.get(), seed};
+  force_torque = bringup::make_r1_force_torque(ctx);
   touch_cycle = std::make_unique<fsm::TouchCycle>(*arm, *force_torque, config.touch.params, config.loop.stale_after_ns,
-                                                  force_torque_stale_after_ns(config));
+                                                  bringup::force_torque_stale_after_ns(config));
   loop = std::make_unique<rt::FixedRateLoop>(clock, config.loop.period_ns);
 }
 

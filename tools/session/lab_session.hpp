@@ -1,11 +1,12 @@
 #pragma once
-// The lab, composed: the simulated world (drivers/sim) and its drivers chosen by
-// robot.yaml's drivers:, the RT thread running the controller cycle from activation to
-// shutdown, and the station executor (fsm/executor) on top. This is also where the
-// referee sits for run, experiments and tests: it scores each placement from the
-// world's truth and scripts faults; it only scores and never steers. The executor sees none of it. With
-// drivers.instruments: hil the world and its referee are another process's (platehand
-// hil) and this one has neither: placements are not judged here (score -1). Non-RT.
+// The lab, composed: the simulated world (drivers/sim) and the drivers robot.yaml's
+// drivers: chooses (through tools/bringup's device table), the RT thread running the
+// controller cycle from activation to shutdown, and the station executor (fsm/executor)
+// on top. With a world in this process its referee (drivers/sim/referee) scores each
+// placement and scripts faults; it only scores and never steers, and the executor sees
+// none of it. With drivers.instruments: hil the world and its referee are another
+// process's (platehand hil) and this one has neither: placements are not judged here
+// (score -1). Non-RT.
 #include <functional>
 #include <map>
 #include <memory>
@@ -14,15 +15,16 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
-#include "drivers/sim/world/device_thread.hpp"
+#include "drivers/driver_entry.hpp"
+#include "drivers/sim/in_process/in_process_world.hpp"
 #include "drivers/sim/in_process/sim_drivers.hpp"
-#include "drivers/sim/in_process/sim_lab_drivers.hpp"
+#include "drivers/sim/referee/session_referee.hpp"
+#include "drivers/sim/world/device_thread.hpp"
 #include "drivers/sim/world/sim_world.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "fsm/executor/station_executor.hpp"
 #include "rt/clock.hpp"
 #include "rt/loop_thread.hpp"
-#include "tools/app/driver_registry.hpp"
 
 namespace platehand::app {
 
@@ -31,20 +33,8 @@ using fsm::executor::ProgressFn;
 using fsm::executor::RunRecord;
 using fsm::executor::StepRecord;
 
-// Scripted faults, to drive each recovery path in tests.
-struct FaultScript {
-  int hide_marker_frames = 0;        // the next N captured frames do not show the marker
-  int lost_frames = 0;               // the next N captures deliver no frame (a frozen camera)
-  int false_contacts = 0;            // the next N touches hit debris 3 mm before the face
-  std::vector<int> false_contact_touches;  // ...or these touches (counted from 0 over the session)
-  bool marker_never_visible = false; // unrecoverable
-  double camera_clock_offset_s = 0.0; // the camera stamps frames on a clock this far off the controller's
-  // Faults on the wires, for devices whose simulated side runs in this process (peer: sim);
-  // a fault whose device is not one is a std::logic_error at the next step.
-  bool abort_next_base_mission = false;  // MiR: the next mission is aborted
-  double drop_r1_egm_ms = 0.0;           // EGM: R1's controller sends nothing for this long (real clock)
-  int stall_r2_gripper_ms = 0;           // Modbus: R2's Compute Box answers nothing for this long (real clock)
-};
+using drivers::DriverReport;
+using drivers::sim::FaultScript;
 
 class LabSession {
  public:
@@ -69,7 +59,7 @@ class LabSession {
   void idle(double seconds);
   // Non-RT, on the executor's thread: the base's link as its driver measures it (a
   // network base is asked for its status when it has been quiet).
-  hal::BaseHealth base_health() { return base_driver_ ? base_driver_->health() : base_->health(); }
+  hal::BaseHealth base_health() { return base_->health(); }
   // Non-RT, between steps (the executor's thread or the service's idle one): the camera's
   // and the first unhealthy instrument's link ("" and ok when all are).
   hal::LinkHealth camera_health() { return camera_->health(); }
@@ -121,7 +111,7 @@ class LabSession {
 
  private:
   void judge(StepRecord& rec);
-  void install_referee_hooks();
+  void install_referee();
   drivers::sim::SimWorld& need_world(const char* what);
   void keep_alive_for_stuck_thread() noexcept;
 
@@ -129,13 +119,15 @@ class LabSession {
   config::LabConfig lab_;
   std::unique_ptr<rt::Clock> clock_;
   std::unique_ptr<drivers::sim::SimWorld> world_;  // none when the world is platehand hil's
+  // The world as the device table sees it; it outlives the drivers, whose simulated ends
+  // stand on what it holds.
+  std::unique_ptr<drivers::sim::InProcessWorld> in_process_;
   std::unique_ptr<hal::ArmInterface> r1_, r2_;
   std::unique_ptr<hal::ForceTorqueInterface> r1_ft_;
   std::unique_ptr<hal::GripperInterface> r1_gripper_;  // holds the probe tool
   std::unique_ptr<hal::GripperInterface> gripper_;
   std::unique_ptr<hal::CameraInterface> camera_;
-  std::unique_ptr<drivers::sim::SimMobileBase> base_;
-  std::unique_ptr<hal::MobileBaseInterface> base_driver_;  // when drivers.base is not sim
+  std::unique_ptr<hal::MobileBaseInterface> base_;
   std::map<std::string, std::unique_ptr<hal::InstrumentInterface>> instruments_;
   // The world's own thread (a simulated peer on the real clock), stopped before the drivers
   // whose device sides it steps are destroyed.
@@ -146,8 +138,7 @@ class LabSession {
   std::unique_ptr<fsm::executor::StationExecutor> executor_;
   DriverReport driver_report_;  // after the drivers, so destroyed first: its entries point at them
   FaultScript faults_;
-  std::size_t placements_judged_ = 0;
-  int touches_seen_ = 0;
+  std::unique_ptr<drivers::sim::SessionReferee> referee_;  // with a world in this process
 };
 
 }  // namespace platehand::app

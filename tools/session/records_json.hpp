@@ -10,8 +10,8 @@ namespace platehand::app {
 inline nlohmann::json step_json(const fsm::executor::StepRecord& s) {
   nlohmann::json phases = nlohmann::json::object();
   for (const auto& p : s.phases) phases[p.state] = phases.value(p.state, 0.0) + p.seconds;
-  nlohmann::json j = {{"station", s.station}, {"instrument", s.instrument}, {"action", s.action}, {"ok", s.ok},
-                      {"outcome", s.outcome}, {"start_s", s.start_s}, {"duration_s", s.duration_s},
+  nlohmann::json j = {{"station", s.station}, {"instrument", s.instrument}, {"action", config::to_string(s.action)}, {"ok", s.ok},
+                      {"outcome", fsm::executor::to_string(s.outcome)}, {"start_s", s.start_s}, {"duration_s", s.duration_s},
                       {"phases_s", phases}, {"recoveries", s.recoveries}};
   if (s.score >= 0) {
     j["score"] = s.score;
@@ -30,9 +30,9 @@ inline fsm::executor::StepRecord step_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return s;
   s.station = j.value("station", "");
   s.instrument = j.value("instrument", "");
-  s.action = j.value("action", "");
+  (void)config::parse_step_action(j.value("action", ""), s.action);  // unknown text keeps the default
   s.ok = j.value("ok", false);
-  s.outcome = j.value("outcome", "");
+  (void)fsm::executor::parse_step_outcome(j.value("outcome", ""), s.outcome);
   s.start_s = j.value("start_s", 0.0);
   s.duration_s = j.value("duration_s", 0.0);
   if (j.contains("phases_s") && j["phases_s"].is_object())

@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "config/robot_config.hpp"
+#include "drivers/sim/in_process/in_process_world.hpp"
 #include "drivers/sim/world/sim_cell.hpp"
 #include "drivers/sim/in_process/sim_drivers.hpp"
 #include "fsm/touch_cycle.hpp"
@@ -25,6 +26,7 @@ namespace platehand::app {
 struct TouchRig {
   TouchRig(const config::RobotConfig& config, std::uint64_t seed, rt::Clock& clock);
   std::unique_ptr<drivers::sim::SimCell> cell;
+  std::unique_ptr<drivers::sim::InProcessWorld> in_process;  // the cell as the device table sees it
   std::unique_ptr<drivers::sim::SimArmDriver> arm;
   std::unique_ptr<hal::ForceTorqueInterface> force_torque;  // chosen by drivers.r1_ft
   std::unique_ptr<fsm::TouchCycle> touch_cycle;

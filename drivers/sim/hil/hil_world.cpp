@@ -1,6 +1,5 @@
-#include "tools/app/hil_world.hpp"
-
-#include "fsm/executor/station_executor.hpp"
+#include "drivers/sim/hil/hil_world.hpp"
+#include "drivers/sim/hil/hil_world_devices.hpp"
 
 #include <cmath>
 #include <random>
@@ -13,6 +12,7 @@
 
 #include "config/yaml_reader.hpp"
 #include "drivers/can/can_bus.hpp"
+#include "drivers/driver_entry.hpp"
 #include "drivers/canopen_gripper/gripper_params.hpp"
 #include "drivers/robotous_rft/rft_params.hpp"
 #include "drivers/sim/device_ends/cia402_drive.hpp"
@@ -25,177 +25,10 @@
 #include "drivers/sim/world/sim_params.hpp"
 #include "drivers/sim/world/sim_world.hpp"
 #include "drivers/sim/device_ends/mjpeg_server.hpp"
+#include "fsm/executor/station_executor.hpp"
 #include "geometry/se3.hpp"
-#include "tools/app/driver_registry.hpp"
 
-namespace platehand::app {
-
-namespace {
-int tcp_port(const config::YamlReader& r, const char* key, int fallback) {
-  const long port = r.integer_or(key, fallback);
-  if (port < 0 || port > 65535) r.fail(key, "must be a TCP port 1..65535 (or 0: the OS picks one), got " + std::to_string(port));
-  return static_cast<int>(port);
-}
-int udp_port(const config::YamlReader& r, const char* key, int fallback) {
-  const long port = r.integer_or(key, fallback);
-  if (port < 1 || port > 65535) r.fail(key, "must be a UDP port 1..65535, got " + std::to_string(port));
-  return static_cast<int>(port);
-}
-}  // namespace
-
-HilEndpoints parse_hil_endpoints(const config::RobotConfig& robot) {
-  HilEndpoints e;
-  const config::YamlReader sim(robot.sim.node, robot.sim.file, robot.sim.path);
-  const config::YamlReader h = sim.child_or_empty("hil");
-  h.only_keys({"bind_address", "controller_address", "egm_r1_port", "egm_r2_port", "ft_bus", "r1_gripper_port",
-               "r2_gripper_port", "r2_gripper", "camera_port", "camera_fps", "mir_port", "instruments_port", "mir_user", "mir_password",
-               "controller_stale_after_ms", "map_error_mm", "map_error_deg"});
-  e.bind_address = h.text_or("bind_address", e.bind_address);
-  e.controller_address = h.text_or("controller_address", e.controller_address);
-  e.egm_r1_port = udp_port(h, "egm_r1_port", e.egm_r1_port);
-  e.egm_r2_port = udp_port(h, "egm_r2_port", e.egm_r2_port);
-  if (e.egm_r1_port == e.egm_r2_port) h.fail("egm_r2_port", "must differ from egm_r1_port");
-  e.ft_bus = h.text_or("ft_bus", e.ft_bus);
-  e.r1_gripper_port = tcp_port(h, "r1_gripper_port", e.r1_gripper_port);
-  e.r2_gripper_port = tcp_port(h, "r2_gripper_port", e.r2_gripper_port);
-  e.r2_gripper = h.text_or("r2_gripper", e.r2_gripper);
-  if (e.r2_gripper != "onrobot" && e.r2_gripper != "canopen_402")
-    h.fail("r2_gripper", "must be onrobot (Modbus TCP) or canopen_402 (CiA 402 on ft_bus), got '" + e.r2_gripper + "'");
-  e.camera_port = tcp_port(h, "camera_port", e.camera_port);
-  e.camera_fps = h.positive_or("camera_fps", e.camera_fps);
-  if (e.camera_fps > 120.0) h.fail("camera_fps", "must be at most 120");
-  e.mir_port = tcp_port(h, "mir_port", e.mir_port);
-  e.instruments_port = tcp_port(h, "instruments_port", e.instruments_port);
-  e.mir_user = h.text_or("mir_user", e.mir_user);
-  e.mir_password = h.text_or("mir_password", e.mir_password);
-  if (e.mir_user.empty()) h.fail("mir_user", "must not be empty");
-  e.controller_stale_after_ms = h.positive_or("controller_stale_after_ms", e.controller_stale_after_ms);
-  if (e.controller_stale_after_ms < 4.0 || e.controller_stale_after_ms > 200.0)
-    h.fail("controller_stale_after_ms", "must be 4..200 ms (the EGM driver's range)");
-  e.map_error_mm = h.non_negative_or("map_error_mm", e.map_error_mm);
-  if (e.map_error_mm > 50.0) h.fail("map_error_mm", "must be 0..50 mm (beyond, the marker search cannot find the instrument)");
-  e.map_error_deg = h.non_negative_or("map_error_deg", e.map_error_deg);
-  if (e.map_error_deg > 10.0) h.fail("map_error_deg", "must be 0..10 deg");
-  return e;
-}
-
-std::vector<HilFault> load_hil_faults(const std::string& path, const config::LabConfig& lab) {
-  const config::YamlReader root = config::YamlReader::from_file(path);
-  root.only_keys({"faults"});
-  std::vector<HilFault> out;
-  for (const config::YamlReader& f : root.sequence("faults")) {
-    HilFault x;
-    f.only_keys({"at_s", "on", "nth", "after_s", "egm_drop", "ft_stop", "can_bus_off", "gripper_timeout", "camera_freeze",
-                 "instrument_moved", "mir_abort"});
-    if (f.has("at_s") == f.has("on")) f.fail("at_s", "give exactly one trigger: at_s (seconds) or on (INSTRUMENT.CALL)");
-    if (f.has("at_s")) {
-      x.at_s = f.number("at_s");
-      if (!(x.at_s >= 0.0) || x.at_s > 86400.0) f.fail("at_s", "must be 0..86400 s");
-      if (f.has("nth")) f.fail("nth", "goes with on, not at_s");
-      if (f.has("after_s")) f.fail("after_s", "goes with on, not at_s (add the delay to at_s)");
-    } else {
-      const std::string on = f.text("on");
-      const auto dot = on.find('.');
-      if (dot == std::string::npos) f.fail("on", "must be INSTRUMENT.CALL, e.g. plate_sealer.prepare_for_input or plate_sealer.docked");
-      x.on_instrument = on.substr(0, dot);
-      x.on_call = on.substr(dot + 1);
-      if (!lab.has_instrument(x.on_instrument)) f.fail("on", "the lab has no instrument '" + x.on_instrument + "'");
-      static const char* kCalls[] = {"prepare_for_input", "labware_delivered", "start_run", "prepare_for_output",
-                                     "labware_removed", "report_fault", "docked"};
-      bool known = false;
-      for (const char* c : kCalls) known = known || x.on_call == c;
-      if (!known)
-        f.fail("on", "unknown call '" + x.on_call +
-                         "' (prepare_for_input, labware_delivered, start_run, prepare_for_output, labware_removed, "
-                         "report_fault, or docked: the MiR docked at the instrument's station)");
-      if (x.on_call == "docked") {
-        bool has_station = false;
-        for (const auto& s : lab.stations) has_station = has_station || s.instrument == x.on_instrument;
-        if (!has_station) f.fail("on", "no station of the lab serves instrument '" + x.on_instrument + "', so the base never docks at it");
-      }
-      const long nth = f.integer_or("nth", 1);
-      if (nth < 1 || nth > 1000) f.fail("nth", "must be 1..1000");
-      x.nth = static_cast<int>(nth);
-      x.after_s = f.non_negative_or("after_s", 0.0);
-      if (x.after_s > 3600.0) f.fail("after_s", "must be 0..3600 s");
-    }
-    // One table row per fault kind: its key, its kind, the arm it defaults to (none: it
-    // takes no arm), whether it takes ms and whether 0 ms is allowed (0: for good).
-    struct FaultKind {
-      const char* key;
-      HilFault::Kind kind;
-      const char* default_arm;
-      bool takes_ms, zero_ms_ok;
-    };
-    static constexpr FaultKind kKinds[] = {
-        {"egm_drop", HilFault::Kind::kEgmDrop, "r1", true, false},
-        {"ft_stop", HilFault::Kind::kFtStop, nullptr, true, true},
-        {"can_bus_off", HilFault::Kind::kCanBusOff, nullptr, true, false},
-        {"gripper_timeout", HilFault::Kind::kGripperTimeout, "r2", true, false},
-        {"camera_freeze", HilFault::Kind::kCameraFreeze, nullptr, true, false},
-        {"instrument_moved", HilFault::Kind::kInstrumentMoved, nullptr, false, false},
-        {"mir_abort", HilFault::Kind::kMirAbort, nullptr, false, false},
-    };
-    const FaultKind* spec = nullptr;
-    int kinds = 0;
-    for (const FaultKind& k : kKinds)
-      if (f.has(k.key)) {
-        spec = &k;
-        ++kinds;
-      }
-    if (kinds != 1)
-      f.fail("egm_drop",
-             "give exactly one fault: egm_drop, ft_stop, can_bus_off, gripper_timeout, camera_freeze, instrument_moved or "
-             "mir_abort");
-    x.kind = spec->kind;
-    const config::YamlReader r = f.child_or_empty(spec->key);
-    if (spec->kind == HilFault::Kind::kInstrumentMoved) {
-      r.only_keys({"instrument", "dx_mm", "dy_mm", "dyaw_deg"});
-      x.instrument = r.text("instrument");
-      if (!lab.has_instrument(x.instrument)) r.fail("instrument", "the lab has no instrument '" + x.instrument + "'");
-      x.dx_mm = r.number_or("dx_mm", 0.0);
-      x.dy_mm = r.number_or("dy_mm", 0.0);
-      x.dyaw_deg = r.number_or("dyaw_deg", 0.0);
-      if (std::abs(x.dx_mm) > 500 || std::abs(x.dy_mm) > 500) r.fail("dx_mm", "a move of at most 500 mm");
-      if (std::abs(x.dyaw_deg) > 90) r.fail("dyaw_deg", "a turn of at most 90 degrees");
-      std::ostringstream o;
-      o << "instrument_moved " << x.instrument << " by (" << x.dx_mm << ", " << x.dy_mm << ") mm, " << x.dyaw_deg << " deg";
-      x.label = o.str();
-    } else {
-      if (spec->default_arm) r.only_keys({"arm", "ms"});
-      else if (spec->takes_ms) r.only_keys({"ms"});
-      else r.only_keys({});
-      x.label = spec->key;
-      if (spec->default_arm) {
-        x.arm = r.text_or("arm", spec->default_arm);
-        if (x.arm != "r1" && x.arm != "r2") r.fail("arm", "must be r1 or r2, got '" + x.arm + "'");
-        x.label += " " + x.arm;
-      }
-      if (spec->takes_ms) {
-        x.ms = spec->zero_ms_ok ? r.non_negative_or("ms", 0.0) : r.positive("ms");
-        if (x.ms > 3'600'000.0) r.fail("ms", "must be at most 3600000 (an hour)");
-        x.label += x.ms > 0 ? " " + std::to_string(static_cast<long>(x.ms)) + " ms" : " for good";
-      }
-      if (spec->kind == HilFault::Kind::kMirAbort) x.label += " (the next mission)";
-    }
-    x.label += x.at_s >= 0 ? " at " + std::to_string(x.at_s) + " s"
-                           : " on " + x.on_instrument + "." + x.on_call + " #" + std::to_string(x.nth) +
-                                 (x.after_s > 0 ? " + " + std::to_string(x.after_s) + " s" : "");
-    out.push_back(x);
-  }
-  return out;
-}
-
-struct HilWorld::Devices {
-  std::unique_ptr<drivers::sim::SimEgmRobot> egm_r1, egm_r2;
-  std::unique_ptr<drivers::sim::SimRftDevice> rft;
-  std::unique_ptr<drivers::sim::SimOnRobotComputeBox> r1_box, r2_box;  // r2_box: sim.hil.r2_gripper onrobot
-  std::unique_ptr<drivers::sim::SimCia402Drive> r2_drive;                 // ... or canopen_402
-  std::unique_ptr<drivers::sim::SimMobileBase> base;
-  std::unique_ptr<drivers::sim::SimMir> mir;
-  std::unique_ptr<drivers::sim::SimInstrumentServer> instruments;
-  std::unique_ptr<drivers::sim_camera::MjpegServer> camera;
-};
+namespace platehand::drivers::sim {
 
 // The world thread's cycle: the arms to now, then every device side that touches the cell.
 class HilWorld::WorldCycle final : public rt::LockstepParticipant {
@@ -474,72 +307,6 @@ std::vector<std::string> HilWorld::endpoint_lines() const {
   };
 }
 
-std::string HilWorld::controller_robot_yaml(const std::string& base_robot_yaml) const {
-  YAML::Node root = base_robot_yaml.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::LoadFile(base_robot_yaml);
-  if (!root.IsMap()) throw std::runtime_error(base_robot_yaml + ": not a YAML map");
-  root.remove("sim");  // the world's truth is not the controller's
-  root["loop"]["clock"] = "real";
-  const Devices& d = *devices_;
-  const std::string host = endpoints_.bind_address == "0.0.0.0" ? "127.0.0.1" : endpoints_.bind_address;
-  YAML::Node drivers(YAML::NodeType::Map);
-  auto external = [](const char* type) {
-    YAML::Node n(YAML::NodeType::Map);
-    n["type"] = type;
-    n["peer"] = "external";
-    return n;
-  };
-  YAML::Node r1 = external("abb_egm"), r2 = external("abb_egm");
-  r1["params"]["listen_address"] = endpoints_.controller_address;
-  r1["params"]["port"] = endpoints_.egm_r1_port;
-  r1["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
-  r2["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
-  r2["params"]["listen_address"] = endpoints_.controller_address;
-  r2["params"]["port"] = endpoints_.egm_r2_port;
-  YAML::Node ft = external("robotous_rft");
-  ft["params"]["bus"] = endpoints_.ft_bus;
-  ft["params"]["stale_after_ms"] = endpoints_.controller_stale_after_ms;
-  YAML::Node g1 = external("onrobot");
-  g1["params"]["model"] = "2fg7";
-  g1["params"]["host"] = host;
-  g1["params"]["port"] = d.r1_box->bound_port();
-  YAML::Node g2;
-  if (d.r2_box) {
-    g2 = external("onrobot");
-    g2["params"]["model"] = "rg2";
-    g2["params"]["host"] = host;
-    g2["params"]["port"] = d.r2_box->bound_port();
-  } else {
-    g2 = external("canopen_402");
-    g2["params"]["bus"] = endpoints_.ft_bus;  // node 1 and the rest: the driver's defaults, as served
-  }
-  YAML::Node cam(YAML::NodeType::Map);
-  cam["type"] = "stream";
-  cam["params"]["url"] = "http://" + host + ":" + std::to_string(d.camera->bound_port()) + "/wrist.mjpg";
-  cam["params"]["width"] = robot_.vision.camera.width_px;
-  cam["params"]["height"] = robot_.vision.camera.height_px;
-  cam["params"]["capture_time"] = "embedded";  // the MJPEG server writes each frame's capture time into it
-  YAML::Node base = external("mir");
-  base["params"]["host"] = host;
-  base["params"]["port"] = d.mir->bound_port();
-  base["params"]["user"] = endpoints_.mir_user;
-  base["params"]["password"] = endpoints_.mir_password;
-  YAML::Node inst = external("hil");
-  inst["params"]["host"] = host;
-  inst["params"]["port"] = d.instruments->bound_port();
-  drivers["r1"] = r1;
-  drivers["r1_ft"] = ft;
-  drivers["r1_gripper"] = g1;
-  drivers["r2"] = r2;
-  drivers["r2_gripper"] = g2;
-  drivers["camera"] = cam;
-  drivers["base"] = base;
-  drivers["instruments"] = inst;
-  root["drivers"] = drivers;
-  YAML::Emitter out;
-  out << root;
-  return std::string("# Written by platehand hil: this robot.yaml drives its simulated world over the wires.\n") +
-         out.c_str() + "\n";
-}
 
 nlohmann::json HilWorld::report() {
   nlohmann::json placements = nlohmann::json::array();
@@ -562,7 +329,7 @@ nlohmann::json HilWorld::report() {
                           {"bad_messages", c.bad_messages},
                           {"comm_timeouts", c.comm_timeouts},
                           {"socket_errors", cycle_->egm_errors(arm)},
-                          {"round_trip_us", latency_us(r.round_trip())}};
+                          {"round_trip_us", drivers::latency_us(r.round_trip())}};
   };
   auto r2_gripper = [&d] {
     if (d.r2_box) return nlohmann::json{{"wire", "onrobot"}, {"requests", d.r2_box->requests()}, {"commands", d.r2_box->commands()}};
@@ -574,7 +341,7 @@ nlohmann::json HilWorld::report() {
   const auto stats = loop_->stats_summary();
   nlohmann::json j;
   j["placements"] = placements;
-  j["plate_location"] = world_->plate_location();
+  j["plate_location"] = world_->plate_location().text();
   j["truth_error"] = truth_error_;  // each instrument's true pose against the lab file
   j["faults_fired"] = fired_;
   j["world_loop"] = {{"cycles", stats.cycles}, {"missed_cycles", stats.missed_cycles}, {"longest_gap_us", stats.longest_gap_us}};
@@ -589,4 +356,4 @@ nlohmann::json HilWorld::report() {
   return j;
 }
 
-}  // namespace platehand::app
+}  // namespace platehand::drivers::sim

@@ -1,4 +1,4 @@
-#include "tools/app/custody_journal.hpp"
+#include "tools/service/custody_journal.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
