@@ -18,6 +18,9 @@
 #include "drivers/mir/mir_params.hpp"
 #include "drivers/onrobot/onrobot_params.hpp"
 #include "drivers/robotous_rft/rft_params.hpp"
+#include "hal/arm.hpp"
+#include "hal/force_torque.hpp"
+#include "hal/gripper.hpp"
 #include "hal/lifecycle.hpp"
 #include "rt/clock.hpp"
 
@@ -116,6 +119,44 @@ class WithSimPeer : public Interface {
   PeerMaker make_peer_;
   const rt::Clock& clock_;
   std::string peer_error_;
+};
+
+// The three streaming interfaces with their simulated end polled before each read.
+template <typename Driver>
+class ArmWithSimPeer final : public WithSimPeer<hal::ArmInterface, Driver> {
+ public:
+  using WithSimPeer<hal::ArmInterface, Driver>::WithSimPeer;
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept override {
+    this->poll_peer(cycle.now_ns);
+    return this->drv().read(cycle, state);
+  }
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept override {
+    return this->drv().write(cycle, command);
+  }
+};
+
+template <typename Driver>
+class GripperWithSimPeer final : public WithSimPeer<hal::GripperInterface, Driver> {
+ public:
+  using WithSimPeer<hal::GripperInterface, Driver>::WithSimPeer;
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
+    this->poll_peer(cycle.now_ns);
+    return this->drv().read(cycle, state);
+  }
+  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
+    return this->drv().write(cycle, command);
+  }
+};
+
+template <typename Driver>
+class ForceTorqueWithSimPeer final : public WithSimPeer<hal::ForceTorqueInterface, Driver> {
+ public:
+  using WithSimPeer<hal::ForceTorqueInterface, Driver>::WithSimPeer;
+  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& state) noexcept override {
+    this->poll_peer(cycle.now_ns);
+    return this->drv().read(cycle, state);
+  }
+  hal::ReturnType request_bias() noexcept override { return this->drv().request_bias(); }
 };
 
 }  // namespace platehand::drivers

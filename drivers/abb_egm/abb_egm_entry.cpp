@@ -29,20 +29,6 @@ nlohmann::json counters_json(const EgmArmDriver& d) {
           {"reply_latency_us", latency_us(d.reply_latency())}};
 }
 
-// The arm with ABB's controller simulated in this process: its end is made once the
-// driver has bound its sensor port, and streams the world's arm to it over loopback UDP.
-class EgmWithSimController final : public WithSimPeer<hal::ArmInterface, EgmArmDriver> {
- public:
-  using WithSimPeer::WithSimPeer;
-  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ArmState& state) noexcept override {
-    poll_peer(cycle.now_ns);
-    return drv().read(cycle, state);
-  }
-  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::ArmCommand& command) noexcept override {
-    return drv().write(cycle, command);
-  }
-};
-
 void check(const DeviceDriverConfig& d, DriverDevice device, const config::RobotConfig& robot) {
   (void)parse_egm_params(d.params_reader(), default_port(device));
   if (d.peer == config::PeerKind::kSim && robot.loop.clock != config::ClockKind::kReal)
@@ -59,10 +45,12 @@ std::unique_ptr<hal::ArmInterface> make_arm(const DeviceDriverConfig& d, DriverD
     // The simulated controller is ours: loopback, a free port, no clash with a real one.
     params.listen_address = "127.0.0.1";
     params.port = 0;
-    auto out = std::make_unique<EgmWithSimController>(
+    // ABB's controller simulated here: its end is made once the driver has bound its
+    // sensor port, and streams the world's arm to it over loopback UDP.
+    auto out = std::make_unique<ArmWithSimPeer<EgmArmDriver>>(
         std::make_unique<EgmArmDriver>(params, ctx.clock),
         [&peers, device](EgmArmDriver& driver) { return peers.egm_controller(device, driver.bound_port()); }, ctx.clock);
-    EgmWithSimController* raw = out.get();
+    ArmWithSimPeer<EgmArmDriver>* raw = out.get();
     bring_up(*out, name + " (abb_egm, simulated controller)");
     if (ctx.report)
       ctx.report->add(name, [raw] {

@@ -25,19 +25,6 @@ nlohmann::json counters_json(const GripperDriver& d) {
           {"drains_cut_short", c.drains_cut_short}};
 }
 
-// The drive simulated on the same bus, moving the world's R2 fingers.
-class GripperWithSimPeer final : public WithSimPeer<hal::GripperInterface, GripperDriver> {
- public:
-  using WithSimPeer::WithSimPeer;
-  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
-    poll_peer(cycle.now_ns);
-    return drv().read(cycle, state);
-  }
-  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
-    return drv().write(cycle, command);
-  }
-};
-
 void check(const DeviceDriverConfig& d, DriverDevice, const config::RobotConfig&) { (void)parse_gripper_params(d.params_reader()); }
 
 std::unique_ptr<hal::GripperInterface> make_gripper(const DeviceDriverConfig& d, DriverDevice device, const BringUpContext& ctx) {
@@ -52,7 +39,7 @@ std::unique_ptr<hal::GripperInterface> make_gripper(const DeviceDriverConfig& d,
     } catch (const std::runtime_error& e) {
       throw DeviceBringUpError(d.path + ": the simulated peer could not open its bus: " + e.what());
     }
-    out = std::make_unique<GripperWithSimPeer>(std::move(driver), std::move(drive), ctx.clock);
+    out = std::make_unique<GripperWithSimPeer<GripperDriver>>(std::move(driver), std::move(drive), ctx.clock);
   } else {
     out = std::move(driver);
   }

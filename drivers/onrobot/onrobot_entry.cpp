@@ -24,20 +24,6 @@ nlohmann::json counters_json(const OnRobotGripperDriver& d) {
           {"rejected_commands", c.rejected_commands}};
 }
 
-// The gripper with its Compute Box simulated in this process: the box latches commands
-// into the world and refreshes its registers before each read.
-class OnRobotWithSimBox final : public WithSimPeer<hal::GripperInterface, OnRobotGripperDriver> {
- public:
-  using WithSimPeer::WithSimPeer;
-  hal::ReturnType read(const hal::CycleInfo& cycle, hal::GripperState& state) noexcept override {
-    poll_peer(cycle.now_ns);
-    return drv().read(cycle, state);
-  }
-  hal::ReturnType write(const hal::CycleInfo& cycle, const hal::GripperCommand& command) noexcept override {
-    return drv().write(cycle, command);
-  }
-};
-
 void check(const DeviceDriverConfig& d, DriverDevice, const config::RobotConfig& robot) {
   (void)parse_onrobot_params(d.params_reader());
   if (d.peer == config::PeerKind::kSim && robot.loop.clock != config::ClockKind::kReal)
@@ -60,9 +46,9 @@ std::unique_ptr<hal::GripperInterface> make_gripper(const DeviceDriverConfig& d,
     params.host = "127.0.0.1";
     params.port = box->port();
     if (!box->polled_by_world()) box->poll(ctx.clock.now_ns());  // its registers before the first status read
-    auto g = std::make_unique<OnRobotWithSimBox>(std::make_unique<OnRobotGripperDriver>(params, ctx.clock), std::move(box),
+    auto g = std::make_unique<GripperWithSimPeer<OnRobotGripperDriver>>(std::make_unique<OnRobotGripperDriver>(params, ctx.clock), std::move(box),
                                                  ctx.clock);
-    OnRobotWithSimBox* raw = g.get();
+    GripperWithSimPeer<OnRobotGripperDriver>* raw = g.get();
     bring_up(*g, label);
     if (ctx.report) ctx.report->add(name, [raw] { return counters_json(raw->driver()); });
     return g;

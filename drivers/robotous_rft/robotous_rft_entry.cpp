@@ -10,17 +10,6 @@ namespace {
 using config::DeviceDriverConfig;
 using config::DriverDevice;
 
-// The sensor simulated on the same bus, answering from the world's R1.
-class RftWithSimPeer final : public WithSimPeer<hal::ForceTorqueInterface, RftDriver> {
- public:
-  using WithSimPeer::WithSimPeer;
-  hal::ReturnType read(const hal::CycleInfo& cycle, hal::ForceTorqueState& state) noexcept override {
-    poll_peer(cycle.now_ns);
-    return drv().read(cycle, state);
-  }
-  hal::ReturnType request_bias() noexcept override { return drv().request_bias(); }
-};
-
 void check(const DeviceDriverConfig& d, DriverDevice, const config::RobotConfig&) { (void)parse_rft_params(d.params_reader()); }
 
 std::unique_ptr<hal::ForceTorqueInterface> make_force_torque(const DeviceDriverConfig& d, DriverDevice, const BringUpContext& ctx) {
@@ -34,7 +23,7 @@ std::unique_ptr<hal::ForceTorqueInterface> make_force_torque(const DeviceDriverC
     } catch (const std::runtime_error& e) {
       throw DeviceBringUpError(d.path + ": the simulated peer could not open its bus: " + e.what());
     }
-    out = std::make_unique<RftWithSimPeer>(std::move(driver), std::move(sensor), ctx.clock);
+    out = std::make_unique<ForceTorqueWithSimPeer<RftDriver>>(std::move(driver), std::move(sensor), ctx.clock);
   } else {
     out = std::move(driver);
   }

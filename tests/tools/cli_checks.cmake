@@ -498,8 +498,11 @@ elseif(SCRIPT STREQUAL "wires")
   # Everything on its wire, real clock: one pick, one place, scored by the referee.
   file(READ ${SOURCE_DIR}/../config/default/robot.yaml robot)
   string(REPLACE "clock: virtual" "clock: real" robot "${robot}")
-  string(REPLACE "  r1: {type: sim}" "  r1: {type: abb_egm, peer: sim}" robot "${robot}")
-  string(REPLACE "  r2: {type: sim}" "  r2: {type: abb_egm, peer: sim}" robot "${robot}")
+  # The simulated controllers share this loaded 2-core machine with the loop and the other
+  # tests: their world thread has gaps a robot controller's own computer does not (up to
+  # 30 ms measured), so the stream's stale bound is 50 ms here, as platehand hil writes it.
+  string(REPLACE "  r1: {type: sim}" "  r1: {type: abb_egm, peer: sim, params: {stale_after_ms: 50}}" robot "${robot}")
+  string(REPLACE "  r2: {type: sim}" "  r2: {type: abb_egm, peer: sim, params: {stale_after_ms: 50}}" robot "${robot}")
   string(REPLACE "  r1_gripper: {type: sim}" "  r1_gripper: {type: onrobot, peer: sim, params: {model: 2fg7}}" robot "${robot}")
   string(REPLACE "  r2_gripper: {type: sim}" "  r2_gripper: {type: onrobot, peer: sim, params: {model: rg2}}" robot "${robot}")
   string(REPLACE "  base: {type: sim}" "  base: {type: mir, peer: sim, params: {user: platehand, password: platehand}}" robot "${robot}")
