@@ -61,7 +61,7 @@ struct Progress {
 std::string to_text(const Progress& p);  // "run N  station  action  state  t=X s"
 using ProgressFn = std::function<void(const Progress& progress)>;
 // Called after each step with its record, before the next starts: a referee records its score
-// there (LabSession::judge), and the service journals custody. The referee only scores: the
+// there (drivers/sim/referee/session_referee, through LabSession), and the service journals custody. The referee only scores: the
 // run goes on or stops on rec.ok, which is the controller's own view of the step.
 using StepJudge = std::function<void(StepRecord& record)>;
 
