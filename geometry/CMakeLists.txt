@@ -4,6 +4,8 @@ add_library(platehand_geometry STATIC
   se3.cpp
   trajectory.cpp
   touch_localization.cpp
+  touch_fit.cpp
+  touch_fit_quality.cpp
   pose_filter.cpp
   handover.cpp
   hand_eye.cpp

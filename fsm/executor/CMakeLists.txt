@@ -5,6 +5,9 @@ add_library(platehand_executor STATIC
   job_runner.cpp
   touch_localizer.cpp
   station_executor.cpp
+  executor_motion.cpp
+  executor_localize.cpp
+  executor_handover.cpp
 )
 target_include_directories(platehand_executor PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(platehand_executor SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
