@@ -44,7 +44,7 @@ add_test(NAME interop.python_can
 set_tests_properties(interop.python_can PROPERTIES LABELS "interop" TIMEOUT 120)
 
 # ABB EGM against the simulated robot controller over loopback UDP (real clock).
-platehand_test(egm_test drivers/abb_egm/egm_test.cpp
+platehand_test(egm_test drivers/abb_egm/egm_codec_test.cpp drivers/abb_egm/egm_driver_test.cpp
   LIBS platehand_drivers_sim platehand_drivers_abb_egm platehand_drivers_abb_egm_proto platehand_fsm LABELS network)
 
 # OnRobot grippers: libmodbus client against the simulated Compute Box's libmodbus server.
@@ -67,21 +67,21 @@ platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp
   LIBS platehand_fsm platehand_session LABELS unit)
 platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp
   LIBS platehand_config platehand_drivers_sim LABELS unit)
-platehand_test(service_test tools/custody_journal_test.cpp
+platehand_test(service_test tools/service/custody_journal_test.cpp
   LIBS platehand_service LABELS unit)
-platehand_test(lab_service_test tools/lab_service_test.cpp
+platehand_test(lab_service_test tools/service/lab_service_test.cpp
   LIBS platehand_service LABELS concurrency)
 platehand_test(bringup_test tools/bringup/device_table_test.cpp
   LIBS platehand_bringup LABELS unit)
-platehand_test(cycle_test tools/determinism_test.cpp
+platehand_test(cycle_test tools/session/determinism_test.cpp
   LIBS platehand_session LABELS unit)
 
 if(PLATEHAND_BUILD_VISION)
-  platehand_test(lab_test tools/lab_session_test.cpp LIBS platehand_session LABELS lab)
+  platehand_test(lab_test tools/session/lab_session_test.cpp LIBS platehand_session LABELS lab)
   platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_session LABELS unit)
   if(PLATEHAND_BUILD_VISION_SWEEPS)
     platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_session platehand_drivers_opencv_camera LABELS vision)
-    platehand_test(lab_stag_test tools/lab_session_stag_test.cpp LIBS platehand_session LABELS vision)
+    platehand_test(lab_stag_test tools/session/lab_session_stag_test.cpp LIBS platehand_session LABELS vision)
   endif()
 endif()
 
@@ -122,17 +122,17 @@ set_tests_properties(cli.experiment_stats PROPERTIES LABELS "cli;scenario")
 foreach(case e2e recover mir_abort ft_stop gripper kill holding)
   add_test(NAME hil.${case}
            COMMAND unshare -n ${CMAKE_CURRENT_SOURCE_DIR}/tools/in_netns.sh /usr/bin/python3
-                   ${CMAKE_CURRENT_SOURCE_DIR}/tools/hil_test.py $<TARGET_FILE:platehand> ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/drivers/sim/hil/hil_test.py $<TARGET_FILE:platehand> ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/hil_${case} ${case})
   set_tests_properties(hil.${case} PROPERTIES LABELS "hil;slow" TIMEOUT 400)
 endforeach()
 
-# The boot service end to end (tests/tools/serve_test.py, Debian's /usr/bin/python3 with
+# The boot service end to end (tests/tools/service/serve_test.py, Debian's /usr/bin/python3 with
 # python3-prometheus-client; the page case drives Debian's chromium). The page case keeps
 # its screenshots in build/tests/serve_page/ as artifacts.
 foreach(case notify stall health api custody torn page fault)
   add_test(NAME serve.${case}
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/serve_test.py $<TARGET_FILE:platehand>
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/service/serve_test.py $<TARGET_FILE:platehand>
                    ${CMAKE_CURRENT_BINARY_DIR}/serve_${case} ${case})
   set_tests_properties(serve.${case} PROPERTIES LABELS "service" TIMEOUT 300)
 endforeach()

@@ -509,7 +509,7 @@ elseif(SCRIPT STREQUAL "wires")
   file(WRITE ${B}/wires_robot.yaml "${robot}")
   file(READ ${SOURCE_DIR}/../config/default/lab.yaml lab)
   string(REGEX REPLACE "\nprotocol:.*$" "\nprotocol:\n  - {station: storage, action: pick}\n  - {station: plate_sealer, action: place}\n" lab "${lab}")
-  # A quicker base (as in tests/tools/hil_test.py): the wires are under test, not the travel.
+  # A quicker base (as in tests/drivers/sim/hil/hil_test.py): the wires are under test, not the travel.
   string(REPLACE "  speed_mm_s: 400\n" "  speed_mm_s: 1600\n" lab "${lab}")
   string(REPLACE "  dock_time_s: 8\n" "  dock_time_s: 3\n" lab "${lab}")
   file(WRITE ${B}/short_lab.yaml "${lab}")
