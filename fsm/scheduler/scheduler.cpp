@@ -41,8 +41,15 @@ LabState initial_state(const LabModel& lab, const Batch& batch) {
   return s;
 }
 
+namespace {
+// A plate at `stage` of its route is done when it stands at the route's last site.
+bool at_route_end(const Batch& batch, PlateIndex p, int stage) noexcept {
+  return stage + 1 >= static_cast<int>(batch.plates[static_cast<std::size_t>(p)].route.size());
+}
+}  // namespace
+
 bool plate_done(const Batch& batch, const LabState& state, PlateIndex p) noexcept {
-  return state.plates[static_cast<std::size_t>(p)].stage + 1 >= static_cast<int>(batch.plates[static_cast<std::size_t>(p)].route.size());
+  return at_route_end(batch, p, state.plates[static_cast<std::size_t>(p)].stage);
 }
 
 bool all_done(const Batch& batch, const LabState& state) noexcept {
@@ -96,7 +103,7 @@ struct Search {
   std::unordered_set<std::uint64_t> seen;
   int nodes = 0, max_nodes = 0;
 
-  bool done(PlateIndex p) const { return stage[static_cast<std::size_t>(p)] + 1 >= static_cast<int>(batch.plates[static_cast<std::size_t>(p)].route.size()); }
+  bool done(PlateIndex p) const { return at_route_end(batch, p, stage[static_cast<std::size_t>(p)]); }
   std::uint64_t key() const {
     std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the stages
     for (const int s : stage) h = (h ^ static_cast<std::uint64_t>(s + 1)) * 1099511628211ull;

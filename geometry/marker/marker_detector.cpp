@@ -189,7 +189,7 @@ std::vector<MarkerObservation> MarkerDetector::detect(const cv::Mat& gray, const
       o.corners = c.corners;
       o.corners_refined = options_.stag.edge_fit_corners ? 4 : 0;
       const auto size = sizes.find(o.id);
-      if (size != sizes.end()) estimate_pose(gray, camera, size->second, priors, o);
+      if (size != sizes.end()) estimate_pose(gray, camera, size->second, priors, o, &c.edges);
       out.push_back(o);
     }
     return out;
@@ -261,7 +261,8 @@ bool MarkerDetector::bits_match(const cv::Mat& gray, const MarkerObservation& o)
 }
 
 void MarkerDetector::estimate_pose(const cv::Mat& gray, const CameraModel& camera, double size_m,
-                                   const std::map<int, Pose>& priors, MarkerObservation& o) const {
+                                   const std::map<int, Pose>& priors, MarkerObservation& o,
+                                   const stag::StagEdgePoints* stag_edges) const {
   std::vector<cv::Mat> rvecs, tvecs;
   cv::Mat errors;
   const std::vector<cv::Point2d> image(o.corners.begin(), o.corners.end());
@@ -292,7 +293,8 @@ void MarkerDetector::estimate_pose(const cv::Mat& gray, const CameraModel& camer
     // the square's two IPPE solutions are a small tilt apart and each refines to its own
     // local fit; without a prior deciding, both are refined and the disc picks the one
     // that fits it better (the ellipse's perspective tells them apart).
-    const stag::StagEdgePoints edge = stag::stag_edge_points(gray, o.corners, stag_->code(o.id), options_.stag, options_.stag.fit_dots);
+    const stag::StagEdgePoints edge =
+        stag_edges ? *stag_edges : stag::stag_edge_points(gray, o.corners, stag_->code(o.id), options_.stag, options_.stag.fit_dots);
     std::array<std::vector<cv::Point2d>, 4> sides;
     if (options_.stag.edge_fit_corners && options_.stag.fit_sides) {
       std::array<cv::Point2d, 4> again = o.corners;

@@ -79,8 +79,10 @@ class MarkerDetector {
   const DetectorOptions& options() const noexcept { return options_; }
 
  private:
+  // `stag_edges`: an STag's edge points as find_stag found them at these corners (null:
+  // found here).
   void estimate_pose(const cv::Mat& gray, const CameraModel& camera, double size_m, const std::map<int, Pose>& priors,
-                     MarkerObservation& o) const;
+                     MarkerObservation& o, const stag::StagEdgePoints* stag_edges = nullptr) const;
   bool bits_match(const cv::Mat& gray, const MarkerObservation& o) const;
   void refine_by_edges_per_corner(const cv::Mat& gray, const CameraModel& camera, MarkerObservation& o) const;
   DetectorOptions options_;

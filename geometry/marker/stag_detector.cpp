@@ -136,7 +136,8 @@ std::vector<StagCandidate> find_stag(const cv::Mat& gray_full, const CameraModel
     cand.bits_corrected = m->distance;
     for (int k = 0; k < 4; ++k) cand.corners[static_cast<std::size_t>(k)] = q[static_cast<std::size_t>((k - m->quarters + 4) % 4)];
     // A disc must be there: the white disc's edge is what makes this an STag.
-    if (disc_edge_points(gray_full, cand.corners, book.code(cand.id), o).empty()) continue;
+    cand.edges = stag_edge_points(gray_full, cand.corners, book.code(cand.id), o, o.fit_dots);
+    if (cand.edges.disc.empty()) continue;
     const double area = 0.5 * std::abs(twice_signed_area(cand.corners));
     // One per id: the largest (a quad found at two window sizes is the same marker).
     bool replaced = false;

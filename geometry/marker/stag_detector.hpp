@@ -31,34 +31,33 @@ struct StagOptions {
   EdgeRefineOptions edge;
 };
 
+// Sub-pixel points on the disc's edge (distorted pixels) for the marker `code` with these
+// corners; none when fewer than options.min_disc_edge_fraction of the angles show an edge.
+// Angles where one of the code's dots is within two blur widths of the edge are left out:
+// its blur darkens the edge and moves it inward (by a tenth of a pixel on a 50 px marker,
+// more under motion blur). With `with_dots` (stag_edge_points), also points on the code's
+// dots' edges: only where a dot's edge is free, with plain white for two blur widths
+// beyond it (not towards a neighbour it touches, nor towards the disc's edge). Printed
+// markers join close dots into blobs; those joins are left out too. The dots are the
+// marker's only features inside the disc: without them the pose's tilt rests on the disc
+// and the square alone.
+struct StagEdgePoints {
+  std::vector<cv::Point2d> disc;  // distorted pixels
+  std::vector<cv::Point2d> dots;  // distorted pixels
+  std::vector<int> dot_bits;      // the bit each dot point belongs to
+};
+
 struct StagCandidate {
   int id = -1;
   int bits_corrected = 0;
   std::array<cv::Point2d, 4> corners{};  // marker order: top-left, top-right, bottom-right, bottom-left of the code
+  StagEdgePoints edges;  // found while checking the disc is there (dots with options.fit_dots); the pose reuses them
 };
 
 // Candidates inside `roi` (the full image when empty), one per id (the first found).
 std::vector<StagCandidate> find_stag(const cv::Mat& gray, const CameraModel& camera, const Codebook& book,
                                      const StagOptions& options, const cv::Rect& roi = cv::Rect());
 
-// Sub-pixel points on the disc's edge (distorted pixels) for the marker `code` with these
-// corners; empty when fewer than options.min_disc_edge_fraction of the angles show an edge.
-// Angles where one of the code's dots is within two blur widths of the edge are left
-// out: its blur darkens the edge and moves it inward (by a tenth of a pixel on a 50 px
-// marker, more under motion blur).
-std::vector<cv::Point2d> disc_edge_points(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners, Codeword code,
-                                          const StagOptions& options);
-
-// The disc's edge points and, with `with_dots`, points on the code's dots' edges: only
-// where a dot's edge is free, with plain white for two blur widths beyond it (not
-// towards a neighbour it touches, nor towards the disc's edge). Printed markers join close
-// dots into blobs; those joins are left out too. The dots are the marker's only features
-// inside the disc: without them the pose's tilt rests on the disc and the square alone.
-struct StagEdgePoints {
-  std::vector<cv::Point2d> disc;  // distorted pixels
-  std::vector<cv::Point2d> dots;  // distorted pixels
-  std::vector<int> dot_bits;      // the bit each dot point belongs to
-};
 StagEdgePoints stag_edge_points(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners, Codeword code,
                                 const StagOptions& options, bool with_dots);
 

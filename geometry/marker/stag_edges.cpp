@@ -291,9 +291,4 @@ StagEdgePoints stag_edge_points(const cv::Mat& gray, const std::array<cv::Point2
   return out;
 }
 
-std::vector<cv::Point2d> disc_edge_points(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners, Codeword code,
-                                          const StagOptions& options) {
-  return stag_edge_points(gray, corners, code, options, false).disc;
-}
-
 }  // namespace platehand::geometry::marker::stag

@@ -1,4 +1,5 @@
-// The scheduler's decision for a large lab: 50 plates, 10 processors, mid-batch.
+// The scheduler's decision mid-batch: a large lab (50 plates, 10 processors) and a small one
+// with the pilot look-ahead (8 plates, 3 processors).
 #include <random>
 #include <string>
 
@@ -40,21 +41,13 @@ Case make_case(int plates, int processors) {
   return c;
 }
 
-void BM_SchedulerDecision50Plates10Instruments(benchmark::State& state) {
-  const Case c = make_case(50, 10);
+// Args: plates, processors. 8 plates take the pilot look-ahead (up to 16 plates); 50 do not.
+void BM_SchedulerDecision(benchmark::State& state) {
+  const Case c = make_case(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   for (auto _ : state) {
     const Decision d = next_transfer(c.lab, c.batch, c.state);
     benchmark::DoNotOptimize(d);
   }
 }
-BENCHMARK(BM_SchedulerDecision50Plates10Instruments)->Unit(benchmark::kMicrosecond);
-
-void BM_SchedulerDecision8PlatesWithPilot(benchmark::State& state) {
-  const Case c = make_case(8, 3);
-  for (auto _ : state) {
-    const Decision d = next_transfer(c.lab, c.batch, c.state);
-    benchmark::DoNotOptimize(d);
-  }
-}
-BENCHMARK(BM_SchedulerDecision8PlatesWithPilot)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SchedulerDecision)->Args({50, 10})->Args({8, 3})->ArgNames({"plates", "processors"})->Unit(benchmark::kMicrosecond);
 }  // namespace
