@@ -127,12 +127,13 @@ foreach(case e2e recover mir_abort ft_stop gripper kill holding)
   set_tests_properties(hil.${case} PROPERTIES LABELS "hil;slow" TIMEOUT 400)
 endforeach()
 
-# The boot service end to end (tests/tools/service/serve_test.py, Debian's /usr/bin/python3 with
+# The boot service end to end (tests/tools/service/serve_test.py with its harness and page case;
+# -B: no __pycache__ in the source tree; Debian's /usr/bin/python3 with
 # python3-prometheus-client; the page case drives Debian's chromium). The page case keeps
 # its screenshots in build/tests/serve_page/ as artifacts.
 foreach(case notify stall health api custody torn page fault)
   add_test(NAME serve.${case}
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/service/serve_test.py $<TARGET_FILE:platehand>
+           COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/service/serve_test.py $<TARGET_FILE:platehand>
                    ${CMAKE_CURRENT_BINARY_DIR}/serve_${case} ${case})
   set_tests_properties(serve.${case} PROPERTIES LABELS "service" TIMEOUT 300)
 endforeach()

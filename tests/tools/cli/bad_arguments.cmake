@@ -1,0 +1,16 @@
+# cli.bad_arguments (tests/tools/cli_checks.cmake includes this with its helpers: run_expect,
+# expect_contains, json_number).
+run_expect(2 probe --trials -3)
+expect_contains("${LAST_ERR}" "--trials")
+run_expect(2 probe --speed fast)
+expect_contains("${LAST_ERR}" "--speed")
+run_expect(2 probe --frobnicate)
+expect_contains("${LAST_ERR}" "unknown argument '--frobnicate'")
+run_expect(2 no-such-command)
+run_expect(3 probe --config /nonexistent.yaml)
+expect_contains("${LAST_ERR}" "/nonexistent.yaml")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad_period.yaml "loop: {period_ms: -1}\n")
+run_expect(3 probe --config ${CMAKE_CURRENT_BINARY_DIR}/bad_period.yaml)
+expect_contains("${LAST_ERR}" "loop.period_ms")
+run_expect(0 --help)
+run_expect(0 probe --help)
