@@ -30,7 +30,7 @@ add_library(platehand_service STATIC
   service/event_bus.cpp
 )
 target_include_directories(platehand_service PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_service PUBLIC platehand_session)
+target_link_libraries(platehand_service PUBLIC platehand_session platehand_scheduler)
 
 # serve: systemd's notify protocol and the HTTP API (Debian's libsystemd-dev, libcpp-httplib-dev).
 find_package(PkgConfig REQUIRED)

@@ -1,5 +1,6 @@
 // LabService: its lifecycle, the session it owns, the controller thread that serves the
 // queue one job at a time, and a job's run.
+#include "fsm/scheduler/lab_from_config.hpp"
 #include "tools/service/lab_service.hpp"
 
 #include <chrono>
@@ -35,6 +36,19 @@ LabService::LabService(config::RobotConfig robot, config::LabConfig lab, Service
     log(LogLevel::kWarning, "job " + journal_->state().open_job + " was interrupted (the service stopped during it); "
                                 "the plate is believed " + (journal_->state().plate_at.empty() ? "in storage" : "at " + journal_->state().plate_at));
   load_jobs();
+  reset_action_times_locked();  // no other thread yet
+}
+
+void LabService::reset_action_times_locked() {
+  action_times_ = fsm::scheduler::ActionTimeEstimator();
+  last_visited_station_.clear();
+  action_lab_.reset();
+  action_lab_error_.clear();
+  try {
+    action_lab_ = fsm::scheduler::lab_model(lab_, fsm::scheduler::ActionTimes{});
+  } catch (const std::exception& e) {
+    action_lab_error_ = e.what();  // a lab whose protocol is no plate's route: no estimate, said why
+  }
 }
 
 void LabService::log(LogLevel level, const std::string& line) {
@@ -113,6 +127,7 @@ void LabService::do_reload() {
       session_.reset();
       robot_ = std::move(robot);
       lab_ = std::move(lab);
+      reset_action_times_locked();
       build_session();
       reload_error_.clear();
     }
@@ -314,6 +329,8 @@ void LabService::run_job(Job& job) {
               placements_by_outcome_[step.outcome == fsm::executor::StepOutcome::kNone ? "unknown"
                                                                                        : fsm::executor::to_string(step.outcome)]++;
             for (const auto& r : step.recoveries) recoveries_by_kind_[r]++;
+            if (action_lab_) action_times_.observe(*action_lab_, step, last_visited_station_);
+            if (step.action != config::StepAction::kRun) last_visited_station_ = step.station;
             job.current_steps.push_back(step);  // the status lists it at once, and the history keeps it
             persist_jobs_locked();
           }

@@ -22,6 +22,8 @@
 
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
+#include "fsm/scheduler/action_times.hpp"
+#include "fsm/scheduler/lab_model.hpp"
 #include "tools/service/custody_journal.hpp"
 #include "tools/session/lab_session.hpp"
 #include "tools/service/event_bus.hpp"
@@ -177,6 +179,15 @@ class LabService {
   std::string current_station_, current_action_, current_state_;
   int current_run_ = 0;
   std::map<std::string, std::uint64_t> placements_by_outcome_, recoveries_by_kind_, jobs_by_state_;
+  // The robot's action times as this service measures them (issue 24's estimator, fed by
+  // every step the executor finishes), over the lab's timing model; restarted with a new
+  // lab on reload. Under mutex_.
+  void reset_action_times_locked();
+  nlohmann::json action_times_json_locked() const;  // the status's action_times
+  std::optional<fsm::scheduler::LabModel> action_lab_;  // none when the lab gives no timing model
+  std::string action_lab_error_;
+  fsm::scheduler::ActionTimeEstimator action_times_;
+  std::string last_visited_station_;
   std::vector<double> job_durations_s_;
   double started_unix_ = 0;
 

@@ -12,6 +12,22 @@
 
 namespace platehand::app {
 
+namespace {
+// ActionTimes' fields by name, for the status JSON and the metrics.
+std::vector<std::pair<const char*, double>> action_time_fields(const fsm::scheduler::ActionTimes& t) {
+  return {{"dock", t.dock_s},     {"marker_look", t.marker_look_s}, {"touch", t.touch_s},
+          {"pick", t.pick_s},     {"place", t.place_s},             {"retract", t.retract_s},
+          {"drive_overhead", t.drive_overhead_s}, {"redock_drive", t.redock_drive_s}};
+}
+}  // namespace
+
+nlohmann::json LabService::action_times_json_locked() const {
+  if (!action_lab_) return {{"error", action_lab_error_}};
+  nlohmann::json seconds = nlohmann::json::object();
+  for (const auto& [phase, s] : action_time_fields(action_times_.estimate())) seconds[phase] = s;
+  return {{"visits", action_times_.visits()}, {"seconds", seconds}};
+}
+
 std::vector<LabService::DeviceHealth> LabService::device_health(const fsm::ControllerStatus& ms) const {
   std::vector<DeviceHealth> out;
   const bool stalled = loop_stalled_.load();
@@ -136,6 +152,7 @@ nlohmann::json LabService::status() {
       {"reload_error", reload_error_.empty() ? nlohmann::json(nullptr) : nlohmann::json(reload_error_)},
       {"queue", queue_.size()},
       {"stations", stations},
+      {"action_times", action_times_json_locked()},
   };
   if (current_) {
     nlohmann::json steps = nlohmann::json::array();
@@ -218,6 +235,12 @@ std::string LabService::metrics() {
       out << "platehand_placements_total{outcome=\"" << label_escape(o) << "\"} " << n << "\n";
   out << "# HELP platehand_recoveries_total Station recoveries by kind\n# TYPE platehand_recoveries_total counter\n";
   for (const auto& [k, n] : recoveries_by_kind_) out << "platehand_recoveries_total{kind=\"" << label_escape(k) << "\"} " << n << "\n";
+  if (action_lab_) {
+    const fsm::scheduler::ActionTimes t = action_times_.estimate();
+    out << "# HELP platehand_action_time_seconds The robot's mean time per action as measured (the built-in time counts as one sample)\n"
+           "# TYPE platehand_action_time_seconds gauge\n";
+    for (const auto& [phase, s] : action_time_fields(t)) out << "platehand_action_time_seconds{action=\"" << phase << "\"} " << s << "\n";
+  }
   out << "# HELP platehand_jobs_total Jobs ended, by state\n# TYPE platehand_jobs_total counter\n";
   for (const auto& [k, n] : jobs_by_state_) out << "platehand_jobs_total{state=\"" << label_escape(k) << "\"} " << n << "\n";
   out << "# HELP platehand_job_duration_seconds Wall time of finished jobs\n# TYPE platehand_job_duration_seconds histogram\n";

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -111,6 +112,29 @@ TEST(LabService, AfterAReloadTheSessionBeginsWhereCustodySaysThePlateIs) {
       R"({"protocol": [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
   ASSERT_EQ(second.status, 202) << second.body.dump();
   EXPECT_EQ(wait_for_end(service, second.body["id"]), "done") << service.job(second.body["id"]).body.dump();
+  service.stop(15);
+}
+
+// The robot's action times as the service measures them: every finished visit updates the
+// estimate (the built-in time counts as one sample), in the status and the metrics.
+TEST(LabService, TheActionTimesAreMeasuredFromTheStepsItRuns) {
+  ServiceOptions options;
+  options.state_dir = fresh_dir("action_times");
+  LabService service(config::default_robot_config(), config::default_lab_config(), options);
+  service.start();
+  const nlohmann::json before = service.status()["action_times"];
+  ASSERT_EQ(before.value("visits", -1), 0) << before.dump();
+  const double built_in_touch = before["seconds"]["touch"].get<double>();
+  const ApiAnswer job = service.submit(
+      R"({"protocol": [{"station": "storage", "action": "pick"}, {"station": "plate_sealer", "action": "place"}]})");
+  ASSERT_EQ(job.status, 202) << job.body.dump();
+  ASSERT_EQ(wait_for_end(service, job.body["id"]), "done") << service.job(job.body["id"]).body.dump();
+  const nlohmann::json after = service.status()["action_times"];
+  EXPECT_EQ(after.value("visits", -1), 2) << after.dump();
+  const double touch = after["seconds"]["touch"].get<double>();
+  EXPECT_TRUE(std::isfinite(touch) && touch > 0.0) << after.dump();
+  EXPECT_NE(touch, built_in_touch) << "two touched visits moved the mean";
+  EXPECT_NE(service.metrics().find("platehand_action_time_seconds{action=\"touch\"}"), std::string::npos);
   service.stop(15);
 }
 
