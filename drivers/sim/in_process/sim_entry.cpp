@@ -26,7 +26,7 @@ void check(const DeviceDriverConfig& d, DriverDevice, const config::RobotConfig&
 
 // The simulated device, stepped by the world's thread when there is one, and brought up.
 template <typename Driver>
-std::unique_ptr<Driver> up(std::unique_ptr<Driver> d, InProcessWorld& w, const std::string& label) {
+std::unique_ptr<Driver> stepped_and_up(std::unique_ptr<Driver> d, InProcessWorld& w, const std::string& label) {
   if (w.thread()) d->step_on(*w.thread());
   bring_up(*d, label);
   return d;
@@ -34,18 +34,18 @@ std::unique_ptr<Driver> up(std::unique_ptr<Driver> d, InProcessWorld& w, const s
 
 std::unique_ptr<hal::ArmInterface> make_arm(const DeviceDriverConfig&, DriverDevice device, const BringUpContext& ctx) {
   InProcessWorld& w = need_world(ctx, label_of(device));
-  return up(std::make_unique<SimArmDriver>(w.cell(), arm_of(device), ctx.clock), w, label_of(device));
+  return stepped_and_up(std::make_unique<SimArmDriver>(w.cell(), arm_of(device), ctx.clock), w, label_of(device));
 }
 
 std::unique_ptr<hal::ForceTorqueInterface> make_force_torque(const DeviceDriverConfig&, DriverDevice device, const BringUpContext& ctx) {
   InProcessWorld& w = need_world(ctx, label_of(device));
-  return up(std::make_unique<SimForceTorqueDriver>(w.cell(), ArmId::kR1), w, label_of(device));
+  return stepped_and_up(std::make_unique<SimForceTorqueDriver>(w.cell(), ArmId::kR1), w, label_of(device));
 }
 
 std::unique_ptr<hal::GripperInterface> make_gripper(const DeviceDriverConfig&, DriverDevice device, const BringUpContext& ctx) {
   InProcessWorld& w = need_world(ctx, label_of(device));
-  if (device == DriverDevice::kR1Gripper) return up(std::make_unique<SimToolGripperDriver>(w.cell()), w, label_of(device));
-  return up(std::make_unique<SimGripperDriver>(w.cell()), w, label_of(device));
+  if (device == DriverDevice::kR1Gripper) return stepped_and_up(std::make_unique<SimToolGripperDriver>(w.cell()), w, label_of(device));
+  return stepped_and_up(std::make_unique<SimGripperDriver>(w.cell()), w, label_of(device));
 }
 
 std::unique_ptr<hal::MobileBaseInterface> make_base(const DeviceDriverConfig&, const BringUpContext& ctx) {
