@@ -1,5 +1,6 @@
 """The harness of serve_test.py: its arguments, the job lists, the service under test
 (`Service`), the notify socket and the helpers every case uses."""
+import atexit
 import json
 import os
 import signal
@@ -20,11 +21,20 @@ ROUND_TRIP = [{"station": "plate_sealer", "action": "pick"}, {"station": "plate_
 STARTED = []  # every serve this case started: a failing case leaves none behind
 
 
-def fail(msg):
-    print("FAIL: " + msg, file=sys.stderr)
+def kill_started():
     for p in STARTED:
         if p.poll() is None:
             p.kill()
+
+
+# Also when a case dies of an exception rather than fail(): a leftover process would hold
+# its ports and take CPU from every test after it.
+atexit.register(kill_started)
+
+
+def fail(msg):
+    print("FAIL: " + msg, file=sys.stderr)
+    kill_started()
     sys.exit(1)
 
 

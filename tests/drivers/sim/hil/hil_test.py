@@ -25,6 +25,7 @@ usage: hil_test.py PLATEHAND SOURCE_DIR WORKDIR CASE
              (the referee records no release), and the run refuses naming the gripper's grip and the
              custody
 """
+import atexit
 import json
 import os
 import re
@@ -40,11 +41,20 @@ os.makedirs(WORK, exist_ok=True)
 STARTED = []  # every process this case started: a failing case leaves none behind
 
 
-def fail(msg):
-    print("FAIL: " + msg, file=sys.stderr)
+def kill_started():
     for p in STARTED:
         if p.poll() is None:
             p.kill()
+
+
+# Also when a case dies of an exception rather than fail(): a leftover process would hold
+# its ports and take CPU from every test after it.
+atexit.register(kill_started)
+
+
+def fail(msg):
+    print("FAIL: " + msg, file=sys.stderr)
+    kill_started()
     sys.exit(1)
 
 
