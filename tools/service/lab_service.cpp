@@ -37,6 +37,12 @@ LabService::LabService(config::RobotConfig robot, config::LabConfig lab, Service
                                 "the plate is believed " + (journal_->state().plate_at.empty() ? "in storage" : "at " + journal_->state().plate_at));
   load_jobs();
   reset_action_times_locked();  // no other thread yet
+  set_stale_limits_locked();
+}
+
+void LabService::set_stale_limits_locked() {
+  arm_stale_after_ns_ = bringup::arm_stale_after_ns(robot_);
+  ft_stale_after_ns_ = bringup::force_torque_stale_after_ns(robot_);
 }
 
 void LabService::reset_action_times_locked() {
@@ -126,6 +132,7 @@ void LabService::do_reload() {
       const std::lock_guard lock(mutex_);
       session_.reset();
       robot_ = std::move(robot);
+      set_stale_limits_locked();
       lab_ = std::move(lab);
       reset_action_times_locked();
       build_session();

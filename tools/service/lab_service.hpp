@@ -179,6 +179,10 @@ class LabService {
   std::string current_station_, current_action_, current_state_;
   int current_run_ = 0;
   std::map<std::string, std::uint64_t> placements_by_outcome_, recoveries_by_kind_, jobs_by_state_;
+  // robot_'s stale limits (the device table's, from its params), set with robot_: device
+  // health asks for them on every status, metrics scrape and watchdog tick.
+  void set_stale_limits_locked();
+  std::int64_t arm_stale_after_ns_ = 0, ft_stale_after_ns_ = 0;
   // The robot's action times as this service measures them (issue 24's estimator, fed by
   // every step the executor finishes), over the lab's timing model; restarted with a new
   // lab on reload. Under mutex_.

@@ -45,9 +45,9 @@ std::vector<LabService::DeviceHealth> LabService::device_health(const fsm::Contr
     }
     out.push_back(h);
   };
-  stream("r1", ms.r1_state.header.stamp_ns, bringup::arm_stale_after_ns(robot_));
-  stream("r1_ft", ms.r1_ft_stamp_ns, bringup::force_torque_stale_after_ns(robot_));
-  stream("r2", ms.r2_state.header.stamp_ns, bringup::arm_stale_after_ns(robot_));
+  stream("r1", ms.r1_state.header.stamp_ns, arm_stale_after_ns_);
+  stream("r1_ft", ms.r1_ft_stamp_ns, ft_stale_after_ns_);
+  stream("r2", ms.r2_state.header.stamp_ns, arm_stale_after_ns_);
   auto gripper = [&](const char* device, const hal::GripperState& g) {
     DeviceHealth h{device, !g.fault && !stalled, "", 0.0};
     if (stalled) h.cause = "the RT loop is stalled in a driver call";

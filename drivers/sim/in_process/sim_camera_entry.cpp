@@ -7,9 +7,8 @@ namespace platehand::drivers::sim {
 namespace {
 
 std::unique_ptr<hal::CameraInterface> make_camera(const config::DeviceDriverConfig&, const BringUpContext& ctx) {
-  if (ctx.world == nullptr)
-    throw std::logic_error("camera (sim): a simulated device needs the world in this process, and it has none (drivers.instruments: hil)");
-  auto camera = std::make_unique<sim_camera::SimCameraDriver>(ctx.world->world("camera (sim)"), ctx.robot.vision.dictionary, ctx.seed);
+  auto camera = std::make_unique<sim_camera::SimCameraDriver>(need_world(ctx, "camera (sim)").world("camera (sim)"),
+                                                               ctx.robot.vision.dictionary, ctx.seed);
   bring_up(*camera, "camera (sim)");
   return camera;
 }

@@ -11,12 +11,6 @@ namespace {
 using config::DeviceDriverConfig;
 using config::DriverDevice;
 
-InProcessWorld& need_world(const BringUpContext& ctx, const std::string& label) {
-  if (ctx.world == nullptr)
-    throw std::logic_error(label + ": a simulated device needs the world in this process, and it has none (drivers.instruments: hil)");
-  return *ctx.world;
-}
-
 std::string label_of(DriverDevice device) { return std::string(config::to_string(device)) + " (sim)"; }
 
 void check(const DeviceDriverConfig& d, DriverDevice, const config::RobotConfig&) {
@@ -63,6 +57,12 @@ std::unique_ptr<hal::InstrumentInterface> make_instrument(const DeviceDriverConf
 }
 
 }  // namespace
+
+InProcessWorld& need_world(const BringUpContext& ctx, const std::string& label) {
+  if (ctx.world == nullptr)
+    throw std::logic_error(label + ": a simulated device needs the world in this process, and it has none (drivers.instruments: hil)");
+  return *ctx.world;
+}
 
 const DriverEntry& sim_entry() {
   static const DriverEntry entry = [] {
