@@ -111,12 +111,16 @@ void SimEgmRobot::poll(std::int64_t now_ns) {
   if (!session_stopped_ && (timed_out || motors_off_)) {
     if (timed_out) {
       session_stopped_ = true;
+      stopped_at_ns_ = now_ns;
       have_target_ = false;
       ++counters_.comm_timeouts;
     }
     hal::ArmCommand brake;  // kIdle: the cell brakes the arm where it is
     cell_.latch_arm_command(arm_, brake);
   }
+  if (session_stopped_ && params_.restart_after_s >= 0.0 &&
+      now_ns - stopped_at_ns_ >= static_cast<std::int64_t>(params_.restart_after_s * 1e9))
+    session_stopped_ = false;  // RAPID's loop ran EGMRunPose again
   if (now_ns < next_send_ns_) return;
   const auto cycle_ns = static_cast<std::int64_t>(params_.cycle_s * 1e9);
   while (next_send_ns_ <= now_ns) next_send_ns_ += cycle_ns;  // a late poll skips, as a controller would not

@@ -30,6 +30,9 @@ struct SimEgmRobotParams {
   int bind_port = 0;                         // the controller's own port; 0: any
   double cycle_s = 0.004;                    // EGM sample rate (4 ms = 250 Hz)
   double comm_timeout_s = 1.0;               // RAPID EGMActPose \CommTimeout
+  // A RAPID program that runs EGMRunPose in a loop, as most EGM programs do, starts EGM
+  // again this long after a CommTimeout; < 0: it does not (the session stays ended).
+  double restart_after_s = -1.0;
   double servo_stiffness_n_per_m = 3000.0;   // TCP stiffness of the position servo (assumed, a cobot's)
   double servo_damping_ratio = 0.7;
   double servo_force_limit_n = 150.0;        // the servo's force saturates here (GoFa's contact force class)
@@ -89,6 +92,7 @@ class SimEgmRobot {
   bool have_target_ = false;
   std::atomic<bool> motors_off_{false};
   bool session_stopped_ = false;
+  std::int64_t stopped_at_ns_ = 0;  // when the CommTimeout ended the session
   std::uint32_t seqno_ = 0;
   std::int64_t start_ns_ = 0;
   Eigen::Isometry3d target_ = Eigen::Isometry3d::Identity();

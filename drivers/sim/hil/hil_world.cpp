@@ -41,8 +41,8 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
     // The simulated controllers' protobuf allocates: this is the world's thread, not the
     // controller's. A failing socket shows on the controller's side as a stale stream; one
     // arm's failure must not skip the other's poll, and the report counts each.
-    poll_egm(*d_.egm_r1, egm_errors_r1_, egm_stopped_since_r1_, now);
-    poll_egm(*d_.egm_r2, egm_errors_r2_, egm_stopped_since_r2_, now);
+    poll_egm(*d_.egm_r1, egm_errors_r1_, now);
+    poll_egm(*d_.egm_r2, egm_errors_r2_, now);
     if (session_start_ns.load(std::memory_order_relaxed) < 0 && d_.egm_r1->guided())
       session_start_ns.store(now, std::memory_order_relaxed);
     const std::int64_t silent_until = ft_silent_until_ns.load(std::memory_order_relaxed);
@@ -82,24 +82,11 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   }
 
  private:
-  // The RAPID program on each OmniCore runs EGMRunPose in a loop, as EGM programs do:
-  // after a CommTimeout (the PC stopped answering, say a controller restarting) it waits
-  // kRapidRestartS and starts EGM again, so the next controller process finds it streaming.
-  static constexpr double kRapidRestartS = 1.0;
-  static void poll_egm(drivers::sim::SimEgmRobot& robot, std::atomic<std::uint64_t>& errors, std::int64_t& stopped_since,
-                       std::int64_t now) noexcept {
+  static void poll_egm(drivers::sim::SimEgmRobot& robot, std::atomic<std::uint64_t>& errors, std::int64_t now) noexcept {
     try {
       robot.poll(now);
     } catch (...) {
       errors.fetch_add(1, std::memory_order_relaxed);
-    }
-    if (robot.session_running()) {
-      stopped_since = -1;
-    } else if (stopped_since < 0) {
-      stopped_since = now;
-    } else if (now - stopped_since >= static_cast<std::int64_t>(kRapidRestartS * 1e9)) {
-      robot.restart_session();
-      stopped_since = -1;
     }
   }
   bool send_error_frame(std::uint32_t flag) noexcept {
@@ -113,7 +100,6 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
   drivers::sim::SimCell& cell_;
   Devices& d_;
   std::atomic<std::uint64_t> egm_errors_r1_{0}, egm_errors_r2_{0};
-  std::int64_t egm_stopped_since_r1_ = -1, egm_stopped_since_r2_ = -1;  // the world thread's own: when EGM ended
 };
 
 HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed,
@@ -148,6 +134,9 @@ HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& la
     p.sensor_port = port;
     p.bind_address = endpoints_.bind_address;
     p.seed = seed + (arm == drivers::sim::ArmId::kR1 ? 1 : 2);
+    // Its RAPID program loops EGMRunPose: after a CommTimeout (a controller process that
+    // stopped or restarted) EGM runs again 1 s later, so the next controller finds it streaming.
+    p.restart_after_s = 1.0;
     return std::make_unique<drivers::sim::SimEgmRobot>(cell, arm, p);
   };
   d.egm_r1 = egm(drivers::sim::ArmId::kR1, endpoints_.egm_r1_port);
