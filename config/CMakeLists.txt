@@ -15,6 +15,7 @@ target_link_libraries(platehand_config_reader PUBLIC yaml-cpp)
 add_library(platehand_config STATIC
   robot_config.cpp
   lab_config.cpp
+  batch_config.cpp
   schema.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_files.cpp
 )

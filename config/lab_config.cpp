@@ -172,6 +172,7 @@ InstrumentConfig read_instrument(const YamlReader& r) {
   c.run_s = r.non_negative_or("run_s", 0.0);
   c.slots = static_cast<int>(r.integer_or("slots", 1));
   if (c.slots < 1) r.fail("slots", "must be at least 1");
+  if (c.slots > 64) r.fail("slots", "must be at most 64 (a store reports its full slots as one 64-bit mask)");
   if (c.kind == InstrumentKind::kProcessor && c.slots != 1) r.fail("slots", "a processor's site holds one plate (slots: 1)");
   return c;
 }

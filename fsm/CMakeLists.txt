@@ -13,4 +13,5 @@ add_subdirectory(scheduler)
 
 if(PLATEHAND_BUILD_VISION)
   add_subdirectory(executor)
+  add_subdirectory(batch)
 endif()

@@ -21,6 +21,7 @@ const char* to_string(InstrumentError e) noexcept {
     case InstrumentError::kWrongState: return "wrong_state";
     case InstrumentError::kNoLabware: return "no_labware";
     case InstrumentError::kCommunication: return "communication";
+    case InstrumentError::kNoSuchPosition: return "no_such_position";
   }
   return "?";
 }

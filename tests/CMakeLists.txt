@@ -65,7 +65,7 @@ endif()
 platehand_test(scheduler_test fsm/scheduler_test.cpp LIBS platehand_scheduler LABELS unit)
 platehand_test(fsm_test fsm/contact_detector_test.cpp fsm/touch_routine_test.cpp fsm/station_fsm_test.cpp
   LIBS platehand_fsm platehand_session LABELS unit)
-platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp
+platehand_test(config_test config/robot_config_test.cpp config/lab_config_test.cpp config/schema_test.cpp config/batch_config_test.cpp
   LIBS platehand_config platehand_drivers_sim LABELS unit)
 platehand_test(service_test tools/service/custody_journal_test.cpp
   LIBS platehand_service LABELS unit)
@@ -77,7 +77,7 @@ platehand_test(cycle_test tools/session/determinism_test.cpp
   LIBS platehand_session LABELS unit)
 
 if(PLATEHAND_BUILD_VISION)
-  platehand_test(lab_test tools/session/lab_session_test.cpp LIBS platehand_session LABELS lab)
+  platehand_test(lab_test tools/session/lab_session_test.cpp tools/session/lab_batch_test.cpp LIBS platehand_session LABELS lab)
   platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_session LABELS unit)
   if(PLATEHAND_BUILD_VISION_SWEEPS)
     platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_session platehand_drivers_opencv_camera LABELS vision)
@@ -97,7 +97,7 @@ add_test(NAME cli.probe_json
 add_test(NAME cli.bad_arguments
   COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=bad_arguments
           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
-foreach(check localize evals run run_real_clock vision stag can config wires)
+foreach(check localize evals run run_real_clock vision stag can config wires batch)
   add_test(NAME cli.${check}
     COMMAND ${CMAKE_COMMAND} -DPLATEHAND=$<TARGET_FILE:platehand> -DSCRIPT=${check}
             -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_checks.cmake)
@@ -106,7 +106,7 @@ set_tests_properties(cli.probe_json cli.bad_arguments cli.localize cli.evals cli
 # Whole protocols through the binary: under ASan each takes 1-4 minutes (cli.run 222 s),
 # and the code they drive is the lab, executor and driver code whose own tests ASan runs.
 # The release suite runs them; the sanitizer stage leaves out the label "scenario".
-set_tests_properties(cli.run cli.run_real_clock cli.vision cli.stag cli.can PROPERTIES LABELS "cli;scenario")
+set_tests_properties(cli.run cli.run_real_clock cli.vision cli.stag cli.can cli.batch PROPERTIES LABELS "cli;scenario")
 # A real-clock pick and place over the wires: the release suite runs it, the sanitizer
 # builds (whose drivers' own tests do run) leave it out.
 set_tests_properties(cli.wires PROPERTIES LABELS "cli;slow")

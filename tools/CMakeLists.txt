@@ -17,7 +17,7 @@ add_library(platehand_session STATIC
 )
 target_include_directories(platehand_session PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_session PUBLIC platehand_bringup platehand_config platehand_fsm platehand_geometry platehand_drivers_sim
-                                               platehand_rt platehand_executor nlohmann_json::nlohmann_json ZLIB::ZLIB)
+                                               platehand_rt platehand_executor platehand_batch nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
 # The boot service's controller (`platehand serve`): the job queue and its controller
 # thread, the job API, custody, events, status and metrics. No HTTP here.
@@ -62,6 +62,7 @@ add_executable(platehand
   cli/cmd_ctl.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/status_page.cpp
   cli/cmd_experiment.cpp
+  cli/cmd_experiment_throughput.cpp
   cli/can_common.cpp
   cli/cmd_can.cpp
   cli/cmd_ft.cpp

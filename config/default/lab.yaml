@@ -17,7 +17,7 @@ cv_tf_docks: true               # CV+TF docks at the VL marker before looking fo
 instruments:
   - name: plate_storage
     kind: storage
-    slots: 12            # plates it holds (the scheduler reads it)
+    slots: 12            # plates it holds, behind its one transfer nest
     pose_in_map: {xyz_mm: [400.0, 60.0, 200.0], rpy_deg: [0, 0, 180.0]}
     face3: -y
     box_mm: [200, 160, 100]
@@ -65,7 +65,7 @@ instruments:
     run_s: 180
   - name: discard
     kind: discard
-    slots: 12            # plates it holds (the scheduler reads it)
+    slots: 12            # plates it holds, behind its one transfer nest
     pose_in_map: {xyz_mm: [800.0, -2260.0, 200.0], rpy_deg: [0, 0, 360.0]}
     face3: -y
     box_mm: [200, 160, 100]

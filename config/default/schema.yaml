@@ -141,7 +141,7 @@ lab:
   - {key: "instruments[].approach.retreat_mm", type: number, unit: mm, above: 0, max: 1000, meaning: "R2 retreats this far after a place or pick"}
   - {key: "instruments[].approach.release_drop_mm", type: number, unit: mm, min: 0, max: 20, meaning: "the plate is released this far above the seat where R2 reports no force (with a force reading R2 releases on the seat it felt: insertion.*)"}
   - {key: "instruments[].run_s", type: number, unit: s, min: 0, max: 86400, meaning: "how long the instrument's Run takes"}
-  - {key: "instruments[].slots", type: integer, min: 1, max: 10000, meaning: "plates the instrument holds: 1 for a processor, the slots of a storage or discard (read by the scheduler, `eval schedule`; the simulated world carries one plate)"}
+  - {key: "instruments[].slots", type: integer, min: 1, max: 64, meaning: "plates the instrument holds: 1 for a processor; a storage's or discard's slots behind its one transfer nest (positions 0 .. slots-1; the scheduler, `run --batch`)"}
   - {key: "stations[].name", type: text, meaning: "unique station name, used by the protocol"}
   - {key: "stations[].waypoint.xy_mm", type: numbers, length: 2, unit: mm, min: -1e6, max: 1e6, meaning: "where the base drives to, in the map"}
   - {key: "stations[].waypoint.yaw_deg", type: number, unit: deg, min: -360, max: 360, meaning: "base heading at the waypoint"}

@@ -26,10 +26,10 @@ HilInstrumentDriver::HilInstrumentDriver(const HilInstrumentParams& params, std:
 
 HilInstrumentDriver::~HilInstrumentDriver() = default;
 
-bool HilInstrumentDriver::request(bool post, const std::string& path, std::string& answer) {
+bool HilInstrumentDriver::request(bool post, const std::string& path, std::string& answer, const std::string& body) {
   const std::string url = std::string(kApiPrefix) + path;
   last_request_ns_ = clock_.now_ns();
-  httplib::Result r = post ? http_->client.Post(url, "{}", "application/json") : http_->client.Get(url);
+  httplib::Result r = post ? http_->client.Post(url, body, "application/json") : http_->client.Get(url);
   const std::string what = std::string(post ? "POST " : "GET ") + url + " at " + params_.host + ":" + std::to_string(params_.port);
   if (!r || r->status != 200) {
     last_error_ = !r ? what + ": " + httplib::to_string(r.error())
@@ -89,10 +89,12 @@ hal::CallbackReturn HilInstrumentDriver::on_cleanup() {
   return hal::CallbackReturn::kSuccess;
 }
 
-hal::InstrumentError HilInstrumentDriver::call(const char* name) {
+hal::InstrumentError HilInstrumentDriver::call(const char* name, int position) {
   if (!http_) return hal::InstrumentError::kCommunication;
+  if (position >= hal::kMaxInstrumentSlots) return hal::InstrumentError::kNoSuchPosition;
   std::string body;
-  if (!request(true, "/instruments/" + instrument_ + "/" + name, body)) return hal::InstrumentError::kCommunication;
+  if (!request(true, "/instruments/" + instrument_ + "/" + name, body, position >= 0 ? encode_position(position) : "{}"))
+    return hal::InstrumentError::kCommunication;
   std::string why;
   const auto e = decode_call_answer(body, why);
   if (!e) {

@@ -19,10 +19,10 @@ class HilInstrumentDriver final : public hal::InstrumentInterface {
   HilInstrumentDriver(const HilInstrumentParams& params, std::string instrument, const rt::Clock& clock);
   ~HilInstrumentDriver() override;
 
-  hal::InstrumentError prepare_for_input() override { return call("prepare_for_input"); }
+  hal::InstrumentError prepare_for_input(int position) override { return call("prepare_for_input", position); }
   hal::InstrumentError labware_delivered() override { return call("labware_delivered"); }
   hal::InstrumentError start_run() override { return call("start_run"); }
-  hal::InstrumentError prepare_for_output() override { return call("prepare_for_output"); }
+  hal::InstrumentError prepare_for_output(int position) override { return call("prepare_for_output", position); }
   hal::InstrumentError labware_removed() override { return call("labware_removed"); }
   hal::InstrumentError report_fault() override { return call("report_fault"); }
   hal::InstrumentStatus status() override;
@@ -41,8 +41,8 @@ class HilInstrumentDriver final : public hal::InstrumentInterface {
   // configure: the server must list this instrument.
   hal::CallbackReturn on_configure() override;
   hal::CallbackReturn on_cleanup() override;
-  hal::InstrumentError call(const char* name);
-  bool request(bool post, const std::string& path, std::string& answer);
+  hal::InstrumentError call(const char* name, int position = -1);  // -1: a call without a position
+  bool request(bool post, const std::string& path, std::string& answer, const std::string& body = "{}");
 
   HilInstrumentParams params_;
   std::string instrument_;

@@ -30,7 +30,7 @@ std::optional<hal::InstrumentState> state_from_string(const std::string& text) n
 
 std::optional<hal::InstrumentError> error_from_string(const std::string& text) noexcept {
   for (auto e : {hal::InstrumentError::kNone, hal::InstrumentError::kWrongState, hal::InstrumentError::kNoLabware,
-                 hal::InstrumentError::kCommunication})
+                 hal::InstrumentError::kCommunication, hal::InstrumentError::kNoSuchPosition})
     if (text == hal::to_string(e)) return e;
   return std::nullopt;
 }
@@ -39,8 +39,24 @@ std::string encode_status(const hal::InstrumentStatus& s, double busy_remaining_
   return nlohmann::json{{"state", hal::to_string(s.state)},
                         {"busy", s.busy},
                         {"busy_remaining_ms", std::max(0.0, busy_remaining_ms)},
-                        {"last_error", hal::to_string(s.last_error)}}
+                        {"last_error", hal::to_string(s.last_error)},
+                        {"slots_full", s.slots_full}}
       .dump();
+}
+
+std::string encode_position(int position) { return nlohmann::json{{"position", position}}.dump(); }
+
+std::optional<int> decode_position(const std::string& body, std::string& why) {
+  if (body.empty()) return 0;
+  const auto j = parse_object(body, why);
+  if (!j) return std::nullopt;
+  const auto pos = j->find("position");
+  if (pos == j->end()) return 0;
+  if (!pos->is_number_integer() || pos->get<std::int64_t>() < 0 || pos->get<std::int64_t>() >= hal::kMaxInstrumentSlots) {
+    why = "position: must be an integer 0.." + std::to_string(hal::kMaxInstrumentSlots - 1);
+    return std::nullopt;
+  }
+  return static_cast<int>(pos->get<std::int64_t>());
 }
 
 std::string encode_call_answer(hal::InstrumentError error) { return nlohmann::json{{"error", hal::to_string(error)}}.dump(); }
@@ -87,6 +103,13 @@ std::optional<WireStatus> decode_status(const std::string& body, std::string& wh
     return std::nullopt;
   }
   out.status.last_error = *e;
+  if (const auto full = j->find("slots_full"); full != j->end()) {
+    if (!full->is_number_unsigned() && !(full->is_number_integer() && full->get<std::int64_t>() >= 0)) {
+      why = "slots_full: not a non-negative integer";
+      return std::nullopt;
+    }
+    out.status.slots_full = full->get<std::uint64_t>();
+  }
   return out;
 }
 

@@ -17,6 +17,10 @@ struct WireStatus {
 
 std::string encode_status(const hal::InstrumentStatus& status, double busy_remaining_ms);
 std::string encode_call_answer(hal::InstrumentError error);
+std::string encode_position(int position);
+// A prepare call's body: its position (0 when the body names none); nullopt and `why` on
+// a malformed body or a position outside 0 .. kMaxInstrumentSlots - 1.
+std::optional<int> decode_position(const std::string& body, std::string& why);
 
 // Each returns nullopt and sets `why` (naming the field) on a malformed body.
 std::optional<WireStatus> decode_status(const std::string& body, std::string& why);

@@ -8,12 +8,16 @@
 //
 //   GET  /hil/v1/instruments                 {"instruments": ["pipetting_station", ...]}
 //   GET  /hil/v1/instruments/NAME/status     {"state": STATE, "busy": bool,
-//                                              "busy_remaining_ms": number, "last_error": ERROR}
+//                                              "busy_remaining_ms": number, "last_error": ERROR,
+//                                              "slots_full": number}
 //   POST /hil/v1/instruments/NAME/CALL       {"error": ERROR}
 //
+// The body of prepare_for_input and prepare_for_output is {"position": K} (the HAL's
+// position, 0 .. 63; absent: 0); a malformed one is answered 400 {"error": "bad_request",
+// "why": "..."}. slots_full is the HAL's bit mask of a store's full slots (absent: 0).
 // CALL is one of kCalls. STATE and ERROR are hal::to_string's words (idle,
 // ready_for_input, loaded, running, ready_for_output, fault; none, wrong_state,
-// no_labware, communication). The busy time is relative (the two processes' clocks
+// no_labware, communication, no_such_position). The busy time is relative (the two processes' clocks
 // need not agree); 0 means unknown or not busy.
 #include <array>
 #include <string_view>

@@ -63,13 +63,31 @@ bool StationExecutor::insert_plate(Visit& v, const geometry::HandoverPoses& tcp)
 
 StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
   auto& device = instrument(v.inst->name);
-  if (!plate_held_) {
+  const PlateCustody* held = held_plate();
+  if (!held) {
     v.error = "no plate in the gripper to place";
     return StationEvent::kStepFailed;
   }
-  if (const auto e = device.prepare_for_input(); e != hal::InstrumentError::kNone) {
-    v.error = std::string("instrument ") + v.inst->name + " refused PrepareForInput (" + hal::to_string(e) + ") in state " +
-              hal::to_string(device.status().state);
+  if (!v.plate.empty() && held->id != v.plate) {
+    v.error = "R2 holds plate " + held->id + ", not " + v.plate + ": not placed";
+    return StationEvent::kStepFailed;
+  }
+  rec.plate = held->id;
+  // A store takes the plate into its lowest free slot, as it reports them itself.
+  int position = 0;
+  if (v.inst->kind != config::InstrumentKind::kProcessor) {
+    const hal::InstrumentStatus s = device.status();
+    position = -1;
+    for (int k = 0; k < v.inst->slots && k < hal::kMaxInstrumentSlots && position < 0; ++k)
+      if (!((s.slots_full >> k) & 1u)) position = k;
+    if (position < 0) {
+      v.error = "instrument " + v.inst->name + " reports all " + std::to_string(v.inst->slots) + " slots full";
+      return StationEvent::kStepFailed;
+    }
+  }
+  if (const auto e = device.prepare_for_input(position); e != hal::InstrumentError::kNone) {
+    v.error = std::string("instrument ") + v.inst->name + " refused PrepareForInput(" + std::to_string(position) + ") (" +
+              hal::to_string(e) + ") in state " + hal::to_string(device.status().state);
     return StationEvent::kStepFailed;
   }
   const geometry::HandoverPoses tcp = r2_handover_tcp_targets(v);
@@ -89,8 +107,12 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
     (void)device.report_fault();
     return StationEvent::kStepFailed;
   }
-  plate_held_ = false;
-  plate_location_ = v.inst->name;
+  for (PlateCustody& p : custody_)
+    if (p.held()) {
+      p.instrument = v.inst->name;
+      p.position = position;
+    }
+  rec.position = position;
   rec.outcome = StepOutcome::kPlaced;
   (void)move_r2(tcp.T_R2_0_retreat, 0.002);
   // The instrument's own sensor says whether a plate sits in its nest.
@@ -102,20 +124,27 @@ StationEvent StationExecutor::job_place(Visit& v, StepRecord& rec) {
     log("placed at " + v.inst->name + ": not confirmed");
     return StationEvent::kStepDone;  // R2 has retracted; the step is marked failed
   }
-  log("placed at " + v.inst->name);
-  if (v.inst->kind == config::InstrumentKind::kDiscard) plate_location_.clear();  // into the bin
+  log("placed at " + v.inst->name + (v.inst->kind == config::InstrumentKind::kProcessor ? "" : " slot " + std::to_string(position)));
   return StationEvent::kStepDone;
 }
 
 StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
   auto& device = instrument(v.inst->name);
-  if (plate_held_ || plate_location_ != v.inst->name) {
-    v.error = "no plate in " + v.inst->name + " to pick";
+  if (plate_in_gripper()) {
+    v.error = "R2 holds plate " + held_plate()->id + " already: nothing picked in " + v.inst->name;
     return StationEvent::kStepFailed;
   }
-  if (const auto e = device.prepare_for_output(); e != hal::InstrumentError::kNone) {
-    v.error = std::string("instrument ") + v.inst->name + " refused PrepareForOutput (" + hal::to_string(e) +
-              ") in state " + hal::to_string(device.status().state);
+  PlateCustody* plate = plate_at(v.inst->name, v.plate);
+  if (!plate) {
+    v.error = v.plate.empty() ? "no plate in " + v.inst->name + " to pick" : "custody has no plate " + v.plate + " in " + v.inst->name;
+    return StationEvent::kStepFailed;
+  }
+  rec.plate = plate->id;
+  rec.position = plate->position;
+  if (!wait_while_running(v)) return StationEvent::kStepFailed;
+  if (const auto e = device.prepare_for_output(plate->position); e != hal::InstrumentError::kNone) {
+    v.error = std::string("instrument ") + v.inst->name + " refused PrepareForOutput(" + std::to_string(plate->position) +
+              ") (" + hal::to_string(e) + ") in state " + hal::to_string(device.status().state);
     return StationEvent::kStepFailed;
   }
   // Opened only with custody empty and the gripper agreeing: a plate it reports is never let go.
@@ -144,8 +173,8 @@ StationEvent StationExecutor::job_pick(Visit& v, StepRecord& rec) {
     v.error = "grip not detected on the plate in " + v.inst->name;
     return StationEvent::kStepFailed;
   }
-  plate_held_ = true;
-  plate_location_.clear();
+  plate->instrument.clear();
+  plate->position = 0;
   rec.outcome = StepOutcome::kPicked;
   (void)move_r2(tcp.T_R2_0_retreat, 0.002);
   if (const auto e = device.labware_removed(); e != hal::InstrumentError::kNone)

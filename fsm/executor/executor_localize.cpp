@@ -178,6 +178,7 @@ StationEvent StationExecutor::job_localize_marker(Visit& v, bool search) {
 
 StationEvent StationExecutor::job_touch(Visit& v, bool retry) {
   const auto& inst = *v.inst;
+  if (!wait_while_running(v)) return StationEvent::kStepFailed;  // a running instrument is not touched
   // Touching without the probe tool firmly in R1's gripper would put the arm itself on the instrument.
   if (const hal::GripperState tool = link_.status().r1_gripper; tool.fault || !tool.grip_detected) {
     v.error = tool.fault ? std::string("R1's gripper is faulted (") + hal::to_string(tool.fault_cause) + ")"

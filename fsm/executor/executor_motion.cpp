@@ -98,14 +98,14 @@ bool StationExecutor::move_planned(const char* arm, const Pose& T_world_tcp) {
   geometry::CellPlanner cell = instrument_cell();
   const double instrument_top = cell.top_z();  // before the other arm joins the obstacles
   const ControllerStatus& st = link_.status();
-  if (r1) cell.add_arm("R2", r2_body(plate_held_), robot_.robot.T_world_R2base * st.r2_state.T_base_tcp);
+  if (r1) cell.add_arm("R2", r2_body(plate_in_gripper()), robot_.robot.T_world_R2base * st.r2_state.T_base_tcp);
   else cell.add_arm("R1", r1_body(), robot_.robot.T_world_R1base * st.r1_state.T_base_tcp);
   const Pose T_world_base = r1 ? robot_.robot.T_world_R1base : robot_.robot.T_world_R2base;
   const Pose start = T_world_base * (r1 ? st.r1_state : st.r2_state).T_base_tcp;
   const double low = std::min(start.translation().z(), T_world_tcp.translation().z());
   const double transfer_z = std::isfinite(instrument_top) ? instrument_top + 0.05 : low;
   const double max_z = std::max(transfer_z, std::max(start.translation().z(), T_world_tcp.translation().z())) + 0.20;
-  const geometry::ArmBody body = r1 ? r1_body() : r2_body(plate_held_);
+  const geometry::ArmBody body = r1 ? r1_body() : r2_body(plate_in_gripper());
   const geometry::PlannedPath path = cell.plan(body, start, T_world_tcp, transfer_z, max_z);
   const double plan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   log(std::string("plan ") + arm + ": " + (path.ok ? std::to_string(path.waypoints.size()) + " legs" : "refused") + ", " +
@@ -205,8 +205,8 @@ bool StationExecutor::wait_for_base(std::string& error) {
     // The arms hold while it drives; look again when the base expects to be there, and
     // at least every 0.1 s while R2 carries a plate: its gripper is watched all the way.
     const double left_s = static_cast<double>(m.expected_end_ns - link_.now_ns()) * 1e-9;
-    link_.hold_for(std::clamp(left_s, 0.0, plate_held_ ? 0.1 : 1.0));
-    if (const hal::GripperState gs = link_.status().gripper; plate_held_ && gs.fault) {
+    link_.hold_for(std::clamp(left_s, 0.0, plate_in_gripper() ? 0.1 : 1.0));
+    if (const hal::GripperState gs = link_.status().gripper; plate_in_gripper() && gs.fault) {
       error = std::string("R2's gripper faulted (") + hal::to_string(gs.fault_cause) +
               ") while the base drove with the plate: the plate is taken to be still in R2";
       return false;

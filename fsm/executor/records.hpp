@@ -65,6 +65,8 @@ struct StepRecord {
   int run = 0;
   std::string station, instrument;
   config::StepAction action = config::StepAction::kPick;
+  std::string plate;   // the plate picked or placed (its id; "" for a protocol run's one plate)
+  int position = -1;   // the instrument's position it was picked from or placed at (-1: none)
   Strategy strategy = Strategy::kCvTf;
   double start_s = 0.0, duration_s = 0.0;
   std::vector<PhaseTime> phases;

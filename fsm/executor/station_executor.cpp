@@ -54,26 +54,78 @@ void StationExecutor::teach_vl_handover(const std::string& name, const Pose& T_m
 
 void StationExecutor::assume_plate_in(const std::string& name) {
   (void)lab_.instrument(name);
-  plate_held_ = false;
-  plate_location_ = name;
+  custody_ = {PlateCustody{"", name, 0}};
 }
 
-void StationExecutor::assume_no_plate() {
-  plate_held_ = false;
-  plate_location_.clear();
-}
+void StationExecutor::assume_no_plate() { custody_.clear(); }
 
 bool StationExecutor::assume_plate_in_gripper() {
   link_.command_gripper(grip_command());
   link_.hold_for(0.6);
-  plate_held_ = link_.status().gripper.grip_detected;
-  plate_location_.clear();
-  return plate_held_;
+  custody_.clear();
+  if (link_.status().gripper.grip_detected) custody_.push_back(PlateCustody{"", "", 0});
+  return plate_in_gripper();
 }
 
-void StationExecutor::assume_plate_held_by_r2() {
-  plate_held_ = true;
-  plate_location_.clear();
+void StationExecutor::assume_plate_held_by_r2() { custody_ = {PlateCustody{"", "", 0}}; }
+
+void StationExecutor::assume_plates(const std::vector<PlateCustody>& plates) {
+  for (std::size_t i = 0; i < plates.size(); ++i) {
+    const PlateCustody& p = plates[i];
+    std::string what = "plate ";
+    if (p.id.empty()) what.append("#").append(std::to_string(i + 1));
+    else what.append(p.id);
+    if (p.id.empty()) throw std::invalid_argument(what + ": a batch's plates need ids");
+    for (std::size_t j = 0; j < i; ++j)
+      if (plates[j].id == p.id) throw std::invalid_argument(what + ": the id is given twice");
+    if (p.held()) {
+      for (std::size_t j = 0; j < i; ++j)
+        if (plates[j].held()) throw std::invalid_argument(what + ": R2 holds " + plates[j].id + " already");
+      continue;
+    }
+    if (!lab_.has_instrument(p.instrument)) throw std::invalid_argument(what + ": no instrument '" + p.instrument + "' in the lab");
+    const int slots = lab_.instrument(p.instrument).slots;
+    if (p.position < 0 || p.position >= slots)
+      throw std::invalid_argument(what + ": " + p.instrument + " has positions 0 to " + std::to_string(slots - 1) + ", not " +
+                                  std::to_string(p.position));
+    for (std::size_t j = 0; j < i; ++j)
+      if (plates[j].instrument == p.instrument && plates[j].position == p.position)
+        throw std::invalid_argument(what + ": " + p.instrument + " position " + std::to_string(p.position) + " holds " +
+                                    plates[j].id + " already");
+  }
+  custody_ = plates;
+}
+
+const PlateCustody* StationExecutor::held_plate() const noexcept {
+  for (const PlateCustody& p : custody_)
+    if (p.held()) return &p;
+  return nullptr;
+}
+
+PlateCustody* StationExecutor::plate_at(const std::string& instrument, const std::string& id) {
+  PlateCustody* best = nullptr;
+  for (PlateCustody& p : custody_)
+    if (p.instrument == instrument && (id.empty() || p.id == id) && (!best || p.position < best->position)) best = &p;
+  return best;
+}
+
+std::string StationExecutor::check_stores_against_custody() {
+  for (const config::InstrumentConfig& inst : lab_.instruments) {
+    if (inst.kind == config::InstrumentKind::kProcessor) continue;
+    const hal::InstrumentStatus s = instrument(inst.name).status();
+    if (s.last_error == hal::InstrumentError::kCommunication)
+      return inst.name + " does not answer, so its slots are unknown";
+    for (int k = 0; k < inst.slots && k < hal::kMaxInstrumentSlots; ++k) {
+      const bool full = (s.slots_full >> k) & 1u;
+      const PlateCustody* p = nullptr;
+      for (const PlateCustody& c : custody_)
+        if (c.instrument == inst.name && c.position == k) p = &c;
+      if (full && !p) return inst.name + " reports slot " + std::to_string(k) + " full, but custody has no plate there";
+      if (!full && p)
+        return inst.name + " reports slot " + std::to_string(k) + " empty, but custody has plate " + p->id + " there";
+    }
+  }
+  return "";
 }
 
 std::string StationExecutor::check_gripper_against_custody(double settle_s) {
@@ -87,16 +139,17 @@ std::string StationExecutor::check_gripper_against_custody(double settle_s) {
     gs = link_.status().gripper;
   }
   const std::string width = fmt(gs.width_m * 1e3) + " mm";
+  const PlateCustody* held = held_plate();
   const std::string custody =
-      plate_held_ ? "custody says R2 holds the plate"
-                  : "custody says R2 holds none (the plate is " +
-                        (plate_location_.empty() ? std::string("nowhere known") : "in " + plate_location_) + ")";
+      held ? "custody says R2 holds the plate" + (held->id.empty() ? std::string() : " " + held->id)
+           : "custody says R2 holds none (the plate is " +
+                 (custody_.empty() ? std::string("nowhere known") : "in " + custody_.front().instrument) + ")";
   std::string m;
   if (gs.fault)
     m = std::string("R2's gripper reports a fault (") + hal::to_string(gs.fault_cause) + "), so what it holds is unknown; " + custody;
-  else if (gs.grip_detected && !plate_held_)
+  else if (gs.grip_detected && !held)
     m = "R2's gripper reports a plate gripped (width " + width + ") but " + custody;
-  else if (!gs.grip_detected && plate_held_)
+  else if (!gs.grip_detected && held)
     m = custody + " but R2's gripper reports no grip (width " + width + ")";
   custody_mismatch_ = m;
   log(m.empty() ? "custody agrees with R2's gripper (" + std::string(gs.grip_detected ? "gripped" : "no grip") + ", " + width + ")"
@@ -116,7 +169,7 @@ void StationExecutor::job_safe_stop(Visit& v, StepRecord& rec) {
   // R1 out of the way; R2 keeps the plate if it has one (held, parked above the base).
   (void)park_arms(true);
   rec.outcome = StepOutcome::kSafeStop;
-  log("SAFE STOP at " + v.station->name + (plate_held_ ? " (plate held by R2)" : ""));
+  log("SAFE STOP at " + v.station->name + (plate_in_gripper() ? " (plate held by R2)" : ""));
 }
 
 StationEvent StationExecutor::run_job(StationJob job, Visit& v, StepRecord& rec) {
@@ -137,12 +190,19 @@ StationEvent StationExecutor::run_job(StationJob job, Visit& v, StepRecord& rec)
   return StationEvent::kStepDone;
 }
 
-StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v, StepRecord rec) {
+StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v, StepRecord rec, bool wait) {
   auto& device = instrument(v.inst->name);
   if (const auto e = device.start_run(); e != hal::InstrumentError::kNone) {
     rec.error = std::string("instrument ") + v.inst->name + " refused Run (" + hal::to_string(e) + ") in state " +
                 hal::to_string(device.status().state);
     rec.duration_s = now_s() - rec.start_s;
+    return rec;
+  }
+  rec.outcome = StepOutcome::kRan;
+  if (!wait) {
+    rec.ok = true;
+    rec.duration_s = now_s() - rec.start_s;
+    log("started " + v.inst->name);
     return rec;
   }
   // The arms hold while it runs; look again when it expects to be done.
@@ -153,18 +213,64 @@ StepRecord StationExecutor::run_instrument(const config::ProtocolStep&, Visit& v
   rec.ok = device.status().state == hal::InstrumentState::kLoaded;
   if (stop_requested()) rec.error = stop_cause() + " while " + v.inst->name + " ran";
   else if (!rec.ok) rec.error = std::string("instrument ") + v.inst->name + " ended its run " + hal::to_string(device.status().state);
-  rec.outcome = StepOutcome::kRan;
   rec.phases.push_back({"Run", now_s() - rec.start_s});
   rec.duration_s = now_s() - rec.start_s;
   log("ran " + v.inst->name);
   return rec;
 }
 
+bool StationExecutor::wait_while_running(Visit& v) {
+  auto& device = instrument(v.inst->name);
+  const double t0 = now_s();
+  hal::InstrumentStatus s = device.status();
+  if (!s.busy) return true;
+  const double expected_end_s = s.busy_until_ns > 0 ? static_cast<double>(s.busy_until_ns) * 1e-9 : t0;
+  log("waiting for " + v.inst->name + "'s run (" + fmt(std::max(0.0, expected_end_s - t0), 1) + " s left by its estimate)");
+  for (; s.busy; s = device.status()) {
+    if (stop_requested()) {
+      v.error = stop_cause() + " while waiting for " + v.inst->name + "'s run";
+      break;
+    }
+    const double end_s = s.busy_until_ns > 0 ? static_cast<double>(s.busy_until_ns) * 1e-9 : now_s() + 1.0;
+    if (now_s() > end_s + kRunOverrunS) {
+      v.error = "instrument " + v.inst->name + " still runs " + fmt(now_s() - end_s, 0) + " s past its own estimate";
+      break;
+    }
+    link_.hold_for(std::clamp(end_s - now_s(), 0.05, 1.0));
+  }
+  waited_s_ += now_s() - t0;
+  return v.error.empty();
+}
+
 std::string to_text(const Progress& p) {
   return "run " + std::to_string(p.run) + "  " + p.station + "  " + config::to_string(p.action) + "  " + p.state + "  t=" + fmt(p.t_s) + " s";
 }
 
-StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress) {
+StepRecord StationExecutor::start_run(const config::ProtocolStep& step, int run_index, double& run_ends_s) {
+  StepRecord rec;
+  rec.run = run_index;
+  rec.station = step.station;
+  rec.action = config::StepAction::kRun;
+  rec.strategy = strategy_;
+  rec.start_s = now_s();
+  const config::StationConfig& station = lab_.station(step.station);
+  rec.instrument = station.instrument;
+  run_ends_s = now_s();
+  if (step.action != config::StepAction::kRun) {
+    rec.error = "start_run: the step is a " + std::string(config::to_string(step.action)) + ", not a run";
+    return rec;
+  }
+  Visit v;
+  v.station = &station;
+  v.inst = &lab_.instrument(station.instrument);
+  rec = run_instrument(step, v, rec, false);
+  const hal::InstrumentStatus s = instrument(v.inst->name).status();
+  run_ends_s = s.busy_until_ns > 0 ? static_cast<double>(s.busy_until_ns) * 1e-9 : now_s() + v.inst->run_s;
+  return rec;
+}
+
+StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress,
+                                    const std::string& plate) {
   StepRecord rec;
   rec.run = run_index;
   rec.station = step.station;
@@ -182,12 +288,13 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
   Visit v;
   v.station = &station;
   v.inst = &lab_.instrument(station.instrument);
+  v.plate = plate;
   auto report = [&](const std::string& state) {
     if (progress) progress(Progress{run_index + 1, step.station, rec.action, state, now_s()});
   };
   if (step.action == config::StepAction::kRun) {
     report("Run");
-    return run_instrument(step, v, rec);
+    return run_instrument(step, v, rec, true);
   }
   v.action = step.action == config::StepAction::kPlace ? StationAction::kPlace : StationAction::kPick;
   auto [memory, out] = station_start(strategy_, v.action, limits_, lab_.cv_tf_docks);
@@ -202,9 +309,12 @@ StepRecord StationExecutor::do_step(const config::ProtocolStep& step, int run_in
     report(to_string(memory.state));
     const double t0 = now_s();
     const StationState state = memory.state;
+    waited_s_ = 0.0;
     const StationEvent event = run_job(job, v, rec);
     // A failed placement still returns step_done so R2 retracts; v.error marks the step failed.
-    rec.phases.push_back({to_string(state), now_s() - t0});
+    // Holding for an instrument's run is its own phase, not the job's.
+    rec.phases.push_back({to_string(state), now_s() - t0 - waited_s_});
+    if (waited_s_ > 0.0) rec.phases.push_back({"WaitForRun", waited_s_});
     log(std::string(to_string(state)) + " -> " + to_string(event));
     auto [next, o] = station_step(memory, event);
     if (o.recovery != Recovery::kNone) {
@@ -240,8 +350,10 @@ RunRecord StationExecutor::run_steps(const std::vector<config::ProtocolStep>& st
   RunRecord run;
   run.index = run_index;
   const double t0 = now_s();
-  if (!plate_held_ && plate_location_.empty() && lab_.storage())
-    plate_location_ = lab_.storage()->name;  // a fresh plate waits in storage at the start of each run
+  // A fresh plate waits in storage at the start of each run, once the last is held or done.
+  bool live = false;
+  for (const PlateCustody& p : custody_) live = live || p.held() || lab_.instrument(p.instrument).kind != config::InstrumentKind::kDiscard;
+  if (!live && lab_.storage()) custody_ = {PlateCustody{"", lab_.storage()->name, 0}};
   run.completed = true;
   for (const auto& step : steps) {
     if (stop_requested()) {

@@ -65,6 +65,14 @@ using ProgressFn = std::function<void(const Progress& progress)>;
 // run goes on or stops on rec.ok, which is the controller's own view of the step.
 using StepJudge = std::function<void(StepRecord& record)>;
 
+// Custody: a plate the executor answers for, and where it believes the plate is.
+struct PlateCustody {
+  std::string id;          // its barcode ("" for the one plate of a protocol run)
+  std::string instrument;  // empty: R2 holds it
+  int position = 0;        // its position there (a store's slot; 0 at a processor)
+  bool held() const noexcept { return instrument.empty(); }
+};
+
 class StationExecutor {
  public:
   StationExecutor(const config::RobotConfig& robot, const config::LabConfig& lab, const ExecutorDevices& devices,
@@ -75,11 +83,25 @@ class StationExecutor {
   // The same over any list of the lab's steps (a service job's own protocol).
   RunRecord run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress = {},
                       const StepJudge& judge = {});
-  StepRecord do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress = {});
+  // `plate`: the plate to pick (custody must have it at the step's instrument) or to place
+  // (R2 must hold it); "" for the plate custody has there (the one R2 holds).
+  StepRecord do_step(const config::ProtocolStep& step, int run_index, const ProgressFn& progress = {},
+                     const std::string& plate = "");
+  // A Run step that does not wait: it returns once the instrument has started, with the
+  // record's outcome kRan and `run_ends_s` the instrument's own estimate of its end (a
+  // later pick there waits for it). Batches run this way; protocols wait (do_step).
+  StepRecord start_run(const config::ProtocolStep& step, int run_index, double& run_ends_s);
 
-  // Custody as the operator tells it: a plate in this instrument, or held by R2 (the
-  // gripper is closed on it and the grip checked).
+  // Custody as the operator tells it: one plate in this instrument (position 0), or held by
+  // R2 (the gripper is closed on it and the grip checked). Every earlier plate is forgotten.
   void assume_plate_in(const std::string& instrument);
+  // A batch's plates where the operator put them (ids unique, instruments the lab's,
+  // positions inside their slots; std::invalid_argument naming the plate otherwise).
+  void assume_plates(const std::vector<PlateCustody>& plates);
+  const std::vector<PlateCustody>& custody() const noexcept { return custody_; }
+  // Every store's own report of its full slots against custody: "" when they agree, else
+  // the first disagreement, naming the instrument, the slot and the plate.
+  std::string check_stores_against_custody();
   bool assume_plate_in_gripper();
   void assume_no_plate();
   // Custody says R2 holds the plate (a journal after a stop): adopted, nothing commanded.
@@ -116,8 +138,8 @@ class StationExecutor {
   const std::vector<std::string>& trace() const noexcept { return trace_; }
   Strategy strategy() const noexcept { return strategy_; }
   void set_strategy(Strategy s) noexcept { strategy_ = s; }
-  bool plate_in_gripper() const noexcept { return plate_held_; }
-  const std::string& plate_location() const noexcept { return plate_location_; }
+  bool plate_in_gripper() const noexcept { return held_plate() != nullptr; }
+  const PlateCustody* held_plate() const noexcept;
   const config::LabConfig& lab() const noexcept { return lab_; }
   double now_s() const noexcept { return link_.now_s(); }
 
@@ -133,7 +155,12 @@ class StationExecutor {
   StationEvent job_pick(Visit& v, StepRecord& rec);
   StationEvent job_retract(Visit& v);
   void job_safe_stop(Visit& v, StepRecord& rec);
-  StepRecord run_instrument(const config::ProtocolStep& step, Visit& v, StepRecord rec);
+  StepRecord run_instrument(const config::ProtocolStep& step, Visit& v, StepRecord rec, bool wait);
+  // Holds while the visit's instrument runs (never touched or picked from while it does),
+  // up to its own estimate plus kRunOverrunS; false with v.error on a stop or an overrun.
+  bool wait_while_running(Visit& v);
+  static constexpr double kRunOverrunS = 120.0;
+  PlateCustody* plate_at(const std::string& instrument, const std::string& id);  // lowest position first
   // R2's TCP targets for the visit's handover (approach, insertion, handover, retreat).
   geometry::HandoverPoses r2_handover_tcp_targets(const Visit& v) const;
   // From the approach pose into the nest: compliant where R2's robot measures force (ends
@@ -179,8 +206,8 @@ class StationExecutor {
   // Per station, from its last good touch: the instrument in its marker's frame
   // (T_marker_inst), placed on a later visit's marker look (lab.yaml localize: on_change).
   std::map<std::string, Eigen::Isometry3d> touch_memory_;
-  bool plate_held_ = false;
-  std::string plate_location_;
+  std::vector<PlateCustody> custody_;
+  double waited_s_ = 0.0;    // loop time the current job held for a run (its own phase)
   std::string custody_mismatch_;
   std::string last_move_failure_;
   std::string last_blocked_by_;    // the obstacle that refused the last planned motion ("" if none)

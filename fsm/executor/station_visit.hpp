@@ -46,6 +46,7 @@ struct StationExecutor::Visit {
   const config::StationConfig* station = nullptr;
   const config::InstrumentConfig* inst = nullptr;
   StationAction action = StationAction::kPlace;
+  std::string plate;                     // the step's plate ("": custody's at the instrument, or R2's)
   std::optional<Pose> T_R1_0_marker;     // vision estimate
   std::optional<Pose> T_R1_0_inst;       // touch estimate
   Pose T_world_handover = Pose::Identity();

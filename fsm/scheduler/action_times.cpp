@@ -1,5 +1,6 @@
 #include "fsm/scheduler/action_times.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace platehand::fsm::scheduler {
@@ -8,8 +9,10 @@ ActionTimeEstimator::ActionTimeEstimator(const ActionTimes& prior) : prior_(prio
 
 void ActionTimeEstimator::add(Phase phase, double seconds) noexcept {
   if (!std::isfinite(seconds) || seconds < 0) return;
-  sum_[static_cast<std::size_t>(phase)] += seconds;
-  ++count_[static_cast<std::size_t>(phase)];
+  const auto i = static_cast<std::size_t>(phase);
+  min_[i] = count_[i] == 0 ? seconds : std::min(min_[i], seconds);
+  sum_[i] += seconds;
+  ++count_[i];
 }
 
 void ActionTimeEstimator::observe(const LabModel& lab, const executor::StepRecord& step, const std::string& previous_station) {
@@ -63,6 +66,24 @@ ActionTimes ActionTimeEstimator::estimate() const noexcept {
   t.retract_s = mean(kRetract, prior_.retract_s);
   t.drive_overhead_s = mean(kDrive, prior_.drive_overhead_s);
   t.redock_drive_s = mean(kRedock, prior_.redock_drive_s);
+  return t;
+}
+
+}  // namespace platehand::fsm::scheduler
+
+namespace platehand::fsm::scheduler {
+
+ActionTimes ActionTimeEstimator::minimum() const noexcept {
+  auto least = [&](Phase p) { return count_[static_cast<std::size_t>(p)] > 0 ? min_[static_cast<std::size_t>(p)] : 0.0; };
+  ActionTimes t;
+  t.dock_s = least(kDock);
+  t.marker_look_s = least(kLook);
+  t.touch_s = least(kTouch);
+  t.pick_s = least(kPick);
+  t.place_s = least(kPlace);
+  t.retract_s = least(kRetract);
+  t.drive_overhead_s = least(kDrive);
+  t.redock_drive_s = least(kRedock);
   return t;
 }
 

@@ -24,6 +24,9 @@ class ActionTimeEstimator {
   void observe_run(const LabModel& lab, const std::vector<executor::StepRecord>& steps);
 
   ActionTimes estimate() const noexcept;
+  // Each phase's shortest observed time (0 for a phase never observed): the times no
+  // action has been seen to beat, for a lower bound over measured runs.
+  ActionTimes minimum() const noexcept;
   int visits() const noexcept { return visits_; }
 
  private:
@@ -32,6 +35,7 @@ class ActionTimeEstimator {
   ActionTimes prior_;
   std::array<double, kPhaseCount> sum_{};
   std::array<int, kPhaseCount> count_{};
+  std::array<double, kPhaseCount> min_{};
   int visits_ = 0;
 };
 

@@ -1,5 +1,6 @@
-// libFuzzer: the HIL instrument interface's bodies the instrument driver reads. Each
-// decoder either refuses (nullopt with a reason) or returns a status in its ranges.
+// libFuzzer: the HIL instrument interface's bodies the instrument driver reads (and the
+// position the server reads). Each decoder either refuses (nullopt with a reason) or
+// returns a value in its ranges.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -18,5 +19,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   why.clear();
   if (!decode_call_answer(body, why) && why.empty()) __builtin_trap();
+  why.clear();
+  if (const auto p = decode_position(body, why)) {
+    if (*p < 0 || *p >= platehand::hal::kMaxInstrumentSlots) __builtin_trap();
+  } else if (why.empty()) {
+    __builtin_trap();
+  }
   return 0;
 }

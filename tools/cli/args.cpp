@@ -1,5 +1,6 @@
 #include "tools/cli/args.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -96,6 +97,27 @@ std::uint64_t Args::seed(const std::string& name, std::uint64_t fallback) const 
   if (it->second.empty() || it->second[0] == '-' || *end != '\0' || errno != 0)
     throw UsageError(name + " expects a non-negative integer, got '" + it->second + "'");
   return v;
+}
+
+std::vector<int> parse_count_list(const std::string& option, const std::string& text, int max) {
+  std::vector<int> out;
+  std::size_t begin = 0;
+  while (begin <= text.size()) {
+    const std::size_t end = std::min(text.find(',', begin), text.size());
+    const std::string item = text.substr(begin, end - begin);
+    std::size_t used = 0;
+    long n = 0;
+    try {
+      n = std::stol(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || item.empty() || n < 1 || n > max)
+      throw UsageError(option + ": '" + item + "' is not a count from 1 to " + std::to_string(max) + " (a list such as 1,4,8)");
+    out.push_back(static_cast<int>(n));
+    begin = end + 1;
+  }
+  return out;
 }
 
 }  // namespace platehand::tools

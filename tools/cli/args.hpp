@@ -22,6 +22,9 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A comma-separated list of counts, each 1 .. max ("1,4,8"); UsageError naming `option`.
+std::vector<int> parse_count_list(const std::string& option, const std::string& text, int max);
+
 // True (after printing `help` to stdout) when --help or -h is among the arguments.
 bool wants_help(const std::vector<std::string>& argv, const char* help);
 

@@ -42,26 +42,6 @@ constexpr const char* kHelp =
     "  --out DIR: also writes DIR/report.md, DIR/results.json and a Gantt chart per batch and\n"
     "  policy (DIR/gantt_<N>_dispatch.png, DIR/gantt_<N>_sequential.png).\n";
 
-std::vector<int> parse_plates(const std::string& text) {
-  std::vector<int> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    std::size_t used = 0;
-    int n = 0;
-    try {
-      n = std::stoi(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || item.empty() || n < 1 || n > 1000)
-      throw UsageError("--plates: '" + item + "' is not a plate count from 1 to 1000 (a list such as 1,4,8)");
-    out.push_back(n);
-  }
-  if (out.empty()) throw UsageError("--plates: give one or more plate counts, such as 1,4,8");
-  return out;
-}
-
 nlohmann::json result_json(const sched::LabModel& lab, const sched::ScheduleResult& r) {
   nlohmann::json util = nlohmann::json::object();
   for (std::size_t s = 0; s < lab.sites.size(); ++s)
@@ -87,7 +67,7 @@ int cmd_eval_schedule(const Argv& argv) {
     std::filesystem::create_directories(out, ec);
     if (ec || !std::filesystem::is_directory(out)) throw UsageError("--out: cannot make directory '" + out + "'");
   }
-  const std::vector<int> counts = parse_plates(args.text("--plates", "1,4,8"));
+  const std::vector<int> counts = parse_count_list("--plates", args.text("--plates", "1,4,8"), 1000);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const std::string mode = args.text("--localize", config::to_string(lab.localize));
   if (mode != "on_change" && mode != "every_visit") throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");

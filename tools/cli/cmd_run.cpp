@@ -11,7 +11,9 @@
 #include "config/robot_config.hpp"
 #include "tools/session/lab_session.hpp"
 #include "tools/bringup/device_table.hpp"
+#include "config/batch_config.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/batch_report.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
 #include "tools/cli/stop_signal.hpp"
@@ -21,7 +23,7 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand run [--lab FILE] [--config FILE] [--runs N] [--seed S] [--strategy VL|CV|CV+TF] [--json] [--quiet]\n"
-    "                    [--trace FILE]\n"
+    "                    [--trace FILE] [--plates N | --batch FILE] [--schedule dispatch|sequential]\n"
     "  Runs the lab's protocol (built-in: the CMC protocol storage -> pipetting station (Run) ->\n"
     "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab. The RT loop runs\n"
     "  on its own thread for the whole session, on robot.yaml's loop.clock (virtual: lockstep, faster than\n"
@@ -36,6 +38,10 @@ constexpr const char* kHelp =
     "  process's: every device is reached over its wire and that process's referee scores the placements.\n"
     "  --trace FILE writes the executor's trace (every state change, touch, solve and recovery, with its\n"
     "  loop time) when the session ends.\n"
+    "  --plates N runs a batch of N plates (P001 ...) on the lab's protocol at once, --batch FILE the plates a\n"
+    "  batch file names (ids, workflows, start slots; docs/scheduling.md). The scheduler picks each next\n"
+    "  transfer so that the instruments run in parallel (--schedule dispatch, the default) or runs one plate\n"
+    "  after another (--schedule sequential, the baseline); the summary gives the makespan and plates/h.\n"
     "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF.\n";
 }  // namespace
 
@@ -110,7 +116,8 @@ void print_driver_summary(const nlohmann::json& drivers) {
 
 int cmd_run(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json", "--quiet"}, {"--lab", "--config", "--runs", "--seed", "--strategy", "--trace"});
+  const Args args(argv, {"--json", "--quiet"},
+                  {"--lab", "--config", "--runs", "--seed", "--strategy", "--trace", "--plates", "--batch", "--schedule"});
   std::FILE* trace_file = nullptr;
   if (args.has("--trace")) {
     trace_file = std::fopen(args.text("--trace", "").c_str(), "w");
@@ -120,8 +127,24 @@ int cmd_run(const Argv& argv) {
       bringup::load_robot_config_checked(args.text("--config", ""));
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
-  check_protocol_custody(lab);
-  const long runs = args.integer("--runs", 1, 1, 1000);
+  const bool batch_mode = args.has("--plates") || args.has("--batch");
+  if (args.has("--plates") && args.has("--batch")) throw UsageError("--plates and --batch: give one of them");
+  if (batch_mode && args.has("--runs")) throw UsageError("--runs: a batch (--plates, --batch) runs once");
+  if (args.has("--schedule") && !batch_mode) throw UsageError("--schedule: only with --plates or --batch");
+  fsm::scheduler::Policy policy = fsm::scheduler::Policy::kDispatch;
+  if (args.has("--schedule")) {
+    const std::string p = args.text("--schedule", "");
+    if (p == "sequential") policy = fsm::scheduler::Policy::kSequential;
+    else if (p != "dispatch") throw UsageError("--schedule must be dispatch or sequential, got '" + p + "'");
+  }
+  config::BatchConfig batch;
+  if (args.has("--plates")) batch = config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)));
+  else if (args.has("--batch")) batch = config::load_batch_config(args.text("--batch", ""), lab);
+  else check_protocol_custody(lab);
+  const long runs = batch_mode ? 1 : args.integer("--runs", 1, 1, 1000);
+  if (batch_mode && bringup::world_is_remote(robot))
+    throw UsageError(std::string(args.has("--plates") ? "--plates" : "--batch") +
+                     ": with drivers.instruments: hil the plates are platehand hil's, which starts one plate in storage");
   if (runs > 1 && bringup::world_is_remote(robot))
     throw UsageError("--runs: with drivers.instruments: hil the plate is platehand hil's, which starts one run's plate "
                      "in storage; run once per platehand hil");
@@ -149,7 +172,9 @@ int cmd_run(const Argv& argv) {
   };
   std::vector<app::RunRecord> records;
   long completed = 0;
-  for (long r = 0; r < runs; ++r) {
+  fsm::batch::BatchRecord batch_record;
+  if (batch_mode) batch_record = session.run_batch(batch, policy, progress);
+  for (long r = 0; r < (batch_mode ? 0 : runs); ++r) {
     records.push_back(session.run_protocol(static_cast<int>(r), progress));
     if (records.back().completed) ++completed;
     else break;  // a failed run leaves the lab in a state the next run cannot start from
@@ -172,7 +197,14 @@ int cmd_run(const Argv& argv) {
   loop.failed_cycles = session.failed_cycles();
   loop.setup = session.rt_setup_report();
   const nlohmann::json drivers = session.stop_and_report_drivers();
-  nlohmann::json report = run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
+  nlohmann::json report = batch_mode ? batch_report_json(batch_record)
+                                     : run_report_json(records, completed, session.sim_time_s(), wall_s, strategy, seed);
+  if (batch_mode) {
+    report["sim_time_s"] = session.sim_time_s();
+    report["wall_time_s"] = wall_s;
+    report["strategy"] = fsm::to_string(strategy);
+    report["seed"] = seed;
+  }
   report["loop"] = loop_json(loop);
   if (!drivers.empty()) report["drivers"] = drivers;
   report["judged_here"] = session.has_world();  // false: platehand hil's referee judges
@@ -180,6 +212,11 @@ int cmd_run(const Argv& argv) {
   warn_if_overloaded("platehand run", loop.stats.cycles, loop.stats.missed_cycles, loop.stats.longest_gap_us / 1e3);
   if (json) {
     std::cout << report.dump(2) << std::endl;
+  } else if (batch_mode) {
+    print_batch_summary(batch_record);
+    std::printf("%.1f min simulated in %.1f s wall (%.0fx real time)\n", session.sim_time_s() / 60, wall_s,
+                wall_s > 0 ? session.sim_time_s() / wall_s : 0.0);
+    print_loop_summary(loop);
   } else {
     print_run_summary(records, completed, runs, session.sim_time_s(), wall_s);
     print_loop_summary(loop);
@@ -192,6 +229,15 @@ int cmd_run(const Argv& argv) {
                  StopSignalScope::received() == SIGINT ? "SIGINT" : StopSignalScope::received() == SIGTERM ? "SIGTERM" : "a signal",
                  completed, runs, session.plate_in_gripper() ? " and R2 holds the plate" : "");
     return StopSignalScope::exit_code();
+  }
+  if (batch_mode) {
+    bool ok = batch_record.completed;
+    if (!ok) std::fprintf(stderr, "platehand run: the batch stopped: %s\n", batch_record.failure.c_str());
+    for (const std::string& b : batch_placements_below_one(batch_record)) {
+      std::fprintf(stderr, "platehand run: the referee scored %s\n", b.c_str());
+      ok = false;
+    }
+    return ok ? kExitOk : kExitFailure;
   }
   bool ok = true;
   if (completed != runs) {

@@ -22,6 +22,7 @@ int cmd_calibrate(const Argv& args);
 int cmd_sim(const Argv& args);
 int cmd_run(const Argv& args);
 int cmd_experiment(const Argv& args);
+int experiment_throughput(const Argv& args);  // `experiment throughput`
 int cmd_can(const Argv& args);
 int cmd_ft(const Argv& args);
 int cmd_gripper(const Argv& args);

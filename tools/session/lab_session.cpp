@@ -191,7 +191,7 @@ StepRecord LabSession::do_step(const config::ProtocolStep& step, int run_index, 
 RunRecord LabSession::run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress,
                                const std::function<void(const StepRecord&)>& after_step) {
   apply_fault_script();
-  if (world_ && !executor_->plate_in_gripper() && world_->plate_location().nowhere() && !steps.empty() &&
+  if (world_ && !executor_->plate_in_gripper() && world_->plates_outside_discard() == 0 && !steps.empty() &&
       steps.front().action == config::StepAction::kPick && lab_.storage())
     put_plate_in(lab_.storage()->name);  // a fresh plate in storage for each run
   return executor_->run_steps(steps, run_index, progress, [this, &after_step](StepRecord& rec) {
@@ -202,9 +202,22 @@ RunRecord LabSession::run_steps(const std::vector<config::ProtocolStep>& steps, 
 
 void LabSession::idle(double seconds) { link_->hold_for(seconds); }
 
+fsm::batch::BatchRecord LabSession::run_batch(const config::BatchConfig& batch, fsm::scheduler::Policy policy,
+                                              const ProgressFn& progress, bool put_plates) {
+  apply_fault_script();
+  if (world_ && put_plates) {
+    world_->remove_plate();
+    for (const fsm::executor::PlateCustody& p : fsm::batch::start_custody(batch, lab_)) {
+      const bool store = lab_.instrument(p.instrument).kind != config::InstrumentKind::kProcessor;
+      world_->add_plate(p.id, p.instrument, store ? p.position : -1);
+    }
+  }
+  return fsm::batch::run_batch(*executor_, lab_, batch, policy, {}, progress, [this](StepRecord& rec) { judge(rec); });
+}
+
 RunRecord LabSession::run_protocol(int run_index, const ProgressFn& progress) {
   apply_fault_script();
-  if (world_ && !executor_->plate_in_gripper() && world_->plate_location().nowhere() && lab_.storage())
+  if (world_ && !executor_->plate_in_gripper() && world_->plates_outside_discard() == 0 && lab_.storage())
     put_plate_in(lab_.storage()->name);  // a fresh plate in storage for each run
   return executor_->run_protocol(run_index, progress, [this](StepRecord& rec) { judge(rec); });
 }

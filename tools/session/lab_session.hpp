@@ -21,6 +21,8 @@
 #include "drivers/sim/referee/session_referee.hpp"
 #include "drivers/sim/world/device_thread.hpp"
 #include "drivers/sim/world/sim_world.hpp"
+#include "config/batch_config.hpp"
+#include "fsm/batch/batch_runner.hpp"
 #include "fsm/controller_cycle.hpp"
 #include "fsm/executor/station_executor.hpp"
 #include "rt/clock.hpp"
@@ -54,6 +56,12 @@ class LabSession {
   // (the service journals custody there).
   RunRecord run_steps(const std::vector<config::ProtocolStep>& steps, int run_index, const ProgressFn& progress,
                       const std::function<void(const StepRecord&)>& after_step);
+  // A batch of plates, scheduled by `policy`. With the world in this process its referee
+  // puts the batch's plates where the batch says they start (the lab emptied first;
+  // `put_plates` false leaves the world as a test arranged it) and scores every
+  // placement; with platehand hil's world they must be there already.
+  fsm::batch::BatchRecord run_batch(const config::BatchConfig& batch, fsm::scheduler::Policy policy, const ProgressFn& progress = {},
+                                    bool put_plates = true);
   // Lets loop time pass with nothing requested (an idle service): under the virtual clock
   // it grants `seconds` of cycles, under the real clock it just waits.
   void idle(double seconds);

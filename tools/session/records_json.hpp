@@ -13,6 +13,8 @@ inline nlohmann::json step_json(const fsm::executor::StepRecord& s) {
   nlohmann::json j = {{"station", s.station}, {"instrument", s.instrument}, {"action", config::to_string(s.action)}, {"ok", s.ok},
                       {"outcome", fsm::executor::to_string(s.outcome)}, {"start_s", s.start_s}, {"duration_s", s.duration_s},
                       {"phases_s", phases}, {"recoveries", s.recoveries}};
+  if (!s.plate.empty()) j["plate"] = s.plate;
+  if (s.position >= 0) j["position"] = s.position;
   if (s.score >= 0) {
     j["score"] = s.score;
     j["released"] = s.released;
@@ -30,6 +32,8 @@ inline fsm::executor::StepRecord step_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return s;
   s.station = j.value("station", "");
   s.instrument = j.value("instrument", "");
+  s.plate = j.value("plate", "");
+  s.position = j.contains("position") && j["position"].is_number_integer() ? j["position"].get<int>() : -1;
   (void)config::parse_step_action(j.value("action", ""), s.action);  // unknown text keeps the default
   s.ok = j.value("ok", false);
   (void)fsm::executor::parse_step_outcome(j.value("outcome", ""), s.outcome);

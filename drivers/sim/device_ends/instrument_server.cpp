@@ -55,10 +55,15 @@ SimInstrumentServer::SimInstrumentServer(SimWorld& world, const SimInstrumentSer
                        if (it == instruments_.end()) return json_answer(res, 404, R"({"error":"no such instrument"})");
                        SimInstrumentDriver& d = *it->second;
                        hal::InstrumentError e;
-                       if (call == "prepare_for_input") e = d.prepare_for_input();
+                       std::string why;
+                       const bool prepare = call == "prepare_for_input" || call == "prepare_for_output";
+                       const std::optional<int> position = prepare ? hil_instrument::decode_position(req.body, why) : 0;
+                       if (!position)
+                         return json_answer(res, 400, nlohmann::json{{"error", "bad_request"}, {"why", why}}.dump());
+                       if (call == "prepare_for_input") e = d.prepare_for_input(*position);
                        else if (call == "labware_delivered") e = d.labware_delivered();
                        else if (call == "start_run") e = d.start_run();
-                       else if (call == "prepare_for_output") e = d.prepare_for_output();
+                       else if (call == "prepare_for_output") e = d.prepare_for_output(*position);
                        else if (call == "labware_removed") e = d.labware_removed();
                        else if (call == "report_fault") e = d.report_fault();
                        else return json_answer(res, 404, R"({"error":"no such call"})");

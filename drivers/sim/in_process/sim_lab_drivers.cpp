@@ -77,10 +77,22 @@ hal::BasePoseEstimate SimMobileBase::pose_estimate() {
   return estimate_;
 }
 
-hal::InstrumentError SimInstrumentDriver::command(InstrumentCommand c) {
+hal::InstrumentError SimInstrumentDriver::command(InstrumentCommand c, int position) {
   SimInstrument& device = world_.instrument_state(name_);
   device.tick(now_s());
-  last_error_ = device.command(c, now_s());
+  last_error_ = device.command(c, now_s(), position);
+  return last_error_;
+}
+
+hal::InstrumentError SimInstrumentDriver::prepare_for_output(int position) {
+  SimInstrument& device = world_.instrument_state(name_);
+  const bool presenting = device.is_store() && device.state() == InstrumentState::kIdle;
+  const hal::InstrumentError e = command(InstrumentCommand::kPrepareForOutput, position);
+  // The store's mechanism brings the slot's plate to the transfer nest.
+  if (e == hal::InstrumentError::kNone && presenting && !world_.present_plate(name_, position)) {
+    (void)command(InstrumentCommand::kReportFault);
+    last_error_ = hal::InstrumentError::kNoLabware;
+  }
   return last_error_;
 }
 
@@ -91,10 +103,8 @@ hal::InstrumentError SimInstrumentDriver::labware_delivered() {
     return last_error_;
   }
   const hal::InstrumentError e = command(InstrumentCommand::kLabwareDelivered);
-  if (e == hal::InstrumentError::kNone && kind_ == config::InstrumentKind::kDiscard) {
-    world_.plate_into_bin(name_);
-    device.set_state(InstrumentState::kIdle);
-  }
+  // A store takes the nest's plate into the slot it was prepared for.
+  if (e == hal::InstrumentError::kNone && device.is_store()) (void)world_.store_plate(name_, device.position());
   return e;
 }
 
@@ -106,6 +116,7 @@ hal::InstrumentStatus SimInstrumentDriver::status() {
   s.busy = device.state() == InstrumentState::kRunning;
   s.busy_until_ns = s.busy ? static_cast<std::int64_t>(device.run_ends_at_s() * 1e9) : 0;
   s.last_error = last_error_;
+  s.slots_full = device.slots_full();
   return s;
 }
 

@@ -48,17 +48,17 @@ class SimInstrumentDriver final : public hal::InstrumentInterface {
  public:
   SimInstrumentDriver(SimWorld& world, std::string name, config::InstrumentKind kind)
       : world_(world), name_(std::move(name)), kind_(kind) {}
-  hal::InstrumentError prepare_for_input() override { return command(InstrumentCommand::kPrepareForInput); }
+  hal::InstrumentError prepare_for_input(int position) override { return command(InstrumentCommand::kPrepareForInput, position); }
   hal::InstrumentError labware_delivered() override;
   hal::InstrumentError start_run() override { return command(InstrumentCommand::kStartRun); }
-  hal::InstrumentError prepare_for_output() override { return command(InstrumentCommand::kPrepareForOutput); }
+  hal::InstrumentError prepare_for_output(int position) override;
   hal::InstrumentError labware_removed() override { return command(InstrumentCommand::kLabwareRemoved); }
   hal::InstrumentError report_fault() override { return command(InstrumentCommand::kReportFault); }
   hal::InstrumentStatus status() override;
   hal::LinkHealth health() override { return {}; }  // in this process: always answers
 
  private:
-  hal::InstrumentError command(InstrumentCommand c);
+  hal::InstrumentError command(InstrumentCommand c, int position = 0);
   double now_s() const { return static_cast<double>(world_.clock().now_ns()) * 1e-9; }
   SimWorld& world_;
   std::string name_;

@@ -79,7 +79,12 @@ void SessionReferee::judge(fsm::executor::StepRecord& rec) {
   rec.dx_mm = o.dx_m * 1e3;
   rec.dy_mm = o.dy_m * 1e3;
   rec.dyaw_deg = geometry::rad_to_deg(o.dyaw_rad);
-  if (o.score < 1.0)
+  // Custody's plate against the one the world saw released: another plate is no placement of it.
+  if (!rec.plate.empty() && !p.plate.empty() && p.plate != rec.plate) {
+    rec.score = 0.0;
+    rec.outcome = fsm::executor::StepOutcome::kFailure;
+    rec.judgement = "the plate released at " + p.instrument + " was " + p.plate + ", but custody says " + rec.plate;
+  } else if (o.score < 1.0)
     rec.judgement = std::string(o.reason) + " (" + fmt(o.footprint_excursion_m * 1e3, 2) + " mm past the edge, corners " +
                     fmt(o.lowest_corner_m * 1e3, 1) + " to " + fmt(o.highest_corner_m * 1e3, 1) + " mm above the seat, tilt " +
                     fmt(geometry::rad_to_deg(o.tilt_rad), 1) + " deg)";

@@ -47,11 +47,42 @@ InstrumentStepResult instrument_step(InstrumentState s, InstrumentCommand c) noe
   return reject();
 }
 
-InstrumentError SimInstrument::command(InstrumentCommand c, double now_s) noexcept {
-  const InstrumentStepResult r = instrument_step(state_, c);
-  if (r.error == InstrumentError::kNone) {
-    state_ = r.state;
-    if (c == InstrumentCommand::kStartRun) run_end_s_ = now_s + run_duration_s_;
+void SimInstrument::set_slot_full(int k, bool full) noexcept {
+  if (k < 0 || k >= slots_ || k >= 64) return;
+  const std::uint64_t bit = std::uint64_t{1} << k;
+  full_ = full ? (full_ | bit) : (full_ & ~bit);
+}
+
+InstrumentError SimInstrument::command(InstrumentCommand c, double now_s, int position) noexcept {
+  using C = InstrumentCommand;
+  const bool hand_over = c == C::kPrepareForInput || c == C::kPrepareForOutput;
+  if (hand_over && (position < 0 || position >= slots_ || position >= 64)) return InstrumentError::kNoSuchPosition;
+  if (!store_) {
+    const InstrumentStepResult r = instrument_step(state_, c);
+    if (r.error == InstrumentError::kNone) {
+      state_ = r.state;
+      if (hand_over) position_ = position;
+      if (c == C::kStartRun) run_end_s_ = now_s + run_duration_s_;
+    }
+    return r.error;
+  }
+  // A store: its kIdle with the asked slot full is kLoaded for that slot.
+  if (c == C::kPrepareForInput && slot_full(position)) return InstrumentError::kNoSuchPosition;
+  if (c == C::kPrepareForOutput && !slot_full(position)) return InstrumentError::kNoSuchPosition;
+  if (c == C::kStartRun) return InstrumentError::kWrongState;  // a store does not run
+  // Its presented plate is one slot's: another slot waits until that one is taken.
+  if (c == C::kPrepareForOutput && state_ == InstrumentState::kReadyForOutput && position != position_)
+    return InstrumentError::kWrongState;
+  const InstrumentState as = c == C::kPrepareForOutput && state_ == InstrumentState::kIdle ? InstrumentState::kLoaded : state_;
+  const InstrumentStepResult r = instrument_step(as, c);
+  if (r.error != InstrumentError::kNone) return r.error;
+  state_ = r.state;
+  if (hand_over) position_ = position;
+  if (c == C::kLabwareDelivered) {  // into its slot; the nest is free again
+    set_slot_full(position_, true);
+    state_ = InstrumentState::kIdle;
+  } else if (c == C::kLabwareRemoved) {
+    set_slot_full(position_, false);
   }
   return r.error;
 }

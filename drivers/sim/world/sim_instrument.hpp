@@ -27,21 +27,37 @@ struct InstrumentStepResult {
 
 InstrumentStepResult instrument_step(InstrumentState state, InstrumentCommand command) noexcept;
 
-// A stateful instrument with a run timer (virtual or real seconds).
+// A stateful instrument with a run timer (virtual or real seconds). A store (storage,
+// discard) keeps plates in `slots` positions behind its one transfer nest: in kIdle a
+// PrepareForOutput(k) of a full slot presents it (kReadyForOutput), and LabwareDelivered
+// after PrepareForInput(k) stores the nest's plate in slot k (back to kIdle). A
+// processor has position 0 only. A position out of range, full for input or empty for
+// output is refused (kNoSuchPosition) and changes nothing.
 class SimInstrument {
  public:
-  explicit SimInstrument(double run_duration_s = 0.0) noexcept : run_duration_s_(run_duration_s) {}
-  InstrumentError command(InstrumentCommand c, double now_s) noexcept;
+  explicit SimInstrument(double run_duration_s = 0.0, int slots = 1, bool store = false) noexcept
+      : run_duration_s_(run_duration_s), slots_(slots), store_(store) {}
+  InstrumentError command(InstrumentCommand c, double now_s, int position = 0) noexcept;
   void tick(double now_s) noexcept;  // finishes a run when its time is up
   InstrumentState state() const noexcept { return state_; }
   double run_ends_at_s() const noexcept { return run_end_s_; }
   double run_duration_s() const noexcept { return run_duration_s_; }
   void set_state(InstrumentState s) noexcept { state_ = s; }
+  bool is_store() const noexcept { return store_; }
+  int slots() const noexcept { return slots_; }
+  std::uint64_t slots_full() const noexcept { return full_; }
+  bool slot_full(int k) const noexcept { return k >= 0 && k < slots_ && ((full_ >> k) & 1u); }
+  void set_slot_full(int k, bool full) noexcept;
+  int position() const noexcept { return position_; }  // of the hand-over under way
 
  private:
   InstrumentState state_ = InstrumentState::kIdle;
   double run_duration_s_;
   double run_end_s_ = 0.0;
+  int slots_ = 1;
+  bool store_ = false;
+  std::uint64_t full_ = 0;
+  int position_ = 0;
 };
 
 }  // namespace platehand::drivers::sim

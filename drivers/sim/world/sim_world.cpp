@@ -21,7 +21,8 @@ SimWorld::SimWorld(const SimWorldParams& params, const config::LabConfig& lab, s
   cell_->set_plate_grip_error(lab_.plate_grip_error_m);
   for (const auto& i : lab_.instruments) {
     T_map_inst_[i.name] = i.T_map_inst;
-    instruments_.emplace(i.name, SimInstrument(i.run_s));
+    const bool store = i.kind != config::InstrumentKind::kProcessor;
+    instruments_.emplace(i.name, SimInstrument(i.run_s, i.slots, store));
   }
   if (!lab_.stations.empty()) {
     T_map_base_true_ = lab_.stations.front().T_map_waypoint;
@@ -42,11 +43,45 @@ void SimWorld::push_edit(SceneEdit::Kind kind) {
   push_edit(e);
 }
 
-void SimWorld::push_plate_pose_locked() {
+void SimWorld::select_cell_plate_locked() {
+  int chosen = -1;
+  const std::string here = station_.empty() ? std::string() : lab_.station(station_).instrument;
+  for (std::size_t i = 0; i < plates_.size() && chosen < 0; ++i)
+    if (plates_[i].location.kind == PlateLocation::Kind::kR2) chosen = static_cast<int>(i);
+  if (chosen >= 0) {  // the cell has it between R2's fingers already
+    cell_plate_ = chosen;
+    return;
+  }
+  for (std::size_t i = 0; i < plates_.size() && chosen < 0; ++i)
+    if (!here.empty() && plates_[i].location.in_nest_of(here)) chosen = static_cast<int>(i);
+  if (chosen < 0 && cell_plate_ >= 0 && cell_plate_ < static_cast<int>(plates_.size()) &&
+      plates_[static_cast<std::size_t>(cell_plate_)].location.kind == PlateLocation::Kind::kFloor)
+    chosen = cell_plate_;
+  if (chosen < 0 && plates_.size() == 1 && plates_[0].location.kind == PlateLocation::Kind::kInstrument &&
+      plates_[0].location.slot < 0)
+    chosen = 0;  // a lab of one plate: it lies where it is, reach or not
+  cell_plate_ = chosen;
+  if (chosen < 0) {
+    push_edit(SceneEdit::Kind::kPlateGone);
+    return;
+  }
   SceneEdit p;
   p.kind = SceneEdit::Kind::kPlateAt;
-  p.T_world_plate = T_world_map_locked() * T_map_plate_;
+  p.T_world_plate = T_world_map_locked() * plates_[static_cast<std::size_t>(chosen)].T_map_plate;
   push_edit(p);
+}
+
+void SimWorld::clear_plates_locked() {
+  plates_.clear();
+  cell_plate_ = -1;
+  for (auto& [name, inst] : instruments_)
+    for (int k = 0; k < inst.slots(); ++k) inst.set_slot_full(k, false);
+}
+
+SimPlate* SimWorld::plate_at_locked(const PlateLocation& where) {
+  for (SimPlate& p : plates_)
+    if (p.location == where) return &p;
+  return nullptr;
 }
 
 void SimWorld::push_scene_locked() {
@@ -73,9 +108,7 @@ void SimWorld::push_scene_locked() {
     lip.boxes[lip.box_count++] = nest_floor(nest, outset);
   }
   push_edit(lip);
-  if (plate_location_.kind == PlateLocation::Kind::kInstrument || plate_location_.kind == PlateLocation::Kind::kFloor) {
-    push_plate_pose_locked();
-  }
+  select_cell_plate_locked();
 }
 
 NestPocket SimWorld::nest_locked(const config::InstrumentConfig& inst) const {
@@ -93,30 +126,34 @@ void SimWorld::sync_locked() {
   if (cell_->truth_out().read_from_non_rt(t)) truth_ = t;
   CellEvent ev;
   while (cell_->events().pop_from_non_rt(ev)) {
+    if (cell_plate_ < 0 || cell_plate_ >= static_cast<int>(plates_.size()))
+      throw std::logic_error("sim world: the cell moved a plate the world does not have");
+    SimPlate& plate = plates_[static_cast<std::size_t>(cell_plate_)];
     if (ev.kind == CellEvent::Kind::kPlateCaptured) {
-      plate_location_ = {PlateLocation::Kind::kR2, {}};
-      plate_seated_ = false;
+      plate.location = {PlateLocation::Kind::kR2, {}, -1};
+      plate.seated = false;
       continue;
     }
     // Released: judge it against the nest of the instrument R2 is at.
     PlacementRecord rec;
+    rec.plate = plate.id;
     rec.t_ns = ev.t_ns;
     if (!station_.empty()) {
       const auto& inst = lab_.instrument(lab_.station(station_).instrument);
       const NestPocket nest = nest_locked(inst);
       rec.instrument = inst.name;
       rec.outcome = judge_placement(nest, ev.T_world_plate);
-      plate_location_ = PlateLocation::in(inst.name);
+      plate.location = PlateLocation::in(inst.name);
       // The nest's sensor sees where the plate came to rest, not the judge's score.
-      plate_seated_ = nest_sensor_reads_seated(nest, rec.outcome.T_world_plate_final);
-      T_map_plate_ = T_map_base_true_ * rec.outcome.T_world_plate_final;
+      plate.seated = nest_sensor_reads_seated(nest, rec.outcome.T_world_plate_final);
+      plate.T_map_plate = T_map_base_true_ * rec.outcome.T_world_plate_final;
     } else {
       rec.outcome.reason = "released away from any instrument";
-      plate_location_ = {PlateLocation::Kind::kFloor, {}};
-      T_map_plate_ = T_map_base_true_ * ev.T_world_plate;
+      plate.location = {PlateLocation::Kind::kFloor, {}, -1};
+      plate.T_map_plate = T_map_base_true_ * ev.T_world_plate;
     }
     placements_.push_back(rec);
-    push_plate_pose_locked();
+    select_cell_plate_locked();
   }
 }
 
@@ -179,16 +216,32 @@ bool SimWorld::take_lost_frame() {
 bool SimWorld::plate_seated_in(const std::string& instrument) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  return plate_location_.is_in(instrument) && plate_seated_;
+  const SimPlate* p = plate_at_locked(PlateLocation::in(instrument));
+  return p && p->seated;
 }
 
-void SimWorld::plate_into_bin(const std::string& instrument) {
+bool SimWorld::present_plate(const std::string& instrument, int slot) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  if (!plate_location_.is_in(instrument)) return;
-  plate_location_ = {};
-  plate_seated_ = false;
-  push_edit(SceneEdit::Kind::kPlateGone);
+  SimPlate* p = plate_at_locked(PlateLocation::in(instrument, slot));
+  if (!p || slot < 0 || plate_at_locked(PlateLocation::in(instrument))) return false;
+  const auto& inst = lab_.instrument(instrument);
+  p->location = PlateLocation::in(instrument);
+  p->seated = true;
+  p->T_map_plate = T_map_inst_.at(instrument) * inst.T_inst_handover * Eigen::Translation3d(0, 0, kPlateHalfHeight);
+  select_cell_plate_locked();
+  return true;
+}
+
+bool SimWorld::store_plate(const std::string& instrument, int slot) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sync_locked();
+  SimPlate* p = plate_at_locked(PlateLocation::in(instrument));
+  if (!p || slot < 0 || plate_at_locked(PlateLocation::in(instrument, slot))) return false;
+  p->location = PlateLocation::in(instrument, slot);
+  p->seated = false;
+  select_cell_plate_locked();
+  return true;
 }
 
 SimInstrument& SimWorld::instrument_state(const std::string& instrument) {
@@ -218,38 +271,67 @@ void SimWorld::set_instrument_pose(const std::string& instrument, const Eigen::I
 }
 
 void SimWorld::put_plate_in(const std::string& instrument) {
+  const auto& inst = lab_.instrument(instrument);
+  remove_plate();
+  add_plate(kFirstPlateId, instrument, inst.kind == config::InstrumentKind::kProcessor ? -1 : 0);
+}
+
+void SimWorld::add_plate(const std::string& id, const std::string& instrument, int slot) {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
+  if (id.empty()) throw std::invalid_argument("sim world: a plate needs an id");
+  for (const SimPlate& p : plates_)
+    if (p.id == id) throw std::invalid_argument("sim world: plate " + id + " is already in the lab");
+  if (!instruments_.count(instrument)) throw std::invalid_argument("sim world: no instrument '" + instrument + "'");
   const auto& inst = lab_.instrument(instrument);
-  plate_location_ = PlateLocation::in(instrument);
-  plate_seated_ = true;
-  T_map_plate_ = T_map_inst_.at(instrument) * inst.T_inst_handover * Eigen::Translation3d(0, 0, kPlateHalfHeight);
-  instruments_.at(instrument).set_state(InstrumentState::kLoaded);
-  push_plate_pose_locked();
+  SimInstrument& device = instruments_.at(instrument);
+  SimPlate p;
+  p.id = id;
+  if (slot >= 0) {
+    if (!device.is_store() || slot >= device.slots())
+      throw std::invalid_argument("sim world: " + instrument + " has no slot " + std::to_string(slot) + " (it has " +
+                                  std::to_string(device.is_store() ? device.slots() : 0) + ")");
+    if (plate_at_locked(PlateLocation::in(instrument, slot)))
+      throw std::invalid_argument("sim world: " + instrument + " slot " + std::to_string(slot) + " holds a plate already");
+    p.location = PlateLocation::in(instrument, slot);
+    device.set_slot_full(slot, true);
+  } else {
+    if (plate_at_locked(PlateLocation::in(instrument)))
+      throw std::invalid_argument("sim world: " + instrument + "'s nest holds a plate already");
+    p.location = PlateLocation::in(instrument);
+    p.seated = true;
+    p.T_map_plate = T_map_inst_.at(instrument) * inst.T_inst_handover * Eigen::Translation3d(0, 0, kPlateHalfHeight);
+    device.set_state(InstrumentState::kLoaded);
+  }
+  plates_.push_back(p);
+  select_cell_plate_locked();
 }
 
 void SimWorld::put_plate_in_r2() {
+  remove_plate();
   std::lock_guard<std::mutex> lock(mutex_);
-  sync_locked();
-  plate_location_ = {PlateLocation::Kind::kR2, {}};
-  plate_seated_ = false;
+  SimPlate p;
+  p.id = kFirstPlateId;
+  p.location = {PlateLocation::Kind::kR2, {}, -1};
+  plates_.push_back(p);
+  cell_plate_ = 0;
   push_edit(SceneEdit::Kind::kPlateIntoR2);
 }
 
 void SimWorld::remove_plate() {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  if (plate_location_.kind == PlateLocation::Kind::kInstrument && instruments_.count(plate_location_.instrument))
-    instruments_.at(plate_location_.instrument).set_state(InstrumentState::kIdle);
-  plate_location_ = {};
-  plate_seated_ = false;
+  for (const SimPlate& p : plates_)
+    if (p.location.kind == PlateLocation::Kind::kInstrument && p.location.slot < 0 && instruments_.count(p.location.instrument))
+      instruments_.at(p.location.instrument).set_state(InstrumentState::kIdle);
+  clear_plates_locked();
   push_edit(SceneEdit::Kind::kPlateGone);
 }
 
 std::string PlateLocation::text() const {
   switch (kind) {
     case Kind::kNowhere: return "";
-    case Kind::kInstrument: return instrument;
+    case Kind::kInstrument: return slot < 0 ? instrument : instrument + "[" + std::to_string(slot) + "]";
     case Kind::kR2: return "R2";
     case Kind::kFloor: return "floor";
   }
@@ -259,7 +341,32 @@ std::string PlateLocation::text() const {
 PlateLocation SimWorld::plate_location() {
   std::lock_guard<std::mutex> lock(mutex_);
   sync_locked();
-  return plate_location_;
+  return plates_.empty() ? PlateLocation{} : plates_.front().location;
+}
+
+PlateLocation SimWorld::plate_location(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sync_locked();
+  for (const SimPlate& p : plates_)
+    if (p.id == id) return p.location;
+  return {};
+}
+
+std::vector<SimPlate> SimWorld::plates() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sync_locked();
+  return plates_;
+}
+
+int SimWorld::plates_outside_discard() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sync_locked();
+  int n = 0;
+  for (const SimPlate& p : plates_)
+    if (!(p.location.kind == PlateLocation::Kind::kInstrument &&
+          lab_.instrument(p.location.instrument).kind == config::InstrumentKind::kDiscard))
+      ++n;
+  return n;
 }
 
 std::vector<PlacementRecord> SimWorld::placements() {

@@ -30,6 +30,7 @@
 namespace platehand::drivers::sim {
 
 struct PlacementRecord {
+  std::string plate;  // its id
   std::string instrument;
   PlacementOutcome outcome;
   std::int64_t t_ns = 0;
@@ -45,17 +46,27 @@ struct WorldFaults {
   std::int64_t camera_clock_offset_ns = 0;
 };
 
-// Where the plate is, in the world's truth.
+// Where a plate is, in the world's truth.
 struct PlateLocation {
   enum class Kind : std::uint8_t { kNowhere, kInstrument, kR2, kFloor };
   Kind kind = Kind::kNowhere;
   std::string instrument;  // with kInstrument
+  int slot = -1;           // with kInstrument: -1 in its transfer nest, else inside a store's slot
 
-  static PlateLocation in(std::string instrument) { return {Kind::kInstrument, std::move(instrument)}; }
+  static PlateLocation in(std::string instrument, int slot = -1) { return {Kind::kInstrument, std::move(instrument), slot}; }
   bool is_in(const std::string& name) const noexcept { return kind == Kind::kInstrument && instrument == name; }
+  bool in_nest_of(const std::string& name) const noexcept { return is_in(name) && slot < 0; }
   bool nowhere() const noexcept { return kind == Kind::kNowhere; }
   bool operator==(const PlateLocation&) const = default;
-  std::string text() const;  // the instrument, "R2", "floor" or "" (nowhere): for reports
+  std::string text() const;  // "instrument", "instrument[slot]", "R2", "floor" or "" (nowhere): for reports
+};
+
+// One plate of the world: its id (barcode) and where it really is.
+struct SimPlate {
+  std::string id;
+  PlateLocation location;
+  Eigen::Isometry3d T_map_plate = Eigen::Isometry3d::Identity();  // where it lies (in a nest or on the floor)
+  bool seated = false;                                            // flat on its nest's seat
 };
 
 class SimWorld {
@@ -84,20 +95,34 @@ class SimWorld {
   std::optional<MarkerInView> marker_in_view();
   bool take_hidden_frame();  // a scripted frame without the marker
   bool take_lost_frame();    // the camera delivers no frame this time
-  // The instrument's plate sensor: a plate lying flat on its seat (nest_sensor_reads_seated),
-  // as a real nest's sensor reads it; the referee's score plays no part.
+  // The instrument's plate sensor: a plate lying flat on its nest's seat
+  // (nest_sensor_reads_seated), as a real nest's sensor reads it; the referee's score plays no part.
   bool plate_seated_in(const std::string& instrument);
-  void plate_into_bin(const std::string& instrument);  // a discard site swallows it
+  // A store's mechanism: slot `slot`'s plate to the transfer nest, and the nest's plate
+  // into slot `slot` (false: no such plate).
+  bool present_plate(const std::string& instrument, int slot);
+  bool store_plate(const std::string& instrument, int slot);
   SimInstrument& instrument_state(const std::string& instrument);
 
   // --- The referee. ---
   Eigen::Isometry3d T_map_base_true();
   Eigen::Isometry3d T_map_instrument(const std::string& instrument);
   void set_instrument_pose(const std::string& instrument, const Eigen::Isometry3d& T_map_inst);
-  void put_plate_in(const std::string& instrument);  // seated in its nest
-  void put_plate_in_r2();                            // between R2's fingers (close them first)
+  // A world of one plate (kFirstPlateId): in `instrument` (a store's slot 0, else seated in
+  // its nest), or between R2's fingers (close them first); remove_plate empties the lab,
+  // stores included. Every earlier plate is gone.
+  static constexpr const char* kFirstPlateId = "P001";
+  void put_plate_in(const std::string& instrument);
+  void put_plate_in_r2();
   void remove_plate();
-  PlateLocation plate_location();
+  // One more plate: in a store's slot, or (slot -1) seated in an instrument's nest.
+  // std::invalid_argument naming what is wrong: a duplicate id, an unknown instrument, a
+  // slot out of range or taken, a nest that holds a plate.
+  void add_plate(const std::string& id, const std::string& instrument, int slot);
+  PlateLocation plate_location();                    // the first plate's (nowhere: none)
+  PlateLocation plate_location(const std::string& id);
+  std::vector<SimPlate> plates();
+  int plates_outside_discard();                      // plates not yet in a discard
   std::vector<PlacementRecord> placements();         // every release, judged, in order
   WorldFaults& faults() noexcept { return faults_; }
   std::int64_t camera_clock_offset_ns();
@@ -113,8 +138,13 @@ class SimWorld {
   void sync_locked();
   void push_edit(const SceneEdit& edit);
   void push_edit(SceneEdit::Kind kind);  // an edit that carries nothing else
-  void push_plate_pose_locked();         // the free plate where the world says it lies
+  // The cell models one plate: the one in R2, else the one in the current station's nest,
+  // else the one that last fell to the floor here. Plates elsewhere (other stations, inside
+  // stores) are out of the arms' reach.
+  void select_cell_plate_locked();
   void push_scene_locked();
+  void clear_plates_locked();
+  SimPlate* plate_at_locked(const PlateLocation& where);
   NestPocket nest_locked(const config::InstrumentConfig& inst) const;  // the truth of its nest
   Eigen::Isometry3d T_world_map_locked() const { return T_map_base_true_.inverse(); }
 
@@ -130,10 +160,8 @@ class SimWorld {
   std::string station_;
   std::vector<OrientedBox> boxes_;
   CellTruth truth_;
-  // The plate when not in R2: where it lies in the map and in which instrument.
-  PlateLocation plate_location_;
-  Eigen::Isometry3d T_map_plate_ = Eigen::Isometry3d::Identity();
-  bool plate_seated_ = false;
+  std::vector<SimPlate> plates_;
+  int cell_plate_ = -1;  // the plate the cell models (index into plates_), -1: none
   std::vector<PlacementRecord> placements_;
   WorldFaults faults_;
 };

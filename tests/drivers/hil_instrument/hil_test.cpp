@@ -31,6 +31,28 @@ std::string why_refused(const std::string& body) {
   return why;
 }
 
+TEST(HilInstrumentJson, PositionsAndFullSlotsCrossTheWire) {
+  std::string why;
+  EXPECT_EQ(decode_position(encode_position(11), why), 11);
+  EXPECT_EQ(decode_position("{}", why), 0);  // a call without one: position 0
+  EXPECT_EQ(decode_position("", why), 0);
+  for (const char* bad : {R"({"position": -1})", R"({"position": 64})", R"({"position": 1.5})", R"({"position": "2"})", "[]", "{"}) {
+    EXPECT_FALSE(decode_position(bad, why).has_value()) << bad;
+    EXPECT_FALSE(why.empty()) << bad;
+  }
+  EXPECT_NE((decode_position(R"({"position": 64})", why), why).find("position"), std::string::npos) << why;
+  hal::InstrumentStatus s;
+  s.slots_full = 0x8000000000000005ull;
+  const auto back = decode_status(encode_status(s, 0.0), why);
+  ASSERT_TRUE(back.has_value()) << why;
+  EXPECT_EQ(back->status.slots_full, 0x8000000000000005ull);
+  EXPECT_NE(why_refused(R"({"state":"idle","busy":false,"busy_remaining_ms":0,"last_error":"none","slots_full":-1})").find("slots_full"),
+            std::string::npos);
+  const auto e = decode_call_answer(encode_call_answer(hal::InstrumentError::kNoSuchPosition), why);
+  ASSERT_TRUE(e.has_value()) << why;
+  EXPECT_EQ(*e, hal::InstrumentError::kNoSuchPosition);
+}
+
 TEST(HilInstrumentJson, StatusRoundTrips) {
   hal::InstrumentStatus s;
   s.state = hal::InstrumentState::kRunning;
@@ -99,7 +121,7 @@ TEST_F(HilWorldFixture, TheDriverCallsTheWorldsInstrumentOverHttp) {
   ASSERT_EQ(sealer.configure(), hal::CallbackReturn::kSuccess) << sealer.last_error();
   ASSERT_EQ(sealer.activate(), hal::CallbackReturn::kSuccess);
   EXPECT_EQ(sealer.status().state, hal::InstrumentState::kIdle);
-  EXPECT_EQ(sealer.prepare_for_input(), hal::InstrumentError::kNone);
+  EXPECT_EQ(sealer.prepare_for_input(0), hal::InstrumentError::kNone);
   EXPECT_EQ(sealer.status().state, hal::InstrumentState::kReadyForInput);
   // No plate was put in its nest: its sensor sees none, as a real sealer's would.
   EXPECT_EQ(sealer.labware_delivered(), hal::InstrumentError::kNoLabware);

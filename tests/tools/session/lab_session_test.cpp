@@ -68,7 +68,7 @@ TEST_F(LabSessionTest, CustodyThatSaysR2HoldsAPlateItDoesNotGripRefusesToMove) {
   const std::string m = s.check_custody();
   EXPECT_NE(m.find("custody says R2 holds the plate but R2's gripper reports no grip"), std::string::npos) << m;
   EXPECT_EQ(s.do_step(place_sealer, 0).outcome, fsm::executor::StepOutcome::kRefused);
-  EXPECT_EQ(s.world().plate_location().text(), "plate_storage");
+  EXPECT_EQ(s.world().plate_location().text(), "plate_storage[0]");  // still in its slot
 }
 
 // The referee only scores. A plate caught on the chamfer (0.5) is what the instrument's own

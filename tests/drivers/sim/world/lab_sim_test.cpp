@@ -54,6 +54,36 @@ TEST(SimInstrument, RunTakesItsConfiguredTime) {
   EXPECT_EQ(i.state(), S::kLoaded);
 }
 
+TEST(SimInstrument, AStoreHandsOutAndTakesInPlatesByPosition) {
+  SimInstrument store(0.0, 4, true);
+  store.set_slot_full(2, true);
+  EXPECT_EQ(store.command(C::kPrepareForOutput, 0, 1), InstrumentError::kNoSuchPosition);  // empty
+  EXPECT_EQ(store.command(C::kPrepareForOutput, 0, 4), InstrumentError::kNoSuchPosition);  // out of range
+  EXPECT_EQ(store.command(C::kPrepareForOutput, 0, -1), InstrumentError::kNoSuchPosition);
+  EXPECT_EQ(store.state(), S::kIdle);
+  ASSERT_EQ(store.command(C::kPrepareForOutput, 0, 2), InstrumentError::kNone);
+  EXPECT_EQ(store.state(), S::kReadyForOutput);
+  EXPECT_EQ(store.command(C::kPrepareForOutput, 0, 2), InstrumentError::kNone);  // again, after a pick given up
+  store.set_slot_full(3, true);
+  EXPECT_EQ(store.command(C::kPrepareForOutput, 0, 3), InstrumentError::kWrongState);  // slot 2's plate is out
+  ASSERT_EQ(store.command(C::kLabwareRemoved, 0), InstrumentError::kNone);
+  EXPECT_EQ(store.state(), S::kIdle);
+  EXPECT_EQ(store.slots_full(), 0b1000u);
+  EXPECT_EQ(store.command(C::kPrepareForInput, 0, 3), InstrumentError::kNoSuchPosition);  // full
+  ASSERT_EQ(store.command(C::kPrepareForInput, 0, 0), InstrumentError::kNone);
+  ASSERT_EQ(store.command(C::kLabwareDelivered, 0), InstrumentError::kNone);
+  EXPECT_EQ(store.state(), S::kIdle);  // into slot 0; the nest is free again
+  EXPECT_EQ(store.slots_full(), 0b1001u);
+  EXPECT_EQ(store.command(C::kStartRun, 0), InstrumentError::kWrongState);  // a store does not run
+}
+
+TEST(SimInstrument, AProcessorHasPositionZeroOnly) {
+  SimInstrument sealer(60.0);
+  EXPECT_EQ(sealer.command(C::kPrepareForInput, 0, 1), InstrumentError::kNoSuchPosition);
+  EXPECT_EQ(sealer.state(), S::kIdle);
+  EXPECT_EQ(sealer.command(C::kPrepareForInput, 0, 0), InstrumentError::kNone);
+}
+
 NestPocket nest() {
   NestPocket n;
   n.T_world_nest = Eigen::Isometry3d(Eigen::Translation3d(0.5, 0.1, 0.2)) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ());
