@@ -32,8 +32,10 @@ namespace {
 
 bool is_store(const InstrumentConfig& inst) { return inst.kind != InstrumentKind::kProcessor; }
 
-// The checks and the slots left to choose, for a file or a generated batch alike.
-void check_and_fill(BatchConfig& batch, const LabConfig& lab) {
+}  // namespace
+
+// The checks and the slots left to choose, for a file, a generated or a resumed batch alike.
+void check_batch(BatchConfig& batch, const LabConfig& lab) {
   if (batch.plates.empty()) throw ConfigError(batch.source, "plates", "needs at least one plate");
   if (batch.plates.size() > 64) throw ConfigError(batch.source, "plates", "at most 64 plates in one batch");
   std::set<std::string> ids;
@@ -55,9 +57,22 @@ void check_and_fill(BatchConfig& batch, const LabConfig& lab) {
       }
       if (k > 0 && p.workflow[k] == p.workflow[k - 1]) throw ConfigError(batch.source, wkey, "the plate is at " + p.workflow[k] + " already");
     }
-    const InstrumentConfig& start = lab.instrument(lab.station(p.workflow.front()).instrument);
-    if (start.kind == InstrumentKind::kDiscard)
-      throw ConfigError(batch.source, key + ".workflow[0]", "a plate cannot start in a discard (" + start.name + ")");
+    const bool done = p.stage + 1 == static_cast<int>(p.workflow.size());  // a resumed batch's finished plate
+    if (p.stage < 0 || p.stage >= static_cast<int>(p.workflow.size()) || (done && p.in_r2))
+      throw ConfigError(batch.source, key + ".stage", "outside the plate's workflow");
+    if (p.in_r2) {
+      if (p.slot >= 0) throw ConfigError(batch.source, key + ".slot", "R2 holds the plate: it has no slot");
+      for (std::size_t j = 0; j < i; ++j)
+        if (batch.plates[j].in_r2) throw ConfigError(batch.source, key, "R2 holds " + batch.plates[j].id + " already");
+      continue;
+    }
+    const std::string start_station = p.workflow[static_cast<std::size_t>(p.stage)];
+    const InstrumentConfig& start = lab.instrument(lab.station(start_station).instrument);
+    if (start.kind == InstrumentKind::kDiscard && !done)
+      throw ConfigError(batch.source, key + ".workflow[" + std::to_string(p.stage) + "]",
+                        "a plate cannot start in a discard (" + start.name + ")");
+    if (p.needs_run && is_store(start))
+      throw ConfigError(batch.source, key + ".needs_run", start.name + " is a store: it runs nothing");
     std::set<int>& used = taken[start.name];
     if (!is_store(start)) {
       if (p.slot >= 0) throw ConfigError(batch.source, key + ".slot", start.name + " is a processor: its one site has no slots");
@@ -72,7 +87,8 @@ void check_and_fill(BatchConfig& batch, const LabConfig& lab) {
   }
   for (std::size_t i = 0; i < batch.plates.size(); ++i) {  // the slots left to choose, lowest free first
     BatchPlateConfig& p = batch.plates[i];
-    const InstrumentConfig& start = lab.instrument(lab.station(p.workflow.front()).instrument);
+    if (p.in_r2) continue;
+    const InstrumentConfig& start = lab.instrument(lab.station(p.workflow[static_cast<std::size_t>(p.stage)]).instrument);
     if (!is_store(start) || p.slot >= 0) continue;
     std::set<int>& used = taken[start.name];
     int k = 0;
@@ -84,6 +100,8 @@ void check_and_fill(BatchConfig& batch, const LabConfig& lab) {
     p.slot = k;
   }
 }
+
+namespace {
 
 BatchConfig parse(const YamlReader& root, const LabConfig& lab) {
   BatchConfig batch;
@@ -111,13 +129,36 @@ BatchConfig parse(const YamlReader& root, const LabConfig& lab) {
     p.slot = static_cast<int>(slot);
     batch.plates.push_back(std::move(p));
   }
-  check_and_fill(batch, lab);
+  check_batch(batch, lab);
   return batch;
 }
 
 }  // namespace
 
 BatchConfig load_batch_config(const std::string& path, const LabConfig& lab) { return parse(YamlReader::from_file(path), lab); }
+
+BatchConfig batch_config_from_json_text(const std::string& json_text, const std::string& label, const LabConfig& lab) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(json_text);  // JSON is YAML
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(label, "", std::string("not JSON: ") + e.what());
+  }
+  if (node.IsScalar()) {
+    long n = 0;
+    try {
+      n = node.as<long>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(label, "", "a plate count (1 .. 64) or {\"plates\": [...]}");
+    }
+    if (n < 1 || n > 64) throw ConfigError(label, "", "a batch of 1 .. 64 plates");
+    BatchConfig b = protocol_batch_config(lab, static_cast<int>(n));
+    b.source = label;
+    return b;
+  }
+  if (!node.IsMap()) throw ConfigError(label, "", "a plate count (1 .. 64) or {\"plates\": [...]}");
+  return parse(YamlReader::from_text(json_text, label), lab);
+}
 
 BatchConfig load_batch_config_text(const std::string& text, const std::string& label, const LabConfig& lab) {
   return parse(YamlReader::from_text(text, label), lab);
@@ -133,7 +174,7 @@ BatchConfig protocol_batch_config(const LabConfig& lab, int count) {
     std::snprintf(id, sizeof(id), "P%03d", i);
     batch.plates.push_back({id, route, -1});
   }
-  check_and_fill(batch, lab);
+  check_batch(batch, lab);
   return batch;
 }
 

@@ -19,6 +19,12 @@ struct BatchPlateConfig {
   std::string id;
   std::vector<std::string> workflow;  // station names; the lab's protocol's when the file names none
   int slot = -1;                      // in its first station's store; -1: the lowest one free
+  // A batch resumed part way (the service's resume, from custody): the plate is at
+  // workflow[stage] (in `slot` there; the last stage: it is done), or R2 holds it on its
+  // way from workflow[stage] on.
+  int stage = 0;
+  bool in_r2 = false;
+  bool needs_run = false;  // at a processor whose run for it was never started
 };
 
 struct BatchConfig {
@@ -38,5 +44,10 @@ BatchConfig load_batch_config(const std::string& path, const LabConfig& lab);
 BatchConfig load_batch_config_text(const std::string& text, const std::string& label, const LabConfig& lab);
 // `count` plates P001, P002, ... on the lab's protocol (1 .. 64).
 BatchConfig protocol_batch_config(const LabConfig& lab, int count);
+// A batch as JSON (the service's job API): an integer N is protocol_batch_config's N, an
+// object is a batch file's document ({"plates": [...]}); errors name `label`'s keys.
+BatchConfig batch_config_from_json_text(const std::string& json_text, const std::string& label, const LabConfig& lab);
+// The checks of a resumed batch (stages, R2) and the slots left to fill; throws ConfigError.
+void check_batch(BatchConfig& batch, const LabConfig& lab);
 
 }  // namespace platehand::config

@@ -36,7 +36,8 @@ scheduler::Batch scheduler_batch(const config::BatchConfig& batch, const schedul
 std::vector<executor::PlateCustody> start_custody(const config::BatchConfig& batch, const config::LabConfig& lab) {
   std::vector<executor::PlateCustody> out;
   for (const config::BatchPlateConfig& p : batch.plates)
-    out.push_back({p.id, lab.station(p.workflow.front()).instrument, p.slot < 0 ? 0 : p.slot});
+    out.push_back({p.id, p.in_r2 ? std::string() : lab.station(p.workflow[static_cast<std::size_t>(p.stage)]).instrument,
+                   p.in_r2 || p.slot < 0 ? 0 : p.slot});
   return out;
 }
 
@@ -86,6 +87,16 @@ BatchRecord run_batch(executor::StationExecutor& ex, const config::LabConfig& la
   scheduler::LabState state = scheduler::initial_state(model, plan_batch);
   state.now_s = ex.now_s();
   for (scheduler::PlateState& p : state.plates) p.ready_s = state.now_s;
+  // A resumed batch: each plate where it got to (one may be in R2, on its way on).
+  int held = -1;
+  for (std::size_t i = 0; i < batch.plates.size(); ++i) {
+    const config::BatchPlateConfig& p = batch.plates[i];
+    if (p.stage == 0 && !p.in_r2) continue;
+    --state.occupancy[static_cast<std::size_t>(plan_batch.plates[i].route[0])];
+    state.plates[i].stage = p.stage;
+    if (p.in_r2) held = static_cast<int>(i);
+    else ++state.occupancy[static_cast<std::size_t>(plan_batch.plates[i].route[static_cast<std::size_t>(p.stage)])];
+  }
   scheduler::ActionTimeEstimator estimator(times);
   std::string last_station;
 
@@ -100,6 +111,54 @@ BatchRecord run_batch(executor::StationExecutor& ex, const config::LabConfig& la
     out.steps.push_back(std::move(rec));
     return ok;
   };
+
+  // A resumed batch's plates whose run was never started where they stand: started first.
+  for (std::size_t i = 0; i < batch.plates.size(); ++i) {
+    if (!batch.plates[i].needs_run) continue;
+    const std::string station = batch.plates[i].workflow[static_cast<std::size_t>(batch.plates[i].stage)];
+    StepRecord run = ex.start_run({station, config::StepAction::kRun}, static_cast<int>(i), state.plates[i].ready_s);
+    run.plate = out.plates[i].id;
+    if (!finish_step(std::move(run))) {
+      out.end_s = ex.now_s();
+      return out;
+    }
+  }
+  // The plate R2 holds goes to its next station first: the scheduler had reserved it.
+  if (held >= 0) {
+    const auto p = static_cast<std::size_t>(held);
+    const scheduler::SiteIndex to = plan_batch.plates[p].route[static_cast<std::size_t>(state.plates[p].stage) + 1];
+    if (state.occupancy[static_cast<std::size_t>(to)] >= model.sites[static_cast<std::size_t>(to)].capacity) {
+      out.failure = "refused to start: R2 holds " + out.plates[p].id + " for " + model.sites[static_cast<std::size_t>(to)].name +
+                    ", which is full";
+      return out;
+    }
+    ExecutedTransfer done;
+    done.plate = held;
+    done.from = "R2";
+    done.to = model.sites[static_cast<std::size_t>(to)].name;
+    done.start_s = done.arrive_s = done.ready_s = done.pick_end_s = ex.now_s();
+    StepRecord place = ex.do_step({done.to, config::StepAction::kPlace}, held, progress, out.plates[p].id);
+    out.plates[p].last_place_s = place.start_s + place.duration_s;
+    if (!finish_step(std::move(place))) {
+      out.end_s = ex.now_s();
+      return out;
+    }
+    done.end_s = done.run_end_s = ex.now_s();
+    if (lab.instrument(lab.station(done.to).instrument).kind == config::InstrumentKind::kProcessor) {
+      StepRecord run = ex.start_run({done.to, config::StepAction::kRun}, held, done.run_end_s);
+      run.plate = out.plates[p].id;
+      if (!finish_step(std::move(run))) {
+        out.end_s = ex.now_s();
+        return out;
+      }
+    }
+    out.transfers.push_back(done);
+    ++state.plates[p].stage;
+    state.plates[p].ready_s = done.run_end_s;
+    ++state.occupancy[static_cast<std::size_t>(to)];
+    state.now_s = ex.now_s();
+    state.robot_site = to;
+  }
 
   while (true) {
     if (ex.stop_requested()) {

@@ -76,7 +76,11 @@ CustodyState CustodyJournal::replay(const std::string& text, std::uint64_t* good
     st.last_seq = j.value("seq", st.last_seq + 1);
     st.last_event = j.value("event", "");
     st.last_time_utc = j.value("time", "");
-    if (j.contains("plate_at")) st.plate_at = j["plate_at"].get<std::string>();
+    if (j.contains("plate") && j["plate"].is_string() && j.contains("plate_at") && j["plate_at"].is_string())
+      st.plates[j["plate"].get<std::string>()] = {j["plate_at"].get<std::string>(), j.value("stage", 0),
+                                                  st.last_event == "run_started"};
+    else if (j.contains("plate_at") && j["plate_at"].is_string())
+      st.plate_at = j["plate_at"].get<std::string>();
     if (st.last_event == "job_started") st.open_job = j.value("job", "");
     if (st.last_event == "job_finished" && j.value("job", "") == st.open_job) st.open_job.clear();
     pos = nl + 1;
@@ -117,6 +121,10 @@ void CustodyJournal::append(CustodyRecord r) {
   r.time_utc = now_utc();
   nlohmann::json j = {{"seq", r.seq}, {"time", r.time_utc}, {"event", r.event}, {"plate_at", r.plate_at}};
   if (!r.job.empty()) j["job"] = r.job;
+  if (!r.plate.empty()) {
+    j["plate"] = r.plate;
+    j["stage"] = r.stage;
+  }
   if (!r.at.empty()) j["at"] = r.at;
   if (r.score >= 0) j["score"] = r.score;
   if (!r.outcome.empty()) j["outcome"] = r.outcome;
@@ -137,7 +145,8 @@ void CustodyJournal::append(CustodyRecord r) {
   state_.last_seq = r.seq;
   state_.last_event = r.event;
   state_.last_time_utc = r.time_utc;
-  state_.plate_at = r.plate_at;
+  if (!r.plate.empty()) state_.plates[r.plate] = {r.plate_at, r.stage, r.event == "run_started"};
+  else state_.plate_at = r.plate_at;
   if (r.event == "job_started") state_.open_job = r.job;
   if (r.event == "job_finished" && r.job == state_.open_job) state_.open_job.clear();
 }

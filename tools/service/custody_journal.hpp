@@ -6,6 +6,7 @@
 // Non-RT.
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 
 namespace platehand::app {
@@ -18,13 +19,25 @@ struct CustodyRecord {
   std::string event;
   std::string at;              // the instrument it happened at
   std::string plate_at;        // where the plate is after this record: an instrument, "R2" or "none"
+  // A batch's plate: its id, and `plate_at` is that plate's place ("instrument" or
+  // "instrument[slot]" or "R2"), `stage` the index in its workflow of where it is (or, in
+  // R2, of where it came from). Records without a plate are the one-plate jobs'.
+  std::string plate;
+  int stage = -1;
   double score = -1.0;         // placements judged by a referee
   std::string outcome;         // the step's or the job's outcome
   std::string detail;
 };
 
+struct BatchPlatePlace {
+  std::string at;   // "instrument", "instrument[slot]" or "R2"
+  int stage = 0;    // in the plate's workflow
+  bool ran = false; // the instrument's run for it there was started (event run_started)
+};
+
 struct CustodyState {
   std::string plate_at;        // "" while the journal is empty (nothing known: the lab's start)
+  std::map<std::string, BatchPlatePlace> plates;  // a batch's plates, by id, as last journalled
   std::string open_job;        // a job started and never finished: interrupted
   std::string last_event;
   std::string last_time_utc;

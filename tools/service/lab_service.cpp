@@ -285,6 +285,42 @@ void LabService::controller_main() {
   }
 }
 
+void LabService::run_batch_job(Job& job, const ProgressFn& progress, const std::function<void(const StepRecord&)>& after_step,
+                               JobState& outcome) {
+  // Each plate's start, journalled before anything moves.
+  for (const fsm::executor::PlateCustody& c : fsm::batch::start_custody(*job.batch, lab_)) {
+    CustodyRecord r;
+    r.job = job.id;
+    r.event = "in_batch";
+    r.plate = c.id;
+    for (const auto& p : job.batch->plates)
+      if (p.id == c.id) r.stage = p.stage;
+    const bool store = !c.held() && lab_.instrument(c.instrument).kind != config::InstrumentKind::kProcessor;
+    r.plate_at = c.held() ? "R2" : store ? c.instrument + "[" + std::to_string(c.position) + "]" : c.instrument;
+    journal(r);
+  }
+  fsm::scheduler::ActionTimes times;  // the robot's, as this service has measured them so far
+  {
+    const std::lock_guard lock(mutex_);
+    times = action_times_.estimate();
+  }
+  fsm::batch::BatchRecord b = session_->run_batch(*job.batch, job.policy, progress, session_->has_world(), after_step, times);
+  const std::lock_guard lock(mutex_);
+  if (!b.completed) {
+    const bool safe_stop = !b.steps.empty() && b.steps.back().outcome == fsm::executor::StepOutcome::kSafeStop;
+    if (job.abort.load()) outcome = stop_requested_.load() ? JobState::kInterrupted : JobState::kAborted;
+    else outcome = JobState::kFailed;
+    job.failure = b.failure;
+    if (safe_stop && !job.abort.load()) {
+      fault_cause_ = b.failure;
+      fault_acknowledged_ = false;
+    }
+  }
+  job.batch_record = std::move(b);
+  job.current_steps.clear();  // the batch record holds them
+  persist_jobs_locked();
+}
+
 void LabService::run_job(Job& job) {
   {
     const std::lock_guard lock(mutex_);
@@ -293,8 +329,10 @@ void LabService::run_job(Job& job) {
     persist_jobs_locked();
   }
   events_.publish("job", {{"id", job.id}, {"state", to_string(JobState::kRunning)}});
-  log(LogLevel::kInfo, "job " + job.id + " started: " + job.protocol_name + ", " + std::to_string(job.runs) + " run(s), " +
-                           fsm::to_string(job.strategy));
+  log(LogLevel::kInfo, "job " + job.id + " started: " + job.protocol_name + ", " +
+                           (job.batch ? std::to_string(job.batch->plates.size()) + " plate(s), " + fsm::scheduler::to_string(job.policy)
+                                      : std::to_string(job.runs) + " run(s)") +
+                           ", " + fsm::to_string(job.strategy));
   CustodyRecord started;
   started.job = job.id;
   started.event = "job_started";
@@ -311,38 +349,39 @@ void LabService::run_job(Job& job) {
     session_->faults().marker_never_visible = test_faults_.marker_never_visible;  // tests; cleared by an ack
   }
   JobState outcome = JobState::kDone;
-  for (int run = 0; run < job.runs; ++run) {
+  int run = 0;
+  const ProgressFn progress = [&](const fsm::executor::Progress& p) {
+    {
+      const std::lock_guard lock(mutex_);
+      current_station_ = p.station;
+      current_action_ = config::to_string(p.action);
+      current_state_ = p.state;
+    }
+    events_.publish("progress", {{"job", job.id}, {"run", job.batch ? p.run : run + 1}, {"station", p.station},
+                                 {"action", config::to_string(p.action)}, {"state", p.state}, {"line", fsm::executor::to_text(p)}});
+  };
+  const std::function<void(const StepRecord&)> after_step = [&](const StepRecord& step) {
+    if (job.batch) journal_batch_step(job, step);
+    else journal_step(job, step);
+    {
+      const std::lock_guard lock(mutex_);
+      if (step.action == config::StepAction::kPlace)
+        placements_by_outcome_[step.outcome == fsm::executor::StepOutcome::kNone ? "unknown" : fsm::executor::to_string(step.outcome)]++;
+      for (const auto& r : step.recoveries) recoveries_by_kind_[r]++;
+      if (action_lab_) action_times_.observe(*action_lab_, step, last_visited_station_);
+      if (step.action != config::StepAction::kRun) last_visited_station_ = step.station;
+      job.current_steps.push_back(step);  // the status lists it at once, and the history keeps it
+      persist_jobs_locked();
+    }
+    events_.publish("step", {{"job", job.id}, {"run", job.batch ? step.run + 1 : run + 1}, {"step", step_json(step)}});
+  };
+  if (job.batch) run_batch_job(job, progress, after_step, outcome);
+  for (run = 0; run < (job.batch ? 0 : job.runs); ++run) {
     {
       const std::lock_guard lock(mutex_);
       current_run_ = run + 1;
     }
-    const RunRecord rec = session_->run_steps(
-        job.steps, run,
-        [&](const fsm::executor::Progress& p) {
-          {
-            const std::lock_guard lock(mutex_);
-            current_station_ = p.station;
-            current_action_ = config::to_string(p.action);
-            current_state_ = p.state;
-          }
-          events_.publish("progress", {{"job", job.id}, {"run", run + 1}, {"station", p.station}, {"action", config::to_string(p.action)},
-                                       {"state", p.state}, {"line", fsm::executor::to_text(p)}});
-        },
-        [&](const StepRecord& step) {
-          journal_step(job, step);
-          {
-            const std::lock_guard lock(mutex_);
-            if (step.action == config::StepAction::kPlace)
-              placements_by_outcome_[step.outcome == fsm::executor::StepOutcome::kNone ? "unknown"
-                                                                                       : fsm::executor::to_string(step.outcome)]++;
-            for (const auto& r : step.recoveries) recoveries_by_kind_[r]++;
-            if (action_lab_) action_times_.observe(*action_lab_, step, last_visited_station_);
-            if (step.action != config::StepAction::kRun) last_visited_station_ = step.station;
-            job.current_steps.push_back(step);  // the status lists it at once, and the history keeps it
-            persist_jobs_locked();
-          }
-          events_.publish("step", {{"job", job.id}, {"run", run + 1}, {"step", step_json(step)}});
-        });
+    const RunRecord rec = session_->run_steps(job.steps, run, progress, after_step);
     {
       const std::lock_guard lock(mutex_);
       job.records.push_back(rec);

@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "config/batch_config.hpp"
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "fsm/scheduler/action_times.hpp"
@@ -115,6 +116,11 @@ class LabService {
     std::string failure;
     std::vector<StepRecord> current_steps;  // the run under way: its steps so far
     std::atomic<int> abort{0};
+    // A batch job (POST {"batch": ...}): its plates and their workflows (a resumed one's
+    // where each plate had got to), scheduled by `policy`; `steps` and `runs` are unused.
+    std::optional<config::BatchConfig> batch;
+    fsm::scheduler::Policy policy = fsm::scheduler::Policy::kDispatch;
+    std::optional<fsm::batch::BatchRecord> batch_record;  // once it ran
   };
   // The job history in the state dir (jobs.json, written whole and renamed into place):
   // the last kJobsKept jobs and the next id, so ids are never reused and an interrupted job
@@ -129,6 +135,12 @@ class LabService {
   void controller_main();
   void run_job(Job& job);
   void journal_step(Job& job, const StepRecord& rec);
+  void journal_batch_step(Job& job, const StepRecord& rec);  // a batch plate's place, from the executor's custody
+  void run_batch_job(Job& job, const ProgressFn& progress, const std::function<void(const StepRecord&)>& after_step,
+                     JobState& outcome);
+  nlohmann::json batch_json_locked(const Job& job) const;  // the plates of a batch job, where custody has them
+  // What a failed, aborted or interrupted batch left: each plate where the journal has it.
+  config::BatchConfig batch_left_locked(const Job& job) const;
   void journal(CustodyRecord r);         // takes mutex_
   void journal_locked(CustodyRecord r);  // caller holds mutex_
   void do_reload();

@@ -125,6 +125,62 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
   }
 }
 
+void LabService::journal_batch_step(Job& job, const StepRecord& rec) {
+  if (rec.plate.empty()) return;
+  if (rec.action == config::StepAction::kRun) {  // moves no plate; a resumed batch must know it started
+    if (!rec.ok) return;
+    const std::lock_guard lock(mutex_);
+    const auto it = journal_->state().plates.find(rec.plate);
+    if (it == journal_->state().plates.end()) return;
+    CustodyRecord r;
+    r.job = job.id;
+    r.plate = rec.plate;
+    r.event = "run_started";
+    r.at = rec.instrument;
+    r.plate_at = it->second.at;
+    r.stage = it->second.stage;
+    journal_locked(r);
+    return;
+  }
+  // Where the controller's custody has the plate now (it moved it only as far as it sensed).
+  const fsm::executor::PlateCustody* c = nullptr;
+  for (const auto& k : session_->custody())
+    if (k.id == rec.plate) c = &k;
+  if (!c) return;
+  CustodyRecord r;
+  r.job = job.id;
+  r.plate = rec.plate;
+  r.at = rec.instrument;
+  r.outcome = fsm::executor::to_string(rec.outcome);
+  r.score = rec.score;
+  r.detail = rec.error;
+  int stage = 0;
+  std::vector<std::string> workflow;
+  for (const auto& p : job.batch->plates)
+    if (p.id == rec.plate) workflow = p.workflow;
+  {
+    const std::lock_guard lock(mutex_);
+    const auto it = journal_->state().plates.find(rec.plate);
+    if (it != journal_->state().plates.end()) stage = it->second.stage;
+  }
+  if (c->held()) {
+    r.plate_at = "R2";
+    r.event = rec.action == config::StepAction::kPick ? "picked" : "held_in_r2";
+  } else {
+    const bool store = lab_.instrument(c->instrument).kind != config::InstrumentKind::kProcessor;
+    r.plate_at = store ? c->instrument + "[" + std::to_string(c->position) + "]" : c->instrument;
+    r.event = rec.action == config::StepAction::kPick ? "parked" : "placed";
+    // Its stage: the next station of its workflow at that instrument.
+    for (std::size_t k = static_cast<std::size_t>(stage); k < workflow.size(); ++k)
+      if (lab_.station(workflow[k]).instrument == c->instrument) {
+        stage = static_cast<int>(k);
+        break;
+      }
+  }
+  r.stage = stage;
+  journal(r);
+}
+
 ApiAnswer LabService::resolve_custody(const std::string& text) {
   nlohmann::json body;
   try {

@@ -10,6 +10,44 @@
 
 namespace platehand::app {
 
+namespace {
+// A batch in the job history: every plate with its workflow, slot and how far it got.
+nlohmann::json batch_to_json(const config::BatchConfig& b) {
+  nlohmann::json plates = nlohmann::json::array();
+  for (const auto& p : b.plates)
+    plates.push_back({{"id", p.id}, {"workflow", p.workflow}, {"slot", p.slot}, {"stage", p.stage}, {"in_r2", p.in_r2},
+                      {"needs_run", p.needs_run}});
+  return {{"plates", plates}};
+}
+
+std::optional<config::BatchConfig> batch_from_json(const nlohmann::json& j, const config::LabConfig& lab) {
+  if (!j.is_object() || !j.contains("plates") || !j["plates"].is_array()) return std::nullopt;
+  config::BatchConfig b;
+  b.source = "jobs.json";
+  for (const auto& pj : j["plates"]) {
+    if (!pj.is_object() || !pj.contains("id") || !pj["id"].is_string() || !pj.contains("workflow") || !pj["workflow"].is_array())
+      return std::nullopt;
+    config::BatchPlateConfig p;
+    p.id = pj["id"].get<std::string>();
+    for (const auto& w : pj["workflow"]) {
+      if (!w.is_string()) return std::nullopt;
+      p.workflow.push_back(w.get<std::string>());
+    }
+    p.slot = pj.value("slot", -1);
+    p.stage = pj.value("stage", 0);
+    p.in_r2 = pj.value("in_r2", false);
+    p.needs_run = pj.value("needs_run", false);
+    b.plates.push_back(std::move(p));
+  }
+  try {
+    config::check_batch(b, lab);
+  } catch (const config::ConfigError&) {
+    return std::nullopt;  // a lab that changed under it: the batch is not resumable
+  }
+  return b;
+}
+}  // namespace
+
 const char* to_string(JobState s) noexcept {
   switch (s) {
     case JobState::kQueued: return "queued";
@@ -64,6 +102,17 @@ void LabService::load_jobs() {
         job->steps.push_back(ps);
       }
     if (!steps_ok) continue;
+    if (jj.contains("batch")) {
+      job->batch = batch_from_json(jj["batch"], lab_);
+      if (!job->batch) continue;
+      if (jj.value("schedule", "dispatch") == "sequential") job->policy = fsm::scheduler::Policy::kSequential;
+      if (jj.contains("batch_steps") && jj["batch_steps"].is_array()) {
+        fsm::batch::BatchRecord rec;
+        for (const auto& st : jj["batch_steps"]) rec.steps.push_back(step_from_json(st));
+        rec.completed = job->state == JobState::kDone;
+        job->batch_record = std::move(rec);
+      }
+    }
     if (jj.contains("runs") && jj["runs"].is_array())
       for (const auto& rj : jj["runs"]) {
         RunRecord r;
@@ -142,13 +191,32 @@ ApiAnswer LabService::submit(const std::string& text) {
   };
   if (!body.is_object()) return bad("", "the body must be a JSON object");
   for (const auto& [key, value] : body.items())
-    if (key != "protocol" && key != "runs" && key != "strategy")
-      return bad(key, "unknown field (allowed: protocol, runs, strategy)");
+    if (key != "protocol" && key != "runs" && key != "strategy" && key != "batch" && key != "schedule")
+      return bad(key, "unknown field (allowed: protocol, runs, strategy, batch, schedule)");
+  if (body.contains("batch") && (body.contains("protocol") || body.contains("runs")))
+    return bad("batch", "a batch names its plates' workflows: give it without protocol and runs");
+  if (body.contains("schedule") && !body.contains("batch")) return bad("schedule", "only with a batch");
   auto job = std::make_shared<Job>();
   {
     const std::lock_guard lock(mutex_);
+    if (body.contains("batch")) {
+      try {
+        job->batch = config::batch_config_from_json_text(body["batch"].dump(), "batch", lab_);
+      } catch (const config::ConfigError& e) {
+        return bad(e.key().empty() ? "batch" : "batch." + e.key(), e.reason());
+      }
+      const nlohmann::json schedule = body.value("schedule", nlohmann::json("dispatch"));
+      if (!schedule.is_string() || (schedule.get<std::string>() != "dispatch" && schedule.get<std::string>() != "sequential"))
+        return bad("schedule", "must be dispatch or sequential");
+      job->policy = schedule.get<std::string>() == "sequential" ? fsm::scheduler::Policy::kSequential : fsm::scheduler::Policy::kDispatch;
+      job->protocol_name = "batch";
+      if (journal_->state().plate_at == "R2" || session_->plate_in_gripper())
+        return api_error(409, "custody_conflict", "R2 holds a plate: a batch starts with R2 empty (POST /api/v1/custody/resolve)");
+    }
     const nlohmann::json protocol = body.value("protocol", nlohmann::json("cmc"));
-    if (protocol.is_string()) {
+    if (job->batch) {
+      // its plates and workflows are the batch's
+    } else if (protocol.is_string()) {
       if (protocol.get<std::string>() != "cmc") return bad("protocol", "must be \"cmc\" (the lab's protocol) or a list of steps");
       job->steps = lab_.protocol;
       job->protocol_name = "cmc";
@@ -188,7 +256,7 @@ ApiAnswer LabService::submit(const std::string& text) {
                                                                       " jobs, its limit");
     // Custody: the first run must start where the plate is believed to be (later runs
     // start from a fresh plate in storage, as `run --runs N` does).
-    if (queue_.empty() && !current_) {
+    if (queue_.empty() && !current_ && !job->batch) {
       const std::string conflict = custody_conflict(job->steps);
       if (!conflict.empty()) {
         const auto& cs = journal_->state();
@@ -233,6 +301,24 @@ nlohmann::json LabService::job_json(const Job& job) const {
   nlohmann::json j = {{"id", job.id}, {"state", to_string(job.state)}, {"protocol", job.protocol_name}, {"steps", protocol},
                       {"runs_requested", job.runs}, {"strategy", fsm::to_string(job.strategy)}, {"runs", runs},
                       {"submitted_unix", job.submitted_unix}};
+  if (job.batch) {
+    j["batch"] = batch_to_json(*job.batch);
+    j["schedule"] = fsm::scheduler::to_string(job.policy);
+    j["plates"] = batch_json_locked(job);
+    if (job.batch_record) {
+      nlohmann::json steps = nlohmann::json::array();
+      for (const auto& s : job.batch_record->steps) steps.push_back(step_json(s));
+      j["batch_steps"] = steps;
+      if (job.batch_record->end_s > job.batch_record->start_s) {
+        j["makespan_s"] = job.batch_record->makespan_s();
+        j["plates_per_hour"] = job.batch_record->plates_per_hour();
+      }
+    } else if (!job.current_steps.empty()) {
+      nlohmann::json steps = nlohmann::json::array();
+      for (const auto& s : job.current_steps) steps.push_back(step_json(s));
+      j["batch_steps"] = steps;
+    }
+  }
   if (job.started_unix > 0) j["started_unix"] = job.started_unix;
   if (job.finished_unix > 0) j["finished_unix"] = job.finished_unix;
   if (!job.failure.empty()) j["failure"] = job.failure;
@@ -280,6 +366,33 @@ ApiAnswer LabService::resume_job(const std::string& id) {
       return api_error(409, "faulted", "acknowledge the fault first: " + fault_cause_);
     if (queue_.size() >= options_.queue_capacity)
       return api_error(429, "queue_full", "the queue is full");
+    if (old.batch) {
+      auto job = std::make_shared<Job>();
+      job->protocol_name = "resume of " + id;
+      job->strategy = old.strategy;
+      job->policy = old.policy;
+      try {
+        job->batch = batch_left_locked(old);
+      } catch (const config::ConfigError& e) {
+        return api_error(409, "not_resumable", std::string("what job '") + id + "' left cannot run: " + e.what());
+      }
+      bool left = false;
+      for (const auto& p : job->batch->plates) left = left || p.stage + 1 < static_cast<int>(p.workflow.size());
+      if (!left) return api_error(409, "nothing_left", "job '" + id + "' left nothing undone");
+      enqueue_locked(job);
+      resumed = job;
+      persist_jobs_locked();
+    }
+  }
+  if (resumed) {
+    work_.notify_all();
+    events_.publish("job", {{"id", resumed->id}, {"state", to_string(JobState::kQueued)}, {"resumes", id}});
+    log(LogLevel::kInfo, "batch job " + id + " resumed as " + resumed->id);
+    return {202, {{"id", resumed->id}, {"state", to_string(JobState::kQueued)}, {"resumes", id}, {"href", "/api/v1/jobs/" + resumed->id}}};
+  }
+  {
+    const std::lock_guard lock(mutex_);
+    const Job& old = *jobs_.at(id);
     // What is left: the last run from its failed (or next) step, then the runs not started.
     std::size_t done_steps = 0;
     if (!old.records.empty()) {
@@ -324,6 +437,48 @@ ApiAnswer LabService::resume_job(const std::string& id) {
   events_.publish("job", {{"id", resumed->id}, {"state", to_string(JobState::kQueued)}, {"resumes", id}});
   log(LogLevel::kInfo, "job " + id + " resumed as " + resumed->id + " (" + std::to_string(resumed->steps.size()) + " steps)");
   return {202, {{"id", resumed->id}, {"state", to_string(JobState::kQueued)}, {"resumes", id}, {"href", "/api/v1/jobs/" + resumed->id}}};
+}
+
+config::BatchConfig LabService::batch_left_locked(const Job& job) const {
+  config::BatchConfig left;
+  left.source = "the journal";
+  const auto& places = journal_->state().plates;
+  for (const auto& p : job.batch->plates) {
+    config::BatchPlateConfig q = p;
+    const auto it = places.find(p.id);
+    if (it != places.end()) {
+      q.stage = it->second.stage;
+      q.in_r2 = it->second.at == "R2";
+      q.needs_run = !q.in_r2 && !it->second.ran && q.stage > 0 && q.stage + 1 < static_cast<int>(q.workflow.size()) &&
+                    lab_.instrument(lab_.station(q.workflow[static_cast<std::size_t>(q.stage)]).instrument).kind ==
+                        config::InstrumentKind::kProcessor;
+      q.slot = -1;
+      if (const auto open = it->second.at.find('['); !q.in_r2 && open != std::string::npos)
+        q.slot = std::atoi(it->second.at.c_str() + open + 1);
+    }
+    left.plates.push_back(std::move(q));
+  }
+  config::check_batch(left, lab_);
+  return left;
+}
+
+nlohmann::json LabService::batch_json_locked(const Job& job) const {
+  nlohmann::json out = nlohmann::json::array();
+  const auto& places = journal_->state().plates;
+  for (const auto& p : job.batch->plates) {
+    std::string at;
+    int stage = p.stage;
+    if (const auto it = places.find(p.id); it != places.end() && job.state != JobState::kQueued) {
+      at = it->second.at;
+      stage = it->second.stage;
+    }
+    const bool done = stage + 1 == static_cast<int>(p.workflow.size()) && at != "R2" && !at.empty();
+    nlohmann::json j = {{"id", p.id}, {"at", at.empty() ? nlohmann::json(nullptr) : nlohmann::json(at)}, {"stage", stage},
+                        {"workflow", p.workflow}, {"done", done}};
+    if (!done && stage + 1 < static_cast<int>(p.workflow.size())) j["next"] = p.workflow[static_cast<std::size_t>(stage) + 1];
+    out.push_back(j);
+  }
+  return out;
 }
 
 }  // namespace platehand::app

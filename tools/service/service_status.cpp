@@ -175,11 +175,37 @@ nlohmann::json LabService::status() {
         e["run"] = r.index + 1;
         recent_steps.push_back(e);
       }
+    if (shown->batch_record)
+      for (const auto& st : shown->batch_record->steps) {
+        nlohmann::json e = step_json(st);
+        e["run"] = st.run + 1;  // the plate's number in the batch
+        recent_steps.push_back(e);
+      }
     for (const auto& st : shown->current_steps) {  // the run under way, as its steps finish
       nlohmann::json e = step_json(st);
-      e["run"] = static_cast<int>(shown->records.size()) + 1;
+      e["run"] = shown->batch ? st.run + 1 : static_cast<int>(shown->records.size()) + 1;
       recent_steps.push_back(e);
     }
+  }
+  // A batch under way (or the last one): every plate's place, and the robot's queue (each
+  // plate not done with its next move, furthest along first: what the scheduler chooses from).
+  const Job* batch_job = current_ && current_->batch ? current_.get() : nullptr;
+  for (auto it = job_order_.rbegin(); !batch_job && !current_ && it != job_order_.rend(); ++it)
+    if (jobs_.at(*it)->batch) batch_job = jobs_.at(*it).get();
+  if (batch_job) {
+    const nlohmann::json plates = batch_json_locked(*batch_job);
+    nlohmann::json queue = nlohmann::json::array();
+    for (const auto& p : plates)
+      if (!p["done"].get<bool>() && p.contains("next"))
+        queue.push_back({{"plate", p["id"]}, {"from", p["at"]}, {"to", p["next"]}, {"stage", p["stage"]}});
+    std::stable_sort(queue.begin(), queue.end(),
+                     [](const nlohmann::json& a, const nlohmann::json& b) { return a["stage"].get<int>() > b["stage"].get<int>(); });
+    if (batch_job->state == JobState::kRunning && !current_station_.empty())
+      queue.insert(queue.begin(), {{"now", true}, {"station", current_station_}, {"action", current_action_}, {"state", current_state_}});
+    j["batch"] = {{"job", batch_job->id}, {"state", to_string(batch_job->state)}, {"schedule", fsm::scheduler::to_string(batch_job->policy)},
+                  {"plates", plates}, {"robot_queue", queue}};
+  } else {
+    j["batch"] = nullptr;
   }
   j["recent_steps"] = recent_steps;
   j["last_station"] = recent_steps.empty() ? nlohmann::json(nullptr) : recent_steps.back()["station"];

@@ -203,16 +203,30 @@ RunRecord LabSession::run_steps(const std::vector<config::ProtocolStep>& steps, 
 void LabSession::idle(double seconds) { link_->hold_for(seconds); }
 
 fsm::batch::BatchRecord LabSession::run_batch(const config::BatchConfig& batch, fsm::scheduler::Policy policy,
-                                              const ProgressFn& progress, bool put_plates) {
+                                              const ProgressFn& progress, bool put_plates,
+                                              const std::function<void(const StepRecord&)>& after_step,
+                                              const fsm::scheduler::ActionTimes& times) {
   apply_fault_script();
   if (world_ && put_plates) {
     world_->remove_plate();
+    std::string held;
     for (const fsm::executor::PlateCustody& p : fsm::batch::start_custody(batch, lab_)) {
+      if (p.held()) {
+        held = p.id;
+        continue;
+      }
       const bool store = lab_.instrument(p.instrument).kind != config::InstrumentKind::kProcessor;
       world_->add_plate(p.id, p.instrument, store ? p.position : -1);
     }
+    if (!held.empty()) {  // fingers closing, then the plate between them (as an operator hands it over)
+      world_->add_plate_in_r2(held);
+      if (!executor_->assume_plate_in_gripper()) throw std::runtime_error("fixture: R2 did not grip plate " + held);
+    }
   }
-  return fsm::batch::run_batch(*executor_, lab_, batch, policy, {}, progress, [this](StepRecord& rec) { judge(rec); });
+  return fsm::batch::run_batch(*executor_, lab_, batch, policy, times, progress, [this, &after_step](StepRecord& rec) {
+    judge(rec);
+    if (after_step) after_step(rec);
+  });
 }
 
 RunRecord LabSession::run_protocol(int run_index, const ProgressFn& progress) {

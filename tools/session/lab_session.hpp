@@ -60,8 +60,10 @@ class LabSession {
   // puts the batch's plates where the batch says they start (the lab emptied first;
   // `put_plates` false leaves the world as a test arranged it) and scores every
   // placement; with platehand hil's world they must be there already.
+  // `after_step` sees each judged step before the next starts (the service journals custody).
   fsm::batch::BatchRecord run_batch(const config::BatchConfig& batch, fsm::scheduler::Policy policy, const ProgressFn& progress = {},
-                                    bool put_plates = true);
+                                    bool put_plates = true, const std::function<void(const StepRecord&)>& after_step = {},
+                                    const fsm::scheduler::ActionTimes& times = {});
   // Lets loop time pass with nothing requested (an idle service): under the virtual clock
   // it grants `seconds` of cycles, under the real clock it just waits.
   void idle(double seconds);
@@ -108,6 +110,7 @@ class LabSession {
   fsm::Strategy strategy() const noexcept { return executor_->strategy(); }
   void set_strategy(fsm::Strategy s) noexcept { executor_->set_strategy(s); }
   bool plate_in_gripper() const noexcept { return executor_->plate_in_gripper(); }
+  const std::vector<fsm::executor::PlateCustody>& custody() const noexcept { return executor_->custody(); }
   const config::LabConfig& lab() const noexcept { return lab_; }
   // The referee's world; a std::logic_error when it is platehand hil's (drivers.instruments: hil).
   drivers::sim::SimWorld& world() { return need_world("world"); }

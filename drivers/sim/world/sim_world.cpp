@@ -307,6 +307,21 @@ void SimWorld::add_plate(const std::string& id, const std::string& instrument, i
   select_cell_plate_locked();
 }
 
+void SimWorld::add_plate_in_r2(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sync_locked();
+  for (const SimPlate& p : plates_) {
+    if (p.id == id) throw std::invalid_argument("sim world: plate " + id + " is already in the lab");
+    if (p.location.kind == PlateLocation::Kind::kR2) throw std::invalid_argument("sim world: R2 holds plate " + p.id + " already");
+  }
+  SimPlate p;
+  p.id = id;
+  p.location = {PlateLocation::Kind::kR2, {}, -1};
+  plates_.push_back(p);
+  cell_plate_ = static_cast<int>(plates_.size()) - 1;
+  push_edit(SceneEdit::Kind::kPlateIntoR2);
+}
+
 void SimWorld::put_plate_in_r2() {
   remove_plate();
   std::lock_guard<std::mutex> lock(mutex_);

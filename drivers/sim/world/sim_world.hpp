@@ -119,6 +119,7 @@ class SimWorld {
   // std::invalid_argument naming what is wrong: a duplicate id, an unknown instrument, a
   // slot out of range or taken, a nest that holds a plate.
   void add_plate(const std::string& id, const std::string& instrument, int slot);
+  void add_plate_in_r2(const std::string& id);  // between R2's fingers (close them first); none there yet
   PlateLocation plate_location();                    // the first plate's (nowhere: none)
   PlateLocation plate_location(const std::string& id);
   std::vector<SimPlate> plates();

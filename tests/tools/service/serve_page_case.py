@@ -86,11 +86,23 @@ def case_page():
     # wide one column that fits its width.
     check_layout(page_layout(chromium, svc.url, 1280, 800), 1280, 800, one_screen=True)
     check_layout(page_layout(chromium, svc.url, 800, 1280), 800, 1280, one_screen=False)
+    # A batch: every plate's place on the page, still on one screen.
+    code, text = svc.request("POST", "/api/v1/jobs", {"batch": 2})
+    if code != 202:
+        fail("POST a batch job: %s %s" % (code, text))
+    batch_id = json.loads(text)["id"]
+    if wait_job(svc, batch_id)["state"] != "done":
+        fail("the batch job did not complete")
+    dom = subprocess.run(common + ["--dump-dom", svc.url + "/"], capture_output=True, text=True, timeout=120).stdout
+    for want in ("batch " + batch_id + " (dispatch, done)", "P001 done at discard[0]", "P002 done at discard[1]"):
+        if want not in dom:
+            fail("status page DOM lacks %r after the batch:\n%s" % (want, dom[:3000]))
+    check_layout(page_layout(chromium, svc.url, 1280, 800), 1280, 800, one_screen=True)
     svc.stop()
     # After a restart the robot is still drawn where it last was.
     svc2 = Service(state)
     svc2.wait_up()
     check_layout(page_layout(chromium, svc2.url, 1280, 800), 1280, 800, one_screen=True)
     svc2.stop()
-    print("page: DOM shows the station, state and step outcomes; laid out on one 1280x800 screen and in one column at "
-          "800 px, checked by element boxes; screenshot %s" % shot)
+    print("page: DOM shows the station, state and step outcomes, and a batch's plates; laid out on one 1280x800 screen and "
+          "in one column at 800 px, checked by element boxes; screenshot %s" % shot)
