@@ -20,7 +20,9 @@ constexpr const char* kHelp =
     "usage: platehand ctl [--url URL] [--token-file FILE] [--json] <command>\n"
     "  status                      the service's state, drivers, loop, current job and custody\n"
     "  submit [--protocol cmc|STEPS] [--runs N] [--strategy VL|CV|CV+TF] [--wait]\n"
+    "  submit --plates N [--schedule dispatch|sequential] [--strategy ...] [--wait]\n"
     "                              STEPS is station:action,... (for example storage:pick,plate_sealer:place);\n"
+    "                              --plates N: a batch of N plates on the lab's protocol, scheduled;\n"
     "                              --wait follows the job to its end (exit 0 done, 1 otherwise)\n"
     "  job ID                      one job's steps, outcomes and times (as run --json)\n"
     "  watch [--job ID]            the event stream; with --job, until that job ends\n"
@@ -150,7 +152,7 @@ int cmd_ctl(const Argv& argv) {
   // `ctl [global options] <command> [its args]`, options in any place: a value option takes
   // the next word; the first other word is the command, the second its argument (an ID).
   static const std::vector<std::string> kValueOptions = {"--url", "--token-file", "--protocol", "--runs",
-                                                         "--strategy", "--job", "--plate-at"};
+                                                         "--strategy", "--job", "--plate-at", "--plates", "--schedule"};
   std::string command, positional;
   Argv options;
   for (std::size_t i = 0; i < argv.size(); ++i) {
@@ -169,7 +171,7 @@ int cmd_ctl(const Argv& argv) {
   }
   if (command.empty()) throw UsageError(std::string("ctl needs a command\n") + kHelp);
   const Args args(options, {"--json", "--wait"},
-                  {"--url", "--token-file", "--protocol", "--runs", "--strategy", "--job", "--plate-at"});
+                  {"--url", "--token-file", "--protocol", "--runs", "--strategy", "--job", "--plate-at", "--plates", "--schedule"});
   Target t;
   t.url = args.text("--url", t.url);
   const char* state_env = std::getenv("STATE_DIRECTORY");
@@ -209,9 +211,16 @@ int cmd_ctl(const Argv& argv) {
   }
   if (command == "submit") {
     need_token();
-    nlohmann::json body = {{"runs", args.integer("--runs", 1, 1, 100)}, {"strategy", args.text("--strategy", "CV+TF")}};
+    nlohmann::json body = {{"strategy", args.text("--strategy", "CV+TF")}};
     const std::string protocol = args.text("--protocol", "cmc");
-    if (protocol == "cmc") {
+    if (args.has("--plates")) {
+      if (args.has("--protocol") || args.has("--runs")) throw UsageError("--plates: a batch runs the lab's protocol once per plate");
+      body["batch"] = args.integer("--plates", 1, 1, 64);
+      if (args.has("--schedule")) body["schedule"] = args.text("--schedule", "dispatch");
+    } else if (args.has("--schedule")) {
+      throw UsageError("--schedule: only with --plates");
+    } else if (protocol == "cmc") {
+      body["runs"] = args.integer("--runs", 1, 1, 100);
       body["protocol"] = "cmc";
     } else {
       nlohmann::json steps = nlohmann::json::array();
@@ -226,6 +235,7 @@ int cmd_ctl(const Argv& argv) {
         pos = comma + 1;
       }
       body["protocol"] = steps;
+      body["runs"] = args.integer("--runs", 1, 1, 100);
     }
     const auto r = client.Post("/api/v1/jobs", headers(t), body.dump(), "application/json");
     if (!r) no_service(t, r.error());

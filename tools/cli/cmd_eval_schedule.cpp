@@ -16,6 +16,7 @@
 #include "fsm/scheduler/schedule.hpp"
 #include "tools/session/records_json.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/batch_tables.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/schedule_gantt.hpp"
 
@@ -133,36 +134,15 @@ int cmd_eval_schedule(const Argv& argv) {
       std::snprintf(title, sizeof title, "%d plates, sequential: %.1f min", n, sequential.makespan_s / 60);
       write_gantt_png(stem + "_sequential.png", model, batch, sequential, title);
     }
-    report["batches"].push_back({{"plates", n},
-                                 {"dispatch", result_json(model, dispatch)},
-                                 {"sequential", result_json(model, sequential)},
-                                 {"lower_bound_s", bound.makespan_s},
-                                 {"bound_binding", bound.binding},
-                                 {"bound_parts", {{"robot_s", bound.robot_s}, {"critical_path_s", bound.critical_path_s}}},
-                                 {"ratio_to_bound", dispatch.makespan_s / bound.makespan_s},
-                                 {"speedup_over_sequential", sequential.makespan_s / dispatch.makespan_s},
-                                 {"speedup_the_bound_allows", sequential.makespan_s / bound.makespan_s}});
+    report["batches"].push_back(batch_comparison_json(n, result_json(model, dispatch), result_json(model, sequential), bound,
+                                                      dispatch.makespan_s, sequential.makespan_s));
   }
   if (!out.empty()) {
     std::ofstream(out + "/results.json") << report.dump(2) << "\n";
     std::ofstream md(out + "/report.md");
     md << "# eval schedule\n\n" << lab.source << ", localize " << mode
        << ", on the scheduler's timing model (docs/scheduling.md).\n\n"
-          "| plates | makespan (min) | plates/h | sequential (min) | speedup | the bound allows | bound (min) | binding | ratio |\n"
-          "|---|---|---|---|---|---|---|---|---|\n";
-    for (const auto& b : report["batches"]) {
-      char row[400];
-      std::snprintf(row, sizeof row, "| %d | %.1f | %.2f | %.1f | %.2fx | %.2fx | %.1f | %s | %.3f |\n", b["plates"].get<int>(),
-                    b["dispatch"]["makespan_s"].get<double>() / 60, b["dispatch"]["plates_per_hour"].get<double>(),
-                    b["sequential"]["makespan_s"].get<double>() / 60, b["speedup_over_sequential"].get<double>(),
-                    b["speedup_the_bound_allows"].get<double>(), b["lower_bound_s"].get<double>() / 60,
-                    b["bound_binding"].get<std::string>().c_str(), b["ratio_to_bound"].get<double>());
-      md << row;
-    }
-    md << "\nGantt charts: ";
-    for (const auto& b : report["batches"])
-      md << "[" << b["plates"].get<int>() << " plates](gantt_" << b["plates"].get<int>() << "_dispatch.png) ";
-    md << "(and `_sequential.png`).\n";
+       << batch_table_markdown(report["batches"], false) << "\nGantt charts: " << gantt_links_markdown(report["batches"]);
     if (!md) throw std::runtime_error("cannot write " + out + "/report.md");
   }
   if (args.flag("--json")) {
@@ -174,14 +154,7 @@ int cmd_eval_schedule(const Argv& argv) {
               "re-dock drive %.1f s\n",
               measured_visits > 0 ? ("from " + std::to_string(measured_visits) + " measured visits").c_str() : "built-in", t.dock_s,
               t.marker_look_s, t.touch_s, t.pick_s, t.place_s, t.retract_s, t.drive_overhead_s, t.redock_drive_s);
-  std::printf("  %6s %12s %10s %12s %10s %9s %-28s %8s\n", "plates", "makespan", "plates/h", "sequential", "speedup", "bound",
-              "binding", "ratio");
-  for (const auto& b : report["batches"])
-    std::printf("  %6d %10.1f m %10.2f %10.1f m %9.2fx %7.1f m %-28s %8.3f\n", b["plates"].get<int>(),
-                b["dispatch"]["makespan_s"].get<double>() / 60, b["dispatch"]["plates_per_hour"].get<double>(),
-                b["sequential"]["makespan_s"].get<double>() / 60, b["speedup_over_sequential"].get<double>(),
-                b["lower_bound_s"].get<double>() / 60, b["bound_binding"].get<std::string>().c_str(),
-                b["ratio_to_bound"].get<double>());
+  print_batch_table(report["batches"]);
   const auto& last = report["batches"].back();
   std::printf("  utilisation at %d plates:", last["plates"].get<int>());
   for (const auto& [name, u] : last["dispatch"]["utilisation"].items()) std::printf(" %s %.2f", name.c_str(), u.get<double>());

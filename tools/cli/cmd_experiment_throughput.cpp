@@ -16,6 +16,7 @@
 #include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/batch_report.hpp"
+#include "tools/cli/batch_tables.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/schedule_gantt.hpp"
 #include "tools/cli/stop_signal.hpp"
@@ -92,18 +93,7 @@ void write_report(const std::filesystem::path& out, const nlohmann::json& report
   md << "# experiment throughput\n\n`" << report["command_line"].get<std::string>() << "` (seed " << report["seed"].get<std::uint64_t>()
      << ", " << report["lab"].get<std::string>()
      << "): batches of the lab's protocol run on the simulated robot, every placement judged by the referee.\n\n"
-        "| plates | makespan (min) | plates/h | sequential (min) | speedup | the bound allows | bound (min) | binding | ratio | "
-        "placements below 1 |\n|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const auto& b : report["batches"]) {
-    char row[400];
-    std::snprintf(row, sizeof row, "| %d | %.1f | %.2f | %.1f | %.2fx | %.2fx | %.1f | %s | %.3f | %zu |\n", b["plates"].get<int>(),
-                  b["dispatch"]["makespan_s"].get<double>() / 60, b["dispatch"]["plates_per_hour"].get<double>(),
-                  b["sequential"]["makespan_s"].get<double>() / 60, b["speedup_over_sequential"].get<double>(),
-                  b["speedup_the_bound_allows"].get<double>(), b["lower_bound_s"].get<double>() / 60,
-                  b["bound_binding"].get<std::string>().c_str(), b["ratio_to_bound"].get<double>(),
-                  b["dispatch"]["placements_below_1"].size() + b["sequential"]["placements_below_1"].size());
-    md << row;
-  }
+     << batch_table_markdown(report["batches"], true);
   md << "\nUtilisation (dispatch) and each plate's mean time in the lab:\n\n| plates |";
   const auto& first = report["batches"].front()["dispatch"]["utilisation"];
   for (const auto& [name, u] : first.items()) md << " " << name << " |";
@@ -130,10 +120,8 @@ void write_report(const std::filesystem::path& out, const nlohmann::json& report
                 mn["dock"].get<double>(), mn["marker_look"].get<double>(), mn["touch"].get<double>(), mn["pick"].get<double>(),
                 mn["place"].get<double>(), mn["retract"].get<double>(), mn["drive_overhead"].get<double>(),
                 mn["redock_drive"].get<double>());
-  md << line << "\nGantt charts (robot row and one per instrument; grey: the robot waits for a run): ";
-  for (const auto& b : report["batches"])
-    md << "[" << b["plates"].get<int>() << " plates](gantt_" << b["plates"].get<int>() << "_dispatch.png) ";
-  md << "(and `_sequential.png`).\n";
+  md << line << "\nGantt charts (robot row and one per instrument; grey: the robot waits for a run): "
+     << gantt_links_markdown(report["batches"]);
   if (!md) throw std::runtime_error("cannot write " + (out / "report.md").string());
 }
 
@@ -212,15 +200,8 @@ int experiment_throughput(const Argv& argv) {
     write_gantt_png(stem + "_sequential.png", bound_model, sb, as_schedule(q.record, bound_model), title);
     all_good = all_good && d.record.completed && q.record.completed && batch_placements_below_one(d.record).empty() &&
                batch_placements_below_one(q.record).empty();
-    report["batches"].push_back({{"plates", counts[i]},
-                                 {"dispatch", measured_json(d, base_model)},
-                                 {"sequential", measured_json(q, base_model)},
-                                 {"lower_bound_s", bound.makespan_s},
-                                 {"bound_binding", bound.binding},
-                                 {"bound_parts", {{"robot_s", bound.robot_s}, {"critical_path_s", bound.critical_path_s}}},
-                                 {"ratio_to_bound", d.record.makespan_s() / bound.makespan_s},
-                                 {"speedup_over_sequential", q.record.makespan_s() / d.record.makespan_s()},
-                                 {"speedup_the_bound_allows", q.record.makespan_s() / bound.makespan_s}});
+    report["batches"].push_back(batch_comparison_json(counts[i], measured_json(d, base_model), measured_json(q, base_model), bound,
+                                                      d.record.makespan_s(), q.record.makespan_s()));
   }
   write_report(out, report);
   if (args.flag("--json")) {
@@ -228,14 +209,7 @@ int experiment_throughput(const Argv& argv) {
   } else {
     std::printf("experiment throughput: %s, seed %llu, localize %s (measured on the simulated robot)\n",
                 report["lab"].get<std::string>().c_str(), static_cast<unsigned long long>(seed), report["localize"].get<std::string>().c_str());
-    std::printf("  %6s %12s %10s %12s %10s %9s %-28s %8s\n", "plates", "makespan", "plates/h", "sequential", "speedup", "bound",
-                "binding", "ratio");
-    for (const auto& b : report["batches"])
-      std::printf("  %6d %10.1f m %10.2f %10.1f m %9.2fx %7.1f m %-28s %8.3f\n", b["plates"].get<int>(),
-                  b["dispatch"]["makespan_s"].get<double>() / 60, b["dispatch"]["plates_per_hour"].get<double>(),
-                  b["sequential"]["makespan_s"].get<double>() / 60, b["speedup_over_sequential"].get<double>(),
-                  b["lower_bound_s"].get<double>() / 60, b["bound_binding"].get<std::string>().c_str(),
-                  b["ratio_to_bound"].get<double>());
+    print_batch_table(report["batches"]);
     std::printf("  %s\n", all_good ? "every batch completed, every placement scored 1"
                                    : "NOT every batch completed with every placement at 1: see results.json");
   }

@@ -192,6 +192,12 @@ def case_api():
     r = ctl("submit", "--protocol", "storage:pick,nowhere:place")
     if r.returncode != 1 or "unknown station 'nowhere'" not in r.stderr or "(protocol[1].station)" not in r.stderr:
         fail("ctl submit with a bad station keeps the field: %d %s" % (r.returncode, r.stderr))
+    r = ctl("submit", "--plates", "2", "--schedule", "fastest")
+    if r.returncode != 1 or "(schedule)" not in r.stderr:
+        fail("ctl submit --plates with a bad --schedule keeps the field: %d %s" % (r.returncode, r.stderr))
+    r = ctl("submit", "--plates", "2", "--runs", "2")
+    if r.returncode != 2 or "--plates" not in r.stderr:
+        fail("ctl submit --plates --runs: %d %s" % (r.returncode, r.stderr))
     # A short job, followed with SSE to done.
     events = urllib.request.urlopen(svc.url + "/api/v1/events", timeout=60)
     code, text = svc.request("POST", "/api/v1/jobs", {"protocol": SHORT, "strategy": "CV+TF"})

@@ -234,7 +234,7 @@ elif CASE == "mir_abort":
     expect_safe_stop("faults:\n  - {on: plate_storage.labware_removed, mir_abort: {}}\n", ["abort"])
 elif CASE == "ft_stop":
     # Mid-touch at the storage (touches 9-36 s): no plate in R2 yet, it stays in storage.
-    expect_safe_stop("faults:\n  - {at_s: 20, ft_stop: {ms: 0}}\n", ["stale"], plate_at="plate_storage")
+    expect_safe_stop("faults:\n  - {at_s: 20, ft_stop: {ms: 0}}\n", ["stale"], plate_at="plate_storage[0]")  # still in its slot: never presented
 elif CASE == "gripper":
     expect_safe_stop("faults:\n  - {on: plate_sealer.prepare_for_input, gripper_timeout: {arm: r2, ms: 60000}}\n",
                      # R2 watches its gripper every cycle while it carries the plate: it stops
