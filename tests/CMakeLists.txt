@@ -71,6 +71,8 @@ platehand_test(service_test tools/service/custody_journal_test.cpp
   LIBS platehand_service LABELS unit)
 platehand_test(lab_service_test tools/service/lab_service_test.cpp
   LIBS platehand_service LABELS concurrency)
+platehand_test(lab_service_batch_test tools/service/lab_service_batch_test.cpp
+  LIBS platehand_service LABELS service)
 platehand_test(bringup_test tools/bringup/device_table_test.cpp
   LIBS platehand_bringup LABELS unit)
 platehand_test(cycle_test tools/session/determinism_test.cpp

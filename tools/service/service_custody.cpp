@@ -208,6 +208,19 @@ ApiAnswer LabService::resolve_custody(const std::string& text) {
     journal_locked(closed);
   }
   journal_locked(r);
+  // A batch's plate custody had in R2: the operator's word about R2 covers it too.
+  std::vector<std::pair<std::string, int>> held;
+  for (const auto& [plate, place] : journal_->state().plates)
+    if (place.at == "R2" && at != "R2") held.emplace_back(plate, place.stage);
+  for (const auto& [plate, stage] : held) {
+    CustodyRecord gone;
+    gone.event = "resolved";
+    gone.plate = plate;
+    gone.stage = stage;
+    gone.plate_at = "none";
+    gone.detail = "operator: R2 holds no plate";
+    journal_locked(gone);
+  }
   custody_resolved_ = true;  // the controller thread tells the session before the next job
   work_.notify_all();
   return {200, {{"plate_at", at}}};

@@ -210,8 +210,13 @@ ApiAnswer LabService::submit(const std::string& text) {
         return bad("schedule", "must be dispatch or sequential");
       job->policy = schedule.get<std::string>() == "sequential" ? fsm::scheduler::Policy::kSequential : fsm::scheduler::Policy::kDispatch;
       job->protocol_name = "batch";
-      if (journal_->state().plate_at == "R2" || session_->plate_in_gripper())
-        return api_error(409, "custody_conflict", "R2 holds a plate: a batch starts with R2 empty (POST /api/v1/custody/resolve)");
+      // By the journal (the controller thread owns the session): R2 must be empty.
+      std::string held = journal_->state().plate_at == "R2" ? std::string("the plate") : std::string();
+      for (const auto& [plate, place] : journal_->state().plates)
+        if (place.at == "R2") held = "plate " + plate;
+      if (!held.empty())
+        return api_error(409, "custody_conflict", "R2 holds " + held + ": a batch starts with R2 empty (resume the batch it belongs to, "
+                                                  "or POST /api/v1/custody/resolve)");
     }
     const nlohmann::json protocol = body.value("protocol", nlohmann::json("cmc"));
     if (job->batch) {
