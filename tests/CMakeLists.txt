@@ -79,7 +79,11 @@ platehand_test(cycle_test tools/session/determinism_test.cpp
   LIBS platehand_session LABELS unit)
 
 if(PLATEHAND_BUILD_VISION)
-  platehand_test(lab_test tools/session/lab_session_test.cpp tools/session/lab_batch_test.cpp LIBS platehand_session LABELS lab)
+  platehand_test(lab_test tools/session/lab_session_test.cpp tools/session/lab_batch_refusal_test.cpp LIBS platehand_session LABELS lab)
+  # Whole batches of plates: 70-300 s each under ASan, over the executor, world and batch
+  # code that lab_test's and the refusal tests' runs cover there (label scenario: the
+  # release suite runs them, the sanitizer stage leaves them out).
+  platehand_test(lab_batch_test tools/session/lab_batch_test.cpp LIBS platehand_session LABELS scenario)
   platehand_test(stag_test geometry/stag_test.cpp LIBS platehand_session LABELS unit)
   if(PLATEHAND_BUILD_VISION_SWEEPS)
     platehand_test(vision_test geometry/marker_test.cpp LIBS platehand_session platehand_drivers_opencv_camera LABELS vision)
