@@ -84,10 +84,12 @@ endif()
 file(READ ${SOURCE_DIR}/../config/default/robot.yaml robot)
 string(REPLACE "clock: virtual" "clock: real" robot "${robot}")
 # The simulated controllers share this loaded 2-core machine with the loop and the other
-# tests: their world thread has gaps a robot controller's own computer does not (up to
-# 30 ms measured), so the stream's stale bound is 50 ms here, as platehand hil writes it.
-string(REPLACE "  r1: {type: sim}" "  r1: {type: abb_egm, peer: sim, params: {stale_after_ms: 50}}" robot "${robot}")
-string(REPLACE "  r2: {type: sim}" "  r2: {type: abb_egm, peer: sim, params: {stale_after_ms: 50}}" robot "${robot}")
+# tests: their world thread, at normal priority, has gaps a robot controller's own
+# computer does not (up to 30 ms measured alone; beyond 50 ms beside a virtual-clock
+# session's flat-out RT thread, which failed a fresh-clone run at 3fe9c4c), so the
+# stream's stale bound is 150 ms here. The bound itself is the hil.* and driver tests'.
+string(REPLACE "  r1: {type: sim}" "  r1: {type: abb_egm, peer: sim, params: {stale_after_ms: 150}}" robot "${robot}")
+string(REPLACE "  r2: {type: sim}" "  r2: {type: abb_egm, peer: sim, params: {stale_after_ms: 150}}" robot "${robot}")
 string(REPLACE "  r1_gripper: {type: sim}" "  r1_gripper: {type: onrobot, peer: sim, params: {model: 2fg7}}" robot "${robot}")
 string(REPLACE "  r2_gripper: {type: sim}" "  r2_gripper: {type: onrobot, peer: sim, params: {model: rg2}}" robot "${robot}")
 string(REPLACE "  base: {type: sim}" "  base: {type: mir, peer: sim, params: {user: platehand, password: platehand}}" robot "${robot}")
