@@ -125,7 +125,7 @@ set_tests_properties(cli.experiment_stats PROPERTIES LABELS "cli;scenario")
 
 # Hardware in the loop end to end: platehand hil serving the world on every wire, platehand
 # run driving it from another process, each case in a network namespace of its own.
-foreach(case e2e recover mir_abort ft_stop gripper kill holding)
+foreach(case e2e recover mir_abort ft_stop gripper kill holding batch)
   add_test(NAME hil.${case}
            COMMAND unshare -n ${CMAKE_CURRENT_SOURCE_DIR}/tools/in_netns.sh /usr/bin/python3
                    ${CMAKE_CURRENT_SOURCE_DIR}/drivers/sim/hil/hil_test.py $<TARGET_FILE:platehand> ${PROJECT_SOURCE_DIR}

@@ -9,10 +9,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "config/batch_config.hpp"
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/sim/world/sim_params.hpp"
 #include "drivers/sim/hil/hil_world.hpp"
+#include "fsm/batch/batch_runner.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
@@ -23,7 +25,7 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand hil [--lab FILE] [--config FILE] [--seed S] [--faults FILE] [--write-robot FILE]\n"
-    "                     [--duration S] [--json]\n"
+    "                     [--duration S] [--plates N | --batch FILE] [--json]\n"
     "  Hardware in the loop: runs the simulated world (the lab's instruments and plate, both arms, the\n"
     "  grippers, the wrist camera, the base) in this process on the real clock and serves each device on its\n"
     "  real wire: EGM (UDP) for R1 and R2, the Robotous RFT on a CAN bus, Modbus TCP for the OnRobot 2FG7\n"
@@ -45,7 +47,10 @@ constexpr const char* kHelp =
     "  The world's truth is the lab file with each instrument off by a seeded error, uniform within\n"
     "  sim.hil.map_error_mm (3) in x and y and map_error_deg (1) in yaw, as a real lab map is approximate;\n"
     "  the report says each instrument's error (truth_error).\n"
-    "  Defaults: the built-in lab and robot.yaml, --seed sim.seed (1), no faults, no --duration.\n";
+    "  --plates N or --batch FILE: the world starts with a batch's plates where it says they start (P001 ...\n"
+    "  in storage slots 0 ..., or the batch file's ids and slots), for `platehand run` with the same batch.\n"
+    "  Defaults: the built-in lab and robot.yaml, --seed sim.seed (1), no faults, no --duration, one plate\n"
+    "  (P001) in storage's slot 0.\n";
 
 void write_file_atomically(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp";
@@ -60,7 +65,7 @@ void write_file_atomically(const std::string& path, const std::string& text) {
 
 int cmd_hil(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--lab", "--config", "--seed", "--faults", "--write-robot", "--duration"});
+  const Args args(argv, {"--json"}, {"--lab", "--config", "--seed", "--faults", "--write-robot", "--duration", "--plates", "--batch"});
   const std::string robot_path = args.text("--config", "");
   const config::RobotConfig robot = robot_path.empty() ? config::default_robot_config() : config::load_robot_config(robot_path);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
@@ -71,8 +76,22 @@ int cmd_hil(const Argv& argv) {
   std::vector<drivers::sim::HilFault> faults;
   if (args.has("--faults")) faults = drivers::sim::load_hil_faults(args.text("--faults", ""), lab);
   const bool json = args.flag("--json");
+  if (args.has("--plates") && args.has("--batch")) throw UsageError("--plates and --batch: give one of them");
+  std::vector<drivers::sim::HilPlate> plates;
+  if (args.has("--plates") || args.has("--batch")) {
+    const config::BatchConfig batch = args.has("--plates")
+                                          ? config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)))
+                                          : config::load_batch_config(args.text("--batch", ""), lab);
+    for (const fsm::executor::PlateCustody& c : fsm::batch::start_custody(batch, lab)) {
+      if (c.held())
+        throw UsageError(std::string(args.has("--plates") ? "--plates" : "--batch") + ": plate " + c.id +
+                         " starts in R2, which platehand hil's world cannot start with");
+      const bool store = lab.instrument(c.instrument).kind != config::InstrumentKind::kProcessor;
+      plates.push_back({c.id, c.instrument, store ? c.position : -1});
+    }
+  }
 
-  drivers::sim::HilWorld world(robot, lab, seed, endpoints, faults);
+  drivers::sim::HilWorld world(robot, lab, seed, endpoints, faults, plates);
   std::FILE* info = json ? stderr : stdout;
   std::fprintf(info, "platehand hil: serving the simulated world (lab %s, seed %llu)\n", lab.source.c_str(),
                static_cast<unsigned long long>(seed));
@@ -108,11 +127,16 @@ int cmd_hil(const Argv& argv) {
   } else {
     std::printf("referee: %zu placement(s)\n", report["placements"].size());
     for (const auto& p : report["placements"])
-      std::printf("  %-20s score %.1f (%s)  dx %+.2f mm  dy %+.2f mm  dyaw %+.2f deg\n",
-                  p["instrument"].get<std::string>().c_str(), p["score"].get<double>(), p["outcome"].get<std::string>().c_str(),
+      std::printf("  %-6s %-20s score %.1f (%s)  dx %+.2f mm  dy %+.2f mm  dyaw %+.2f deg\n",
+                  p["plate"].get<std::string>().c_str(), p["instrument"].get<std::string>().c_str(), p["score"].get<double>(), p["outcome"].get<std::string>().c_str(),
                   p["dx_mm"].get<double>(), p["dy_mm"].get<double>(), p["dyaw_deg"].get<double>());
     if (report["placements"].empty()) std::printf("  no placement happened: exit 1\n");
-    std::printf("  plate now: %s\n", report["plate_location"].get<std::string>().c_str());
+    if (report["plates"].size() > 1) {
+      for (const auto& p : report["plates"])
+        std::printf("  plate %s now: %s\n", p["id"].get<std::string>().c_str(), p["at"].get<std::string>().c_str());
+    } else {
+      std::printf("  plate now: %s\n", report["plate_location"].get<std::string>().c_str());
+    }
     for (const auto& [name, e] : report["truth_error"].items())
       std::printf("  truth of %-18s off the lab file by %+.2f, %+.2f mm, %+.2f deg\n", name.c_str(), e["dx_mm"].get<double>(),
                   e["dy_mm"].get<double>(), e["dyaw_deg"].get<double>());

@@ -42,6 +42,8 @@ constexpr const char* kHelp =
     "  batch file names (ids, workflows, start slots; docs/scheduling.md). The scheduler picks each next\n"
     "  transfer so that the instruments run in parallel (--schedule dispatch, the default) or runs one plate\n"
     "  after another (--schedule sequential, the baseline); the summary gives the makespan and plates/h.\n"
+    "  Against platehand hil, start it with the same --plates N or --batch FILE (it puts those plates in its\n"
+    "  stores); the batch is refused before anything moves when a store's report of its slots disagrees.\n"
     "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF.\n";
 }  // namespace
 
@@ -142,9 +144,6 @@ int cmd_run(const Argv& argv) {
   else if (args.has("--batch")) batch = config::load_batch_config(args.text("--batch", ""), lab);
   else check_protocol_custody(lab);
   const long runs = batch_mode ? 1 : args.integer("--runs", 1, 1, 1000);
-  if (batch_mode && bringup::world_is_remote(robot))
-    throw UsageError(std::string(args.has("--plates") ? "--plates" : "--batch") +
-                     ": with drivers.instruments: hil the plates are platehand hil's, which starts one plate in storage");
   if (runs > 1 && bringup::world_is_remote(robot))
     throw UsageError("--runs: with drivers.instruments: hil the plate is platehand hil's, which starts one run's plate "
                      "in storage; run once per platehand hil");

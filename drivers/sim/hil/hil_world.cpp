@@ -103,7 +103,7 @@ class HilWorld::WorldCycle final : public rt::LockstepParticipant {
 };
 
 HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed,
-                   const HilEndpoints& endpoints, std::vector<HilFault> faults)
+                   const HilEndpoints& endpoints, std::vector<HilFault> faults, const std::vector<HilPlate>& plates)
     : robot_(robot), lab_(lab), endpoints_(endpoints), devices_(std::make_unique<Devices>()), faults_(std::move(faults)) {
   world_ = std::make_unique<drivers::sim::SimWorld>(drivers::sim::parse_sim_params(robot_), lab_, seed, clock_);
   drivers::sim::SimCell& cell = world_->cell();
@@ -125,7 +125,11 @@ HilWorld::HilWorld(const config::RobotConfig& robot, const config::LabConfig& la
     world_->set_instrument_pose(i.name, T_map_true);
     truth_error_[i.name] = {{"dx_mm", dx * 1e3}, {"dy_mm", dy * 1e3}, {"dyaw_deg", geometry::rad_to_deg(dyaw)}};
   }
-  if (const auto* storage = lab_.storage()) world_->put_plate_in(storage->name);
+  if (plates.empty()) {
+    if (const auto* storage = lab_.storage()) world_->put_plate_in(storage->name);
+  } else {
+    for (const HilPlate& p : plates) world_->add_plate(p.id, p.instrument, p.slot);  // throws naming a bad place
+  }
 
   Devices& d = *devices_;
   auto egm = [&](drivers::sim::ArmId arm, int port) {
@@ -315,7 +319,8 @@ nlohmann::json HilWorld::report() {
   nlohmann::json placements = nlohmann::json::array();
   for (const auto& p : world_->placements()) {
     const auto& o = p.outcome;
-    placements.push_back({{"instrument", p.instrument},
+    placements.push_back({{"plate", p.plate},
+                          {"instrument", p.instrument},
                           {"score", o.score},
                           {"outcome", o.label()},
                           {"dx_mm", o.dx_m * 1e3},
@@ -345,6 +350,9 @@ nlohmann::json HilWorld::report() {
   nlohmann::json j;
   j["placements"] = placements;
   j["plate_location"] = world_->plate_location().text();
+  nlohmann::json plates = nlohmann::json::array();  // every plate's place at the end, by id
+  for (const SimPlate& p : world_->plates()) plates.push_back({{"id", p.id}, {"at", p.location.text()}});
+  j["plates"] = plates;
   j["truth_error"] = truth_error_;  // each instrument's true pose against the lab file
   j["faults_fired"] = fired_;
   j["world_loop"] = {{"cycles", stats.cycles}, {"missed_cycles", stats.missed_cycles}, {"longest_gap_us", stats.longest_gap_us}};

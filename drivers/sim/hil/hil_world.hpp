@@ -43,10 +43,19 @@ class MjpegServer;
 
 namespace platehand::drivers::sim {
 
+// A plate the world starts with: its id and where it stands (a store's slot, or -1 at a
+// processor's site).
+struct HilPlate {
+  std::string id;
+  std::string instrument;
+  int slot = -1;
+};
+
 class HilWorld {
  public:
+  // `plates`: the world's plates at its start; empty is one plate (P001) in storage's slot 0.
   HilWorld(const config::RobotConfig& robot, const config::LabConfig& lab, std::uint64_t seed, const HilEndpoints& endpoints,
-           std::vector<HilFault> faults);
+           std::vector<HilFault> faults, const std::vector<HilPlate>& plates = {});
   ~HilWorld();
   HilWorld(const HilWorld&) = delete;
   HilWorld& operator=(const HilWorld&) = delete;

@@ -71,11 +71,11 @@ def short_lab():
 
 
 class Hil:
-    def __init__(self, lab, faults=None, config=None):
+    def __init__(self, lab, faults=None, config=None, extra=()):
         self.robot = os.path.join(WORK, "robot.yaml")
         if os.path.exists(self.robot):
             os.remove(self.robot)
-        args = [PLATEHAND, "hil", "--lab", lab, "--write-robot", self.robot, "--json", "--seed", "1"]
+        args = [PLATEHAND, "hil", "--lab", lab, "--write-robot", self.robot, "--json", "--seed", "1"] + list(extra)
         if config:
             path = os.path.join(WORK, "hil_config.yaml")
             open(path, "w").write(config)
@@ -104,9 +104,9 @@ class Hil:
             fail("platehand hil's report is not JSON:\n" + out + open(self.err.name).read())
 
 
-def run_controller(robot, lab, watch=None):
+def run_controller(robot, lab, watch=None, extra=()):
     """platehand run against the HIL world; `watch(line, proc)` sees each progress line."""
-    args = [PLATEHAND, "run", "--config", robot, "--lab", lab, "--json", "--trace", os.path.join(WORK, "trace.txt")]
+    args = [PLATEHAND, "run", "--config", robot, "--lab", lab, "--json", "--trace", os.path.join(WORK, "trace.txt")] + list(extra)
     err_path = os.path.join(WORK, "run.stderr")
     with open(err_path, "w") as err:
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -366,6 +366,43 @@ elif CASE == "holding":
         fail("the plate was released: placements %s, plate at %s" % (hil_report["placements"], hil_report["plate_location"]))
     print("holding: the plate stayed in R2 through serve's restart, reload and reset and a new run; the run "
           "refused: " + failure)
+elif CASE == "batch":
+    # Two plates with workflows of their own across processes: platehand hil starts them where
+    # the batch file says, the controller checks each store's report of its slots against
+    # custody, and the referee judges every placement per plate.
+    lab = short_lab().replace(".yaml", "")
+    text = open(lab + ".yaml").read().replace("    run_s: 60\n", "    run_s: 3\n")  # the sealer's run: wall time
+    lab += "_batch.yaml"
+    open(lab, "w").write(text)
+    batch = os.path.join(WORK, "batch.yaml")
+    open(batch, "w").write("plates:\n"
+                           "  - {id: BC01, workflow: [storage, plate_sealer]}\n"
+                           "  - {id: BC02, slot: 3, workflow: [storage, discard]}\n")
+    hil = Hil(lab, extra=["--batch", batch])
+    code, report, err = run_controller(hil.robot, lab, extra=["--batch", batch])
+    hil_code, hil_report = hil.stop()
+    if code != 0 or not report.get("completed"):
+        fail("the batch did not complete (exit %s):\n%s" % (code, err[-3000:]))
+    placed = sorted((p["plate"], p["instrument"], p["score"]) for p in hil_report["placements"])
+    if placed != [("BC01", "plate_sealer", 1.0), ("BC02", "discard", 1.0)] or hil_code != 0:
+        fail("the referee saw %s (hil exit %s)" % (hil_report["placements"], hil_code))
+    at = {p["id"]: p["at"] for p in hil_report["plates"]}
+    if at != {"BC01": "plate_sealer", "BC02": "discard[0]"}:
+        fail("the plates did not end in discard's slots: %s" % at)
+    positions = [(s.get("plate"), s["station"], s["action"], s.get("position")) for s in report["steps"]]
+    print("batch across processes: makespan %.1f min; steps %s; plates at %s" % (
+        report.get("makespan_s", 0) / 60, positions, at))
+    # A world whose storage holds one plate (P001 in slot 0) and that batch of two: refused
+    # before anything moves, naming the slot the store reports empty.
+    hil = Hil(lab)
+    code, report, err = run_controller(hil.robot, lab, extra=["--batch", batch])
+    hil_code, hil_report = hil.stop()
+    failure = report.get("failure", "")
+    if code != 1 or "plate_storage" not in failure or "BC02" not in failure:
+        fail("a batch the store's report disagrees with was not refused naming it (exit %s): %s" % (code, failure))
+    if hil_report["placements"] or hil_report["plate_location"] != "plate_storage[0]":
+        fail("the refused batch moved a plate: %s, %s" % (hil_report["placements"], hil_report["plate_location"]))
+    print("refused: " + failure)
 else:
     fail("unknown case " + CASE)
 print("ok: " + CASE)
