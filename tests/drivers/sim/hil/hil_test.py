@@ -367,16 +367,15 @@ elif CASE == "holding":
     print("holding: the plate stayed in R2 through serve's restart, reload and reset and a new run; the run "
           "refused: " + failure)
 elif CASE == "batch":
-    # Two plates with workflows of their own across processes: platehand hil starts them where
-    # the batch file says, the controller checks each store's report of its slots against
-    # custody, and the referee judges every placement per plate.
-    lab = short_lab().replace(".yaml", "")
-    text = open(lab + ".yaml").read().replace("    run_s: 60\n", "    run_s: 3\n")  # the sealer's run: wall time
-    lab += "_batch.yaml"
-    open(lab, "w").write(text)
+    # A batch of two plates across processes: platehand hil starts them in the slots the
+    # batch file says, the controller checks each store's report of its slots against
+    # custody, and the referee judges every placement per plate. Both go from storage to
+    # discard (slots at each end; the second transfer reuses both touch poses): every second
+    # here is wall time.
+    lab = short_lab()
     batch = os.path.join(WORK, "batch.yaml")
     open(batch, "w").write("plates:\n"
-                           "  - {id: BC01, workflow: [storage, plate_sealer]}\n"
+                           "  - {id: BC01, workflow: [storage, discard]}\n"
                            "  - {id: BC02, slot: 3, workflow: [storage, discard]}\n")
     hil = Hil(lab, extra=["--batch", batch])
     code, report, err = run_controller(hil.robot, lab, extra=["--batch", batch])
@@ -384,10 +383,10 @@ elif CASE == "batch":
     if code != 0 or not report.get("completed"):
         fail("the batch did not complete (exit %s):\n%s" % (code, err[-3000:]))
     placed = sorted((p["plate"], p["instrument"], p["score"]) for p in hil_report["placements"])
-    if placed != [("BC01", "plate_sealer", 1.0), ("BC02", "discard", 1.0)] or hil_code != 0:
+    if placed != [("BC01", "discard", 1.0), ("BC02", "discard", 1.0)] or hil_code != 0:
         fail("the referee saw %s (hil exit %s)" % (hil_report["placements"], hil_code))
     at = {p["id"]: p["at"] for p in hil_report["plates"]}
-    if at != {"BC01": "plate_sealer", "BC02": "discard[0]"}:
+    if sorted(at.values()) != ["discard[0]", "discard[1]"]:
         fail("the plates did not end in discard's slots: %s" % at)
     positions = [(s.get("plate"), s["station"], s["action"], s.get("position")) for s in report["steps"]]
     print("batch across processes: makespan %.1f min; steps %s; plates at %s" % (
