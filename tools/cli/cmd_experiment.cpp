@@ -42,13 +42,15 @@ namespace {
 constexpr const char* kHelp =
     "usage: platehand experiment mockup [--reps N] [--seed S] [--out DIR] [--config FILE] [--json]\n"
     "       platehand experiment instruments [--trials N] [--seed S] [--out DIR] [--config FILE] [--lab FILE] [--json]\n"
-    "       platehand experiment throughput [--plates 1,2,4,8] [--seed S] [--out DIR] [--config FILE] [--lab FILE] [--json]\n"
+    "       platehand experiment throughput [--plates 1,2,4,8] [--seed S] [--out DIR] [--config FILE] [--lab FILE]\n"
+    "                                       [--localize on_change|every_visit] [--json]\n"
     "  mockup: mockup1 at seven orientations (-90..+90 deg) x N reps x strategies VL, CV, CV+TF (section 4.1).\n"
     "  instruments: each real instrument re-posed with +-10 mm / +-5 deg noise per trial, CV+TF (section 4.2).\n"
     "  throughput: batches of N copies of the lab's protocol run on the simulated robot, scheduled (dispatch) and\n"
     "  sequential: makespan, plates/h, utilisation, time in the lab, the lower bound on any schedule's makespan\n"
     "  (docs/scheduling.md) costed with the shortest action times measured, the ratios; report.md, results.json\n"
-    "  and a Gantt chart per batch and policy.\n"
+    "  and a Gantt chart per batch and policy. --localize overrides the lab's `localize` (every_visit: a touch\n"
+    "  at every visit, as the study does).\n"
     "  mockup and instruments write results.json (every trial), stats.json (the statistics: rates and intervals, spreads, ANOVA\n"
     "  and Tukey for mockup), report.md and PNG plots into --out (default out/experiment-<name>).\n"
     "  Defaults: --reps 3 (1..1000), --trials 10 (1..10000), --seed 1, the built-in robot.yaml and lab.\n";

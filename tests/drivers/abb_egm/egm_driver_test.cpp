@@ -192,6 +192,8 @@ TEST_F(EgmLoopback, ImpedanceIsRealisedAsAnAdmittanceThatStopsAtTheContact) {
     speed_at_end = s.tcp_twist.head<3>().norm();
     return c;
   });
+  // The 1.5 s did not all run: what it left says nothing of the admittance.
+  if (overloaded_) GTEST_SKIP() << "overloaded machine: one tick's world integration took over 50 ms";
   const sim::ArmTruth& x = cell_->arm_truth(sim::ArmId::kR1);
   EXPECT_TRUE(x.in_contact);
   EXPECT_TRUE(settled_in_band) << "the approach velocity falls to zero at the contact; peak " << peak_down;
