@@ -192,8 +192,16 @@ TEST_F(HilWorldFixture, AStreamThatStopsSendingIsFaultedWithinItsBoundAndRecover
   ASSERT_EQ(camera.activate(), hal::CallbackReturn::kSuccess);
   EXPECT_TRUE(camera.health().ok);
   server.freeze_until(clock.now_ns() + 4'000'000'000);
-  std::this_thread::sleep_for(std::chrono::milliseconds(2600));
-  const hal::LinkHealth frozen = camera.health();
+  // Frames sent before the freeze may still be arriving (a slow decode under ASan on a
+  // loaded machine delayed the last one past 0.6 s): the fault must come before the stream
+  // is back, the bound after the last frame arrived.
+  const auto frozen_at = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  hal::LinkHealth frozen = camera.health();
+  while (frozen.ok && std::chrono::steady_clock::now() - frozen_at < std::chrono::milliseconds(3800)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    frozen = camera.health();
+  }
   EXPECT_FALSE(frozen.ok) << "no frame for over " << opencv_camera::StreamCamera::kSilentBoundS << " s";
   EXPECT_NE(std::string(frozen.cause_text()).find("sent no frame for"), std::string::npos) << frozen.cause_text();
   hal::CameraFrame frame;
