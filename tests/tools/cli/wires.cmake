@@ -87,7 +87,14 @@ string(REPLACE "clock: virtual" "clock: real" robot "${robot}")
 # tests: their world thread, at normal priority, has gaps a robot controller's own
 # computer does not (up to 30 ms measured alone; beyond 50 ms beside a virtual-clock
 # session's flat-out RT thread, which failed a fresh-clone run at 3fe9c4c), so the
-# stream's stale bound is 150 ms here. The bound itself is the hil.* and driver tests'.
+# streams' stale bound is 150 ms here. That is also loop.stale_after_ms, the bound of R1's
+# simulated F/T stream (the same world thread stamps it), which every R1 move watches: at
+# its 3 ms default a fresh-clone run (beebcc4) had every move of a touch end stale_stream.
+# The bounds themselves are the hil.* and driver tests'.
+string(REPLACE "  stale_after_ms: 3.0 " "  stale_after_ms: 150 " robot "${robot}")
+if(NOT robot MATCHES "\n  stale_after_ms: 150 ")
+  message(FATAL_ERROR "robot.yaml's loop.stale_after_ms line changed: this test no longer sets its bound")
+endif()
 string(REPLACE "  r1: {type: sim}" "  r1: {type: abb_egm, peer: sim, params: {stale_after_ms: 150}}" robot "${robot}")
 string(REPLACE "  r2: {type: sim}" "  r2: {type: abb_egm, peer: sim, params: {stale_after_ms: 150}}" robot "${robot}")
 string(REPLACE "  r1_gripper: {type: sim}" "  r1_gripper: {type: onrobot, peer: sim, params: {model: 2fg7}}" robot "${robot}")
