@@ -1,15 +1,26 @@
 #pragma once
 // `platehand run --batch / --plates`: the batch's summary and its JSON. Non-RT.
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "config/batch_config.hpp"
 #include "fsm/batch/batch_runner.hpp"
+#include "tools/cli/args.hpp"
 #include "tools/session/records_json.hpp"
 
 namespace platehand::tools {
+
+// The batch `--plates N` or `--batch FILE` names (run and hil take the same), or none.
+inline std::optional<config::BatchConfig> batch_from_args(const Args& args, const config::LabConfig& lab) {
+  if (args.has("--plates") && args.has("--batch")) throw UsageError("--plates and --batch: give one of them");
+  if (args.has("--plates")) return config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)));
+  if (args.has("--batch")) return config::load_batch_config(args.text("--batch", ""), lab);
+  return std::nullopt;
+}
 
 // Every placement the referee scored below 1, as "plate P STATION place: score S (why)".
 inline std::vector<std::string> batch_placements_below_one(const fsm::batch::BatchRecord& b) {

@@ -9,13 +9,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "config/batch_config.hpp"
 #include "config/lab_config.hpp"
 #include "config/robot_config.hpp"
 #include "drivers/sim/world/sim_params.hpp"
 #include "drivers/sim/hil/hil_world.hpp"
-#include "fsm/batch/batch_runner.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/batch_report.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
 #include "tools/cli/stop_signal.hpp"
@@ -76,13 +75,9 @@ int cmd_hil(const Argv& argv) {
   std::vector<drivers::sim::HilFault> faults;
   if (args.has("--faults")) faults = drivers::sim::load_hil_faults(args.text("--faults", ""), lab);
   const bool json = args.flag("--json");
-  if (args.has("--plates") && args.has("--batch")) throw UsageError("--plates and --batch: give one of them");
   std::vector<drivers::sim::HilPlate> plates;
-  if (args.has("--plates") || args.has("--batch")) {
-    const config::BatchConfig batch = args.has("--plates")
-                                          ? config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)))
-                                          : config::load_batch_config(args.text("--batch", ""), lab);
-    for (const fsm::executor::PlateCustody& c : fsm::batch::start_custody(batch, lab)) {
+  if (const std::optional<config::BatchConfig> batch = batch_from_args(args, lab)) {
+    for (const fsm::executor::PlateCustody& c : fsm::batch::start_custody(*batch, lab)) {
       if (c.held())
         throw UsageError(std::string(args.has("--plates") ? "--plates" : "--batch") + ": plate " + c.id +
                          " starts in R2, which platehand hil's world cannot start with");

@@ -130,7 +130,6 @@ int cmd_run(const Argv& argv) {
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const bool batch_mode = args.has("--plates") || args.has("--batch");
-  if (args.has("--plates") && args.has("--batch")) throw UsageError("--plates and --batch: give one of them");
   if (batch_mode && args.has("--runs")) throw UsageError("--runs: a batch (--plates, --batch) runs once");
   if (args.has("--schedule") && !batch_mode) throw UsageError("--schedule: only with --plates or --batch");
   fsm::scheduler::Policy policy = fsm::scheduler::Policy::kDispatch;
@@ -139,10 +138,9 @@ int cmd_run(const Argv& argv) {
     if (p == "sequential") policy = fsm::scheduler::Policy::kSequential;
     else if (p != "dispatch") throw UsageError("--schedule must be dispatch or sequential, got '" + p + "'");
   }
-  config::BatchConfig batch;
-  if (args.has("--plates")) batch = config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)));
-  else if (args.has("--batch")) batch = config::load_batch_config(args.text("--batch", ""), lab);
-  else check_protocol_custody(lab);
+  const std::optional<config::BatchConfig> named = batch_from_args(args, lab);
+  if (!named) check_protocol_custody(lab);
+  const config::BatchConfig batch = named.value_or(config::BatchConfig{});
   const long runs = batch_mode ? 1 : args.integer("--runs", 1, 1, 1000);
   if (runs > 1 && bringup::world_is_remote(robot))
     throw UsageError("--runs: with drivers.instruments: hil the plate is platehand hil's, which starts one run's plate "

@@ -45,6 +45,13 @@ struct CustodyState {
   std::uint64_t last_seq = 0;
   std::string warning;         // a torn or corrupt tail, when one was found
   std::uint64_t discarded_bytes = 0;
+
+  // The batch plate last journalled in R2, or "" (R2 holds at most one).
+  std::string batch_plate_in_r2() const {
+    for (const auto& [id, place] : plates)
+      if (place.at == "R2") return id;
+    return {};
+  }
 };
 
 class CustodyJournal {

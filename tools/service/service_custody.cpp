@@ -15,9 +15,7 @@ void LabService::place_plate_where_custody_says() {
   // A batch's plate the journal has in R2 (a batch stopped between its pick and place).
   // The simulated world gets it back when the batch resumes (run_batch puts its plates);
   // platehand hil's world and the real cell hold it already, and the gripper must agree.
-  bool batch_plate_in_r2 = false;
-  for (const auto& [plate, place] : journal_->state().plates) batch_plate_in_r2 = batch_plate_in_r2 || place.at == "R2";
-  if (batch_plate_in_r2 && !session_->has_world()) {
+  if (!journal_->state().batch_plate_in_r2().empty() && !session_->has_world()) {
     session_->adopt_custody("R2");
   } else if (lab_.has_instrument(at)) {
     if (session_->has_world()) session_->remove_plate();

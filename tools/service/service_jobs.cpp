@@ -212,8 +212,7 @@ ApiAnswer LabService::submit(const std::string& text) {
       job->protocol_name = "batch";
       // By the journal (the controller thread owns the session): R2 must be empty.
       std::string held = journal_->state().plate_at == "R2" ? std::string("the plate") : std::string();
-      for (const auto& [plate, place] : journal_->state().plates)
-        if (place.at == "R2") held = "plate " + plate;
+      if (const std::string plate = journal_->state().batch_plate_in_r2(); !plate.empty()) held = "plate " + plate;
       if (!held.empty())
         return api_error(409, "custody_conflict", "R2 holds " + held + ": a batch starts with R2 empty (resume the batch it belongs to, "
                                                   "or POST /api/v1/custody/resolve)");
