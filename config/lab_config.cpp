@@ -21,6 +21,12 @@ const char* to_string(LocalizeMode mode) noexcept {
   return "?";
 }
 
+std::optional<LocalizeMode> parse_localize_mode(std::string_view text) noexcept {
+  for (const LocalizeMode m : {LocalizeMode::kEveryVisit, LocalizeMode::kOnChange})
+    if (text == to_string(m)) return m;
+  return std::nullopt;
+}
+
 const char* to_string(StepAction a) noexcept {
   switch (a) {
     case StepAction::kPick: return "pick";
@@ -197,9 +203,9 @@ LabConfig parse_lab(const YamlReader& root) {
   lab.residual_threshold_m = root.positive_or("residual_threshold_mm", 0.25) * kMm;
   lab.cv_tf_docks = root.boolean_or("cv_tf_docks", true);
   const std::string localize = root.text_or("localize", "on_change");
-  if (localize == "on_change") lab.localize = LocalizeMode::kOnChange;
-  else if (localize == "every_visit") lab.localize = LocalizeMode::kEveryVisit;
-  else root.fail("localize", "must be 'every_visit' or 'on_change', got '" + localize + "'");
+  const std::optional<LocalizeMode> mode = parse_localize_mode(localize);
+  if (!mode) root.fail("localize", "must be 'every_visit' or 'on_change', got '" + localize + "'");
+  lab.localize = *mode;
   std::set<std::string> names;
   std::map<int, std::string> marker_owner;  // the camera tells instruments apart by marker id
   for (const YamlReader& r : root.sequence("instruments")) {

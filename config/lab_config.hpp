@@ -3,7 +3,9 @@
 // touch plan, handover, nest, run time), the mobile base's localisation noise and speeds,
 // and the protocol. Non-RT; errors are ConfigError naming file, key and reason.
 #include <array>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "config/yaml_reader.hpp"
@@ -63,6 +65,8 @@ struct BaseConfig {
 // held relative to the marker, is placed on the new look).
 enum class LocalizeMode { kEveryVisit, kOnChange };
 const char* to_string(LocalizeMode mode) noexcept;
+// "every_visit" or "on_change"; none for anything else.
+std::optional<LocalizeMode> parse_localize_mode(std::string_view text) noexcept;
 
 enum class StepAction { kPick, kPlace, kRun };
 const char* to_string(StepAction action) noexcept;

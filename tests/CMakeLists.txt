@@ -166,3 +166,14 @@ add_test(NAME docs.readme_config_reference
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DPLATEHAND=$<TARGET_FILE:platehand>
                  -P ${PROJECT_SOURCE_DIR}/tests/tools/readme_schema_check.cmake)
 set_tests_properties(docs.readme_config_reference PROPERTIES LABELS unit)
+
+# A fresh build has no timings of its own, and ctest -j then starts the tests in the order
+# above; these costs (about their seconds on the 2-core CI machine) start the longest
+# first, so they overlap the many short ones instead of trailing them.
+foreach(cost_entry hil.batch=180 hil.recover=140 hil.e2e=110 hil.gripper=100 hil.holding=60 hil.mir_abort=55
+                   cli.run_real_clock=55 cli.wires=40 serve.page=30 cli.batch=26 hil.ft_stop=23)
+  string(REPLACE "=" ";" cost_pair ${cost_entry})
+  list(GET cost_pair 0 cost_test)
+  list(GET cost_pair 1 cost_seconds)
+  set_tests_properties(${cost_test} PROPERTIES COST ${cost_seconds})
+endforeach()

@@ -33,6 +33,10 @@ scheduler::Batch scheduler_batch(const config::BatchConfig& batch, const schedul
   return b;
 }
 
+int world_slot(const executor::PlateCustody& plate, const config::LabConfig& lab) {
+  return lab.instrument(plate.instrument).kind != config::InstrumentKind::kProcessor ? plate.position : -1;
+}
+
 std::vector<executor::PlateCustody> start_custody(const config::BatchConfig& batch, const config::LabConfig& lab) {
   std::vector<executor::PlateCustody> out;
   for (const config::BatchPlateConfig& p : batch.plates)

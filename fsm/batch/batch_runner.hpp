@@ -62,6 +62,9 @@ scheduler::LabModel batch_lab_model(const config::LabConfig& lab, const schedule
 scheduler::Batch scheduler_batch(const config::BatchConfig& batch, const scheduler::LabModel& model);
 // Where each plate starts, for custody (and a simulated world's fixtures).
 std::vector<executor::PlateCustody> start_custody(const config::BatchConfig& batch, const config::LabConfig& lab);
+// The slot a simulated world puts a plate at its instrument in: the store's slot, or -1 at
+// a processor's one site.
+int world_slot(const executor::PlateCustody& plate, const config::LabConfig& lab);
 
 using StepJudge = std::function<void(StepRecord& record)>;
 

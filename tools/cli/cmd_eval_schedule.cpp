@@ -71,8 +71,10 @@ int cmd_eval_schedule(const Argv& argv) {
   const std::vector<int> counts = parse_count_list("--plates", args.text("--plates", "1,4,8"), 1000);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const std::string mode = args.text("--localize", config::to_string(lab.localize));
-  if (mode != "on_change" && mode != "every_visit") throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
-  const sched::LocalizeMode localize = mode == "on_change" ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit;
+  const std::optional<config::LocalizeMode> parsed = config::parse_localize_mode(mode);
+  if (!parsed) throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
+  const sched::LocalizeMode localize =
+      *parsed == config::LocalizeMode::kOnChange ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit;
   sched::LabModel model;
   int measured_visits = 0;
   try {

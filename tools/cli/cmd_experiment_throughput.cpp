@@ -137,9 +137,10 @@ int experiment_throughput(const Argv& argv) {
   const Args args(argv, {"--json"}, {"--plates", "--seed", "--out", "--config", "--lab", "--localize"});
   const std::vector<int> counts = parse_count_list("--plates", args.text("--plates", "1,2,4,8"), 64);
   const std::uint64_t seed = args.seed("--seed", 1);
-  const std::string localize_mode = args.text("--localize", "");  // empty: the lab's
-  if (args.has("--localize") && localize_mode != "on_change" && localize_mode != "every_visit")
-    throw UsageError("--localize must be on_change or every_visit, not '" + localize_mode + "'");
+  const std::string localize_text = args.text("--localize", "");  // absent: the lab's
+  const std::optional<config::LocalizeMode> localize = config::parse_localize_mode(localize_text);
+  if (args.has("--localize") && !localize)
+    throw UsageError("--localize must be on_change or every_visit, not '" + localize_text + "'");
   const std::filesystem::path out = args.text("--out", "out/experiment-throughput");
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
@@ -148,8 +149,7 @@ int experiment_throughput(const Argv& argv) {
   if (bringup::world_is_remote(robot))
     throw UsageError("--config: the experiment runs in the simulated lab of this process (drivers.instruments: sim)");
   config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
-  if (localize_mode == "on_change") lab.localize = config::LocalizeMode::kOnChange;
-  else if (localize_mode == "every_visit") lab.localize = config::LocalizeMode::kEveryVisit;
+  if (localize) lab.localize = *localize;
   std::vector<config::BatchConfig> batches;
   for (const int n : counts) batches.push_back(config::protocol_batch_config(lab, n));  // errors before any run
 

@@ -81,8 +81,7 @@ int cmd_hil(const Argv& argv) {
       if (c.held())
         throw UsageError(std::string(args.has("--plates") ? "--plates" : "--batch") + ": plate " + c.id +
                          " starts in R2, which platehand hil's world cannot start with");
-      const bool store = lab.instrument(c.instrument).kind != config::InstrumentKind::kProcessor;
-      plates.push_back({c.id, c.instrument, store ? c.position : -1});
+      plates.push_back({c.id, c.instrument, fsm::batch::world_slot(c, lab)});
     }
   }
 

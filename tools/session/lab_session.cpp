@@ -215,8 +215,7 @@ fsm::batch::BatchRecord LabSession::run_batch(const config::BatchConfig& batch, 
         held = p.id;
         continue;
       }
-      const bool store = lab_.instrument(p.instrument).kind != config::InstrumentKind::kProcessor;
-      world_->add_plate(p.id, p.instrument, store ? p.position : -1);
+      world_->add_plate(p.id, p.instrument, fsm::batch::world_slot(p, lab_));
     }
     if (!held.empty()) {  // fingers closing, then the plate between them (as an operator hands it over)
       world_->add_plate_in_r2(held);
