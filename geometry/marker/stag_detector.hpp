@@ -38,7 +38,9 @@ struct StagOptions {
 // more under motion blur). With `with_dots` (stag_edge_points), also points on the code's
 // dots' edges: only where a dot's edge is free, with plain white for two blur widths
 // beyond it (not towards a neighbour it touches, nor towards the disc's edge). Printed
-// markers join close dots into blobs; those joins are left out too. The dots are the
+// markers join close dots into blobs; those joins are left out too. Dot points are moved
+// out by the blur along their tangent over their curvature (the disc's blur fit), as the
+// disc's are: under motion blur a small dot's half-level outline is no circle. The dots are the
 // marker's only features inside the disc: without them the pose's tilt rests on the disc
 // and the square alone.
 struct StagEdgePoints {

@@ -151,7 +151,24 @@ bool profile_along(const MarkerLevels& m, double cu, double cv_, double dir_u, d
   return true;
 }
 
-std::vector<cv::Point2d> disc_points(const MarkerLevels& m, Codeword code, const StagOptions& o) {
+// The radius of curvature, in pixels, of the image of the circle (centre (cu, cv_), radius
+// r, in sides) at angle phi: the circle through three nearby points of it.
+double image_curvature_radius_px(const MarkerLevels& m, double cu, double cv_, double r, double phi) {
+  constexpr double kDelta = 0.05;
+  auto at = [&](double a) { return map(m.H, cu + r * std::cos(a), cv_ - r * std::sin(a)); };
+  const cv::Point2d p0 = at(phi - kDelta), p1 = at(phi), p2 = at(phi + kDelta);
+  const double cross = std::abs((p1 - p0).cross(p2 - p0));
+  return cross > 1e-12 ? cv::norm(p1 - p0) * cv::norm(p2 - p1) * cv::norm(p2 - p0) / (2 * cross) : 0.0;
+}
+
+// The blur's variance (px^2) along the direction at angle phi in the square's frame, from
+// the disc's fit: a + b cos 2 phi + c sin 2 phi across the normal at phi, so along the
+// tangent there (a quarter turn on) the signs of b and c flip.
+double tangent_blur2(const Eigen::Vector3d& blur, double phi) {
+  return std::clamp(blur[0] - blur[1] * std::cos(2 * phi) - blur[2] * std::sin(2 * phi), 0.0, 16.0);
+}
+
+std::vector<cv::Point2d> disc_points(const MarkerLevels& m, Codeword code, const StagOptions& o, Eigen::Vector3d& blur) {
   std::vector<cv::Point2d> points;
   struct Edge {
     double phi, cu, cv, rho, px_per_rho, curvature_radius_px, sigma2_px;
@@ -195,13 +212,7 @@ std::vector<cv::Point2d> disc_points(const MarkerLevels& m, Codeword code, const
     const int j0 = std::max(0, x.index - 2), j1 = std::min(steps, x.index + 3);
     const double slope_px = (profile[static_cast<std::size_t>(j0)] - profile[static_cast<std::size_t>(j1)]) /
                             ((rho[static_cast<std::size_t>(j1)] - rho[static_cast<std::size_t>(j0)]) * px_per_rho);
-    // Curvature: the circle through three nearby points of the disc's image.
-    constexpr double kDelta = 0.05;
-    const cv::Point2d p0 = map(m.H, 0.5 + kDiscRadius * std::cos(phi - kDelta), 0.5 - kDiscRadius * std::sin(phi - kDelta));
-    const cv::Point2d p1 = map(m.H, 0.5 + kDiscRadius * cu, 0.5 + kDiscRadius * cv_);
-    const cv::Point2d p2 = map(m.H, 0.5 + kDiscRadius * std::cos(phi + kDelta), 0.5 - kDiscRadius * std::sin(phi + kDelta));
-    const double cross = std::abs((p1 - p0).cross(p2 - p0));
-    const double curvature_radius_px = cross > 1e-12 ? cv::norm(p1 - p0) * cv::norm(p2 - p1) * cv::norm(p2 - p0) / (2 * cross) : 0.0;
+    const double curvature_radius_px = image_curvature_radius_px(m, 0.5, 0.5, kDiscRadius, phi);
     edges.push_back({phi, cu, cv_, x.rho, px_per_rho, curvature_radius_px,
                      slope_px > 0 ? std::pow((white - black) / (slope_px * std::sqrt(2 * kPi)), 2) : -1.0});
   }
@@ -219,13 +230,12 @@ std::vector<cv::Point2d> disc_points(const MarkerLevels& m, Codeword code, const
     Atb += row * e.sigma2_px;
     ++fitted;
   }
-  const Eigen::Vector3d model = fitted >= 6 ? Eigen::Vector3d(AtA.ldlt().solve(Atb)) : Eigen::Vector3d::Zero();
+  blur = fitted >= 6 ? Eigen::Vector3d(AtA.ldlt().solve(Atb)) : Eigen::Vector3d::Zero();
   for (const Edge& e : edges) {
     double rho_edge = e.rho;
-    // The contour moves with the blur along the edge's tangent (across the normal: phi
-    // plus a quarter turn); under motion blur that differs from the blur along the normal
-    // that the slope measured.
-    const double sigma2 = std::clamp(model[0] - model[1] * std::cos(2 * e.phi) - model[2] * std::sin(2 * e.phi), 0.0, 16.0);
+    // The contour moves with the blur along the edge's tangent; under motion blur that
+    // differs from the blur along the normal that the slope measured.
+    const double sigma2 = tangent_blur2(blur, e.phi);
     if (e.curvature_radius_px > 1) rho_edge += sigma2 / (2 * e.curvature_radius_px) / e.px_per_rho;
     points.push_back(map(m.H, 0.5 + rho_edge * e.cu, 0.5 + rho_edge * e.cv));
   }
@@ -250,7 +260,7 @@ bool clear_of_other_black(Codeword code, int own, double u, double v, double cle
   return true;
 }
 
-void dot_points(const MarkerLevels& m, Codeword code, const StagOptions& o, StagEdgePoints& out) {
+void dot_points(const MarkerLevels& m, Codeword code, const StagOptions& o, const Eigen::Vector3d& blur, StagEdgePoints& out) {
   const double clear = kClearBlurs * kBlurPx / m.side_px;
   const double dot_px = kDotRadius * m.side_px;
   // A dot under three pixels across is mostly blur: its half-level edge says little.
@@ -274,7 +284,14 @@ void dot_points(const MarkerLevels& m, Codeword code, const StagOptions& o, Stag
       if (white - black < o.min_contrast) continue;
       const Crossing x = crossing_nearest(profile, rho, 0.5 * (white + black), kDotRadius, false);
       if (x.rho < 0) continue;
-      out.dots.push_back(map(m.H, c.u + x.rho * du, c.v + x.rho * dv));
+      // A blurred dark dot's half level lies inside its edge as the disc's does, by the
+      // blur along its tangent over its curvature: a few pixels of radius make that a
+      // tenth of a pixel, and under motion blur it differs by direction, which would read
+      // as the dot's tilt.
+      double rho_edge = x.rho;
+      const double curvature_radius_px = image_curvature_radius_px(m, c.u, c.v, kDotRadius, phi);
+      if (curvature_radius_px > 1) rho_edge += tangent_blur2(blur, phi) / (2 * curvature_radius_px) / px_per_rho;
+      out.dots.push_back(map(m.H, c.u + rho_edge * du, c.v + rho_edge * dv));
       out.dot_bits.push_back(i);
     }
   }
@@ -286,8 +303,9 @@ StagEdgePoints stag_edge_points(const cv::Mat& gray, const std::array<cv::Point2
   StagEdgePoints out;
   const MarkerLevels m = marker_levels(gray, corners);
   if (!m.ok) return out;
-  out.disc = disc_points(m, code, options);
-  if (with_dots && !out.disc.empty()) dot_points(m, code, options, out);
+  Eigen::Vector3d blur = Eigen::Vector3d::Zero();
+  out.disc = disc_points(m, code, options, blur);
+  if (with_dots && !out.disc.empty()) dot_points(m, code, options, blur, out);
   return out;
 }
 
