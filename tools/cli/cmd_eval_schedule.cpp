@@ -73,8 +73,7 @@ int cmd_eval_schedule(const Argv& argv) {
   const std::string mode = args.text("--localize", config::to_string(lab.localize));
   const std::optional<config::LocalizeMode> parsed = config::parse_localize_mode(mode);
   if (!parsed) throw UsageError("--localize must be on_change or every_visit, not '" + mode + "'");
-  const sched::LocalizeMode localize =
-      *parsed == config::LocalizeMode::kOnChange ? sched::LocalizeMode::kOnChange : sched::LocalizeMode::kEveryVisit;
+  const sched::LocalizeMode localize = *parsed;  // the scheduler's is the lab's enum
   sched::LabModel model;
   int measured_visits = 0;
   try {
