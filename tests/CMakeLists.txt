@@ -155,6 +155,21 @@ if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)
 endif()
 
+# VDA 5050: the codec and the AGV's order handling; then every message kind platehand
+# sends, checked against the official 2.0.0 schemas by Debian's python3-jsonschema.
+platehand_test(vda5050_test drivers/vda5050/vda5050_messages_test.cpp drivers/vda5050/agv_order_fsm_test.cpp
+  LIBS platehand_drivers_vda5050 LABELS unit)
+add_executable(vda5050_corpus_writer drivers/vda5050/corpus_writer.cpp)
+target_link_libraries(vda5050_corpus_writer PRIVATE platehand_drivers_vda5050)
+target_include_directories(vda5050_corpus_writer PRIVATE ${PROJECT_SOURCE_DIR})
+set_target_properties(vda5050_corpus_writer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME vda5050.schema_peer
+         COMMAND ${CMAKE_COMMAND} -E env bash -c
+                 "d=$(mktemp -d) && trap 'rm -rf $d' EXIT && $0 $d && /usr/bin/python3 -B $1 $2 $d --expect state=15 --expect connection=3 --expect factsheet=1 --expect visualization=2 --expect order=4 --expect instantActions=6"
+                 $<TARGET_FILE:vda5050_corpus_writer> ${CMAKE_CURRENT_SOURCE_DIR}/drivers/vda5050/schema_peer.py
+                 ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
+set_tests_properties(vda5050.schema_peer PROPERTIES LABELS "interop")
+
 # No drivers/ include outside drivers/ and tools/, no driver library linked below them.
 add_test(NAME layering.no_driver_below_tools
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DGRAPH=${CMAKE_BINARY_DIR}/platehand_link_graph.txt
