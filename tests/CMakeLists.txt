@@ -158,7 +158,7 @@ endif()
 # VDA 5050: the codec and the AGV's order handling; then every message kind platehand
 # sends, checked against the official 2.0.0 schemas by Debian's python3-jsonschema.
 platehand_test(vda5050_test drivers/vda5050/vda5050_messages_test.cpp drivers/vda5050/agv_order_fsm_test.cpp
-  LIBS platehand_drivers_vda5050 LABELS unit)
+  drivers/vda5050/agv_endpoint_test.cpp LIBS platehand_drivers_vda5050_mqtt LABELS unit)
 add_executable(vda5050_corpus_writer drivers/vda5050/corpus_writer.cpp)
 target_link_libraries(vda5050_corpus_writer PRIVATE platehand_drivers_vda5050)
 target_include_directories(vda5050_corpus_writer PRIVATE ${PROJECT_SOURCE_DIR})
@@ -169,6 +169,19 @@ add_test(NAME vda5050.schema_peer
                  $<TARGET_FILE:vda5050_corpus_writer> ${CMAKE_CURRENT_SOURCE_DIR}/drivers/vda5050/schema_peer.py
                  ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
 set_tests_properties(vda5050.schema_peer PROPERTIES LABELS "interop")
+# The AGV endpoint on Debian's mosquitto (loopback, this test's own config), driven by a
+# master control on python3-paho-mqtt that checks every message against the schemas.
+# Release and ASan run it; TSan does not (label interop, not network): Debian's Paho is
+# not built with TSan, which then reports inside it (static recursive mutexes, shared_ptr
+# counts it cannot see), and suppressing those hides too much.
+add_executable(vda5050_agv_wire_peer drivers/vda5050/agv_wire_peer.cpp)
+target_link_libraries(vda5050_agv_wire_peer PRIVATE platehand_drivers_vda5050_mqtt)
+target_include_directories(vda5050_agv_wire_peer PRIVATE ${PROJECT_SOURCE_DIR})
+set_target_properties(vda5050_agv_wire_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME vda5050.mqtt_peer
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/drivers/vda5050/mqtt_peer_test.py
+                 $<TARGET_FILE:vda5050_agv_wire_peer> ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
+set_tests_properties(vda5050.mqtt_peer PROPERTIES LABELS "interop" TIMEOUT 180)
 
 # No drivers/ include outside drivers/ and tools/, no driver library linked below them.
 add_test(NAME layering.no_driver_below_tools

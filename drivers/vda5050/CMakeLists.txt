@@ -3,3 +3,10 @@
 add_library(platehand_drivers_vda5050 STATIC vda5050_protocol.cpp vda5050_messages.cpp agv_order_fsm.cpp)
 target_include_directories(platehand_drivers_vda5050 PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_drivers_vda5050 PUBLIC nlohmann_json::nlohmann_json)
+
+# The AGV on an MQTT broker: Debian's Eclipse Paho C++ client.
+if(NOT PLATEHAND_FUZZ)
+  find_package(PahoMqttCpp REQUIRED)
+  add_library(platehand_drivers_vda5050_mqtt STATIC agv_endpoint.cpp)
+  target_link_libraries(platehand_drivers_vda5050_mqtt PUBLIC platehand_drivers_vda5050 PahoMqttCpp::paho-mqttpp3 Threads::Threads)
+endif()

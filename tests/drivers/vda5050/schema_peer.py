@@ -30,17 +30,28 @@ def is_date_time(text):
     return True
 
 
+def load_validators(schema_dir):
+    """{subtopic: validator} for every *.schema in `schema_dir`."""
+    validators = {}
+    for path in sorted(pathlib.Path(schema_dir).glob("*.schema")):
+        schema = json.loads(path.read_text(encoding="utf-8"))
+        jsonschema.Draft202012Validator.check_schema(schema)
+        validators[path.stem] = jsonschema.Draft202012Validator(schema, format_checker=FORMATS)
+    return validators
+
+
+def violations_of(validator, message):
+    """Each violation as 'path: message'."""
+    return [f"{'/'.join(str(p) for p in e.absolute_path) or '(root)'}: {e.message}" for e in validator.iter_errors(message)]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("schemas", type=pathlib.Path)
     ap.add_argument("messages", type=pathlib.Path)
     ap.add_argument("--expect", action="append", default=[], help="TOPIC=COUNT: at least COUNT messages of TOPIC")
     args = ap.parse_args()
-    validators = {}
-    for path in sorted(args.schemas.glob("*.schema")):
-        schema = json.loads(path.read_text(encoding="utf-8"))
-        jsonschema.Draft202012Validator.check_schema(schema)
-        validators[path.stem] = jsonschema.Draft202012Validator(schema, format_checker=FORMATS)
+    validators = load_validators(args.schemas)
     counts, violations = {}, 0
     for path in sorted(args.messages.glob("*.json")):
         topic = path.stem.rsplit("-", 1)[0]
@@ -49,9 +60,8 @@ def main():
             violations += 1
             continue
         message = json.loads(path.read_text(encoding="utf-8"))
-        for error in validators[topic].iter_errors(message):
-            where = "/".join(str(p) for p in error.absolute_path) or "(root)"
-            print(f"{path.name}: {where}: {error.message}")
+        for v in violations_of(validators[topic], message):
+            print(f"{path.name}: {v}")
             violations += 1
         counts[topic] = counts.get(topic, 0) + 1
     # The check itself is checked: a first message of each subtopic with a required field
