@@ -10,6 +10,7 @@ target_include_directories(platehand_fsm PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_fsm PUBLIC platehand_hal platehand_geometry platehand_rt)
 
 add_subdirectory(scheduler)
+add_subdirectory(fleet)
 
 if(PLATEHAND_BUILD_VISION)
   add_subdirectory(executor)

@@ -155,6 +155,8 @@ if(PLATEHAND_BUILD_BENCHMARKS AND PLATEHAND_SANITIZE STREQUAL "")
   add_subdirectory(benchmarks)
 endif()
 
+# The fleet's master control (assignment, reservations, lost robots), apart from any wire.
+platehand_test(fleet_master_test fsm/fleet_master_test.cpp LIBS platehand_fleet LABELS unit)
 # VDA 5050: the codec and the AGV's order handling; then every message kind platehand
 # sends, checked against the official 2.0.0 schemas by Debian's python3-jsonschema.
 platehand_test(vda5050_test drivers/vda5050/vda5050_messages_test.cpp drivers/vda5050/agv_order_fsm_test.cpp

@@ -7,6 +7,6 @@ target_link_libraries(platehand_drivers_vda5050 PUBLIC nlohmann_json::nlohmann_j
 # The AGV on an MQTT broker: Debian's Eclipse Paho C++ client.
 if(NOT PLATEHAND_FUZZ)
   find_package(PahoMqttCpp REQUIRED)
-  add_library(platehand_drivers_vda5050_mqtt STATIC agv_endpoint.cpp)
+  add_library(platehand_drivers_vda5050_mqtt STATIC mqtt_client.cpp agv_endpoint.cpp)
   target_link_libraries(platehand_drivers_vda5050_mqtt PUBLIC platehand_drivers_vda5050 PahoMqttCpp::paho-mqttpp3 Threads::Threads)
 endif()

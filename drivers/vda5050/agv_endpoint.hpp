@@ -6,9 +6,8 @@
 // least every `state_interval_s`. Connection is ONLINE (retained, QoS 1) once connected,
 // CONNECTIONBROKEN as the broker's last will, OFFLINE on an orderly shutdown. Non-RT.
 //
-// Links: the first connection is retried until it succeeds (every 1 s, growing to
-// `reconnect_max_s`); after a loss Paho reconnects the same way, and on every reconnect
-// the subscriptions are made again and ONLINE, the factsheet and the state are resent.
+// Links (mqtt_client.hpp): on every (re)connect the subscriptions are made again and
+// ONLINE, the factsheet and the state are resent.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -22,21 +21,9 @@
 #include <thread>
 
 #include "drivers/vda5050/agv_order_fsm.hpp"
+#include "drivers/vda5050/mqtt_client.hpp"
 
 namespace platehand::drivers::vda5050 {
-
-struct MqttLinkConfig {
-  std::string broker_uri;  // tcp://host:1883, or ssl://host:8883 with the TLS files
-  std::string client_id;   // "" -> "<manufacturer>-<serialNumber>"
-  std::string username;
-  std::string password;
-  std::string ca_file;     // ssl:// only: the broker's CA, and the client's own cert and key
-  std::string cert_file;
-  std::string key_file;
-  double keepalive_s = 10.0;    // the broker fires the last will after 1.5x this of silence
-  double connect_timeout_s = 5.0;
-  double reconnect_max_s = 8.0;
-};
 
 struct AgvIdentity {
   std::string interface_name = "uagv";
@@ -65,20 +52,14 @@ struct AgvSnapshot {
 using SnapshotFn = std::function<AgvSnapshot()>;
 
 struct AgvLinkHealth {
-  bool connected = false;
-  std::uint64_t connects = 0;          // successful connections, the first included
-  std::uint64_t connection_losses = 0;
-  std::uint64_t published = 0;
-  std::uint64_t publish_failures = 0;
-  std::uint64_t received = 0;
-  std::uint64_t malformed = 0;
-  std::string last_error;
+  MqttHealth link;
+  std::uint64_t malformed = 0;  // orders and instant actions that did not decode, or were not ours
 };
 
 class AgvEndpoint {
  public:
   // Throws std::invalid_argument naming the field (broker_uri's scheme, a topic level, a
-  // TLS file that does not exist).
+  // TLS file that does not exist). `link.client_id` "" is "<manufacturer>-<serialNumber>".
   AgvEndpoint(MqttLinkConfig link, AgvIdentity identity, AgvCapabilities capabilities, FactsheetInfo factsheet,
               AgvActuator& actuator, SnapshotFn snapshot, double state_interval_s = kStateIntervalMaxS);
   ~AgvEndpoint();  // shutdown()
@@ -98,39 +79,34 @@ class AgvEndpoint {
   std::string topic(Topic t) const;
 
  private:
-  struct Client;
   using Work = std::function<void()>;
   void post(Work work);
   void worker_loop();
-  void connect_loop();
-  void on_connected();
-  void on_message(const std::string& topic, const std::string& payload);
+  void on_connected();  // worker thread
+  void on_message(const std::string& topic, const std::string& payload);  // worker thread
   void apply(const AgvEvent& event);  // worker thread
   void publish(Topic t, const nlohmann::json& body);
   void publish_state();      // worker thread
   void publish_factsheet();  // worker thread
-  void publish_connection(ConnectionState state);
   Header next_header(Topic t);
 
-  MqttLinkConfig link_;
   AgvIdentity identity_;
   AgvCapabilities capabilities_;
   FactsheetInfo factsheet_;
   AgvActuator& actuator_;
   SnapshotFn snapshot_;
   double state_interval_s_;
-  std::unique_ptr<Client> client_;
+  std::unique_ptr<MqttClient> client_;
 
-  mutable std::mutex mutex_;  // order_state_, health_, header ids, the work queue
+  mutable std::mutex mutex_;  // order_state_, malformed_, header ids, the work queue
   std::condition_variable wake_;
   std::deque<Work> work_;
   AgvOrderState order_state_;
-  AgvLinkHealth health_;
+  std::uint64_t malformed_ = 0;
   std::map<Topic, std::uint32_t> header_ids_;
   std::chrono::steady_clock::time_point last_state_attempt_ = std::chrono::steady_clock::now();
   std::atomic<bool> running_{false};
   std::thread worker_;
-  std::thread connector_;
 };
 
 }  // namespace platehand::drivers::vda5050

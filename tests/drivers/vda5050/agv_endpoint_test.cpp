@@ -56,7 +56,7 @@ TEST(AgvEndpoint, NamesItsTopicsAndStartsDisconnected) {
   AgvEndpoint endpoint(broker("tcp://127.0.0.1:1"), {"uagv", "platehand", "r7"}, {}, {}, actuator, {});
   EXPECT_EQ(endpoint.topic(Topic::kOrder), "uagv/v2/platehand/r7/order");
   EXPECT_EQ(endpoint.topic(Topic::kConnection), "uagv/v2/platehand/r7/connection");
-  EXPECT_FALSE(endpoint.health().connected);
+  EXPECT_FALSE(endpoint.health().link.connected);
   EXPECT_EQ(endpoint.order_state().phase, OrderPhase::kIdle);
 }
 
