@@ -184,6 +184,12 @@ add_test(NAME vda5050.mqtt_peer
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/drivers/vda5050/mqtt_peer_test.py
                  $<TARGET_FILE:vda5050_agv_wire_peer> ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
 set_tests_properties(vda5050.mqtt_peer PROPERTIES LABELS "interop" TIMEOUT 180)
+# `platehand fleet` as master control of two such AGVs on mosquitto: a batch carried by
+# both, and one robot killed while it holds a plate (tests/tools/fleet/fleet_peer_test.py).
+add_test(NAME fleet.two_robots
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_peer_test.py $<TARGET_FILE:platehand>
+                 $<TARGET_FILE:vda5050_agv_wire_peer> ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
+set_tests_properties(fleet.two_robots PROPERTIES LABELS "interop" TIMEOUT 400)
 
 # No drivers/ include outside drivers/ and tools/, no driver library linked below them.
 add_test(NAME layering.no_driver_below_tools

@@ -32,6 +32,11 @@ add_library(platehand_service STATIC
 target_include_directories(platehand_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_service PUBLIC platehand_session platehand_scheduler)
 
+# `platehand fleet`: the master control's decisions (fsm/fleet) on a VDA 5050 broker.
+add_library(platehand_fleet_link STATIC fleet/fleet_link.cpp)
+target_include_directories(platehand_fleet_link PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_fleet_link PUBLIC platehand_fleet platehand_drivers_vda5050_mqtt platehand_scheduler platehand_config)
+
 # serve: systemd's notify protocol and the HTTP API (Debian's libsystemd-dev, libcpp-httplib-dev).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
@@ -72,8 +77,9 @@ add_executable(platehand
   cli/cmd_eval_schedule.cpp
   cli/schedule_gantt.cpp
   cli/cmd_hil.cpp
+  cli/cmd_fleet.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_session platehand_service platehand_drivers_sim_hil platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_session platehand_service platehand_fleet_link platehand_drivers_sim_hil platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs
                                         PkgConfig::SYSTEMD PkgConfig::HTTPLIB)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

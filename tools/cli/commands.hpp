@@ -32,6 +32,7 @@ int cmd_config(const Argv& args);
 int cmd_serve(const Argv& args);
 int cmd_ctl(const Argv& args);
 int cmd_hil(const Argv& args);
+int cmd_fleet(const Argv& args);
 
 // Shared by run and config check: the plate's path through the lab's protocol (a pick
 // where a plate is, a place with a plate in R2, a run on a loaded instrument).

@@ -42,6 +42,7 @@ const Command kCommands[] = {
     {"serve", "the boot service: drivers up, the RT loop cycling, jobs over an HTTP API", platehand::tools::cmd_serve},
     {"hil", "hardware in the loop: the simulated world in its own process, every device on its real wire",
      platehand::tools::cmd_hil},
+    {"fleet", "a VDA 5050 master control: a batch's transfers over MQTT to several robots", platehand::tools::cmd_fleet},
     {"ctl", "client of serve's API: status, submit, job, watch, abort, ack, resume, reset, resolve", platehand::tools::cmd_ctl},
     {"config", "print the effective configuration, check it, or print its schema", platehand::tools::cmd_config},
     {"latency", "run the RT loop on the real clock (SCHED_FIFO) and report cycle latency", platehand::tools::cmd_latency},

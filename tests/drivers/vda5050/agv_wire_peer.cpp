@@ -4,7 +4,8 @@
 // request ends the running step at once, unfinished. Custody follows: a finished pick
 // holds its plate, a finished drop holds none. SIGTERM or SIGINT: orderly OFFLINE.
 //
-// usage: agv_wire_peer BROKER_URI SERIAL_NUMBER [STEP_S] [KEEPALIVE_S]
+// usage: agv_wire_peer BROKER_URI SERIAL_NUMBER [STEP_S] [KEEPALIVE_S] [STATION,STATION,...]
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -79,7 +80,7 @@ class ScriptedActuator : public v::AgvActuator {
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s BROKER_URI SERIAL_NUMBER [STEP_S] [KEEPALIVE_S]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s BROKER_URI SERIAL_NUMBER [STEP_S] [KEEPALIVE_S] [STATION,STATION,...]\n", argv[0]);
     return 2;
   }
   std::signal(SIGTERM, on_signal);
@@ -90,9 +91,19 @@ int main(int argc, char** argv) {
   link.keepalive_s = argc > 4 ? std::atof(argv[4]) : 2.0;
   link.reconnect_max_s = 2.0;
   v::AgvIdentity id{"uagv", "platehand", argv[2]};
+  v::AgvCapabilities caps{{"pipetting", "sealer", "reader", "hotel"}, "R2"};
+  if (argc > 5) {
+    caps.stations.clear();
+    std::string list = argv[5];
+    for (std::size_t at = 0; at <= list.size();) {
+      const std::size_t comma = std::min(list.find(',', at), list.size());
+      caps.stations.push_back(list.substr(at, comma - at));
+      at = comma + 1;
+    }
+  }
   ScriptedActuator actuator(step_s);
   try {
-    v::AgvEndpoint endpoint(link, id, {{"pipetting", "sealer", "reader", "hotel"}, "R2"}, v::FactsheetInfo{}, actuator, [] {
+    v::AgvEndpoint endpoint(link, id, caps, v::FactsheetInfo{}, actuator, [] {
       v::AgvSnapshot s;
       s.position = v::AgvPosition{1.0, 0.5, 0.0, "lab", true, 0.9, 0.05};
       s.battery = {80.0, false, 48.0};

@@ -1,0 +1,119 @@
+// platehand fleet: a VDA 5050 master control for several robots sharing a lab. It takes a
+// batch (as run --batch and experiment throughput do), splits each plate's workflow into
+// transfers, sends each to a robot over the broker, and follows them to their end.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "config/batch_config.hpp"
+#include "config/lab_config.hpp"
+#include "tools/cli/args.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/cli/stop_signal.hpp"
+#include "tools/fleet/fleet_link.hpp"
+
+namespace platehand::tools {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: platehand fleet --broker URL --robots ID[,ID...] (--batch FILE | --plates N) [--lab FILE]\n"
+    "                       [--manufacturer NAME] [--interface NAME] [--timeout S] [--json]\n"
+    "  A VDA 5050 2.0 master control. Each plate's workflow in the batch becomes one transfer per\n"
+    "  hop (a pick at one station and a drop at the next), sent as an order to the free robot\n"
+    "  that would finish it first; a station is reserved to one robot at a time. A robot whose\n"
+    "  connection breaks or whose state stops for 65 s is taken out: its plate stays reported\n"
+    "  as held by it, and the queue goes to the others.\n"
+    "  --broker    tcp://host:port (ssl:// needs the TLS files of a robot.yaml fleet: block; not here yet)\n"
+    "  --robots    the robots' serialNumbers (topics uagv/v2/MANUFACTURER/ID/...)\n"
+    "  --manufacturer  default platehand; --interface default uagv\n"
+    "  --timeout   seconds to wait for every transfer to end (default 3600)\n"
+    "  Instrument runs between hops are not started by the fleet (the robots only pick and drop).\n"
+    "  Exit 0 every transfer done, 1 any failed or stranded or the timeout passed.\n";
+
+std::vector<std::string> split_ids(const std::string& option, const std::string& text) {
+  std::vector<std::string> out;
+  if (!text.empty() && text.back() == ',') throw UsageError(option + ": an empty id in '" + text + "'");
+  std::stringstream in(text);
+  std::string id;
+  while (std::getline(in, id, ',')) {
+    if (id.empty()) throw UsageError(option + ": an empty id in '" + text + "'");
+    out.push_back(id);
+  }
+  if (out.empty()) throw UsageError(option + ": name at least one robot");
+  return out;
+}
+}  // namespace
+
+int cmd_fleet(const Argv& argv) {
+  if (wants_help(argv, kHelp)) return kExitOk;
+  const Args args(argv, {"--json"}, {"--broker", "--robots", "--batch", "--plates", "--lab", "--manufacturer", "--interface", "--timeout"});
+  const bool json = args.flag("--json");
+  if (args.has("--batch") == args.has("--plates")) throw UsageError("give one of --batch FILE and --plates N");
+  const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
+  const config::BatchConfig batch = args.has("--batch") ? config::load_batch_config(args.text("--batch", ""), lab)
+                                                        : config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)));
+  const double timeout_s = args.number("--timeout", 3600.0, 1.0, 7 * 24 * 3600.0);
+  fleet::FleetLinkOptions options;
+  options.link.broker_uri = args.required_text("--broker");
+  options.manufacturer = args.text("--manufacturer", "platehand");
+  options.interface_name = args.text("--interface", "uagv");
+  std::unique_ptr<fleet::FleetLink> link;
+  std::vector<fsm::fleet::TransferRequest> transfers;
+  try {
+    fsm::fleet::FleetConfig fc = fleet::fleet_config(lab, batch, split_ids("--robots", args.required_text("--robots")));
+    transfers = fleet::transfers_of(batch);
+    link = std::make_unique<fleet::FleetLink>(options, fc, [json](const std::string& line) {
+      if (!json) std::printf("fleet: %s\n", line.c_str());
+      std::fflush(stdout);
+    });
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  const StopSignalScope stop;
+  link->start();
+  link->request(transfers);
+  const auto began = std::chrono::steady_clock::now();
+  bool ended = false;
+  auto next_link_note = began + std::chrono::seconds(5);
+  while (StopSignalScope::received() == 0) {
+    if ((ended = link->wait_until_ended(0.5))) break;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - began > std::chrono::duration<double>(timeout_s)) break;
+    if (now >= next_link_note) {
+      next_link_note = now + std::chrono::seconds(10);
+      if (const auto h = link->link_health(); !h.connected && !json)
+        std::printf("fleet: not connected to %s: %s\n", options.link.broker_uri.c_str(), h.last_error.c_str());
+    }
+  }
+  const auto state = link->state();
+  link->stop();
+  int done = 0, failed = 0, stranded = 0, open = 0;
+  for (const auto& t : state.transfers) {
+    if (t.phase == fsm::fleet::TransferPhase::kDone) ++done;
+    else if (t.phase == fsm::fleet::TransferPhase::kFailed) ++failed;
+    else if (t.phase == fsm::fleet::TransferPhase::kStranded) ++stranded;
+    else ++open;
+  }
+  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  nlohmann::json out = fleet::fleet_json(state);
+  out["summary"] = {{"transfers", state.transfers.size()}, {"done", done}, {"failed", failed}, {"stranded", stranded},
+                    {"open", open}, {"elapsed_s", elapsed_s}, {"malformed_messages", link->messages_malformed()},
+                    {"stopped_by_signal", StopSignalScope::received()},
+                    {"broker_connects", link->link_health().connects}, {"broker_connection_losses", link->link_health().connection_losses}};
+  if (json) {
+    std::printf("%s\n", out.dump(2).c_str());
+  } else {
+    for (const auto& t : state.transfers)
+      std::printf("  %-12s %-8s %-12s -> %-12s %-9s %-6s %s\n", t.request.id.c_str(), t.request.plate.c_str(), t.request.from.c_str(),
+                  t.request.to.c_str(), fsm::fleet::to_string(t.phase), t.robot.c_str(), t.detail.c_str());
+    std::printf("fleet: %d of %zu transfers done, %d failed, %d stranded, %d open, in %.1f s\n", done, state.transfers.size(), failed,
+                stranded, open, elapsed_s);
+  }
+  if (StopSignalScope::received() != 0) return StopSignalScope::exit_code();
+  return ended && failed == 0 && stranded == 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace platehand::tools
