@@ -190,6 +190,12 @@ add_test(NAME fleet.two_robots
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_peer_test.py $<TARGET_FILE:platehand>
                  $<TARGET_FILE:vda5050_agv_wire_peer> ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
 set_tests_properties(fleet.two_robots PROPERTIES LABELS "interop" TIMEOUT 400)
+# `platehand serve --vda5050`: the boot service as a VDA 5050 AGV, its picks and drops run
+# as its own jobs in the built-in lab (tests/tools/fleet/serve_vda5050_test.py).
+add_test(NAME fleet.serve_agv
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/serve_vda5050_test.py $<TARGET_FILE:platehand>
+                 ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
+set_tests_properties(fleet.serve_agv PROPERTIES LABELS "interop" TIMEOUT 600)
 
 # No drivers/ include outside drivers/ and tools/, no driver library linked below them.
 add_test(NAME layering.no_driver_below_tools

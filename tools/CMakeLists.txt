@@ -33,9 +33,9 @@ target_include_directories(platehand_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_service PUBLIC platehand_session platehand_scheduler)
 
 # `platehand fleet`: the master control's decisions (fsm/fleet) on a VDA 5050 broker.
-add_library(platehand_fleet_link STATIC fleet/fleet_link.cpp)
+add_library(platehand_fleet_link STATIC fleet/fleet_link.cpp fleet/service_agv.cpp)
 target_include_directories(platehand_fleet_link PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(platehand_fleet_link PUBLIC platehand_fleet platehand_drivers_vda5050_mqtt platehand_scheduler platehand_config)
+target_link_libraries(platehand_fleet_link PUBLIC platehand_fleet platehand_drivers_vda5050_mqtt platehand_scheduler platehand_config platehand_service)
 
 # serve: systemd's notify protocol and the HTTP API (Debian's libsystemd-dev, libcpp-httplib-dev).
 find_package(PkgConfig REQUIRED)

@@ -27,6 +27,7 @@
 #include "tools/service/lab_service.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/fleet/service_agv.hpp"
 
 // Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
 #include <httplib.h>
@@ -40,6 +41,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: platehand serve [--config FILE] [--lab FILE] [--listen ADDR:PORT] [--token-file FILE]\n"
     "                       [--state-dir DIR] [--seed S] [--queue N]\n"
+    "                       [--vda5050 BROKER_URL --vda5050-serial ID [--vda5050-manufacturer M] [--vda5050-interface I]]\n"
     "  The long-running controller: validates the configuration, configures and activates every driver,\n"
     "  starts the RT thread, then accepts jobs over HTTP (one at a time, a bounded queue) until SIGTERM or\n"
     "  SIGINT (the job under way reaches a safe state; exit 0). SIGHUP reloads the configuration between\n"
@@ -50,6 +52,8 @@ constexpr const char* kHelp =
     "  --token-file: the bearer token for mutating calls (mode 0600); default STATE_DIR/api-token, created\n"
     "  with a random token when missing.\n"
     "  --queue: jobs waiting at most (default 4; 1..100). --seed: the simulated world's (default sim.seed).\n"
+    "  --vda5050: also a VDA 5050 2.0 AGV on that MQTT broker (tcp://host:port): orders' picks and drops at\n"
+    "  the lab's stations run as one-step jobs; topics uagv/v2/MANUFACTURER/ID/... (docs/fleet.md).\n"
     "  Tests only: --test-stall-rt-after S blocks R1's driver in read() S seconds after start;\n"
     "  --test-drop-r1-egm-after S makes R1's simulated EGM peer (drivers.r1: abb_egm, peer: sim) go silent then;\n"
     "  --test-marker-never-visible makes jobs end in SafeStop until a fault is acknowledged.\n"
@@ -121,8 +125,11 @@ void answer(httplib::Response& res, const app::ApiAnswer& a) {
 
 int cmd_serve(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--test-marker-never-visible"}, {"--config", "--lab", "--listen", "--token-file", "--state-dir",
-                                                          "--seed", "--queue", "--test-stall-rt-after", "--test-drop-r1-egm-after"});
+  const Args args(argv, {"--test-marker-never-visible"},
+                  {"--config", "--lab", "--listen", "--token-file", "--state-dir", "--seed", "--queue", "--test-stall-rt-after",
+                   "--test-drop-r1-egm-after", "--vda5050", "--vda5050-serial", "--vda5050-manufacturer", "--vda5050-interface"});
+  if (args.has("--vda5050") != args.has("--vda5050-serial"))
+    throw UsageError("--vda5050 and --vda5050-serial go together: the broker and this robot's serialNumber");
   g_journal_stream.store(std::getenv("JOURNAL_STREAM") != nullptr);
   notify("STATUS=loading the configuration");
 
@@ -175,6 +182,19 @@ int cmd_serve(const Argv& argv) {
   notify("STATUS=bringing up the drivers");
   app::LabService service(robot, lab, options);
   service.set_test_faults(test_faults);
+  std::unique_ptr<fleet::ServiceAgv> agv;
+  if (args.has("--vda5050")) {
+    fleet::ServiceAgvOptions vda;
+    vda.link.broker_uri = args.text("--vda5050", "");
+    vda.identity.serial_number = args.text("--vda5050-serial", "");
+    vda.identity.manufacturer = args.text("--vda5050-manufacturer", "platehand");
+    vda.identity.interface_name = args.text("--vda5050-interface", "uagv");
+    try {
+      agv = std::make_unique<fleet::ServiceAgv>(service, lab, vda, [](const std::string& line) { log_line(app::LogLevel::kInfo, line); });
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--vda5050: ") + e.what());
+    }
+  }
   service.start();
 
   // 4. The API.
@@ -184,7 +204,11 @@ int cmd_serve(const Argv& argv) {
     answer(res, {401, {{"error", {{"code", "unauthorized"}, {"message", "a valid 'Authorization: Bearer TOKEN' header is needed"}}}}});
     return false;
   };
-  server.Get("/api/v1/status", [&](const httplib::Request&, httplib::Response& res) { answer(res, {200, service.status()}); });
+  server.Get("/api/v1/status", [&](const httplib::Request&, httplib::Response& res) {
+    nlohmann::json status = service.status();
+    status["fleet"] = agv ? agv->status_json() : nlohmann::json(nullptr);
+    answer(res, {200, status});
+  });
   server.Post("/api/v1/jobs", [&](const httplib::Request& req, httplib::Response& res) {
     if (authorized(req, res)) answer(res, service.submit(req.body));
   });
@@ -313,6 +337,10 @@ int cmd_serve(const Argv& argv) {
     throw std::runtime_error("the RT loop did not start cycling within 10 s");
   }
   log_line(app::LogLevel::kInfo, "ready: http://" + listen + "/ (state " + state_dir.string() + ")");
+  if (agv) {
+    agv->start();
+    log_line(app::LogLevel::kInfo, "VDA 5050: " + args.text("--vda5050", "") + " as " + agv->status_json().value("state_topic", ""));
+  }
   notify("READY=1\nSTATUS=" + service.status_line());
 
   // The watchdog: pinged at a quarter of WatchdogSec, only while the loop is alive.
@@ -357,6 +385,7 @@ int cmd_serve(const Argv& argv) {
                                      ": the job under way reaches a safe state");
   notify("STOPPING=1\nSTATUS=stopping");
   const auto t0 = std::chrono::steady_clock::now();
+  if (agv) agv->stop();  // OFFLINE first: no order is taken while the service stops
   service.stop(sig);  // before the server: SSE streams end with it
   server.stop();
   http.join();
