@@ -105,8 +105,37 @@ void read_vision(const YamlReader& v, VisionConfig& c) {
 RobotConfig parse(const YamlReader& root) {
   RobotConfig c;
   c.source = root.file();
-  root.only_keys({"loop", "rt", "drivers", "robot", "sim", "touch", "insertion", "vision", "jobs"});
+  root.only_keys({"loop", "rt", "drivers", "robot", "sim", "touch", "insertion", "vision", "jobs", "fleet"});
   check_against_schema(root, "robot");  // types and bounds of every key (config/default/schema.yaml)
+  const YamlReader fleet = root.child_or_empty("fleet");
+  fleet.only_keys({"broker", "serial_number", "manufacturer", "interface_name", "username", "password_file", "ca_file", "cert_file",
+                   "key_file", "keepalive_s", "state_interval_s"});
+  FleetMembership& f = c.fleet;
+  f.broker = fleet.text_or("broker", "");
+  f.serial_number = fleet.text_or("serial_number", "");
+  f.manufacturer = fleet.text_or("manufacturer", f.manufacturer);
+  f.interface_name = fleet.text_or("interface_name", f.interface_name);
+  f.username = fleet.text_or("username", "");
+  f.password_file = fleet.text_or("password_file", "");
+  f.ca_file = fleet.text_or("ca_file", "");
+  f.cert_file = fleet.text_or("cert_file", "");
+  f.key_file = fleet.text_or("key_file", "");
+  f.keepalive_s = fleet.positive_or("keepalive_s", f.keepalive_s);
+  f.state_interval_s = fleet.positive_or("state_interval_s", f.state_interval_s);
+  if (!fleet.keys().empty() && !f.enabled()) fleet.fail("broker", "is required when the fleet block is given");
+  if (f.enabled()) {
+    if (f.broker.rfind("tcp://", 0) != 0 && f.broker.rfind("ssl://", 0) != 0)
+      fleet.fail("broker", "must be tcp://host:port or ssl://host:port, got '" + f.broker + "'");
+    if (f.serial_number.empty()) fleet.fail("serial_number", "is required with fleet.broker");
+    for (const auto& [key, value] : {std::pair{"serial_number", &f.serial_number}, {"manufacturer", &f.manufacturer},
+                                     {"interface_name", &f.interface_name}})
+      if (value->empty() || value->find_first_of("/$#+") != std::string::npos)
+        fleet.fail(key, "'" + *value + "' cannot be an MQTT topic level (empty, or holding '/', '$', '#' or '+')");
+    if (f.cert_file.empty() != f.key_file.empty()) fleet.fail("cert_file", "give cert_file and key_file together");
+    const bool tls = f.broker.rfind("ssl://", 0) == 0;
+    for (const auto& [key, value] : {std::pair{"ca_file", &f.ca_file}, {"cert_file", &f.cert_file}, {"key_file", &f.key_file}})
+      if (!value->empty() && !tls) fleet.fail(key, "TLS files need an ssl:// broker");
+  }
   const YamlReader jobs = root.child_or_empty("jobs");
   jobs.only_keys({"detect_per_frame_ms", "solve_ms"});
   c.jobs.detect_per_frame_s = jobs.non_negative_or("detect_per_frame_ms", c.jobs.detect_per_frame_s * 1e3) * 1e-3;

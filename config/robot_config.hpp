@@ -119,6 +119,20 @@ struct JobBudgets {
   double solve_s = 0.005;             // touch solve, handover pose
 };
 
+// robot.yaml fleet: this robot as a VDA 5050 AGV (serve); off while `broker` is empty.
+struct FleetMembership {
+  std::string broker;
+  std::string serial_number;
+  std::string manufacturer = "platehand";
+  std::string interface_name = "uagv";
+  std::string username;
+  std::string password_file;
+  std::string ca_file, cert_file, key_file;
+  double keepalive_s = 10.0;
+  double state_interval_s = 30.0;
+  bool enabled() const noexcept { return !broker.empty(); }
+};
+
 struct RobotConfig {
   std::string source;  // file name or "<built-in>"
   LoopConfig loop;
@@ -130,6 +144,7 @@ struct RobotConfig {
   InsertionConfig insertion;
   VisionConfig vision;
   JobBudgets jobs;
+  FleetMembership fleet;
 };
 
 RobotConfig load_robot_config(const std::string& path);

@@ -30,6 +30,17 @@ robot:
   - {key: robot.plate.height_mm, type: number, unit: mm, above: 0, max: 500, meaning: "plate height (14.35)"}
   - {key: jobs.detect_per_frame_ms, type: number, unit: ms, min: 0, max: 10000, meaning: "virtual clock: loop time a marker detection takes per frame"}
   - {key: jobs.solve_ms, type: number, unit: ms, min: 0, max: 10000, meaning: "virtual clock: loop time a touch solve takes"}
+  - {key: fleet.broker, type: text, meaning: "VDA 5050: the MQTT broker, tcp://host:port or ssl://host:port; serve joins the fleet when it is set (--vda5050 overrides it)"}
+  - {key: fleet.serial_number, type: text, meaning: "VDA 5050: this robot's serialNumber, a topic level (no '/', '$', '#', '+'); required with fleet.broker"}
+  - {key: fleet.manufacturer, type: text, meaning: "VDA 5050: the manufacturer topic level (default platehand)"}
+  - {key: fleet.interface_name, type: text, meaning: "VDA 5050: the topics' first level (default uagv)"}
+  - {key: fleet.username, type: text, meaning: "the broker's user name, if it wants one"}
+  - {key: fleet.password_file, type: text, meaning: "a file holding the broker's password (its first line), never the password itself"}
+  - {key: fleet.ca_file, type: text, meaning: "ssl:// only: the CA that signed the broker's certificate (PEM)"}
+  - {key: fleet.cert_file, type: text, meaning: "ssl:// only: this robot's client certificate (PEM), with fleet.key_file"}
+  - {key: fleet.key_file, type: text, meaning: "ssl:// only: this robot's private key (PEM), with fleet.cert_file"}
+  - {key: fleet.keepalive_s, type: number, unit: s, min: 1, max: 600, meaning: "MQTT keepalive; the broker fires the last will after 1.5x this of silence"}
+  - {key: fleet.state_interval_s, type: number, unit: s, above: 0, max: 30, meaning: "the longest gap between two state messages (VDA 5050: at most 30 s)"}
   - {key: sim.seed, type: integer, min: 0, max: 9.2e18, meaning: "the simulated world's random seed (--seed overrides it)"}
   - {key: sim.contact.stiffness_n_per_mm, type: number, unit: N/mm, above: 0, max: 1e6, meaning: "contact stiffness of the instruments' faces"}
   - {key: sim.contact.hunt_crossley_alpha_s_per_m, type: number, unit: s/m, min: 0, max: 1e4, meaning: "contact damping, F = k d (1 + 1.5 alpha d')"}

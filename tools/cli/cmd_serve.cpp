@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <regex>
 #include <string>
 #include <thread>
@@ -52,7 +53,8 @@ constexpr const char* kHelp =
     "  --token-file: the bearer token for mutating calls (mode 0600); default STATE_DIR/api-token, created\n"
     "  with a random token when missing.\n"
     "  --queue: jobs waiting at most (default 4; 1..100). --seed: the simulated world's (default sim.seed).\n"
-    "  --vda5050: also a VDA 5050 2.0 AGV on that MQTT broker (tcp://host:port): orders' picks and drops at\n"
+    "  --vda5050: also a VDA 5050 2.0 AGV on that MQTT broker (tcp://host:port; or robot.yaml fleet:, which\n"
+    "  also holds TLS and credentials; each flag overrides its key): orders' picks and drops at\n"
     "  the lab's stations run as one-step jobs; topics uagv/v2/MANUFACTURER/ID/... (docs/fleet.md).\n"
     "  Tests only: --test-stall-rt-after S blocks R1's driver in read() S seconds after start;\n"
     "  --test-drop-r1-egm-after S makes R1's simulated EGM peer (drivers.r1: abb_egm, peer: sim) go silent then;\n"
@@ -128,8 +130,6 @@ int cmd_serve(const Argv& argv) {
   const Args args(argv, {"--test-marker-never-visible"},
                   {"--config", "--lab", "--listen", "--token-file", "--state-dir", "--seed", "--queue", "--test-stall-rt-after",
                    "--test-drop-r1-egm-after", "--vda5050", "--vda5050-serial", "--vda5050-manufacturer", "--vda5050-interface"});
-  if (args.has("--vda5050") != args.has("--vda5050-serial"))
-    throw UsageError("--vda5050 and --vda5050-serial go together: the broker and this robot's serialNumber");
   g_journal_stream.store(std::getenv("JOURNAL_STREAM") != nullptr);
   notify("STATUS=loading the configuration");
 
@@ -137,6 +137,9 @@ int cmd_serve(const Argv& argv) {
   const std::string robot_file = args.text("--config", ""), lab_file = args.text("--lab", "");
   config::RobotConfig robot = bringup::load_robot_config_checked(robot_file);
   config::LabConfig lab = lab_file.empty() ? config::default_lab_config() : config::load_lab_config(lab_file);
+  for (const char* flag : {"--vda5050-serial", "--vda5050-manufacturer", "--vda5050-interface"})
+    if (args.has(flag) && !args.has("--vda5050") && !robot.fleet.enabled())
+      throw UsageError(std::string(flag) + " needs --vda5050 (or fleet.broker in robot.yaml)");
   check_protocol_custody(lab);
   const std::string listen = args.text("--listen", "127.0.0.1:8080");
   const auto colon = listen.rfind(':');
@@ -158,6 +161,31 @@ int cmd_serve(const Argv& argv) {
   const std::string token =
       read_token(default_token ? state_dir / "api-token" : std::filesystem::path(args.text("--token-file", "")), default_token);
 
+  // The fleet link, checked before any driver comes up.
+  std::optional<fleet::ServiceAgvOptions> vda_options;
+  if (args.has("--vda5050") || robot.fleet.enabled()) {
+    // robot.yaml's fleet: block, each flag over its key.
+    const config::FleetMembership& f = robot.fleet;
+    fleet::ServiceAgvOptions vda;
+    vda.link.broker_uri = args.text("--vda5050", f.broker);
+    vda.identity.serial_number = args.text("--vda5050-serial", f.serial_number);
+    vda.identity.manufacturer = args.text("--vda5050-manufacturer", f.manufacturer);
+    vda.identity.interface_name = args.text("--vda5050-interface", f.interface_name);
+    if (vda.identity.serial_number.empty())
+      throw UsageError("--vda5050 needs --vda5050-serial (or fleet.serial_number in robot.yaml): this robot's serialNumber");
+    vda.link.username = f.username;
+    vda.link.ca_file = f.ca_file;
+    vda.link.cert_file = f.cert_file;
+    vda.link.key_file = f.key_file;
+    vda.link.keepalive_s = f.keepalive_s;
+    vda.state_interval_s = f.state_interval_s;
+    if (!f.password_file.empty()) {
+      std::ifstream in(f.password_file);
+      if (!in || !std::getline(in, vda.link.password))
+        throw InputError("fleet.password_file '" + f.password_file + "': cannot read a password from it");
+    }
+    vda_options = vda;
+  }
   app::ServiceOptions options;
   options.state_dir = state_dir;
   options.queue_capacity = static_cast<std::size_t>(args.integer("--queue", 4, 1, 100));
@@ -183,14 +211,10 @@ int cmd_serve(const Argv& argv) {
   app::LabService service(robot, lab, options);
   service.set_test_faults(test_faults);
   std::unique_ptr<fleet::ServiceAgv> agv;
-  if (args.has("--vda5050")) {
-    fleet::ServiceAgvOptions vda;
-    vda.link.broker_uri = args.text("--vda5050", "");
-    vda.identity.serial_number = args.text("--vda5050-serial", "");
-    vda.identity.manufacturer = args.text("--vda5050-manufacturer", "platehand");
-    vda.identity.interface_name = args.text("--vda5050-interface", "uagv");
+  if (vda_options) {
     try {
-      agv = std::make_unique<fleet::ServiceAgv>(service, lab, vda, [](const std::string& line) { log_line(app::LogLevel::kInfo, line); });
+      agv = std::make_unique<fleet::ServiceAgv>(service, lab, *vda_options,
+                                                [](const std::string& line) { log_line(app::LogLevel::kInfo, line); });
     } catch (const std::invalid_argument& e) {
       throw UsageError(std::string("--vda5050: ") + e.what());
     }

@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""`platehand serve --vda5050`: the boot service as a VDA 5050 AGV on Debian's mosquitto,
+"""`platehand serve` with robot.yaml's fleet: block (and --vda5050-serial over its key): the
+boot service as a VDA 5050 AGV on Debian's mosquitto,
 driven by the python3-paho-mqtt master control of mqtt_peer_test.py, every message checked
 against the official schemas. Its picks and drops run as the service's own one-step jobs
 in the built-in simulated lab, through the station executor and the custody journal:
@@ -35,8 +36,11 @@ def main():
     broker.start()
     master = peer.Master(broker.port, schema_peer.load_validators(schema_dir))
     http_port = peer.free_port()
-    serve = subprocess.Popen([platehand, "serve", "--listen", f"127.0.0.1:{http_port}", "--state-dir", str(work / "state"),
-                              "--vda5050", f"tcp://127.0.0.1:{broker.port}", "--vda5050-serial", peer.SERIAL])
+    # The broker from robot.yaml's fleet: block, the serialNumber from the flag over it.
+    robot_yaml = work / "robot.yaml"
+    robot_yaml.write_text(f"fleet: {{broker: 'tcp://127.0.0.1:{broker.port}', serial_number: not-this-one, keepalive_s: 2}}\n")
+    serve = subprocess.Popen([platehand, "serve", "--config", str(robot_yaml), "--listen", f"127.0.0.1:{http_port}",
+                              "--state-dir", str(work / "state"), "--vda5050-serial", peer.SERIAL])
     passed = []
 
     def status():
