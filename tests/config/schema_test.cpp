@@ -56,7 +56,12 @@ TEST(ConfigSchema, EveryEntryHasABuiltInDefaultOrIsAKnownOptionalKey) {
                                           "sim.hil.r2_gripper", "sim.hil.r2_gripper_port", "sim.hil.camera_port", "sim.hil.camera_fps",
                                           "sim.hil.mir_port", "sim.hil.instruments_port", "sim.hil.mir_user",
                                           "sim.hil.mir_password", "sim.hil.controller_stale_after_ms", "sim.hil.map_error_mm",
-                                          "sim.hil.map_error_deg"};
+                                          "sim.hil.map_error_deg",
+                                          // robot.yaml fleet: is absent by default (the robot is in no fleet);
+                                          // its defaults are config::FleetMembership's
+                                          "fleet.broker", "fleet.serial_number", "fleet.manufacturer", "fleet.interface_name",
+                                          "fleet.username", "fleet.password_file", "fleet.ca_file", "fleet.cert_file",
+                                          "fleet.key_file", "fleet.keepalive_s", "fleet.state_interval_s"};
   for (const char* document : {"robot", "lab"}) {
     for (const SchemaEntry& e : schema(document)) {
       if (!optional.count(e.key)) {

@@ -401,10 +401,14 @@ def case_custody():
     # An operator's abort is recorded as one, naming the API call.
     code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
     aborted_id = json.loads(text)["id"]
+    # The custody record and the step's entry are written one after the other (a fresh clone, stop 38:
+    # a status read between them saw R2 and no step yet): wait for both.
     end = time.time() + 60
-    while time.time() < end and svc2.get("/api/v1/status")["custody"]["plate_at"] != "R2":
-        time.sleep(0.01)
+    picked = lambda st: st["custody"]["plate_at"] == "R2" and any(s["action"] == "pick" and s["run"] == 1 for s in st["recent_steps"])
     mid = svc2.get("/api/v1/status")
+    while time.time() < end and not picked(mid):
+        time.sleep(0.01)
+        mid = svc2.get("/api/v1/status")
     if not any(st["action"] == "pick" and st["run"] == 1 for st in mid["recent_steps"]):
         fail("mid-run, recent_steps does not list the run's finished pick: %s" % mid["recent_steps"])
     r = subprocess.run([PLATEHAND, "ctl", "--url", svc2.url, "--token-file", token, "abort", aborted_id],
