@@ -59,7 +59,8 @@ bool is_station(const AgvCapabilities& caps, const std::string& node_id) {
 }
 
 // The graph rules of section 6.6.1: "" or the first broken rule (a validationError).
-std::string structure_problem(const Order& o, const AgvOrderState& s) {
+// `update`: the order has the current orderId (its first node stitches onto the base).
+std::string structure_problem(const Order& o, const AgvOrderState& s, bool update) {
   if (o.order_id.empty()) return "order.orderId is empty";
   if (o.nodes.empty()) return "order.nodes: an order needs at least one node";
   if (o.edges.size() != o.nodes.size() - 1)
@@ -89,16 +90,15 @@ std::string structure_problem(const Order& o, const AgvOrderState& s) {
       if (!e.released) horizon = true;
     }
   }
-  std::set<std::string> ids;
-  for (const auto& a : s.report.action_states)
-    if (o.order_id == s.report.order_id) ids.insert(a.action_id);
+  std::set<std::string> ids;  // an update's actions must differ from the order's own
+  if (update)
+    for (const auto& a : s.report.action_states) ids.insert(a.action_id);
   const auto unique = [&](const Action& a, const std::string& at) -> std::string {
     if (a.action_id.empty()) return at + ".actionId is empty";
     if (!ids.insert(a.action_id).second) return at + ".actionId '" + a.action_id + "' is used twice";
     return {};
   };
   // The stitching node of an update repeats actions already known: it is not re-checked.
-  const bool update = o.order_id == s.report.order_id;
   for (std::size_t i = update ? 1 : 0; i < o.nodes.size(); ++i)
     for (std::size_t k = 0; k < o.nodes[i].actions.size(); ++k)
       if (auto p = unique(o.nodes[i].actions[k], "order.nodes[" + std::to_string(i) + "].actions[" + std::to_string(k) + "]");
@@ -196,16 +196,17 @@ void traverse_through(State& report, std::uint32_t sequence_id) {
 
 void trim_instant_actions(AgvOrderState& s) {
   // Ended instant actions beyond the cap go first, oldest first; order actions stay.
-  std::size_t ended = 0;
-  for (const auto& a : s.report.action_states)
-    if ((a.action_status == ActionStatus::kFinished || a.action_status == ActionStatus::kFailed) &&
-        std::none_of(s.steps.begin(), s.steps.end(), [&](const AgvStep& st) { return st.action_id == a.action_id; }))
-      ++ended;
-  for (auto it = s.report.action_states.begin(); ended > kMaxEndedInstantActions && it != s.report.action_states.end();) {
-    const bool is_step = std::any_of(s.steps.begin(), s.steps.end(), [&](const AgvStep& st) { return st.action_id == it->action_id; });
-    if (!is_step && (it->action_status == ActionStatus::kFinished || it->action_status == ActionStatus::kFailed)) {
-      it = s.report.action_states.erase(it);
-      --ended;
+  std::set<std::string> steps;
+  for (const auto& st : s.steps) steps.insert(st.action_id);
+  const auto ended_instant = [&](const ActionState& a) {
+    return (a.action_status == ActionStatus::kFinished || a.action_status == ActionStatus::kFailed) && !steps.count(a.action_id);
+  };
+  auto& states = s.report.action_states;
+  auto excess = static_cast<std::size_t>(std::count_if(states.begin(), states.end(), ended_instant));
+  for (auto it = states.begin(); excess > kMaxEndedInstantActions && it != states.end();) {
+    if (ended_instant(*it)) {
+      it = states.erase(it);
+      --excess;
     } else {
       ++it;
     }
@@ -260,7 +261,7 @@ void on_order(AgvOrderState& s, const Order& o, const AgvCapabilities& caps, Agv
                 o);
     return;
   }
-  if (const std::string p = structure_problem(o, s); !p.empty()) {
+  if (const std::string p = structure_problem(o, s, same_order); !p.empty()) {
     add_refusal(s.report, {error_type::kValidation, p, {}}, o);
     return;
   }

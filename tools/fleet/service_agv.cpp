@@ -56,10 +56,10 @@ void ServiceAgv::start(const v::AgvStep& step) {
     end.action_id = step.action_id;
     end.ok = false;
     end.detail = "refused by the service: " + why;
-    {
+    const bool r2_holds = service_.status()["custody"].value("plate_at", "") == "R2";  // not under mutex_: status() locks the service
+    if (r2_holds) {
       std::lock_guard lock(mutex_);
-      const nlohmann::json status = service_.status();
-      if (status["custody"].value("plate_at", "") == "R2") end.load_held = held_.value_or("");
+      end.load_held = held_.value_or("");
     }
     endpoint_->step_ended(end);
     return;
