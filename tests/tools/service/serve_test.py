@@ -356,6 +356,19 @@ def journal_plate(path):
     return last["plate_at"] if last else None
 
 
+def wait_picked(svc):
+    """The status once run 1's pick is done: custody has the plate in R2 and the job lists
+    the step. The service journals the custody record, then records (and persists) the
+    step: a status read between the two saw R2 and no step yet (fresh clones, stop 38)."""
+    end = time.time() + 60
+    st = svc.get("/api/v1/status")
+    while time.time() < end and not (st["custody"]["plate_at"] == "R2" and
+                                     any(s["action"] == "pick" and s["run"] == 1 for s in st["recent_steps"])):
+        time.sleep(0.01)
+        st = svc.get("/api/v1/status")
+    return st
+
+
 def case_custody():
     state = fresh("custody-state")
     svc = Service(state)
@@ -364,10 +377,7 @@ def case_custody():
     if code != 202:
         fail("submit: %d %s" % (code, text))
     job_id = json.loads(text)["id"]
-    end = time.time() + 60
-    while time.time() < end and svc.get("/api/v1/status")["custody"]["plate_at"] != "R2":
-        time.sleep(0.01)
-    st = svc.get("/api/v1/status")
+    st = wait_picked(svc)
     if st["custody"]["interrupted_job"] is not None:
         fail("a job running normally is reported interrupted: %s" % st["custody"])
     svc.proc.kill()  # kill -9, mid-job
@@ -401,14 +411,7 @@ def case_custody():
     # An operator's abort is recorded as one, naming the API call.
     code, text = svc2.request("POST", "/api/v1/jobs", {"protocol": "cmc"})
     aborted_id = json.loads(text)["id"]
-    # The custody record and the step's entry are written one after the other (a fresh clone, stop 38:
-    # a status read between them saw R2 and no step yet): wait for both.
-    end = time.time() + 60
-    picked = lambda st: st["custody"]["plate_at"] == "R2" and any(s["action"] == "pick" and s["run"] == 1 for s in st["recent_steps"])
-    mid = svc2.get("/api/v1/status")
-    while time.time() < end and not picked(mid):
-        time.sleep(0.01)
-        mid = svc2.get("/api/v1/status")
+    mid = wait_picked(svc2)
     if not any(st["action"] == "pick" and st["run"] == 1 for st in mid["recent_steps"]):
         fail("mid-run, recent_steps does not list the run's finished pick: %s" % mid["recent_steps"])
     r = subprocess.run([PLATEHAND, "ctl", "--url", svc2.url, "--token-file", token, "abort", aborted_id],
