@@ -44,6 +44,15 @@ struct BasePoseEstimate {
 // The base's link as its driver measures it (the one rule of hal/link_health.hpp).
 using BaseHealth = LinkHealth;
 
+// The battery as the base last reported it. Nothing is assumed: `known` stays false until
+// the base has reported a charge, and `reported_ns` says how old the report is.
+struct BaseBattery {
+  bool known = false;
+  double charge_percent = 0.0;  // [0, 100]
+  bool charging = false;        // on a charger now
+  std::int64_t reported_ns = 0; // the driver's clock when the report arrived
+};
+
 class MobileBaseInterface : public LifecycleComponent {
  public:
   virtual BaseRequestStatus navigate_to(std::string_view waypoint_name) = 0;  // non-RT
@@ -54,6 +63,9 @@ class MobileBaseInterface : public LifecycleComponent {
   // network asks the base for its status when it has been quiet for a while, so an idle
   // base is watched too; it never blocks longer than one request's timeout.
   virtual BaseHealth health() = 0;
+  // Non-RT, any thread: the base's last battery report, with no I/O of its own (the
+  // driver keeps it from the status it reads anyway).
+  virtual BaseBattery battery() = 0;
 };
 
 }  // namespace platehand::hal

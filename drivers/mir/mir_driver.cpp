@@ -57,6 +57,11 @@ bool MirBaseDriver::request(const char* method, const std::string& path, const s
   return true;
 }
 
+hal::BaseBattery MirBaseDriver::battery() {
+  const std::lock_guard lock(battery_mutex_);
+  return battery_;
+}
+
 bool MirBaseDriver::refresh_status() {
   std::string body;
   if (!request("GET", "/status", "", body)) return false;
@@ -65,6 +70,12 @@ bool MirBaseDriver::refresh_status() {
     estimate_.T_map_base = geometry::make_pose_rpy(s.x_m, s.y_m, 0, 0, 0, geometry::deg_to_rad(s.orientation_deg));
     estimate_.header.stamp_ns = clock_.now_ns();
     ++estimate_.header.sequence;
+    {
+      const std::lock_guard lock(battery_mutex_);
+      battery_.known = true;
+      battery_.charge_percent = s.battery_percentage;
+      battery_.reported_ns = estimate_.header.stamp_ns;
+    }
     if (!s.errors.empty()) last_error_ = "the MiR reports: " + s.errors.front();
     return true;
   } catch (const MirJsonError& e) {

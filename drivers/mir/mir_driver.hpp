@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,9 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   // answer, as during a mission.
   hal::BaseHealth health() override;
   static constexpr double kIdlePollFactor = 4.0;
+  // /status's battery_percentage from the newest answer (any thread). /status has no
+  // charging flag, so `charging` is always false: a MiR on its charger reads as not charging.
+  hal::BaseBattery battery() override;
 
   std::string last_error() const override { return last_error_; }
   std::uint64_t failed_requests() const noexcept { return failed_requests_; }
@@ -79,6 +83,8 @@ class MirBaseDriver final : public hal::MobileBaseInterface {
   int failed_polls_in_a_row_ = 0;
   std::int64_t last_good_poll_ns_ = 0;
   std::int64_t next_idle_poll_ns_ = 0;
+  mutable std::mutex battery_mutex_;  // battery_ only: read from any thread
+  hal::BaseBattery battery_;
 };
 
 }  // namespace platehand::drivers::mir

@@ -38,6 +38,7 @@ class MirWithSimRobot final : public WithSimPeer<hal::MobileBaseInterface, MirBa
     poll_peer_now();
     return drv().pose_estimate();
   }
+  hal::BaseBattery battery() override { return drv().battery(); }  // any thread: no peer poll
 };
 
 void check(const DeviceDriverConfig& d, DriverDevice, const config::RobotConfig&) {

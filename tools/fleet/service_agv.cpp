@@ -1,6 +1,7 @@
 #include "tools/fleet/service_agv.hpp"
 
 #include <chrono>
+#include <cmath>
 
 namespace platehand::tools::fleet {
 
@@ -18,17 +19,31 @@ ServiceAgv::ServiceAgv(app::LabService& service, const config::LabConfig& lab, S
   factsheet.series_description = "platehand serve: " + std::to_string(lab.stations.size()) + " stations";
   endpoint_ = std::make_unique<v::AgvEndpoint>(
       options.link, options.identity, caps, factsheet, *this,
-      [] {
-        v::AgvSnapshot s;
-        // The base's HAL reads no battery yet: the standard's "good" for a vehicle that
-        // knows only good or bad (section 6.10.6), until it does.
-        s.battery = {80.0, false, std::nullopt};
-        return s;
-      },
+      [this] { return snapshot(); },
       options.state_interval_s);
 }
 
 ServiceAgv::~ServiceAgv() { stop(); }
+
+v::AgvSnapshot ServiceAgv::snapshot() const {
+  const app::LabService::BaseFacts f = service_.base_facts();
+  v::AgvSnapshot s;
+  // The base's own report, or 0 % while it has made none: a master must not count on a
+  // charge nobody has read.
+  s.battery = {f.battery.known ? f.battery.charge_percent : 0.0, f.battery.known && f.battery.charging, std::nullopt};
+  if (f.pose_known) {
+    const Eigen::Isometry3d& T = f.pose.T_map_base;
+    v::AgvPosition p;
+    p.x = T.translation().x();
+    p.y = T.translation().y();
+    p.theta = std::atan2(T.linear()(1, 0), T.linear()(0, 0));
+    p.map_id = kMapId;
+    p.position_initialized = true;
+    p.deviation_range = f.pose.position_error_bound_m;
+    s.position = p;
+  }
+  return s;
+}
 
 void ServiceAgv::start() {
   if (running_.exchange(true)) return;

@@ -42,6 +42,10 @@ class ServiceAgv : public drivers::vda5050::AgvActuator {
   void stop_running() override;
 
   nlohmann::json status_json() const;  // for serve's status: the link and the order
+  // The state message's own facts: the base's battery and pose as the service last read
+  // them from its driver, in the lab file's map frame (kMapId).
+  drivers::vda5050::AgvSnapshot snapshot() const;
+  static constexpr const char* kMapId = "map";
 
  private:
   void watch_loop();

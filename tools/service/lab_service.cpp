@@ -231,6 +231,7 @@ void LabService::controller_main() {
         camera_health_ = ch;
         instrument_health_ = std::move(ih);
       }
+      refresh_base_facts("");
       if (std::chrono::steady_clock::now() - session_built_ > std::chrono::seconds(2)) {
         const std::string cause = current_device_fault();
         bool raised = false;

@@ -96,6 +96,16 @@ class LabService {
   std::string metrics();
   EventBus& events() noexcept { return events_; }
 
+  // Thread-safe: the base's battery and pose as the controller thread last read them from
+  // its driver (between steps and while idle); `pose_known` false until it has.
+  struct BaseFacts {
+    hal::BaseBattery battery;
+    hal::BasePoseEstimate pose;
+    bool pose_known = false;
+    std::string station;  // where the last step was ("" none yet)
+  };
+  BaseFacts base_facts() const;
+
   ServiceState state() const noexcept { return state_.load(); }
   // The loop's heartbeat and whether a driver or the loop reports a fault (watchdog).
   std::uint64_t heartbeat();
@@ -212,6 +222,8 @@ class LabService {
   std::string gripper_mismatch_;
   bool r1_egm_dropped_ = false;  // controller thread only
   hal::BaseHealth base_health_;  // under mismatch_mutex_; the controller thread refreshes it when idle
+  BaseFacts base_facts_;         // under mismatch_mutex_; refreshed when idle and after every step
+  void refresh_base_facts(const std::string& station);  // the controller thread
   hal::LinkHealth camera_health_;                         // ... and these two, the same way
   std::pair<std::string, hal::LinkHealth> instrument_health_;
   std::chrono::steady_clock::time_point session_built_{};

@@ -91,6 +91,7 @@ void LabService::journal_locked(CustodyRecord r) {
 }
 
 void LabService::journal_step(Job& job, const StepRecord& rec) {
+  refresh_base_facts(rec.station);
   CustodyRecord r;
   r.job = job.id;
   r.at = rec.instrument;
@@ -131,6 +132,7 @@ void LabService::journal_step(Job& job, const StepRecord& rec) {
 }
 
 void LabService::journal_batch_step(Job& job, const StepRecord& rec) {
+  refresh_base_facts(rec.station);
   if (rec.plate.empty()) return;
   if (rec.action == config::StepAction::kRun) {  // moves no plate; a resumed batch must know it started
     if (!rec.ok) return;

@@ -1,10 +1,12 @@
 // LabService's status JSON, device health and the Prometheus metrics text.
 #include "tools/service/lab_service.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
 
+#include "geometry/se3.hpp"
 #include "tools/bringup/device_table.hpp"
 #include "tools/service/prometheus_text.hpp"
 #include "tools/session/records_json.hpp"
@@ -89,11 +91,46 @@ std::string LabService::status_line() {
   return s;
 }
 
+void LabService::refresh_base_facts(const std::string& station) {
+  if (!session_) return;
+  BaseFacts f;
+  f.battery = session_->base_battery();
+  f.pose = session_->base_pose();
+  f.pose_known = true;
+  const std::lock_guard lock(mismatch_mutex_);
+  f.station = station.empty() ? base_facts_.station : station;
+  base_facts_ = f;
+}
+
+LabService::BaseFacts LabService::base_facts() const {
+  const std::lock_guard lock(mismatch_mutex_);
+  return base_facts_;
+}
+
+namespace {
+nlohmann::json base_json(const LabService::BaseFacts& f, std::int64_t now_ns) {
+  nlohmann::json battery = nullptr;
+  if (f.battery.known)
+    battery = {{"charge_percent", f.battery.charge_percent}, {"charging", f.battery.charging},
+               {"age_s", std::max(0.0, static_cast<double>(now_ns - f.battery.reported_ns) * 1e-9)}};
+  nlohmann::json pose = nullptr;
+  if (f.pose_known) {
+    const Eigen::Isometry3d& T = f.pose.T_map_base;
+    pose = {{"x_mm", T.translation().x() * 1e3}, {"y_mm", T.translation().y() * 1e3},
+            {"theta_deg", geometry::rad_to_deg(std::atan2(T.linear()(1, 0), T.linear()(0, 0)))},
+            {"docked", f.pose.docked}, {"error_bound_mm", f.pose.position_error_bound_m * 1e3}};
+  }
+  return {{"battery", battery}, {"pose", pose}, {"station", f.station.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.station)}};
+}
+}  // namespace
+
 nlohmann::json LabService::status() {
+  const BaseFacts base = base_facts();
   fsm::ControllerStatus ms;
   rt::CycleStatsSummary loop;
   bool real = false;
   std::uint64_t beat = 0;
+  std::int64_t base_now_ns = 0;
   {
     const std::lock_guard lock(monitor_mutex_);
     refresh_monitor();
@@ -101,6 +138,7 @@ nlohmann::json LabService::status() {
     loop = monitor_stats_.summary();
     real = session_ && session_->real_clock();
     beat = session_ ? session_->loop_thread().heartbeat() : 0;
+    base_now_ns = session_ ? session_->clock_now_ns() : 0;
   }
   const std::lock_guard lock(mutex_);
   const auto& cs = journal_->state();
@@ -153,6 +191,7 @@ nlohmann::json LabService::status() {
       {"queue", queue_.size()},
       {"stations", stations},
       {"action_times", action_times_json_locked()},
+      {"base", base_json(base, base_now_ns)},
   };
   if (current_) {
     nlohmann::json steps = nlohmann::json::array();

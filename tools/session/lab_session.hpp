@@ -70,6 +70,11 @@ class LabSession {
   // Non-RT, on the executor's thread: the base's link as its driver measures it (a
   // network base is asked for its status when it has been quiet).
   hal::BaseHealth base_health() { return base_->health(); }
+  // Non-RT: the base's last battery report (any thread) and its pose estimate (the
+  // executor's thread, between steps).
+  hal::BaseBattery base_battery() { return base_->battery(); }
+  hal::BasePoseEstimate base_pose() { return base_->pose_estimate(); }
+  std::int64_t clock_now_ns() const noexcept { return clock_->now_ns(); }  // the drivers' clock (any thread)
   // Non-RT, between steps (the executor's thread or the service's idle one): the camera's
   // and the first unhealthy instrument's link ("" and ok when all are).
   hal::LinkHealth camera_health() { return camera_->health(); }

@@ -133,7 +133,9 @@ std::vector<std::string> SimMir::take_docked_stations() {
 void SimMir::poll() {
   const hal::BaseMotion m = base_.motion();
   const hal::BasePoseEstimate e = base_.pose_estimate();
+  const hal::BaseBattery battery = base_.battery();
   const std::lock_guard<std::mutex> lock(mutex_);
+  if (battery.known) status_.battery_percentage = battery.charge_percent;
   Queued* executing = nullptr;
   Queued* pending = nullptr;
   for (Queued& q : queue_) {

@@ -27,7 +27,7 @@ struct SimMirParams {
   int port = 0;  // 0: the OS picks (bound_port() says which)
   std::string user = "platehand";
   std::string password = "platehand";
-  double battery_percentage = 87.0;
+  double battery_percentage = 87.0;  // until the simulated base reports its own
 };
 
 class SimMir {

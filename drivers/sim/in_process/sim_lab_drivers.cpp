@@ -1,5 +1,6 @@
 #include "drivers/sim/in_process/sim_lab_drivers.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "geometry/se3.hpp"
@@ -19,6 +20,25 @@ SimMobileBase::SimMobileBase(SimWorld& world) : world_(world) {
   estimate_.T_map_base = world_.T_map_base_true();
   estimate_.position_error_bound_m = 0.0;  // starts where it was put
   target_station_ = world_.current_station();
+  battery_accounted_ns_ = world_.clock().now_ns();
+  published_charge_ns_.store(battery_accounted_ns_);
+}
+
+void SimMobileBase::account_battery(std::int64_t until_ns, bool was_moving) {
+  if (until_ns <= battery_accounted_ns_) return;
+  const double seconds = static_cast<double>(until_ns - battery_accounted_ns_) * 1e-9;
+  battery_accounted_ns_ = until_ns;
+  charge_percent_ = std::max(0.0, charge_percent_ - seconds * (was_moving ? kDrainDrivingPercentPerS : kDrainStandingPercentPerS));
+  published_charge_percent_.store(charge_percent_);
+  published_charge_ns_.store(until_ns);
+}
+
+hal::BaseBattery SimMobileBase::battery() {
+  hal::BaseBattery b;
+  b.known = true;
+  b.charge_percent = published_charge_percent_.load();
+  b.reported_ns = published_charge_ns_.load();
+  return b;
 }
 
 hal::BaseRequestStatus SimMobileBase::navigate_to(std::string_view waypoint) {
@@ -54,13 +74,17 @@ void SimMobileBase::start_motion(const config::StationConfig& station, double er
   target_station_ = station.name;
   target_bound_m_ = error_m;
   target_docked_ = docked;
+  account_battery(world_.clock().now_ns(), false);  // it stood until now
   ++motion_.request;
   motion_.state = hal::BaseMotionState::kMoving;
   motion_.expected_end_ns = world_.clock().now_ns() + static_cast<std::int64_t>(duration_s * 1e9);
 }
 
 hal::BaseMotion SimMobileBase::motion() {
-  if (motion_.state == hal::BaseMotionState::kMoving && world_.clock().now_ns() >= motion_.expected_end_ns) {
+  const std::int64_t now = world_.clock().now_ns();
+  if (motion_.state == hal::BaseMotionState::kMoving) account_battery(std::min(now, motion_.expected_end_ns), true);
+  account_battery(now, false);  // a no-op while it still drives
+  if (motion_.state == hal::BaseMotionState::kMoving && now >= motion_.expected_end_ns) {
     world_.base_arrived(true_target_, target_station_);
     estimate_.T_map_base = target_;
     estimate_.position_error_bound_m = target_bound_m_;

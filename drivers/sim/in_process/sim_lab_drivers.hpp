@@ -1,6 +1,7 @@
 #pragma once
 // The mobile base and the instruments of the simulated world, behind their HAL
 // interfaces (hal/mobile_base.hpp, hal/instrument.hpp). Non-RT.
+#include <atomic>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -28,11 +29,27 @@ class SimMobileBase final : public hal::MobileBaseInterface {
     if (!h.ok) h.set_cause("the simulated base is not active");
     return h;
   }
+  // The simulated battery: it starts at kStartChargePercent and drains while the base
+  // drives and, more slowly, while it stands (there is no charger in the simulated lab).
+  // Updated on the executor's calls; read here from any thread.
+  hal::BaseBattery battery() override;
+  static constexpr double kStartChargePercent = 87.0;
+  // A MiR 250 runs about 8 h on a charge (its datasheet's running time): 100 % / 8 h
+  // driving; standing, the computers and sensors alone draw about a third of that.
+  static constexpr double kDrainDrivingPercentPerS = 100.0 / (8 * 3600.0);
+  static constexpr double kDrainStandingPercentPerS = kDrainDrivingPercentPerS / 3.0;
 
  private:
   // The base sets off to `station`, landing within the error bounds, for `duration_s`.
   void start_motion(const config::StationConfig& station, double error_m, double error_rad, bool docked, double duration_s);
+  // The drain from the last account until `until_ns`, at the rate of what the base was
+  // doing meanwhile (the executor's thread).
+  void account_battery(std::int64_t until_ns, bool was_moving);
   SimWorld& world_;
+  std::int64_t battery_accounted_ns_ = 0;
+  double charge_percent_ = kStartChargePercent;
+  std::atomic<double> published_charge_percent_{kStartChargePercent};
+  std::atomic<std::int64_t> published_charge_ns_{0};
   hal::BaseMotion motion_;
   hal::BasePoseEstimate estimate_;
   Eigen::Isometry3d target_ = Eigen::Isometry3d::Identity();

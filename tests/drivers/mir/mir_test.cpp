@@ -120,6 +120,8 @@ class ScriptedBase final : public hal::MobileBaseInterface {
   }
   hal::BasePoseEstimate pose_estimate() override { return e_; }
   hal::BaseHealth health() override { return {}; }
+  hal::BaseBattery battery() override { return {true, charge_.load(), false, 0}; }
+  std::atomic<double> charge_{64.5};
 
  private:
   hal::BaseRequestStatus go(double x, bool) {
@@ -206,6 +208,27 @@ TEST_F(MirLoopback, AMissionDrivesTheBaseAndTheEstimateCarriesItsBound) {
   EXPECT_DOUBLE_EQ(e.position_error_bound_m, 0.010);
   EXPECT_EQ(driver_->navigate_to("nowhere"), hal::BaseRequestStatus::kUnknownWaypoint);
   EXPECT_EQ(driver_->dock_at("vl_nowhere"), hal::BaseRequestStatus::kUnknownMarker);
+}
+
+// The battery is what /status last said: unknown before the first answer, then the
+// robot's own percentage as it changes (the idle health poll reads /status too).
+TEST_F(MirLoopback, TheBatteryIsTheRobotsOwnReport) {
+  start();
+  EXPECT_FALSE(driver_->battery().known) << "nothing is assumed before the robot answers";
+  ASSERT_EQ(driver_->configure(), hal::CallbackReturn::kSuccess) << driver_->last_error();
+  hal::BaseBattery b = driver_->battery();
+  EXPECT_TRUE(b.known);
+  EXPECT_DOUBLE_EQ(b.charge_percent, 64.5);
+  EXPECT_FALSE(b.charging);
+  EXPECT_GT(b.reported_ns, 0);
+  ASSERT_EQ(driver_->activate(), hal::CallbackReturn::kSuccess) << driver_->last_error();
+  base_.charge_.store(41.0);
+  for (int i = 0; i < 400 && driver_->battery().charge_percent != 41.0; ++i) {
+    (void)driver_->health();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  b = driver_->battery();
+  EXPECT_DOUBLE_EQ(b.charge_percent, 41.0);
 }
 
 TEST_F(MirLoopback, AnAbortedMissionFailsTheMotionWithTheRobotsReason) {

@@ -10,6 +10,8 @@ in the built-in simulated lab, through the station executor and the custody jour
 - an order to pick where custody has no plate is accepted by the order handling (the robot
   holds nothing) and refused by the service before anything moves: the pick FAILED with a
   pickError, not fatal;
+- the state's battery and position are the base driver's reports (the simulated base's
+  battery drains as it drives), as the service's status has them;
 - the next hop (pipetting station -> sealer) finishes;
 - SIGTERM: OFFLINE, exit 0.
 
@@ -66,6 +68,16 @@ def main():
         assert st["fleet"]["connected"] and st["fleet"]["order_id"] == "o1", st["fleet"]
         passed.append(f"storage -> pipetting_station through the executor: custody {st['custody']['plate_at']}, "
                       f"{len(jobs)} jobs done")
+        # The state's battery and position are the base's own reports, as the service has them.
+        base = st["base"]
+        assert base["battery"] is not None and base["pose"] is not None, base
+        charge = s["batteryState"]["batteryCharge"]
+        assert 0 < charge < 87 and abs(charge - base["battery"]["charge_percent"]) < 0.5, (s["batteryState"], base)
+        pos = s["agvPosition"]
+        assert pos["positionInitialized"] and pos["mapId"] == "map", pos
+        assert abs(pos["x"] * 1e3 - base["pose"]["x_mm"]) < 1 and abs(pos["y"] * 1e3 - base["pose"]["y_mm"]) < 1, (pos, base)
+        assert abs(pos["deviationRange"] * 1e3 - base["pose"]["error_bound_mm"]) < 1e-6, (pos, base)
+        passed.append(f"battery {charge:.3f} % and position ({pos['x']:.3f}, {pos['y']:.3f}) m from the base's driver")
 
         master.send("order", peer.order("o2", 0, [("storage", [peer.station_action("pick", "b1", "P9")], True)]))
         s = master.expect("the pick refused by the service",
