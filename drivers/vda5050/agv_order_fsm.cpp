@@ -132,8 +132,8 @@ std::optional<Refusal> capability_problem(const Order& o, std::size_t first_node
       return Refusal{error_type::kOrder, "node " + n.node_id + " is no station of this lab", {{"nodeId", n.node_id}}};
     for (const auto& a : n.actions) {
       const std::vector<ErrorReference> refs = {{"nodeId", n.node_id}, {"actionId", a.action_id}};
-      if (a.action_type != action_type::kPick && a.action_type != action_type::kDrop)
-        return Refusal{error_type::kOrder, "actionType '" + a.action_type + "' is not offered at nodes (pick, drop)", refs};
+      if (a.action_type != action_type::kPick && a.action_type != action_type::kDrop && a.action_type != action_type::kRun)
+        return Refusal{error_type::kOrder, "actionType '" + a.action_type + "' is not offered at nodes (pick, drop, run)", refs};
       bool wrong = false;
       const std::string* load_id = a.string_parameter(parameter_key::kLoadId, wrong);
       if (!load_id || load_id->empty() || wrong)
@@ -149,7 +149,9 @@ std::optional<Refusal> capability_problem(const Order& o, std::size_t first_node
       if (lhd && *lhd != caps.load_position)
         return Refusal{error_type::kOrder, "lhd '" + *lhd + "': this AGV's load handling device is " + caps.load_position, refs};
       if (!n.released) continue;  // horizon actions run only once released, and are checked again then
-      if (a.action_type == action_type::kPick) {
+      if (a.action_type == action_type::kRun) {
+        if (load && *load == *load_id) return Refusal{error_type::kOrder, "run of " + *load_id + " while R2 holds it", refs};
+      } else if (a.action_type == action_type::kPick) {
         if (load) return Refusal{error_type::kOrder, "pick of " + *load_id + " while " + *load + " is held", refs};
         load = *load_id;
       } else {
@@ -173,7 +175,9 @@ void take_nodes(AgvOrderState& s, const Order& o, std::size_t first_node) {
       bool wrong = false;
       AgvStep st;
       st.action_id = a.action_id;
-      st.kind = a.action_type == action_type::kPick ? StepKind::kPick : StepKind::kDrop;
+      st.kind = a.action_type == action_type::kPick  ? StepKind::kPick
+                : a.action_type == action_type::kDrop ? StepKind::kDrop
+                                                      : StepKind::kRun;
       st.node_id = n.node_id;
       st.node_sequence_id = n.sequence_id;
       st.load_id = *a.string_parameter(parameter_key::kLoadId, wrong);
@@ -386,7 +390,7 @@ void on_step_ended(AgvOrderState& s, const StepEnded& e, AgvOutputs& out) {
   }
   const auto report_failure = [&] {
     add_error(s.report,
-              {st.kind == StepKind::kPick ? error_type::kPick : error_type::kDrop,
+              {st.kind == StepKind::kPick ? error_type::kPick : st.kind == StepKind::kDrop ? error_type::kDrop : error_type::kRun,
                {{"actionId", st.action_id}, {"nodeId", st.node_id}, {"loadId", st.load_id}},
                e.detail,
                e.fatal ? ErrorLevel::kFatal : ErrorLevel::kWarning});
@@ -409,7 +413,14 @@ void on_step_ended(AgvOrderState& s, const StepEnded& e, AgvOutputs& out) {
 
 }  // namespace
 
-const char* to_string(StepKind kind) noexcept { return kind == StepKind::kPick ? "pick" : "drop"; }
+const char* to_string(StepKind kind) noexcept {
+  switch (kind) {
+    case StepKind::kPick: return "pick";
+    case StepKind::kDrop: return "drop";
+    case StepKind::kRun: return "run";
+  }
+  return "?";
+}
 
 const char* to_string(OrderPhase phase) noexcept {
   switch (phase) {
@@ -427,7 +438,7 @@ std::optional<std::string> planned_load(const AgvOrderState& s) {
   for (std::size_t i = from; i < s.steps.size(); ++i) {
     if (s.steps[i].kind == StepKind::kPick)
       load = s.steps[i].load_id;
-    else
+    else if (s.steps[i].kind == StepKind::kDrop)
       load.reset();
   }
   return load;

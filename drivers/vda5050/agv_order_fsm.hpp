@@ -10,6 +10,8 @@
 //     stations as part of each pick or drop, so a node without actions is passed on the way;
 //   - pick and drop are node actions with a loadId (the plate's id in the custody journal);
 //     stationName, if given, must be the node's, loadType "microplate", lhd "R2";
+//   - run (this AGV's own action, in its factsheet) has the instrument at the node run its
+//     process on the plate loadId there; it moves no plate, so the load stays as it was;
 //   - one plate at a time: a pick while one is held, or a drop of a plate not held, is an
 //     orderError, checked against the load the accepted actions leave;
 //   - edges carry no actions and none of the optional driving fields; zones are not used;
@@ -27,10 +29,10 @@
 
 namespace platehand::drivers::vda5050 {
 
-enum class StepKind : std::uint8_t { kPick, kDrop };
+enum class StepKind : std::uint8_t { kPick, kDrop, kRun };
 const char* to_string(StepKind kind) noexcept;
 
-// One pick or drop of an accepted order, in the order it runs.
+// One pick, drop or run of an accepted order, in the order it runs.
 struct AgvStep {
   std::string action_id;
   StepKind kind = StepKind::kPick;

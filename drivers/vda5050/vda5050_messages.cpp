@@ -385,6 +385,10 @@ json to_json(const FactsheetInfo& f) {
                           {"actionScopes", json::array({"NODE"})}, {"actionParameters", station_parameters}},
                          {{"actionType", action_type::kDrop}, {"actionDescription", "R2 places the plate it holds at the station's instrument"},
                           {"actionScopes", json::array({"NODE"})}, {"actionParameters", station_parameters}},
+                         {{"actionType", action_type::kRun},
+                          {"actionDescription", "the station's instrument runs its process on the plate there (loadId); "
+                                                "FINISHED when the run has ended well, the robot waiting at the station"},
+                          {"actionScopes", json::array({"NODE"})}, {"actionParameters", station_parameters}},
                          instant(action_type::kCancelOrder, "fails the waiting actions; a running pick or drop ends safely"),
                          instant(action_type::kStartPause, "no further action starts"),
                          instant(action_type::kStopPause, "actions start again"),

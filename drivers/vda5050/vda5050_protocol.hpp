@@ -71,6 +71,10 @@ std::optional<EStop> parse_e_stop(std::string_view text) noexcept;
 namespace action_type {
 inline constexpr const char* kPick = "pick";
 inline constexpr const char* kDrop = "drop";
+// This AGV's own node action (section 6.8: a vehicle may offer actions of its own, listed
+// in its factsheet): the station's instrument runs its process on the plate there, and the
+// action is FINISHED when the run has ended well. The robot stays at the station meanwhile.
+inline constexpr const char* kRun = "run";
 inline constexpr const char* kCancelOrder = "cancelOrder";
 inline constexpr const char* kStartPause = "startPause";
 inline constexpr const char* kStopPause = "stopPause";
@@ -85,7 +89,7 @@ inline constexpr const char* kStationType = "stationType";
 inline constexpr const char* kLhd = "lhd";
 }  // namespace parameter_key
 
-// errorType values: the spec's (section 6.6) and this AGV's own for failed pick and drop.
+// errorType values: the spec's (section 6.6) and this AGV's own for a failed pick, drop or run.
 namespace error_type {
 inline constexpr const char* kValidation = "validationError";
 inline constexpr const char* kOrder = "orderError";
@@ -94,6 +98,7 @@ inline constexpr const char* kNoOrderToCancel = "noOrderToCancel";
 inline constexpr const char* kInstantAction = "instantActionError";  // an instant action it does not offer
 inline constexpr const char* kPick = "pickError";
 inline constexpr const char* kDrop = "dropError";
+inline constexpr const char* kRun = "runError";
 }  // namespace error_type
 
 // The load type of everything this AGV carries (factsheet loadSets, state loads).

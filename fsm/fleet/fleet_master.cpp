@@ -9,6 +9,11 @@ namespace platehand::fsm::fleet {
 
 namespace {
 
+// The robot's report says the transfer's last action ended well: the drop, or the run after it.
+bool finished(const TransferRecord& t, const RobotReport& e) {
+  return e.drop == StepProgress::kFinished && (!t.request.run_at_destination || e.run == StepProgress::kFinished);
+}
+
 RobotRecord* robot_of(FleetState& s, const std::string& id) {
   for (auto& r : s.robots)
     if (r.id == id) return &r;
@@ -127,7 +132,7 @@ void assign(FleetState& s, const FleetConfig& c, double now_s, FleetOutputs& out
     s.reservations.push_back({t.request.from, best->id, t.request.id});
     s.reservations.push_back({t.request.to, best->id, t.request.id});
     ++s.orders_sent;
-    out.orders.push_back({best->id, t.order_id, t.request.id, t.request.plate, t.request.from, t.request.to});
+    out.orders.push_back({best->id, t.order_id, t.request.id, t.request.plate, t.request.from, t.request.to, t.request.run_at_destination});
     out.notes.push_back("transfer " + t.request.id + " (" + t.request.plate + " " + t.request.from + " -> " + t.request.to +
                         ") to robot " + best->id);
   }
@@ -175,7 +180,7 @@ void on_report(FleetState& s, const RobotReport& e, double now_s, FleetOutputs& 
   }
   if (t->phase == TransferPhase::kStranded && t->robot == r->id) {
     // Back with the order: the plate is where its report says.
-    if (e.drop == StepProgress::kFinished) {
+    if (finished(*t, e)) {
       t->phase = TransferPhase::kDone;
       t->ended_s = now_s;
       ++s.occupied[t->request.to];
@@ -203,18 +208,21 @@ void on_report(FleetState& s, const RobotReport& e, double now_s, FleetOutputs& 
   if (t->phase == TransferPhase::kPicked &&
       (e.drop != StepProgress::kNotDone || (!e.station.empty() && e.station != t->request.from)))
     release(s, t->request.from, t->request.id);
+  const bool run_failed = t->request.run_at_destination && e.drop == StepProgress::kFinished && e.run == StepProgress::kFailed;
   if ((t->phase == TransferPhase::kAssigned || t->phase == TransferPhase::kPicked) &&
-      (e.pick == StepProgress::kFailed || e.drop == StepProgress::kFailed)) {
+      (e.pick == StepProgress::kFailed || e.drop == StepProgress::kFailed || run_failed)) {
     t->phase = TransferPhase::kFailed;
     t->ended_s = now_s;
-    t->detail = (e.pick == StepProgress::kFailed ? "pick failed" : "drop failed") + (e.detail.empty() ? "" : ": " + e.detail) +
-                (e.load ? "; " + *e.load + " is held by " + r->id : "");
+    t->detail = std::string(e.pick == StepProgress::kFailed ? "pick failed" : e.drop == StepProgress::kFailed ? "drop failed" : "run failed") +
+                (e.detail.empty() ? "" : ": " + e.detail) + (e.load ? "; " + *e.load + " is held by " + r->id : "") +
+                (run_failed ? "; " + t->request.plate + " is at " + t->request.to : "");
+    if (run_failed) ++s.occupied[t->request.to];  // dropped there before the run failed
     release_all(s, t->request.id);
     r->order_id.clear();
     out.notes.push_back("transfer " + t->request.id + " failed: " + t->detail);
     return;
   }
-  if (t->phase == TransferPhase::kPicked && e.drop == StepProgress::kFinished) {
+  if (t->phase == TransferPhase::kPicked && finished(*t, e)) {
     t->phase = TransferPhase::kDone;
     t->ended_s = now_s;
     release_all(s, t->request.id);
@@ -256,7 +264,10 @@ const char* to_string(RobotLink l) noexcept {
 
 double estimate_s(const FleetConfig& c, const RobotRecord& r, const TransferRequest& t) {
   const double to_source = r.station.empty() ? c.costs.default_drive_s : c.costs.drive(r.station, t.from);
-  return to_source + c.costs.pick_visit_s + c.costs.drive(t.from, t.to) + c.costs.drop_visit_s;
+  double run = 0.0;
+  if (t.run_at_destination)
+    if (const auto it = c.costs.run_s.find(t.to); it != c.costs.run_s.end()) run = it->second;
+  return to_source + c.costs.pick_visit_s + c.costs.drive(t.from, t.to) + c.costs.drop_visit_s + run;
 }
 
 FleetState initial_fleet_state(const FleetConfig& c) {

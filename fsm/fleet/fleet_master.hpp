@@ -6,7 +6,9 @@
 // robots' state messages into events. Non-RT.
 //
 // Rules:
-//   - a transfer is one plate from one station to another: one order of a pick and a drop;
+//   - a transfer is one plate from one station to another: one order of a pick and a drop,
+//     and a run at the destination when its instrument processes the plate there (the
+//     robot waits for it; the transfer is done when the run has ended well);
 //   - reservations as Open-RMF's: a station is reserved to one robot from the assignment
 //     until that robot has left it (its drop is running, which starts with the drive, or it
 //     is reported at another station) or its transfer has ended: its base stands at the
@@ -47,6 +49,7 @@ struct FleetCosts {
   double default_drive_s = 30.0;
   double pick_visit_s = 50.0;  // dock, look, touch, pick, retract
   double drop_visit_s = 55.0;
+  std::map<std::string, double> run_s;  // by station: its instrument's run (the robot waits there)
   double drive(const std::string& from, const std::string& to) const;
 };
 
@@ -63,6 +66,9 @@ struct TransferRequest {
   std::string from;
   std::string to;
   std::string after;  // a transfer that must be done first (the plate's previous hop), or ""
+  // The destination's instrument runs its process on the plate once dropped (a processor
+  // in the plate's workflow); the transfer is done when that run has ended well.
+  bool run_at_destination = false;
 };
 
 enum class TransferPhase : std::uint8_t { kQueued, kAssigned, kPicked, kDone, kFailed, kStranded, kInDoubt };
@@ -119,6 +125,7 @@ struct RobotReport {
   std::optional<std::string> load;
   std::string station;     // its last node
   std::string detail;      // the failed action's result or error, if any
+  StepProgress run = StepProgress::kNotDone;  // the destination's run, when the transfer has one
 };
 struct RobotConnection {
   std::string robot;
@@ -141,6 +148,7 @@ struct OrderToSend {
   std::string plate;
   std::string from;
   std::string to;
+  bool run = false;  // a run action after the drop
 };
 
 struct FleetOutputs {

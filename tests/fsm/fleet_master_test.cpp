@@ -314,3 +314,55 @@ TEST(FleetMaster, TheSameEventsGiveTheSameDecisions) {
 
 }  // namespace
 }  // namespace platehand::fsm::fleet
+
+namespace platehand::fsm::fleet {
+namespace {
+
+// A hop to a processor carries its run: the order says so, the cost counts the run's time,
+// and the transfer (and so the plate's next hop) ends only when the run has ended well. A
+// failed run fails the transfer with the plate at the destination, not in the robot.
+TEST(FleetMaster, AHopToAProcessorIsDoneWhenItsRunHasEndedWell) {
+  FleetConfig c = lab({"r1"});
+  c.costs.run_s["sealer"] = 40.0;
+  Fleet f(c);
+  f.online("r1", "storage");
+  TransferRequest t1 = move("t1", "P1", "storage", "sealer"), t2 = move("t2", "P1", "sealer", "reader");
+  t1.run_at_destination = true;
+  t2.after = "t1";
+  const RobotRecord& r1 = f.robot("r1");
+  EXPECT_DOUBLE_EQ(estimate_s(c, r1, t1), estimate_s(c, r1, move("x", "P1", "storage", "sealer")) + 40.0);
+  f.feed(TransfersRequested{{t1, t2}, 0.0});
+  ASSERT_EQ(f.sent.size(), 1u);
+  EXPECT_TRUE(f.sent[0].run);
+  f.report("r1", 10, StepProgress::kFinished, StepProgress::kFinished, std::nullopt, "sealer");
+  EXPECT_EQ(f.transfer("t1").phase, TransferPhase::kPicked) << "dropped, not yet run";
+  EXPECT_EQ(f.sent.size(), 1u) << "the next hop waits for the run";
+  RobotReport ran{"r1", 50, f.robot("r1").order_id, StepProgress::kFinished, StepProgress::kFinished, std::nullopt, "sealer", ""};
+  ran.run = StepProgress::kFinished;
+  f.feed(ran);
+  EXPECT_EQ(f.transfer("t1").phase, TransferPhase::kDone);
+  ASSERT_EQ(f.sent.size(), 2u);
+  EXPECT_EQ(f.sent[1].transfer, "t2");
+  EXPECT_FALSE(f.sent[1].run);
+
+  // A second plate whose run fails: failed, at the sealer, and its next hop fails with it.
+  Fleet g(c);
+  g.online("r1", "storage");
+  TransferRequest u1 = move("u1", "P2", "storage", "sealer"), u2 = move("u2", "P2", "sealer", "reader");
+  u1.run_at_destination = true;
+  u2.after = "u1";
+  g.feed(TransfersRequested{{u1, u2}, 0.0});
+  RobotReport failed{"r1", 30, g.robot("r1").order_id, StepProgress::kFinished, StepProgress::kFinished, std::nullopt, "sealer",
+                     "instrument sealer ended its run FAULT"};
+  failed.run = StepProgress::kFailed;
+  g.feed(failed);
+  EXPECT_EQ(g.transfer("u1").phase, TransferPhase::kFailed);
+  EXPECT_NE(g.transfer("u1").detail.find("run failed"), std::string::npos) << g.transfer("u1").detail;
+  EXPECT_NE(g.transfer("u1").detail.find("P2 is at sealer"), std::string::npos) << g.transfer("u1").detail;
+  EXPECT_EQ(g.state.occupied["sealer"], 1);
+  EXPECT_EQ(g.transfer("u2").phase, TransferPhase::kFailed);
+  EXPECT_TRUE(g.state.reservations.empty());
+}
+
+}  // namespace
+}  // namespace platehand::fsm::fleet

@@ -30,7 +30,8 @@ constexpr const char* kHelp =
     "  --robots    the robots' serialNumbers (topics uagv/v2/MANUFACTURER/ID/...)\n"
     "  --manufacturer  default platehand; --interface default uagv\n"
     "  --timeout   seconds to wait for every transfer to end (default 3600)\n"
-    "  Instrument runs between hops are not started by the fleet (the robots only pick and drop).\n"
+    "  A hop to a processor (pipetting, sealer, reader) ends with a run action there: the robot has\n"
+    "  the instrument run on the plate and waits; the next hop starts once that run ended well.\n"
     "  Exit 0 every transfer done, 1 any failed or stranded or the timeout passed.\n";
 
 std::vector<std::string> split_ids(const std::string& option, const std::string& text) {
@@ -64,7 +65,7 @@ int cmd_fleet(const Argv& argv) {
   std::vector<fsm::fleet::TransferRequest> transfers;
   try {
     fsm::fleet::FleetConfig fc = fleet::fleet_config(lab, batch, split_ids("--robots", args.required_text("--robots")));
-    transfers = fleet::transfers_of(batch);
+    transfers = fleet::transfers_of(lab, batch);
     link = std::make_unique<fleet::FleetLink>(options, fc, [json](const std::string& line) {
       if (!json) std::printf("fleet: %s\n", line.c_str());
       std::fflush(stdout);

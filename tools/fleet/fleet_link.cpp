@@ -53,15 +53,18 @@ ff::FleetConfig fleet_config(const config::LabConfig& lab, const config::BatchCo
       if (a != b) c.costs.drive_s[{model.sites[a].name, model.sites[b].name}] = model.travel_s[a][b];
   c.costs.pick_visit_s = model.visit_s(false) + model.pick_total_s();
   c.costs.drop_visit_s = model.visit_s(false) + model.place_total_s();
+  for (const auto& st : lab.stations)
+    if (lab.instrument(st.instrument).kind == config::InstrumentKind::kProcessor) c.costs.run_s[st.name] = lab.instrument(st.instrument).run_s;
   return c;
 }
 
-std::vector<ff::TransferRequest> transfers_of(const config::BatchConfig& batch) {
+std::vector<ff::TransferRequest> transfers_of(const config::LabConfig& lab, const config::BatchConfig& batch) {
   std::vector<ff::TransferRequest> out;
   for (const auto& p : batch.plates) {
     std::string previous;
     for (std::size_t k = 0; k + 1 < p.workflow.size(); ++k) {
-      ff::TransferRequest t{p.id + "-" + std::to_string(k + 1), p.id, p.workflow[k], p.workflow[k + 1], previous};
+      const bool run = lab.instrument(lab.station(p.workflow[k + 1]).instrument).kind == config::InstrumentKind::kProcessor;
+      ff::TransferRequest t{p.id + "-" + std::to_string(k + 1), p.id, p.workflow[k], p.workflow[k + 1], previous, run};
       previous = t.id;
       out.push_back(t);
     }
@@ -93,6 +96,7 @@ v::Order transfer_order(const ff::OrderToSend& o, const v::Header& header) {
   to.sequence_id = 2;
   to.released = true;
   to.actions.push_back(action(v::action_type::kDrop, ".drop", o.to));
+  if (o.run) to.actions.push_back(action(v::action_type::kRun, ".run", o.to));
   v::Edge edge;
   edge.edge_id = o.from + "-" + o.to;
   edge.sequence_id = 1;
@@ -111,11 +115,13 @@ ff::RobotReport report_of(const std::string& robot, double now_s, const v::State
   r.order_id = s.order_id;
   r.pick = progress_of(s, s.order_id + ".pick", false);
   r.drop = progress_of(s, s.order_id + ".drop", true);
+  r.run = progress_of(s, s.order_id + ".run", false);
   for (const auto& l : s.loads)
     if (!l.load_id.empty()) r.load = l.load_id;
   r.station = s.last_node_id;
   for (const auto& a : s.action_states)
-    if ((a.action_id == s.order_id + ".pick" || a.action_id == s.order_id + ".drop") && a.action_status == v::ActionStatus::kFailed)
+    if ((a.action_id == s.order_id + ".pick" || a.action_id == s.order_id + ".drop" || a.action_id == s.order_id + ".run") &&
+        a.action_status == v::ActionStatus::kFailed)
       r.detail = a.result_description;
   return r;
 }
@@ -129,7 +135,7 @@ nlohmann::json fleet_json(const ff::FleetState& s) {
   nlohmann::json transfers = nlohmann::json::array();
   for (const auto& t : s.transfers)
     transfers.push_back({{"id", t.request.id}, {"plate", t.request.plate}, {"from", t.request.from}, {"to", t.request.to},
-                         {"after", t.request.after}, {"phase", ff::to_string(t.phase)}, {"robot", t.robot}, {"order", t.order_id},
+                         {"after", t.request.after}, {"run", t.request.run_at_destination}, {"phase", ff::to_string(t.phase)}, {"robot", t.robot}, {"order", t.order_id},
                          {"attempts", t.attempts}, {"detail", t.detail}, {"assigned_s", t.assigned_s}, {"ended_s", t.ended_s}});
   nlohmann::json reservations = nlohmann::json::array();
   for (const auto& r : s.reservations) reservations.push_back({{"station", r.station}, {"robot", r.robot}, {"transfer", r.transfer}});

@@ -2,7 +2,8 @@
 // `platehand fleet`'s engine: the master control's decisions (fsm/fleet/fleet_master.hpp)
 // on a VDA 5050 broker. It subscribes to each robot's state and connection, turns them
 // into the decisions' events, and sends each decided transfer as an order of a pick and a
-// drop (action ids "<orderId>.pick" and "<orderId>.drop"; loadId the plate). An order the
+// drop, and a run where the destination processes the plate (action ids "<orderId>.pick",
+// "<orderId>.drop", "<orderId>.run"; loadId the plate). An order the
 // robot's state does not show within `resend_after_s` is sent again, unchanged (a robot
 // ignores a repeat of the order it has, section 6.6.4.3). Any compliant VDA 5050 robot that
 // offers pick and drop at its stations can take part. Non-RT.
@@ -37,11 +38,13 @@ struct FleetLinkOptions {
 
 // The stations (sites = the instrument's slots, plates = those the batch starts there)
 // and the costs (the lab's drives and the robot's visit times) from the lab; the batch's
-// plates as transfers, one per hop of each workflow, each after the plate's previous hop.
+// plates as transfers, one per hop of each workflow, each after the plate's previous hop,
+// with a run at the destination where its instrument is a processor (as run --batch runs
+// each processor on the plates placed there).
 // Throws std::invalid_argument naming what is wrong.
 fsm::fleet::FleetConfig fleet_config(const config::LabConfig& lab, const config::BatchConfig& batch,
                                      std::vector<std::string> robots);
-std::vector<fsm::fleet::TransferRequest> transfers_of(const config::BatchConfig& batch);
+std::vector<fsm::fleet::TransferRequest> transfers_of(const config::LabConfig& lab, const config::BatchConfig& batch);
 
 // The VDA 5050 order for a decided transfer, and what a robot's state says of it.
 drivers::vda5050::Order transfer_order(const fsm::fleet::OrderToSend& o, const drivers::vda5050::Header& header);

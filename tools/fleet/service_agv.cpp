@@ -14,7 +14,10 @@ bool terminal(const std::string& state) { return state == "done" || state == "fa
 ServiceAgv::ServiceAgv(app::LabService& service, const config::LabConfig& lab, ServiceAgvOptions options, LogFn log)
     : service_(service), log_(std::move(log)) {
   v::AgvCapabilities caps;
-  for (const auto& st : lab.stations) caps.stations.push_back(st.name);
+  for (const auto& st : lab.stations) {
+    caps.stations.push_back(st.name);
+    instrument_of_[st.name] = st.instrument;
+  }
   v::FactsheetInfo factsheet;
   factsheet.series_description = "platehand serve: " + std::to_string(lab.stations.size()) + " stations";
   endpoint_ = std::make_unique<v::AgvEndpoint>(
@@ -24,6 +27,11 @@ ServiceAgv::ServiceAgv(app::LabService& service, const config::LabConfig& lab, S
 }
 
 ServiceAgv::~ServiceAgv() { stop(); }
+
+std::string ServiceAgv::instrument_at(const std::string& station) const {
+  const auto it = instrument_of_.find(station);
+  return it == instrument_of_.end() ? std::string() : it->second;
+}
 
 v::AgvSnapshot ServiceAgv::snapshot() const {
   const app::LabService::BaseFacts f = service_.base_facts();
@@ -60,7 +68,10 @@ void ServiceAgv::stop() {
 
 void ServiceAgv::start(const v::AgvStep& step) {
   const nlohmann::json body = {
-      {"protocol", nlohmann::json::array({{{"station", step.node_id}, {"action", step.kind == v::StepKind::kPick ? "pick" : "place"}}})},
+      {"protocol", nlohmann::json::array({{{"station", step.node_id},
+                                            {"action", step.kind == v::StepKind::kPick   ? "pick"
+                                                       : step.kind == v::StepKind::kDrop ? "place"
+                                                                                         : "run"}}})},
       {"runs", 1}};
   const app::ApiAnswer a = service_.submit(body.dump());
   if (a.status != 202) {
@@ -136,9 +147,12 @@ void ServiceAgv::finish(const v::AgvStep& step, const nlohmann::json& job) {
   const std::string state = job.value("state", "");
   v::StepEnded end;
   end.action_id = step.action_id;
-  // The job's word and the custody's: a pick holds the plate in R2, a drop leaves R2 empty.
+  // The job's word and the custody's: a pick holds the plate in R2, a drop leaves R2 empty,
+  // a run leaves the plate at the station it ran at.
   const bool r2_holds = plate_at == "R2";
-  end.ok = state == "done" && (step.kind == v::StepKind::kPick ? r2_holds : !r2_holds);
+  end.ok = state == "done" && (step.kind == v::StepKind::kPick   ? r2_holds
+                               : step.kind == v::StepKind::kDrop ? !r2_holds
+                                                                 : plate_at == instrument_at(step.node_id));
   {
     std::lock_guard lock(mutex_);
     if (step.kind == v::StepKind::kPick && r2_holds) held_ = step.load_id;

@@ -1,6 +1,6 @@
 #pragma once
 // `serve --vda5050`: the boot service as a VDA 5050 AGV. The endpoint (drivers/vda5050/
-// agv_endpoint.hpp) hands each pick or drop to the service as a one-step job, so it runs
+// agv_endpoint.hpp) hands each pick, drop or run to the service as a one-step job, so it runs
 // through the station executor with the service's custody checks and journal, exactly as
 // an API job does; the job's end, and the custody after it, come back as the step's end.
 // cancelOrder aborts the job (the executor finishes the motion under way, parks R1 and
@@ -9,6 +9,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -51,8 +52,11 @@ class ServiceAgv : public drivers::vda5050::AgvActuator {
   void watch_loop();
   void finish(const drivers::vda5050::AgvStep& step, const nlohmann::json& job);  // watcher thread
 
+  std::string instrument_at(const std::string& station) const;  // "" for no station of the lab
+
   app::LabService& service_;
   LogFn log_;
+  std::map<std::string, std::string> instrument_of_;  // station -> its instrument (custody names instruments)
   std::unique_ptr<drivers::vda5050::AgvEndpoint> endpoint_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;

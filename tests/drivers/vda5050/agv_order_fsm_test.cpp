@@ -443,3 +443,43 @@ TEST(AgvOrderFsm, TheSameEventsGiveTheSameStates) {
 
 }  // namespace
 }  // namespace platehand::drivers::vda5050
+
+namespace platehand::drivers::vda5050 {
+namespace {
+
+using namespace testing;  // NOLINT: the fixtures
+
+// This AGV's own run action: after the drop, the instrument runs on the plate; it moves no
+// plate (the load stays empty), a failed run is a runError, and a run of the plate R2 holds
+// is refused before anything starts.
+TEST(AgvOrderFsm, ARunAfterTheDropRunsThereAndMovesNoPlate) {
+  const AgvCapabilities caps = lab_stations();
+  const Order o = order("o1", 0, {{"pipetting", {pick("a1", "P1")}}, {"sealer", {drop("a2", "P1"), run("a3", "P1")}}});
+  auto r = step(AgvOrderState{}, OrderReceived{o}, caps);
+  ASSERT_TRUE(r.outputs.start);
+  r = step(r.state, StepEnded{"a1", true, "P1", "", false}, caps);
+  r = step(r.state, StepEnded{"a2", true, std::nullopt, "", false}, caps);
+  ASSERT_TRUE(r.outputs.start);
+  EXPECT_EQ(r.outputs.start->kind, StepKind::kRun);
+  EXPECT_EQ(r.outputs.start->node_id, "sealer");
+  EXPECT_EQ(r.outputs.start->load_id, "P1");
+  EXPECT_FALSE(planned_load(r.state)) << "a run moves no plate";
+  auto ok = step(r.state, StepEnded{"a3", true, std::nullopt, "ran", false}, caps);
+  EXPECT_EQ(ok.state.phase, OrderPhase::kIdle);
+  EXPECT_TRUE(ok.state.report.loads.empty());
+  auto bad = step(r.state, StepEnded{"a3", false, std::nullopt, "instrument sealer ended its run FAULT", false}, caps);
+  bool run_error = false;
+  for (const auto& e : bad.state.report.errors) run_error |= std::string(e.error_type) == error_type::kRun;
+  EXPECT_TRUE(run_error);
+
+  const Order held = order("o2", 0, {{"pipetting", {pick("b1", "P1"), run("b2", "P1")}}});
+  const auto refused = step(AgvOrderState{}, OrderReceived{held}, caps);
+  EXPECT_FALSE(refused.outputs.start);
+  bool order_error = false;
+  for (const auto& e : refused.state.report.errors) order_error |= std::string(e.error_type) == error_type::kOrder;
+  EXPECT_TRUE(order_error) << "a run of the plate R2 holds";
+  EXPECT_STREQ(to_string(StepKind::kRun), "run");
+}
+
+}  // namespace
+}  // namespace platehand::drivers::vda5050

@@ -1,8 +1,8 @@
 // A VDA 5050 AGV on a broker for the wire test (mqtt_peer_test.py): the real endpoint and
 // order state machine, with a scripted actuator in place of the station executor. Each
-// pick or drop takes STEP_S seconds; a plate id starting "FAIL" fails its pick; a stop
+// pick, drop or run takes STEP_S seconds; a plate id starting "FAIL" fails its pick; a stop
 // request ends the running step at once, unfinished. Custody follows: a finished pick
-// holds its plate, a finished drop holds none. SIGTERM or SIGINT: orderly OFFLINE.
+// holds its plate, a finished drop holds none, a run changes nothing. SIGTERM or SIGINT: orderly OFFLINE.
 //
 // usage: agv_wire_peer BROKER_URI SERIAL_NUMBER [STEP_S] [KEEPALIVE_S] [STATION,STATION,...]
 #include <algorithm>
@@ -50,7 +50,9 @@ class ScriptedActuator : public v::AgvActuator {
       } else {
         end.ok = true;
         end.detail = "placement 1";
-        held_ = step.kind == v::StepKind::kPick ? std::optional<std::string>(step.load_id) : std::nullopt;
+        if (step.kind == v::StepKind::kPick) held_ = step.load_id;
+        if (step.kind == v::StepKind::kDrop) held_.reset();
+        if (step.kind == v::StepKind::kRun) end.detail = "ran";
       }
       end.load_held = held_;
       lock.unlock();

@@ -28,6 +28,7 @@ inline Action station_action(const char* type, std::string id, std::string plate
 }
 inline Action pick(std::string id, std::string plate) { return station_action(action_type::kPick, std::move(id), std::move(plate)); }
 inline Action drop(std::string id, std::string plate) { return station_action(action_type::kDrop, std::move(id), std::move(plate)); }
+inline Action run(std::string id, std::string plate) { return station_action(action_type::kRun, std::move(id), std::move(plate)); }
 
 struct NodeSpec {
   std::string station;

@@ -5,8 +5,9 @@ actuator); and `platehand fleet` as their master control. This script watches ev
 message on the broker (the master's orders included) and checks each against the
 official schemas.
 
-Case 1: two plates, both robots: every transfer done, exit 0, and no two robots ever run
-an action at one station at once.
+Case 1: two plates, both robots: every transfer done, exit 0, every hop to a processor
+with its run action finished there, and no two robots ever run an action at one station
+at once.
 Case 2: three plates; robot r1 is killed while it holds a plate. Its last will fires, the
 fleet takes it out: that transfer stays stranded with the plate reported in r1's gripper
 (the plate's later hops are not sent), and r2 carries every other transfer. Exit 1.
@@ -42,6 +43,8 @@ class Watcher:
         self.running = {}       # robot -> station of its running action (or None)
         self.contention = []
         self.holding = {}       # robot -> plate it holds by its last state
+        self.runs_ordered = {}  # orderId -> the station of the run action it carries
+        self.runs_finished = set()  # orderIds whose run action a robot reported FINISHED
         self.lock = threading.Lock()
         self.client = mqtt.Client(client_id="fleet-test-watcher", clean_session=True)
         self.client.on_connect = lambda c, u, f, rc: c.subscribe("uagv/#", qos=1)
@@ -70,6 +73,9 @@ class Watcher:
                 self.violations.append(f"{msg.topic} #{body.get('headerId')}: {v}")
             if subtopic == "order":
                 self.orders[body["orderId"]] = (body["nodes"][0]["nodeId"], body["nodes"][-1]["nodeId"])
+                for n in body["nodes"]:
+                    if any(a["actionType"] == "run" for a in n["actions"]):
+                        self.runs_ordered[body["orderId"]] = n["nodeId"]
             elif subtopic == "state":
                 self.on_state(robot, body)
             elif subtopic == "connection" and body["connectionState"] != "ONLINE":
@@ -78,6 +84,8 @@ class Watcher:
     def on_state(self, robot, s):
         station = None
         for a in s["actionStates"]:
+            if a["actionId"] == s["orderId"] + ".run" and a["actionStatus"] == "FINISHED":
+                self.runs_finished.add(s["orderId"])
             if a["actionStatus"] in ("RUNNING", "INITIALIZING") and s["orderId"] in self.orders:
                 frm, to = self.orders[s["orderId"]]
                 station = frm if a["actionId"].endswith(".pick") else to
@@ -119,7 +127,16 @@ def main():
         by = {t["robot"] for t in result["transfers"]}
         if by != {"r1", "r2"}:
             failures.append(f"case 1: both robots should have worked, got {by}")
-        print(f"case 1: {s['done']}/{s['transfers']} done in {s['elapsed_s']:.1f} s by {sorted(by)}")
+        # Every hop to a processor carried a run there, and each was FINISHED before the
+        # plate's next hop was ordered.
+        processors = {"pipetting_station", "plate_sealer", "plate_reader"}
+        for t in result["transfers"]:
+            if t["run"] != (t["to"] in processors):
+                failures.append(f"case 1: transfer {t['id']} to {t['to']}: run {t['run']}")
+            elif t["run"] and (watcher.runs_ordered.get(t["order"]) != t["to"] or t["order"] not in watcher.runs_finished):
+                failures.append(f"case 1: transfer {t['id']}: no run at {t['to']} ordered and finished")
+        runs = sum(1 for t in result["transfers"] if t["run"])
+        print(f"case 1: {s['done']}/{s['transfers']} done in {s['elapsed_s']:.1f} s by {sorted(by)}, {runs} runs finished")
 
         # Case 2: kill r1 once it holds a plate.
         proc = fleet(platehand, uri, 3)

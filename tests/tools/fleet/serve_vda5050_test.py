@@ -5,8 +5,9 @@ driven by the python3-paho-mqtt master control of mqtt_peer_test.py, every messa
 against the official schemas. Its picks and drops run as the service's own one-step jobs
 in the built-in simulated lab, through the station executor and the custody journal:
 
-- an order that takes the plate from storage to the pipetting station finishes, the plate
-  is where the service's custody says, and both jobs are in its API;
+- an order that takes the plate from storage to the pipetting station and runs it there
+  finishes, the plate is where the service's custody says, and the three jobs (pick,
+  place, run) are in its API;
 - an order to pick where custody has no plate is accepted by the order handling (the robot
   holds nothing) and refused by the service before anything moves: the pick FAILED with a
   pickError, not fatal;
@@ -55,19 +56,24 @@ def main():
         passed.append("serve is ONLINE with its factsheet")
 
         pick, drop = peer.station_action("pick", "a1", "P1"), peer.station_action("drop", "a2", "P1")
-        master.send("order", peer.order("o1", 0, [("storage", [pick], True), ("pipetting_station", [drop], True)]))
+        run = peer.station_action("run", "a3", "P1")
+        master.send("order", peer.order("o1", 0, [("storage", [pick], True), ("pipetting_station", [drop, run], True)]))
         master.expect("the pick running", peer.is_state(lambda s: peer.action_status(s, "a1") == "RUNNING"), 30)
         master.expect("P1 in R2", peer.is_state(lambda s: [l.get("loadId") for l in s["loads"]] == ["P1"]), 120)
         s = master.expect("the drop finished", peer.is_state(lambda s: peer.action_status(s, "a2") in ("FINISHED", "FAILED")), 120)
         assert peer.action_status(s, "a2") == "FINISHED", s
+        s = master.expect("the run finished", peer.is_state(lambda s: peer.action_status(s, "a3") in ("FINISHED", "FAILED")), 120)
+        assert peer.action_status(s, "a3") == "FINISHED", s
         assert s["loads"] == [] and s["lastNodeId"] == "pipetting_station", s
         st = status()
         assert st["custody"]["plate_at"] != "R2" and st["custody"]["plate_at"] != "storage", st["custody"]
         jobs = [j for j in st["recent_jobs"] if j["state"] == "done"]
-        assert len(jobs) >= 2, st["recent_jobs"]
+        assert len(jobs) >= 3, st["recent_jobs"]
+        ran = [x for x in st["recent_steps"] if x.get("action") == "run"]
+        assert ran and ran[-1]["station"] == "pipetting_station", st["recent_steps"]
         assert st["fleet"]["connected"] and st["fleet"]["order_id"] == "o1", st["fleet"]
-        passed.append(f"storage -> pipetting_station through the executor: custody {st['custody']['plate_at']}, "
-                      f"{len(jobs)} jobs done")
+        passed.append(f"storage -> pipetting_station and its run there, through the executor: custody "
+                      f"{st['custody']['plate_at']}, {len(jobs)} jobs done")
         # The state's battery and position are the base's own reports, as the service has them.
         base = st["base"]
         assert base["battery"] is not None and base["pose"] is not None, base
