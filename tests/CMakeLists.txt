@@ -197,6 +197,12 @@ add_test(NAME fleet.serve_agv
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/serve_vda5050_test.py $<TARGET_FILE:platehand>
                  ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
 set_tests_properties(fleet.serve_agv PROPERTIES LABELS "interop" TIMEOUT 600)
+# The master control and serve as its AGV, end to end, over a TLS broker that asks every
+# client for a certificate (tests/tools/fleet/fleet_tls_test.py).
+add_test(NAME fleet.tls
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_tls_test.py $<TARGET_FILE:platehand>)
+# A whole protocol through the binary: "scenario", so the ASan stage leaves it to the release one.
+set_tests_properties(fleet.tls PROPERTIES LABELS "interop;scenario" TIMEOUT 600)
 
 # No drivers/ include outside drivers/ and tools/, no driver library linked below them.
 add_test(NAME layering.no_driver_below_tools

@@ -3,6 +3,8 @@
 // transfers, sends each to a robot over the broker, and follows them to their end.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 
@@ -21,12 +23,16 @@ namespace {
 constexpr const char* kHelp =
     "usage: platehand fleet --broker URL --robots ID[,ID...] (--batch FILE | --plates N) [--lab FILE]\n"
     "                       [--manufacturer NAME] [--interface NAME] [--timeout S] [--json]\n"
+    "                       [--ca-file PEM] [--cert-file PEM --key-file PEM] [--username NAME --password-file FILE]\n"
     "  A VDA 5050 2.0 master control. Each plate's workflow in the batch becomes one transfer per\n"
     "  hop (a pick at one station and a drop at the next), sent as an order to the free robot\n"
     "  that would finish it first; a station is reserved to one robot at a time. A robot whose\n"
     "  connection breaks or whose state stops for 65 s is taken out: its plate stays reported\n"
     "  as held by it, and the queue goes to the others.\n"
-    "  --broker    tcp://host:port (ssl:// needs the TLS files of a robot.yaml fleet: block; not here yet)\n"
+    "  --broker    tcp://host:port, or ssl://host:port (the broker's certificate is verified, its host name too)\n"
+    "  --ca-file   ssl://: the CA that signed the broker's certificate (else the system's)\n"
+    "  --cert-file, --key-file  ssl://: this master's own certificate and key, for a broker that asks for one\n"
+    "  --username, --password-file  the broker's credentials (the file's first line is the password)\n"
     "  --robots    the robots' serialNumbers (topics uagv/v2/MANUFACTURER/ID/...)\n"
     "  --manufacturer  default platehand; --interface default uagv\n"
     "  --timeout   seconds to wait for every transfer to end (default 3600)\n"
@@ -50,7 +56,9 @@ std::vector<std::string> split_ids(const std::string& option, const std::string&
 
 int cmd_fleet(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--broker", "--robots", "--batch", "--plates", "--lab", "--manufacturer", "--interface", "--timeout"});
+  const Args args(argv, {"--json"},
+                  {"--broker", "--robots", "--batch", "--plates", "--lab", "--manufacturer", "--interface", "--timeout", "--ca-file",
+                   "--cert-file", "--key-file", "--username", "--password-file"});
   const bool json = args.flag("--json");
   if (args.has("--batch") == args.has("--plates")) throw UsageError("give one of --batch FILE and --plates N");
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
@@ -61,6 +69,24 @@ int cmd_fleet(const Argv& argv) {
   options.link.broker_uri = args.required_text("--broker");
   options.manufacturer = args.text("--manufacturer", "platehand");
   options.interface_name = args.text("--interface", "uagv");
+  options.link.ca_file = args.text("--ca-file", "");
+  options.link.cert_file = args.text("--cert-file", "");
+  options.link.key_file = args.text("--key-file", "");
+  for (const auto& [flag, file] : {std::pair{"--ca-file", &options.link.ca_file}, {"--cert-file", &options.link.cert_file},
+                                   {"--key-file", &options.link.key_file}}) {
+    if (file->empty()) continue;
+    if (options.link.broker_uri.rfind("ssl://", 0) != 0) throw UsageError(std::string(flag) + " needs an ssl:// --broker");
+    if (!std::filesystem::is_regular_file(*file)) throw UsageError(std::string(flag) + " '" + *file + "' is not a file");
+  }
+  if (options.link.cert_file.empty() != options.link.key_file.empty()) throw UsageError("--cert-file and --key-file go together");
+  options.link.username = args.text("--username", "");
+  if (args.has("--password-file")) {
+    if (!args.has("--username")) throw UsageError("--password-file needs --username");
+    const std::string file = args.text("--password-file", "");
+    std::ifstream in(file);
+    if (!in || !std::getline(in, options.link.password) || options.link.password.empty())
+      throw UsageError("--password-file '" + file + "': cannot read a password from its first line");
+  }
   std::unique_ptr<fleet::FleetLink> link;
   std::vector<fsm::fleet::TransferRequest> transfers;
   try {
