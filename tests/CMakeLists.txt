@@ -191,6 +191,12 @@ add_test(NAME fleet.two_robots
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_peer_test.py $<TARGET_FILE:platehand>
                  $<TARGET_FILE:vda5050_agv_wire_peer> ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
 set_tests_properties(fleet.two_robots PROPERTIES LABELS "interop" TIMEOUT 400)
+# `platehand fleet --listen`: its API and status page (chromium) over the same two AGVs
+# (tests/tools/fleet/fleet_page_test.py); the screenshot stays in build/tests/fleet_page/.
+add_test(NAME fleet.page
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_page_test.py $<TARGET_FILE:platehand>
+                 $<TARGET_FILE:vda5050_agv_wire_peer> ${CMAKE_CURRENT_BINARY_DIR}/fleet_page)
+set_tests_properties(fleet.page PROPERTIES LABELS "interop" TIMEOUT 400)
 # `platehand serve --vda5050`: the boot service as a VDA 5050 AGV, its picks and drops run
 # as its own jobs in the built-in lab (tests/tools/fleet/serve_vda5050_test.py).
 add_test(NAME fleet.serve_agv

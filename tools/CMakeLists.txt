@@ -45,6 +45,10 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/cli/status_page.html PLATEHAND_STATUS_PAGE)
 configure_file(cli/status_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/status_page.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS cli/status_page.html)
+# platehand fleet's page, the same way.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/cli/fleet_page.html PLATEHAND_FLEET_PAGE)
+configure_file(cli/fleet_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/fleet_page.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS cli/fleet_page.html)
 
 add_executable(platehand
   cli/main.cpp
@@ -66,6 +70,7 @@ add_executable(platehand
   cli/cmd_serve.cpp
   cli/cmd_ctl.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/status_page.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/fleet_page.cpp
   cli/cmd_experiment.cpp
   cli/cmd_experiment_throughput.cpp
   cli/can_common.cpp

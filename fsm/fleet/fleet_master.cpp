@@ -200,9 +200,11 @@ void on_report(FleetState& s, const RobotReport& e, double now_s, FleetOutputs& 
   if (t->robot != r->id) return;
   if (t->phase == TransferPhase::kAssigned && e.pick == StepProgress::kFinished) {
     t->phase = TransferPhase::kPicked;
+    t->picked_s = now_s;
     if (auto it = s.occupied.find(t->request.from); it != s.occupied.end() && it->second > 0) --it->second;
     out.notes.push_back("transfer " + t->request.id + ": " + t->request.plate + " picked at " + t->request.from);
   }
+  if (t->phase == TransferPhase::kPicked && e.drop == StepProgress::kFinished && t->dropped_s == 0.0) t->dropped_s = now_s;
   // The source stays reserved until the robot has left it: its base stands at the
   // source's dock after the pick, until the drop's drive begins.
   if (t->phase == TransferPhase::kPicked &&

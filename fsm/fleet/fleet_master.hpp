@@ -82,6 +82,8 @@ struct TransferRecord {
   int attempts = 0;      // orders sent for it
   std::string detail;    // why it failed or is stranded
   double assigned_s = 0.0;
+  double picked_s = 0.0;   // its robot first reported the pick done (0: not yet)
+  double dropped_s = 0.0;  // ... and the drop, before a run at the destination (0: not yet)
   double ended_s = 0.0;
 };
 

@@ -3,10 +3,12 @@
 // transfers, sends each to a robot over the broker, and follows them to their end.
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -17,13 +19,19 @@
 #include "tools/cli/stop_signal.hpp"
 #include "tools/fleet/fleet_link.hpp"
 
+// Last: its <resolv.h> defines _res, a name Eigen's headers use.
+#include <httplib.h>
+
 namespace platehand::tools {
+
+const std::string& fleet_page_html();  // fleet_page.cpp, generated from fleet_page.html
 
 namespace {
 constexpr const char* kHelp =
     "usage: platehand fleet --broker URL --robots ID[,ID...] (--batch FILE | --plates N) [--lab FILE]\n"
     "                       [--manufacturer NAME] [--interface NAME] [--timeout S] [--json]\n"
     "                       [--ca-file PEM] [--cert-file PEM --key-file PEM] [--username NAME --password-file FILE]\n"
+    "                       [--listen ADDR:PORT [--linger S]]\n"
     "  A VDA 5050 2.0 master control. Each plate's workflow in the batch becomes one transfer per\n"
     "  hop (a pick at one station and a drop at the next), sent as an order to the free robot\n"
     "  that would finish it first; a station is reserved to one robot at a time. A robot whose\n"
@@ -36,6 +44,9 @@ constexpr const char* kHelp =
     "  --robots    the robots' serialNumbers (topics uagv/v2/MANUFACTURER/ID/...)\n"
     "  --manufacturer  default platehand; --interface default uagv\n"
     "  --timeout   seconds to wait for every transfer to end (default 3600)\n"
+    "  --listen    serve the fleet's status page (/) and API (GET /api/v1/status: robots, transfers with\n"
+    "              their times, reservations, counts, the broker link, the last decisions) while it runs\n"
+    "  --linger    keep serving S seconds after every transfer has ended (default 0)\n"
     "  A hop to a processor (pipetting, sealer, reader) ends with a run action there: the robot has\n"
     "  the instrument run on the plate and waits; the next hop starts once that run ended well.\n"
     "  Exit 0 every transfer done, 1 any failed or stranded or the timeout passed.\n";
@@ -58,13 +69,27 @@ int cmd_fleet(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json"},
                   {"--broker", "--robots", "--batch", "--plates", "--lab", "--manufacturer", "--interface", "--timeout", "--ca-file",
-                   "--cert-file", "--key-file", "--username", "--password-file"});
+                   "--cert-file", "--key-file", "--username", "--password-file", "--listen", "--linger"});
   const bool json = args.flag("--json");
   if (args.has("--batch") == args.has("--plates")) throw UsageError("give one of --batch FILE and --plates N");
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const config::BatchConfig batch = args.has("--batch") ? config::load_batch_config(args.text("--batch", ""), lab)
                                                         : config::protocol_batch_config(lab, static_cast<int>(args.integer("--plates", 1, 1, 64)));
   const double timeout_s = args.number("--timeout", 3600.0, 1.0, 7 * 24 * 3600.0);
+  const double linger_s = args.number("--linger", 0.0, 0.0, 7 * 24 * 3600.0);
+  if (args.has("--linger") && !args.has("--listen")) throw UsageError("--linger keeps the --listen page up: give --listen too");
+  std::string listen_host;
+  int listen_port = 0;
+  if (args.has("--listen")) {
+    const std::string listen = args.text("--listen", "");
+    const auto colon = listen.rfind(':');
+    char* end = nullptr;
+    const long port = colon == std::string::npos ? 0 : std::strtol(listen.c_str() + colon + 1, &end, 10);
+    if (colon == std::string::npos || colon == 0 || end == listen.c_str() + colon + 1 || *end != '\0' || port < 1 || port > 65535)
+      throw UsageError("--listen must be ADDR:PORT with a port 1..65535, got '" + listen + "'");
+    listen_host = listen.substr(0, colon);
+    listen_port = static_cast<int>(port);
+  }
   fleet::FleetLinkOptions options;
   options.link.broker_uri = args.required_text("--broker");
   options.manufacturer = args.text("--manufacturer", "platehand");
@@ -99,6 +124,27 @@ int cmd_fleet(const Argv& argv) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  // The page and API: read-only, from the link's thread-safe status.
+  httplib::Server server;
+  std::thread http;
+  if (listen_port > 0) {
+    server.Get("/api/v1/status", [&](const httplib::Request&, httplib::Response& res) {
+      res.set_content(link->status_json().dump(), "application/json");
+    });
+    server.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(fleet_page_html(), "text/html; charset=utf-8"); });
+    if (!server.bind_to_port(listen_host, listen_port))
+      throw UsageError("--listen " + listen_host + ":" + std::to_string(listen_port) + ": cannot bind (in use, or not an address of this machine)");
+    http = std::thread([&] { server.listen_after_bind(); });
+    if (!json) std::printf("fleet: status page http://%s:%d/\n", listen_host.c_str(), listen_port);
+  }
+  struct HttpStop {
+    httplib::Server& server;
+    std::thread& thread;
+    ~HttpStop() {
+      server.stop();
+      if (thread.joinable()) thread.join();
+    }
+  } http_stop{server, http};
   const StopSignalScope stop;
   link->start();
   link->request(transfers);
@@ -115,6 +161,14 @@ int cmd_fleet(const Argv& argv) {
         std::printf("fleet: not connected to %s: %s\n", options.link.broker_uri.c_str(), h.last_error.c_str());
     }
   }
+  // A signal while the page lingers only ends the lingering: the transfers' outcome stands.
+  const int stopped_by = StopSignalScope::received();
+  if (ended && linger_s > 0.0 && stopped_by == 0) {
+    if (!json) std::printf("fleet: every transfer has ended; the page stays up %.0f s\n", linger_s);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(linger_s);
+    while (StopSignalScope::received() == 0 && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
   const auto state = link->state();
   link->stop();
   int done = 0, failed = 0, stranded = 0, open = 0;
@@ -128,7 +182,7 @@ int cmd_fleet(const Argv& argv) {
   nlohmann::json out = fleet::fleet_json(state);
   out["summary"] = {{"transfers", state.transfers.size()}, {"done", done}, {"failed", failed}, {"stranded", stranded},
                     {"open", open}, {"elapsed_s", elapsed_s}, {"malformed_messages", link->messages_malformed()},
-                    {"stopped_by_signal", StopSignalScope::received()},
+                    {"stopped_by_signal", stopped_by},
                     {"broker_connects", link->link_health().connects}, {"broker_connection_losses", link->link_health().connection_losses}};
   if (json) {
     std::printf("%s\n", out.dump(2).c_str());
@@ -139,7 +193,7 @@ int cmd_fleet(const Argv& argv) {
     std::printf("fleet: %d of %zu transfers done, %d failed, %d stranded, %d open, in %.1f s\n", done, state.transfers.size(), failed,
                 stranded, open, elapsed_s);
   }
-  if (StopSignalScope::received() != 0) return StopSignalScope::exit_code();
+  if (stopped_by != 0) return StopSignalScope::exit_code();
   return ended && failed == 0 && stranded == 0 ? kExitOk : kExitFailure;
 }
 

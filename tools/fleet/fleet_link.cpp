@@ -136,7 +136,8 @@ nlohmann::json fleet_json(const ff::FleetState& s) {
   for (const auto& t : s.transfers)
     transfers.push_back({{"id", t.request.id}, {"plate", t.request.plate}, {"from", t.request.from}, {"to", t.request.to},
                          {"after", t.request.after}, {"run", t.request.run_at_destination}, {"phase", ff::to_string(t.phase)}, {"robot", t.robot}, {"order", t.order_id},
-                         {"attempts", t.attempts}, {"detail", t.detail}, {"assigned_s", t.assigned_s}, {"ended_s", t.ended_s}});
+                         {"attempts", t.attempts}, {"detail", t.detail}, {"assigned_s", t.assigned_s}, {"picked_s", t.picked_s},
+                         {"dropped_s", t.dropped_s}, {"ended_s", t.ended_s}});
   nlohmann::json reservations = nlohmann::json::array();
   for (const auto& r : s.reservations) reservations.push_back({{"station", r.station}, {"robot", r.robot}, {"transfer", r.transfer}});
   return {{"robots", robots}, {"transfers", transfers}, {"reservations", reservations}, {"orders_sent", s.orders_sent}};
@@ -185,6 +186,24 @@ ff::FleetState FleetLink::state() const {
   return state_;
 }
 
+nlohmann::json FleetLink::status_json() const {
+  const v::MqttHealth h = client_->health();
+  std::lock_guard lock(mutex_);
+  nlohmann::json j = fleet_json(state_);
+  std::map<std::string, int> counts;
+  for (const auto& t : state_.transfers) ++counts[ff::to_string(t.phase)];
+  j["counts"] = counts;
+  j["ended"] = ff::all_transfers_ended(state_);
+  j["now_s"] = now_s();
+  j["link"] = {{"broker", options_.link.broker_uri}, {"connected", h.connected}, {"connects", h.connects},
+               {"connection_losses", h.connection_losses}, {"published", h.published}, {"received", h.received},
+               {"malformed", malformed_}, {"last_error", h.last_error}};
+  nlohmann::json notes = nlohmann::json::array();
+  for (const auto& [t, n] : notes_) notes.push_back({{"t_s", t}, {"note", n}});
+  j["notes"] = notes;
+  return j;
+}
+
 std::uint64_t FleetLink::messages_malformed() const {
   std::lock_guard lock(mutex_);
   return malformed_;
@@ -198,8 +217,11 @@ bool FleetLink::wait_until_ended(double timeout_s) {
 void FleetLink::feed_locked(const ff::FleetEvent& event) {
   auto r = ff::step(state_, event, fleet_);  // throws before anything changes
   state_ = std::move(r.state);
-  for (const auto& note : r.outputs.notes)
+  for (const auto& note : r.outputs.notes) {
     if (log_) log_(note);
+    notes_.emplace_back(now_s(), note);
+    if (notes_.size() > kNotesKept) notes_.pop_front();
+  }
   for (const auto& o : r.outputs.orders) {
     unconfirmed_[o.robot] = {o, now_s(), 0};
     send_locked(o);

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -70,6 +71,11 @@ class FleetLink {
   bool wait_until_ended(double timeout_s);
   std::uint64_t messages_malformed() const;
   drivers::vda5050::MqttHealth link_health() const { return client_->health(); }
+  // The API's status (thread-safe): fleet_json, the transfers' counts, the master's clock
+  // (now_s: the transfers' times count from its start), the broker link and the last
+  // kNotesKept decisions, newest last.
+  nlohmann::json status_json() const;
+  static constexpr std::size_t kNotesKept = 200;
 
  private:
   void feed_locked(const fsm::fleet::FleetEvent& event);  // under mutex_
@@ -95,6 +101,7 @@ class FleetLink {
   std::map<std::string, Pending> unconfirmed_;  // by robot: sent, not yet in its state
   std::map<std::string, std::uint32_t> order_header_ids_;  // by robot
   std::uint64_t malformed_ = 0;
+  std::deque<std::pair<double, std::string>> notes_;  // (now_s, decision), at most kNotesKept
   std::atomic<bool> running_{false};
   std::thread ticker_;
 };
