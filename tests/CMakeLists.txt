@@ -178,7 +178,7 @@ set_tests_properties(vda5050.schema_peer PROPERTIES LABELS "interop")
 # not built with TSan, which then reports inside it (static recursive mutexes, shared_ptr
 # counts it cannot see), and suppressing those hides too much.
 add_executable(vda5050_agv_wire_peer drivers/vda5050/agv_wire_peer.cpp)
-target_link_libraries(vda5050_agv_wire_peer PRIVATE platehand_drivers_vda5050_mqtt)
+target_link_libraries(vda5050_agv_wire_peer PRIVATE platehand_fleet_scripted_agv)
 target_include_directories(vda5050_agv_wire_peer PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(vda5050_agv_wire_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_test(NAME vda5050.mqtt_peer
@@ -191,6 +191,11 @@ add_test(NAME fleet.two_robots
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_peer_test.py $<TARGET_FILE:platehand>
                  $<TARGET_FILE:vda5050_agv_wire_peer> ${PROJECT_SOURCE_DIR}/drivers/vda5050/schemas)
 set_tests_properties(fleet.two_robots PROPERTIES LABELS "interop" TIMEOUT 400)
+# `platehand eval fleet-load`: the master's share of a core under 20 simulated robots' state
+# at 1 Hz (tests/tools/fleet/fleet_load_test.py).
+add_test(NAME fleet.load
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/tools/fleet/fleet_load_test.py $<TARGET_FILE:platehand>)
+set_tests_properties(fleet.load PROPERTIES LABELS "interop" TIMEOUT 300)
 # `platehand fleet --listen`: its API and status page (chromium) over the same two AGVs
 # (tests/tools/fleet/fleet_page_test.py); the screenshot stays in build/tests/fleet_page/.
 add_test(NAME fleet.page

@@ -33,6 +33,10 @@ target_include_directories(platehand_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_service PUBLIC platehand_session platehand_scheduler)
 
 # `platehand fleet`: the master control's decisions (fsm/fleet) on a VDA 5050 broker.
+# Simulated VDA 5050 robots' actions (eval fleet-load, the wire tests' AGV).
+add_library(platehand_fleet_scripted_agv STATIC fleet/scripted_agv.cpp)
+target_include_directories(platehand_fleet_scripted_agv PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(platehand_fleet_scripted_agv PUBLIC platehand_drivers_vda5050_mqtt)
 add_library(platehand_fleet_link STATIC fleet/fleet_link.cpp fleet/service_agv.cpp)
 target_include_directories(platehand_fleet_link PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(platehand_fleet_link PUBLIC platehand_fleet platehand_drivers_vda5050_mqtt platehand_scheduler platehand_config platehand_service)
@@ -83,8 +87,9 @@ add_executable(platehand
   cli/schedule_gantt.cpp
   cli/cmd_hil.cpp
   cli/cmd_fleet.cpp
+  cli/cmd_eval_fleet_load.cpp
 )
-target_link_libraries(platehand PRIVATE platehand_session platehand_service platehand_fleet_link platehand_drivers_sim_hil platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
+target_link_libraries(platehand PRIVATE platehand_session platehand_service platehand_fleet_link platehand_fleet_scripted_agv platehand_drivers_sim_hil platehand_scheduler yaml-cpp platehand_geometry_marker platehand_drivers_sim_camera
                                         platehand_drivers_opencv_camera opencv_core opencv_calib3d opencv_imgcodecs
                                         PkgConfig::SYSTEMD PkgConfig::HTTPLIB)
 target_include_directories(platehand SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

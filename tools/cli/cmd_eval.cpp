@@ -43,7 +43,9 @@ constexpr const char* kHelp =
     "      A 1 kHz RFT stream from a separate process into the driver: frames lost, send-to-loop latency.\n"
     "  schedule [--plates 1,4,8] [--lab FILE] [--localize on_change|every_visit]   (platehand eval schedule --help)\n"
     "      Batches through the scheduler on the lab's timing model: makespan against its lower bound and\n"
-    "      against sequential execution, utilisation.\n";
+    "      against sequential execution, utilisation.\n"
+    "  fleet-load --broker URL [--robots 20] [--seconds 30] [--state-hz 1]   (platehand eval fleet-load --help)\n"
+    "      The fleet master's share of a core under N simulated VDA 5050 robots' state on a broker.\n";
 
 std::array<int, 3> parse_plan(const std::string& text) {
   std::array<int, 3> plan{};
@@ -340,14 +342,15 @@ int cmd_eval(const Argv& argv) {
     return argv.empty() ? kExitUsage : kExitOk;
   }
   const Argv rest(argv.begin() + 1, argv.end());
-  // markers, can-stream and schedule have their own help; the others are described here.
+  // markers, can-stream, schedule and fleet-load have their own help; the others are described here.
   if (argv[0] == "markers") return cmd_eval_markers(rest);
   if (argv[0] == "can-stream") return cmd_eval_can_stream(rest);
   if (argv[0] == "schedule") return cmd_eval_schedule(rest);
+  if (argv[0] == "fleet-load") return cmd_eval_fleet_load(rest);
   if (wants_help(rest, kHelp)) return kExitOk;
   if (argv[0] == "localize") return eval_localize(rest);
   if (argv[0] == "handeye") return eval_handeye(rest);
-  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers, can-stream, schedule)");
+  throw UsageError("unknown evaluation '" + argv[0] + "' (available: localize, handeye, markers, can-stream, schedule, fleet-load)");
 }
 
 }  // namespace platehand::tools

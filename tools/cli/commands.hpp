@@ -14,6 +14,7 @@ int cmd_localize(const Argv& args);
 int cmd_eval(const Argv& args);
 int cmd_eval_markers(const Argv& args);
 int cmd_eval_schedule(const Argv& args);
+int cmd_eval_fleet_load(const Argv& args);
 int cmd_detect(const Argv& args);
 int cmd_sim_render_board(const Argv& args);
 int cmd_calibrate_camera(const Argv& args);

@@ -1,8 +1,7 @@
 // A VDA 5050 AGV on a broker for the wire test (mqtt_peer_test.py): the real endpoint and
-// order state machine, with a scripted actuator in place of the station executor. Each
-// pick, drop or run takes STEP_S seconds; a plate id starting "FAIL" fails its pick; a stop
-// request ends the running step at once, unfinished. Custody follows: a finished pick
-// holds its plate, a finished drop holds none, a run changes nothing. SIGTERM or SIGINT: orderly OFFLINE.
+// order state machine, with tools/fleet/scripted_agv.hpp's scripted actuator in place of
+// the station executor (each pick, drop or run takes STEP_S seconds; a plate id starting
+// "FAIL" fails its pick). SIGTERM or SIGINT: orderly OFFLINE.
 //
 // usage: agv_wire_peer BROKER_URI SERIAL_NUMBER [STEP_S] [KEEPALIVE_S] [STATION,STATION,...]
 #include <algorithm>
@@ -15,6 +14,7 @@
 #include <thread>
 
 #include "drivers/vda5050/agv_endpoint.hpp"
+#include "tools/fleet/scripted_agv.hpp"
 
 namespace v = platehand::drivers::vda5050;
 
@@ -22,61 +22,6 @@ namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
-
-class ScriptedActuator : public v::AgvActuator {
- public:
-  explicit ScriptedActuator(double step_s) : step_s_(step_s) {}
-  ~ScriptedActuator() override {
-    if (worker_.joinable()) worker_.join();
-  }
-  void attach(v::AgvEndpoint* endpoint) { endpoint_ = endpoint; }
-  void start(const v::AgvStep& step) override {
-    if (worker_.joinable()) worker_.join();
-    {
-      std::lock_guard lock(mutex_);
-      stop_ = false;
-    }
-    worker_ = std::thread([this, step] {
-      std::unique_lock lock(mutex_);
-      const bool stopped = cv_.wait_for(lock, std::chrono::duration<double>(step_s_), [this] { return stop_; });
-      v::StepEnded end;
-      end.action_id = step.action_id;
-      if (stopped) {
-        end.ok = false;
-        end.detail = "stopped by request";
-      } else if (step.kind == v::StepKind::kPick && step.load_id.rfind("FAIL", 0) == 0) {
-        end.ok = false;
-        end.detail = "no plate found at " + step.node_id;
-      } else {
-        end.ok = true;
-        end.detail = "placement 1";
-        if (step.kind == v::StepKind::kPick) held_ = step.load_id;
-        if (step.kind == v::StepKind::kDrop) held_.reset();
-        if (step.kind == v::StepKind::kRun) end.detail = "ran";
-      }
-      end.load_held = held_;
-      lock.unlock();
-      endpoint_->step_ended(end);
-    });
-  }
-  void join() {
-    if (worker_.joinable()) worker_.join();
-  }
-  void stop_running() override {
-    std::lock_guard lock(mutex_);
-    stop_ = true;
-    cv_.notify_all();
-  }
-
- private:
-  double step_s_;
-  v::AgvEndpoint* endpoint_ = nullptr;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool stop_ = false;
-  std::optional<std::string> held_;
-  std::thread worker_;
-};
 
 }  // namespace
 
@@ -103,7 +48,7 @@ int main(int argc, char** argv) {
       at = comma + 1;
     }
   }
-  ScriptedActuator actuator(step_s);
+  platehand::tools::fleet::ScriptedActuator actuator(step_s);
   try {
     v::AgvEndpoint endpoint(link, id, caps, v::FactsheetInfo{}, actuator, [] {
       v::AgvSnapshot s;
