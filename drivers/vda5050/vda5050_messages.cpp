@@ -544,4 +544,22 @@ Decoded<Connection> decode_connection(std::string_view payload) {
   });
 }
 
+bool FactsheetOffer::offers(std::string_view action_type) const {
+  for (const auto& a : action_types)
+    if (a == action_type) return true;
+  return false;
+}
+
+Decoded<FactsheetOffer> decode_factsheet_offer(std::string_view payload) {
+  return decode<FactsheetOffer>(payload, "factsheet", [](const Fields& f) {
+    FactsheetOffer o;
+    o.header = read_header(f);
+    const Fields features(f.raw("protocolFeatures"), f.at("protocolFeatures"));
+    const json& actions = features.array("agvActions");
+    for (std::size_t i = 0; i < actions.size(); ++i)
+      o.action_types.push_back(Fields(actions[i], item(features.at("agvActions"), i)).string("actionType"));
+    return o;
+  });
+}
+
 }  // namespace platehand::drivers::vda5050

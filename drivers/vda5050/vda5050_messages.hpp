@@ -221,5 +221,13 @@ Decoded<Order> decode_order(std::string_view payload);
 Decoded<InstantActions> decode_instant_actions(std::string_view payload);
 Decoded<State> decode_state(std::string_view payload);
 Decoded<Connection> decode_connection(std::string_view payload);
+// What a master control reads of a robot's factsheet: its header and the actionTypes its
+// protocolFeatures.agvActions offer.
+struct FactsheetOffer {
+  Header header;
+  std::vector<std::string> action_types;
+  bool offers(std::string_view action_type) const;
+};
+Decoded<FactsheetOffer> decode_factsheet_offer(std::string_view payload);
 
 }  // namespace platehand::drivers::vda5050

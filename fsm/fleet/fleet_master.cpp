@@ -11,7 +11,7 @@ namespace {
 
 // The robot's report says the transfer's last action ended well: the drop, or the run after it.
 bool finished(const TransferRecord& t, const RobotReport& e) {
-  return e.drop == StepProgress::kFinished && (!t.request.run_at_destination || e.run == StepProgress::kFinished);
+  return e.drop == StepProgress::kFinished && (!t.run_ordered || e.run == StepProgress::kFinished);
 }
 
 RobotRecord* robot_of(FleetState& s, const std::string& id) {
@@ -61,7 +61,9 @@ int committed(const FleetState& s, const std::string& station) {
   return n;
 }
 
-bool available(const RobotRecord& r) { return r.link == RobotLink::kOnline && r.order_id.empty() && !r.load; }
+bool available(const RobotRecord& r) {
+  return r.link == RobotLink::kOnline && r.order_id.empty() && !r.load && r.offers_run.has_value();
+}
 
 void take_out(FleetState& s, RobotRecord& r, const std::string& why, double now_s, FleetOutputs& out) {
   if (r.link == RobotLink::kLost) return;
@@ -129,12 +131,14 @@ void assign(FleetState& s, const FleetConfig& c, double now_s, FleetOutputs& out
     t.order_id = t.request.id + "." + std::to_string(t.attempts);
     t.assigned_s = now_s;
     best->order_id = t.order_id;
+    t.run_ordered = t.request.run_at_destination && best->offers_run.value_or(false);
     s.reservations.push_back({t.request.from, best->id, t.request.id});
     s.reservations.push_back({t.request.to, best->id, t.request.id});
     ++s.orders_sent;
-    out.orders.push_back({best->id, t.order_id, t.request.id, t.request.plate, t.request.from, t.request.to, t.request.run_at_destination});
+    out.orders.push_back({best->id, t.order_id, t.request.id, t.request.plate, t.request.from, t.request.to, t.run_ordered});
     out.notes.push_back("transfer " + t.request.id + " (" + t.request.plate + " " + t.request.from + " -> " + t.request.to +
-                        ") to robot " + best->id);
+                        ") to robot " + best->id +
+                        (t.request.run_at_destination && !t.run_ordered ? "; it offers no run action: " + t.request.to + "'s run is not started" : ""));
   }
 }
 
@@ -152,6 +156,7 @@ void on_report(FleetState& s, const RobotReport& e, double now_s, FleetOutputs& 
                         (e.load ? ", holding " + *e.load : ""));
     r->link = RobotLink::kOnline;
     r->lost_because.clear();
+    r->online_since_s = now_s;
   }
   // A transfer in doubt on this robot: its report decides.
   for (auto& d : s.transfers) {
@@ -210,7 +215,7 @@ void on_report(FleetState& s, const RobotReport& e, double now_s, FleetOutputs& 
   if (t->phase == TransferPhase::kPicked &&
       (e.drop != StepProgress::kNotDone || (!e.station.empty() && e.station != t->request.from)))
     release(s, t->request.from, t->request.id);
-  const bool run_failed = t->request.run_at_destination && e.drop == StepProgress::kFinished && e.run == StepProgress::kFailed;
+  const bool run_failed = t->run_ordered && e.drop == StepProgress::kFinished && e.run == StepProgress::kFailed;
   if ((t->phase == TransferPhase::kAssigned || t->phase == TransferPhase::kPicked) &&
       (e.pick == StepProgress::kFailed || e.drop == StepProgress::kFailed || run_failed)) {
     t->phase = TransferPhase::kFailed;
@@ -278,7 +283,9 @@ FleetState initial_fleet_state(const FleetConfig& c) {
   for (const auto& id : c.robots) {
     if (id.empty()) throw std::invalid_argument("fleet robots: an empty robot id");
     if (!seen.insert(id).second) throw std::invalid_argument("fleet robots: '" + id + "' appears twice");
-    s.robots.push_back({id, RobotLink::kUnknown, "", std::nullopt, "", 0.0, ""});
+    RobotRecord r;
+    r.id = id;
+    s.robots.push_back(r);
   }
   std::sort(s.robots.begin(), s.robots.end(), [](const RobotRecord& a, const RobotRecord& b) { return a.id < b.id; });
   seen.clear();
@@ -325,12 +332,24 @@ FleetStepResult step(const FleetState& state, const FleetEvent& event, const Fle
           if (!rr) return;
           if (!e.online) take_out(s, *rr, "its connection broke", e.now_s, out);
           // Online again counts from its next state report, which says what it holds.
+        } else if constexpr (std::is_same_v<E, RobotOffer>) {
+          RobotRecord* rr = robot_of(s, e.robot);
+          if (!rr) return;
+          if (rr->offers_run != e.offers_run)
+            out.notes.push_back("robot " + rr->id + "'s factsheet " + (e.offers_run ? "offers" : "offers no") + " run action");
+          rr->offers_run = e.offers_run;
         }
       },
       event);
-  for (auto& rr : s.robots)
+  for (auto& rr : s.robots) {
     if (rr.link == RobotLink::kOnline && now_s - rr.last_report_s > config.stale_after_s)
       take_out(s, rr, "no state for " + std::to_string(static_cast<int>(now_s - rr.last_report_s)) + " s", now_s, out);
+    if (rr.link == RobotLink::kOnline && !rr.offers_run && now_s - rr.online_since_s >= config.offer_wait_s) {
+      rr.offers_run = false;
+      out.notes.push_back("robot " + rr.id + " sent no factsheet in " + std::to_string(static_cast<int>(config.offer_wait_s)) +
+                          " s: it is given transfers without run actions");
+    }
+  }
   assign(s, config, now_s, out);
   return r;
 }

@@ -7,8 +7,11 @@
 //
 // Rules:
 //   - a transfer is one plate from one station to another: one order of a pick and a drop,
-//     and a run at the destination when its instrument processes the plate there (the
-//     robot waits for it; the transfer is done when the run has ended well);
+//     and a run at the destination when its instrument processes the plate there and the
+//     robot's factsheet offers the run action (the robot waits for it; the transfer is done
+//     when the run has ended well). A robot that offers no run only moves the plate, and
+//     the decision says the run was not started; a robot is given transfers once its
+//     factsheet is known, or offer_wait_s after its first report;
 //   - reservations as Open-RMF's: a station is reserved to one robot from the assignment
 //     until that robot has left it (its drop is running, which starts with the drive, or it
 //     is reported at another station) or its transfer has ended: its base stands at the
@@ -58,6 +61,9 @@ struct FleetConfig {
   std::vector<std::string> robots;  // ids (serial numbers)
   FleetCosts costs;
   double stale_after_s = 65.0;  // VDA 5050 state comes at least every 30 s: two missed, and margin
+  // A robot is given transfers once its factsheet says whether it offers the run action, or
+  // this long after its first report without one (then as offering none).
+  double offer_wait_s = 5.0;
 };
 
 struct TransferRequest {
@@ -85,6 +91,7 @@ struct TransferRecord {
   double picked_s = 0.0;   // its robot first reported the pick done (0: not yet)
   double dropped_s = 0.0;  // ... and the drop, before a run at the destination (0: not yet)
   double ended_s = 0.0;
+  bool run_ordered = false;  // its order carries the destination's run (its robot offers run)
 };
 
 enum class RobotLink : std::uint8_t { kUnknown, kOnline, kLost };
@@ -98,6 +105,8 @@ struct RobotRecord {
   std::string order_id;               // the transfer order it runs ("" none)
   double last_report_s = 0.0;
   std::string lost_because;
+  std::optional<bool> offers_run;  // by its factsheet; unknown until it has sent one (or offer_wait_s passed)
+  double online_since_s = 0.0;
 };
 
 struct Reservation {
@@ -141,7 +150,13 @@ struct TransfersRequested {
 struct Tick {
   double now_s = 0.0;
 };
-using FleetEvent = std::variant<TransfersRequested, RobotReport, RobotConnection, Tick>;
+// What a robot's factsheet offers (protocolFeatures.agvActions): whether it runs instruments.
+struct RobotOffer {
+  std::string robot;
+  double now_s = 0.0;
+  bool offers_run = false;
+};
+using FleetEvent = std::variant<TransfersRequested, RobotReport, RobotConnection, Tick, RobotOffer>;
 
 struct OrderToSend {
   std::string robot;

@@ -29,7 +29,9 @@ struct Fleet {
     notes.insert(notes.end(), r.outputs.notes.begin(), r.outputs.notes.end());
     return r.outputs;
   }
+  // A platehand robot: its factsheet offers run, then its first state.
   void online(const std::string& robot, const std::string& station, double t = 0.0) {
+    feed(RobotOffer{robot, t, true});
     feed(RobotReport{robot, t, "", StepProgress::kNotDone, StepProgress::kNotDone, std::nullopt, station, ""});
   }
   const TransferRecord& transfer(const std::string& id) const {
@@ -362,6 +364,46 @@ TEST(FleetMaster, AHopToAProcessorIsDoneWhenItsRunHasEndedWell) {
   EXPECT_EQ(g.state.occupied["sealer"], 1);
   EXPECT_EQ(g.transfer("u2").phase, TransferPhase::kFailed);
   EXPECT_TRUE(g.state.reservations.empty());
+}
+
+}  // namespace
+}  // namespace platehand::fsm::fleet
+
+namespace platehand::fsm::fleet {
+namespace {
+
+// Any compliant robot that offers pick and drop takes part: one whose factsheet offers no
+// run only moves the plate (the decision says the run is not started, the transfer is done
+// at the drop); one that sends no factsheet waits offer_wait_s, then is taken the same way.
+TEST(FleetMaster, ARobotThatOffersNoRunOnlyMovesThePlate) {
+  FleetConfig c = lab({"foreign"});
+  c.offer_wait_s = 5.0;
+  TransferRequest t1 = move("t1", "P1", "storage", "sealer");
+  t1.run_at_destination = true;
+
+  Fleet f(c);
+  f.feed(TransfersRequested{{t1}, 0.0});
+  f.feed(RobotOffer{"foreign", 0.5, false});
+  f.feed(RobotReport{"foreign", 1.0, "", StepProgress::kNotDone, StepProgress::kNotDone, std::nullopt, "storage", ""});
+  ASSERT_EQ(f.sent.size(), 1u);
+  EXPECT_FALSE(f.sent[0].run);
+  EXPECT_FALSE(f.transfer("t1").run_ordered);
+  bool said = false;
+  for (const auto& n : f.notes) said |= n.find("offers no run action: sealer's run is not started") != std::string::npos;
+  EXPECT_TRUE(said);
+  f.report("foreign", 9, StepProgress::kFinished, StepProgress::kFinished, std::nullopt, "sealer");
+  EXPECT_EQ(f.transfer("t1").phase, TransferPhase::kDone) << "done at the drop: no run was ordered";
+
+  Fleet g(c);
+  g.feed(TransfersRequested{{t1}, 0.0});
+  g.feed(RobotReport{"foreign", 1.0, "", StepProgress::kNotDone, StepProgress::kNotDone, std::nullopt, "storage", ""});
+  EXPECT_TRUE(g.sent.empty()) << "its factsheet may still come";
+  g.feed(Tick{5.5});
+  EXPECT_TRUE(g.sent.empty()) << "4.5 s since its first report";
+  g.feed(Tick{6.0});
+  ASSERT_EQ(g.sent.size(), 1u);
+  EXPECT_FALSE(g.sent[0].run);
+  EXPECT_EQ(g.robot("foreign").offers_run, std::optional<bool>(false));
 }
 
 }  // namespace

@@ -130,12 +130,14 @@ nlohmann::json fleet_json(const ff::FleetState& s) {
   nlohmann::json robots = nlohmann::json::array();
   for (const auto& r : s.robots)
     robots.push_back({{"id", r.id}, {"link", ff::to_string(r.link)}, {"station", r.station},
+                      {"offers_run", r.offers_run ? nlohmann::json(*r.offers_run) : nlohmann::json(nullptr)},
                       {"load", r.load ? nlohmann::json(*r.load) : nlohmann::json(nullptr)}, {"order", r.order_id},
                       {"lost_because", r.lost_because}});
   nlohmann::json transfers = nlohmann::json::array();
   for (const auto& t : s.transfers)
     transfers.push_back({{"id", t.request.id}, {"plate", t.request.plate}, {"from", t.request.from}, {"to", t.request.to},
-                         {"after", t.request.after}, {"run", t.request.run_at_destination}, {"phase", ff::to_string(t.phase)}, {"robot", t.robot}, {"order", t.order_id},
+                         {"after", t.request.after}, {"run", t.run_ordered}, {"run_needed", t.request.run_at_destination},
+                         {"phase", ff::to_string(t.phase)}, {"robot", t.robot}, {"order", t.order_id},
                          {"attempts", t.attempts}, {"detail", t.detail}, {"assigned_s", t.assigned_s}, {"picked_s", t.picked_s},
                          {"dropped_s", t.dropped_s}, {"ended_s", t.ended_s}});
   nlohmann::json reservations = nlohmann::json::array();
@@ -162,7 +164,7 @@ void FleetLink::start() {
   if (running_.exchange(true)) return;
   client_->start({[this] {
                     for (const auto& r : fleet_.robots)
-                      for (const auto t : {v::Topic::kState, v::Topic::kConnection})
+                      for (const auto t : {v::Topic::kState, v::Topic::kConnection, v::Topic::kFactsheet})
                         client_->subscribe(v::topic_for(options_.interface_name, options_.manufacturer, r, t), t == v::Topic::kConnection ? 1 : 0);
                   },
                   [this](const std::string& t, const std::string& payload) { on_message(t, payload); }});
@@ -243,6 +245,25 @@ void FleetLink::send_locked(const ff::OrderToSend& o) {
                           v::qos_of(v::Topic::kOrder), false});
 }
 
+void FleetLink::request_factsheet_locked(const std::string& robot) {
+  for (const auto& r : state_.robots)
+    if (r.id == robot && r.offers_run) return;
+  if (!factsheet_requested_.insert(robot).second) return;
+  // Its factsheet says whether it offers the run action (section 6.15: factsheetRequest).
+  v::InstantActions ia;
+  ia.header.header_id = instant_header_ids_[robot]++;
+  ia.header.timestamp = v::iso8601_utc(unix_now_ns());
+  ia.header.manufacturer = options_.manufacturer;
+  ia.header.serial_number = robot;
+  v::Action a;
+  a.action_type = v::action_type::kFactsheetRequest;
+  a.action_id = "factsheet-" + robot + "-" + std::to_string(ia.header.header_id);
+  a.blocking_type = v::BlockingType::kNone;
+  ia.actions.push_back(a);
+  (void)client_->publish({v::topic_for(options_.interface_name, options_.manufacturer, robot, v::Topic::kInstantActions),
+                          v::to_json(ia).dump(), v::qos_of(v::Topic::kInstantActions), false});
+}
+
 void FleetLink::on_message(const std::string& topic, const std::string& payload) {
   // interfaceName/v2/manufacturer/serialNumber/subtopic
   const std::string prefix = options_.interface_name + "/" + v::kMajorVersion + "/" + options_.manufacturer + "/";
@@ -280,6 +301,15 @@ void FleetLink::on_message(const std::string& topic, const std::string& payload)
       }
     }
     feed_locked(report_of(robot, now_s(), *d.value));
+    request_factsheet_locked(robot);
+  } else if (subtopic == v::to_string(v::Topic::kFactsheet)) {
+    const auto d = v::decode_factsheet_offer(payload);
+    if (!d) {
+      ++malformed_;
+      if (log_) log_("robot " + robot + ": a factsheet that does not decode: " + d.error);
+      return;
+    }
+    feed_locked(ff::RobotOffer{robot, now_s(), d.value->offers(v::action_type::kRun)});
   } else if (subtopic == v::to_string(v::Topic::kConnection)) {
     const auto d = v::decode_connection(payload);
     if (!d) {
@@ -287,7 +317,10 @@ void FleetLink::on_message(const std::string& topic, const std::string& payload)
       if (log_) log_("robot " + robot + ": a connection message that does not decode: " + d.error);
       return;
     }
-    if (d.value->connection_state != v::ConnectionState::kOnline) unconfirmed_.erase(robot);
+    if (d.value->connection_state != v::ConnectionState::kOnline) {
+      unconfirmed_.erase(robot);
+      factsheet_requested_.erase(robot);  // asked again when it is back
+    }
     feed_locked(ff::RobotConnection{robot, now_s(), d.value->connection_state == v::ConnectionState::kOnline});
   }
 }

@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -80,6 +81,7 @@ class FleetLink {
  private:
   void feed_locked(const fsm::fleet::FleetEvent& event);  // under mutex_
   void send_locked(const fsm::fleet::OrderToSend& order);
+  void request_factsheet_locked(const std::string& robot);  // once per online period, until it is known
   void on_message(const std::string& topic, const std::string& payload);
   void tick_loop();
   double now_s() const;
@@ -100,6 +102,8 @@ class FleetLink {
   };
   std::map<std::string, Pending> unconfirmed_;  // by robot: sent, not yet in its state
   std::map<std::string, std::uint32_t> order_header_ids_;  // by robot
+  std::map<std::string, std::uint32_t> instant_header_ids_;  // by robot
+  std::set<std::string> factsheet_requested_;
   std::uint64_t malformed_ = 0;
   std::deque<std::pair<double, std::string>> notes_;  // (now_s, decision), at most kNotesKept
   std::atomic<bool> running_{false};

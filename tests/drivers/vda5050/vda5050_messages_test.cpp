@@ -155,5 +155,25 @@ TEST(Vda5050Connection, RoundTrips) {
             "connection.connectionState: 'GONE' is not one of ONLINE, OFFLINE, CONNECTIONBROKEN");
 }
 
+// What a master reads of a factsheet: the actions offered (ours offer run), and a broken
+// one named by its field.
+TEST(Vda5050Factsheet, AMasterReadsTheOfferedActions) {
+  FactsheetInfo f;
+  f.header.header_id = 3;
+  f.header.timestamp = iso8601_utc(0);
+  f.header.manufacturer = "platehand";
+  f.header.serial_number = "r1";
+  const auto d = decode_factsheet_offer(to_json(f).dump());
+  ASSERT_TRUE(d) << d.error;
+  EXPECT_EQ(d.value->header.serial_number, "r1");
+  for (const char* a : {action_type::kPick, action_type::kDrop, action_type::kRun, action_type::kCancelOrder})
+    EXPECT_TRUE(d.value->offers(a)) << a;
+  EXPECT_FALSE(d.value->offers("startCharging"));
+  nlohmann::json broken = to_json(f);
+  broken["protocolFeatures"]["agvActions"][1].erase("actionType");
+  EXPECT_EQ(decode_factsheet_offer(broken.dump()).error, "factsheet.protocolFeatures.agvActions[1].actionType: is required");
+  EXPECT_FALSE(decode_factsheet_offer("{").error.empty());
+}
+
 }  // namespace
 }  // namespace platehand::drivers::vda5050
