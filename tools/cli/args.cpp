@@ -99,6 +99,15 @@ std::uint64_t Args::seed(const std::string& name, std::uint64_t fallback) const 
   return v;
 }
 
+ListenAddress parse_listen_address(const std::string& option, const std::string& text) {
+  const auto colon = text.rfind(':');
+  char* end = nullptr;
+  const long port = colon == std::string::npos ? 0 : std::strtol(text.c_str() + colon + 1, &end, 10);
+  if (colon == std::string::npos || colon == 0 || end == text.c_str() + colon + 1 || *end != '\0' || port < 1 || port > 65535)
+    throw UsageError(option + " must be ADDR:PORT with a port 1..65535, got '" + text + "'");
+  return {text.substr(0, colon), static_cast<int>(port)};
+}
+
 std::vector<int> parse_count_list(const std::string& option, const std::string& text, int max) {
   std::vector<int> out;
   std::size_t begin = 0;

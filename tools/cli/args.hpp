@@ -25,6 +25,14 @@ class InputError : public std::runtime_error {
 // A comma-separated list of counts, each 1 .. max ("1,4,8"); UsageError naming `option`.
 std::vector<int> parse_count_list(const std::string& option, const std::string& text, int max);
 
+// ADDR:PORT for an HTTP listener (serve, fleet); UsageError naming `option` unless the
+// port is a whole number 1 .. 65535.
+struct ListenAddress {
+  std::string host;
+  int port = 0;
+};
+ListenAddress parse_listen_address(const std::string& option, const std::string& text);
+
 // True (after printing `help` to stdout) when --help or -h is among the arguments.
 bool wants_help(const std::vector<std::string>& argv, const char* help);
 

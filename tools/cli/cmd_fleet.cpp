@@ -78,18 +78,8 @@ int cmd_fleet(const Argv& argv) {
   const double timeout_s = args.number("--timeout", 3600.0, 1.0, 7 * 24 * 3600.0);
   const double linger_s = args.number("--linger", 0.0, 0.0, 7 * 24 * 3600.0);
   if (args.has("--linger") && !args.has("--listen")) throw UsageError("--linger keeps the --listen page up: give --listen too");
-  std::string listen_host;
-  int listen_port = 0;
-  if (args.has("--listen")) {
-    const std::string listen = args.text("--listen", "");
-    const auto colon = listen.rfind(':');
-    char* end = nullptr;
-    const long port = colon == std::string::npos ? 0 : std::strtol(listen.c_str() + colon + 1, &end, 10);
-    if (colon == std::string::npos || colon == 0 || end == listen.c_str() + colon + 1 || *end != '\0' || port < 1 || port > 65535)
-      throw UsageError("--listen must be ADDR:PORT with a port 1..65535, got '" + listen + "'");
-    listen_host = listen.substr(0, colon);
-    listen_port = static_cast<int>(port);
-  }
+  ListenAddress listen;  // port 0: no page
+  if (args.has("--listen")) listen = parse_listen_address("--listen", args.text("--listen", ""));
   fleet::FleetLinkOptions options;
   options.link.broker_uri = args.required_text("--broker");
   options.manufacturer = args.text("--manufacturer", "platehand");
@@ -127,15 +117,15 @@ int cmd_fleet(const Argv& argv) {
   // The page and API: read-only, from the link's thread-safe status.
   httplib::Server server;
   std::thread http;
-  if (listen_port > 0) {
+  if (listen.port > 0) {
     server.Get("/api/v1/status", [&](const httplib::Request&, httplib::Response& res) {
       res.set_content(link->status_json().dump(), "application/json");
     });
     server.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(fleet_page_html(), "text/html; charset=utf-8"); });
-    if (!server.bind_to_port(listen_host, listen_port))
-      throw UsageError("--listen " + listen_host + ":" + std::to_string(listen_port) + ": cannot bind (in use, or not an address of this machine)");
+    if (!server.bind_to_port(listen.host, listen.port))
+      throw UsageError("--listen " + listen.host + ":" + std::to_string(listen.port) + ": cannot bind (in use, or not an address of this machine)");
     http = std::thread([&] { server.listen_after_bind(); });
-    if (!json) std::printf("fleet: status page http://%s:%d/\n", listen_host.c_str(), listen_port);
+    if (!json) std::printf("fleet: status page http://%s:%d/\n", listen.host.c_str(), listen.port);
   }
   struct HttpStop {
     httplib::Server& server;

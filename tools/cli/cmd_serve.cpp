@@ -142,16 +142,7 @@ int cmd_serve(const Argv& argv) {
       throw UsageError(std::string(flag) + " needs --vda5050 (or fleet.broker in robot.yaml)");
   check_protocol_custody(lab);
   const std::string listen = args.text("--listen", "127.0.0.1:8080");
-  const auto colon = listen.rfind(':');
-  if (colon == std::string::npos || colon == 0) throw UsageError("--listen must be ADDR:PORT, got '" + listen + "'");
-  const std::string host = listen.substr(0, colon);
-  int port = 0;
-  try {
-    port = std::stoi(listen.substr(colon + 1));
-  } catch (const std::exception&) {
-    throw UsageError("--listen must be ADDR:PORT, got '" + listen + "'");
-  }
-  if (port < 1 || port > 65535) throw UsageError("--listen: port must be 1..65535, got " + std::to_string(port));
+  const auto [host, port] = parse_listen_address("--listen", listen);
   const char* state_env = std::getenv("STATE_DIRECTORY");
   const std::filesystem::path state_dir = args.text("--state-dir", state_env ? std::string(state_env) : std::string("state"));
   std::error_code ec;

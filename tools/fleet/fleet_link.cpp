@@ -245,6 +245,11 @@ void FleetLink::send_locked(const ff::OrderToSend& o) {
                           v::qos_of(v::Topic::kOrder), false});
 }
 
+void FleetLink::malformed_locked(const std::string& robot, const char* what, const std::string& error) {
+  ++malformed_;
+  if (log_) log_("robot " + robot + ": " + what + " that does not decode: " + error);
+}
+
 void FleetLink::request_factsheet_locked(const std::string& robot) {
   for (const auto& r : state_.robots)
     if (r.id == robot && r.offers_run) return;
@@ -276,11 +281,7 @@ void FleetLink::on_message(const std::string& topic, const std::string& payload)
   std::lock_guard lock(mutex_);
   if (subtopic == v::to_string(v::Topic::kState)) {
     const auto d = v::decode_state(payload);
-    if (!d) {
-      ++malformed_;
-      if (log_) log_("robot " + robot + ": a state that does not decode: " + d.error);
-      return;
-    }
+    if (!d) return malformed_locked(robot, "a state", d.error);
     if (const auto it = unconfirmed_.find(robot); it != unconfirmed_.end()) {
       const std::string sent = it->second.order.order_id;
       if (d.value->order_id == sent) {
@@ -304,19 +305,11 @@ void FleetLink::on_message(const std::string& topic, const std::string& payload)
     request_factsheet_locked(robot);
   } else if (subtopic == v::to_string(v::Topic::kFactsheet)) {
     const auto d = v::decode_factsheet_offer(payload);
-    if (!d) {
-      ++malformed_;
-      if (log_) log_("robot " + robot + ": a factsheet that does not decode: " + d.error);
-      return;
-    }
+    if (!d) return malformed_locked(robot, "a factsheet", d.error);
     feed_locked(ff::RobotOffer{robot, now_s(), d.value->offers(v::action_type::kRun)});
   } else if (subtopic == v::to_string(v::Topic::kConnection)) {
     const auto d = v::decode_connection(payload);
-    if (!d) {
-      ++malformed_;
-      if (log_) log_("robot " + robot + ": a connection message that does not decode: " + d.error);
-      return;
-    }
+    if (!d) return malformed_locked(robot, "a connection message", d.error);
     if (d.value->connection_state != v::ConnectionState::kOnline) {
       unconfirmed_.erase(robot);
       factsheet_requested_.erase(robot);  // asked again when it is back
