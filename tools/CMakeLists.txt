@@ -60,6 +60,7 @@ add_executable(platehand
   cli/cmd_latency.cpp
   cli/cmd_localize.cpp
   cli/cmd_eval.cpp
+  cli/profile_option.cpp
   cli/opencv_handeye.cpp
   cli/cmd_eval_markers.cpp
   cli/eval_markers_modes.cpp

@@ -8,6 +8,7 @@
 #   hil/         `platehand hil`'s world: the device ends on their wires, in a process of their own
 add_library(platehand_drivers_sim STATIC
   world/box_contact.cpp
+  world/arm_kinematics.cpp
   world/sim_cell.cpp
   world/device_thread.cpp
   world/sim_instrument.cpp

@@ -14,6 +14,7 @@
 #include "tools/session/sim_touch_session.hpp"
 #include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/opencv_handeye.hpp"
 #include "tools/cli/stats.hpp"
@@ -85,9 +86,9 @@ Pose corner_facing(const drivers::sim::OrientedBox& box, const Eigen::Vector3d& 
 int eval_localize(const Argv& argv) {
   const Args args(argv, {"--json"},
                   {"--config", "--trials", "--seed", "--outlier-rate", "--plan", "--prior-error-mm", "--prior-error-deg",
-                   "--tilt-deg"});
-  const config::RobotConfig cfg =
-      bringup::load_robot_config_checked(args.text("--config", ""));
+                   "--tilt-deg", "--profile"});
+  config::RobotConfig cfg = bringup::load_robot_config_checked(args.text("--config", ""));
+  const std::string profile = apply_profile_option(args, cfg);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   if (sim_world.cell.boxes.empty()) throw config::ConfigError(cfg.source, "sim.boxes", "eval localize needs a box");
   const long trials = args.integer("--trials", 1000, 1, 1'000'000);

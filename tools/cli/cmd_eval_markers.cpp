@@ -50,14 +50,26 @@ cv::Rect roi_around(const std::array<cv::Point2d, 4>& corners, const cv::Size& s
 int eval_markers(const Argv& argv) {
   const Args args(argv, {"--json", "--jitter", "--no-ellipse"},
                   {"--frames", "--seed", "--resolution", "--noise", "--marker-mm", "--refinement", "--dict", "--frames-per-view",
-                   "--false-positives", "--images"});
+                   "--false-positives", "--images", "--profile"});
   const long frames = args.integer("--frames", 500, 1, 100000);
   const bool jitter = args.flag("--jitter");
   const long per_view = args.integer("--frames-per-view", jitter ? 100 : 5, jitter ? 2 : 1, jitter ? 10000 : 100);
   const std::uint64_t seed = args.seed("--seed", 1);
   const double size = args.number("--marker-mm", 40.0, 5.0, 500.0) * 1e-3;
   drivers::sim_camera::SimCameraParams params;
-  params.noise_sigma = args.number("--noise", params.noise_sigma, 0.0, 50.0);
+  // --profile study: the study's webcam (its blur, sensor noise, lighting
+  // and MJPEG) and a marker printed at its printer's scale; ideal (the default): the clean renderer.
+  drivers::sim::SimProfile profile = drivers::sim::SimProfile::kIdeal;
+  if (args.has("--profile") && !drivers::sim::parse_sim_profile(args.text("--profile", ""), profile))
+    throw UsageError("--profile: must be study or ideal, got '" + args.text("--profile", "") + "'");
+  drivers::sim::SimWorldParams world;
+  drivers::sim::apply_profile(profile, world);
+  params.webcam = profile == drivers::sim::SimProfile::kStudy;
+  params.effects = world.camera_effects;
+  if (args.has("--noise")) {
+    if (params.webcam) throw UsageError("--noise sets the ideal renderer's noise; the study profile's comes from its sensor");
+    params.noise_sigma = args.number("--noise", params.noise_sigma, 0.0, 50.0);
+  }
   if (args.has("--resolution")) {
     int w = 0, h = 0;
     const std::string r = args.text("--resolution", "");
@@ -83,7 +95,12 @@ int eval_markers(const Argv& argv) {
   }
   if (jitter && args.has("--false-positives")) throw UsageError("--jitter and --false-positives are two modes: give one");
   if (args.has("--images") && !args.has("--false-positives")) throw UsageError("--images adds photos to --false-positives");
+  // The printed marker is this much larger than its nominal size (drawn once per seed).
+  std::mt19937_64 print_rng(seed * 0x94D049BB133111EBULL + 3);
+  const double print_scale = 1.0 + world.marker.print_scale_sigma * std::normal_distribution<double>(0.0, 1.0)(print_rng);
   EvalMarkersSetup setup{params, options, size, seed, per_view, args.flag("--json")};
+  setup.print_scale = print_scale;
+  setup.profile = drivers::sim::to_string(profile);
   if (jitter) return eval_markers_jitter(setup);
   if (args.has("--false-positives"))
     return eval_markers_false_positives(setup, args.integer("--false-positives", 10000, 1, 10000000), args.text("--images", ""));
@@ -97,7 +114,7 @@ int eval_markers(const Argv& argv) {
   const marker::MarkerDetector apriltag_detector{marker::DetectorOptions{}};
   drivers::sim_camera::SimCameraRenderer apriltag_renderer(params, seed + 1000003);
   const std::vector<drivers::sim_camera::TexturedPlane> apriltag_planes = {
-      drivers::sim_camera::make_marker_plane("apriltag_36h11", 0, size, Pose::Identity())};
+      drivers::sim_camera::make_marker_plane("apriltag_36h11", 0, size * print_scale, Pose::Identity())};
   long apriltag_detected = 0, detected_where_apriltag = 0;
   cv::Mat apriltag_image;
   std::mt19937_64 rng(seed * 31 + 7);
@@ -105,7 +122,7 @@ int eval_markers(const Argv& argv) {
 
   const Pose T_world_marker = Pose::Identity();
   const std::vector<drivers::sim_camera::TexturedPlane> planes = {
-      drivers::sim_camera::make_marker_plane(options.dictionary, 0, size, T_world_marker)};
+      drivers::sim_camera::make_marker_plane(options.dictionary, 0, size * print_scale, T_world_marker)};
   const std::map<int, double> sizes = {{0, size}};
   std::vector<double> pos_err, rot_err, corner_err, corner_err_plain;
   long detected = 0, flips_raw = 0, flips_filtered = 0, views = 0, ambiguous = 0;
@@ -120,7 +137,7 @@ int eval_markers(const Argv& argv) {
     const Eigen::Vector3d aim = Eigen::Vector3d(u(rng), u(rng), 0) * 0.25 * dist * 0.5;
     const Pose T_world_cam = look_at(eye, aim, geometry::kPi * u(rng));
     const Pose T_cam_marker = T_world_cam.inverse() * T_world_marker;
-    const auto truth = true_corners(T_cam_marker, size, params.camera);
+    const auto truth = true_corners(T_cam_marker, size * print_scale, params.camera);  // as printed
     bool in_view = true;
     for (const auto& c : truth)
       if (c.x < 4 || c.y < 4 || c.x > params.camera.size.width - 5 || c.y > params.camera.size.height - 5) in_view = false;
@@ -180,6 +197,8 @@ int eval_markers(const Argv& argv) {
       ++flips_filtered;
   }
   nlohmann::json report = {
+      {"profile", setup.profile},
+      {"print_scale", print_scale},
       {"frames", frames},
       {"views", views},
       {"seed", seed},
@@ -216,7 +235,8 @@ int eval_markers(const Argv& argv) {
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;
   } else {
-    std::printf("eval markers: %s, %ld frames (%ld views), detection rate %.3f\n", options.dictionary.c_str(), frames, views,
+    std::printf("eval markers (profile %s, marker printed at %.4f of its size): %s, %ld frames (%ld views), detection rate %.3f\n",
+                setup.profile.c_str(), print_scale, options.dictionary.c_str(), frames, views,
                 report["detection_rate"].get<double>());
     if (against_apriltag && apriltag_detected)
       std::printf("  detected in %.3f of the %ld frames where apriltag_36h11 detects at the same view\n",

@@ -27,6 +27,7 @@
 #include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
 #include "tools/cli/helper_scripts.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/stats.hpp"
 
@@ -198,12 +199,12 @@ int finish(const std::string& kind, const std::filesystem::path& out, nlohmann::
 }
 
 int experiment_mockup(const Argv& argv) {
-  const Args args(argv, {"--json"}, {"--reps", "--seed", "--out", "--config"});
+  const Args args(argv, {"--json"}, {"--reps", "--seed", "--out", "--config", "--profile"});
   const long reps = args.integer("--reps", 3, 1, 1000);
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::filesystem::path out = args.text("--out", "out/experiment-mockup");
-  const config::RobotConfig robot =
-      bringup::load_robot_config_checked(args.text("--config", ""));
+  config::RobotConfig robot = bringup::load_robot_config_checked(args.text("--config", ""));
+  const std::string profile = apply_profile_option(args, robot);
   const config::LabConfig lab = config::load_lab_config_text(config::mockup_lab_yaml(), "<built-in mockup_lab.yaml>");
   preflight_out_dir(out);
   preflight_stats();
@@ -248,12 +249,12 @@ int experiment_mockup(const Argv& argv) {
 }
 
 int experiment_instruments(const Argv& argv) {
-  const Args args(argv, {"--json"}, {"--trials", "--seed", "--out", "--config", "--lab"});
+  const Args args(argv, {"--json"}, {"--trials", "--seed", "--out", "--config", "--lab", "--profile"});
   const long n = args.integer("--trials", 10, 1, 10000);
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::filesystem::path out = args.text("--out", "out/experiment-instruments");
-  const config::RobotConfig robot =
-      bringup::load_robot_config_checked(args.text("--config", ""));
+  config::RobotConfig robot = bringup::load_robot_config_checked(args.text("--config", ""));
+  const std::string profile = apply_profile_option(args, robot);
   const config::LabConfig base_lab =
       args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   preflight_out_dir(out);

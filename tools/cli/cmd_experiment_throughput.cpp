@@ -15,6 +15,7 @@
 #include "fsm/scheduler/schedule.hpp"
 #include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/batch_report.hpp"
 #include "tools/cli/batch_tables.hpp"
 #include "tools/cli/commands.hpp"
@@ -134,7 +135,7 @@ nlohmann::json times_json(const sched::ActionTimes& t) {
 }  // namespace
 
 int experiment_throughput(const Argv& argv) {
-  const Args args(argv, {"--json"}, {"--plates", "--seed", "--out", "--config", "--lab", "--localize"});
+  const Args args(argv, {"--json"}, {"--plates", "--seed", "--out", "--config", "--lab", "--localize", "--profile"});
   const std::vector<int> counts = parse_count_list("--plates", args.text("--plates", "1,2,4,8"), 64);
   const std::uint64_t seed = args.seed("--seed", 1);
   const std::string localize_text = args.text("--localize", "");  // absent: the lab's
@@ -145,7 +146,8 @@ int experiment_throughput(const Argv& argv) {
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
   if (ec || !std::filesystem::is_directory(out)) throw UsageError("--out " + out.string() + ": cannot create the folder");
-  const config::RobotConfig robot = bringup::load_robot_config_checked(args.text("--config", ""));
+  config::RobotConfig robot = bringup::load_robot_config_checked(args.text("--config", ""));
+  const std::string profile = apply_profile_option(args, robot);
   if (bringup::world_is_remote(robot))
     throw UsageError("--config: the experiment runs in the simulated lab of this process (drivers.instruments: sim)");
   config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();

@@ -24,6 +24,7 @@
 #include "rt/loop_thread.hpp"
 #include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/commands.hpp"
 
 namespace platehand::tools {
@@ -52,7 +53,7 @@ nlohmann::json pose_mm_deg(const Pose& T) {
 
 int cmd_calibrate_handeye(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json", "--force"}, {"--config", "--poses", "--seed", "--write"});
+  const Args args(argv, {"--json", "--force"}, {"--config", "--poses", "--seed", "--write", "--profile"});
   if (args.has("--write")) {
     // Preflight: the output is checked before any work, and a robot config is never overwritten.
     const std::string path = args.text("--write", "");
@@ -73,8 +74,8 @@ int cmd_calibrate_handeye(const Argv& argv) {
     const std::filesystem::path parent = std::filesystem::absolute(path).parent_path();
     if (::access(parent.c_str(), W_OK) != 0) throw UsageError("--write " + path + ": cannot write in " + parent.string());
   }
-  const config::RobotConfig cfg =
-      bringup::load_robot_config_checked(args.text("--config", ""));
+  config::RobotConfig cfg = bringup::load_robot_config_checked(args.text("--config", ""));
+  const std::string profile = apply_profile_option(args, cfg);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long poses = args.integer("--poses", 15, 4, 200);
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
@@ -97,8 +98,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
   loop.start();
   fsm::executor::ControllerLink link(loop, controller);
 
-  drivers::sim_camera::SimCameraParams cam_params;
-  cam_params.camera = geometry::marker::CameraModel::from_intrinsics(sim_world.camera);  // the real lens renders
+  const drivers::sim_camera::SimCameraParams cam_params = drivers::sim_camera::camera_params_for(sim_world);  // the real lens renders
   drivers::sim_camera::SimCameraRenderer renderer(cam_params, seed);
   const geometry::marker::CameraModel believed_lens = geometry::marker::CameraModel::from_intrinsics(cfg.vision.camera);
   geometry::marker::DetectorOptions det;
@@ -144,8 +144,7 @@ int cmd_calibrate_handeye(const Argv& argv) {
     // What the robot reports, and what the camera really sees from where the arm really is
     // (the virtual-clock loop is parked between grants, so the truth can be read here).
     const Pose A = link.status().r1_state.T_base_tcp;
-    const auto& truth = cell.arm_truth(drivers::sim::ArmId::kR1);
-    const Pose T_world_tool_true = sim_world.cell.r1.T_world_base * geometry::make_pose(truth.R_base_tcp, truth.position_base_m);
+    const Pose T_world_tool_true = cell.T_world_tcp_physical(drivers::sim::ArmId::kR1);
     cv::Mat image;
     renderer.render(T_world_tool_true * T_tool_cam_true, {plane}, {}, image);
     const auto found = detector.detect(image, believed_lens, {{7, marker_size}});

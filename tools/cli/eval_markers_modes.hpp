@@ -15,6 +15,8 @@ struct EvalMarkersSetup {
   std::uint64_t seed = 1;
   long frames_per_view = 100;
   bool json = false;
+  double print_scale = 1.0;        // the printed marker's size over its nominal one
+  std::string profile = "study";   // for the reports
 };
 
 // The camera's pose looking at `target` from `eye`, with a roll about the optical axis:

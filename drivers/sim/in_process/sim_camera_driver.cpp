@@ -4,18 +4,10 @@
 
 namespace platehand::drivers::sim_camera {
 
-namespace {
-SimCameraParams params_for(const hal::CameraIntrinsics& lens) {
-  SimCameraParams p;
-  p.camera = geometry::marker::CameraModel::from_intrinsics(lens);
-  return p;
-}
-}  // namespace
-
 SimCameraDriver::SimCameraDriver(sim::SimWorld& world, std::string dictionary, std::uint64_t seed)
     : world_(world),
       dictionary_(std::move(dictionary)),
-      renderer_(params_for(world.params().camera), seed),
+      renderer_(camera_params_for(world.params()), seed),
       intrinsics_(world.params().camera) {}
 
 hal::ReturnType SimCameraDriver::capture(hal::CameraFrame& frame, std::int64_t) {
@@ -23,7 +15,8 @@ hal::ReturnType SimCameraDriver::capture(hal::CameraFrame& frame, std::int64_t) 
   const sim::CellTruth truth = world_.arm_truth();
   const sim::ArmTruth& r1 = truth.arms[0];
   const geometry::Pose T_world_cam = world_.params().cell.r1.T_world_base *
-                                     geometry::make_pose(r1.R_base_tcp, r1.position_base_m) * world_.params().T_R1tool_cam;
+                                     geometry::make_pose(r1.R_base_tcp_physical, r1.physical_position_base_m) *
+                                     world_.params().T_R1tool_cam;
   std::vector<TexturedPlane> planes;
   const auto marker = world_.marker_in_view();
   if (marker && !world_.take_hidden_frame()) {
@@ -37,7 +30,8 @@ hal::ReturnType SimCameraDriver::capture(hal::CameraFrame& frame, std::int64_t) 
     plane.T_world_plane = marker->T_world_marker;
     planes.push_back(plane);
   }
-  renderer_.render(T_world_cam, planes, world_.scene_boxes(), image_);
+  const Eigen::Vector3d v_world = world_.params().cell.r1.T_world_base.linear() * r1.velocity_base_mps;
+  renderer_.render(T_world_cam, planes, world_.scene_boxes(), image_, v_world);
   ++frames_;
   frame.header.sequence = frames_;
   frame.header.stamp_ns = truth.t_ns + world_.camera_clock_offset_ns();

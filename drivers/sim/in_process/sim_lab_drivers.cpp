@@ -8,7 +8,13 @@
 namespace platehand::drivers::sim {
 
 namespace {
-Eigen::Isometry3d planar_error(double bound_m, double bound_rad, std::mt19937_64& rng) {
+// Uniform within the bound, or (the study profile, as the study assumes of its ranges,
+// section 2.3) normal with the bound as two sigma.
+Eigen::Isometry3d planar_error(double bound_m, double bound_rad, bool gaussian, std::mt19937_64& rng) {
+  if (gaussian) {
+    std::normal_distribution<double> n(0.0, 0.5);
+    return geometry::make_pose_rpy(bound_m * n(rng), bound_m * n(rng), 0, 0, 0, bound_rad * n(rng));
+  }
   std::uniform_real_distribution<double> u(-1, 1);
   return geometry::make_pose_rpy(bound_m * u(rng), bound_m * u(rng), 0, 0, 0, bound_rad * u(rng));
 }
@@ -70,7 +76,7 @@ hal::BaseRequestStatus SimMobileBase::dock_at(std::string_view marker) {
 void SimMobileBase::start_motion(const config::StationConfig& station, double error_m, double error_rad, bool docked,
                                  double duration_s) {
   target_ = station.T_map_waypoint;
-  true_target_ = target_ * planar_error(error_m, error_rad, world_.rng());
+  true_target_ = target_ * planar_error(error_m, error_rad, world_.params().base_errors_gaussian, world_.rng());
   target_station_ = station.name;
   target_bound_m_ = error_m;
   target_docked_ = docked;

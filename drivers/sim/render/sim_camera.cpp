@@ -6,6 +6,7 @@
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "geometry/marker/dictionary_names.hpp"
@@ -20,6 +21,14 @@ geometry::marker::CameraModel SimCameraParams::default_camera() {
   m.distortion = (cv::Mat_<double>(1, 5) << -0.08, 0.05, 0.0005, -0.0004, 0.0);
   m.size = cv::Size(640, 480);
   return m;
+}
+
+SimCameraParams camera_params_for(const drivers::sim::SimWorldParams& world) {
+  SimCameraParams p;
+  p.camera = geometry::marker::CameraModel::from_intrinsics(world.camera);
+  p.webcam = world.profile == drivers::sim::SimProfile::kStudy;
+  p.effects = world.camera_effects;
+  return p;
 }
 
 SimCameraRenderer::SimCameraRenderer(const SimCameraParams& params, std::uint64_t seed)
@@ -126,12 +135,12 @@ double SimCameraRenderer::shade(const cv::Vec3d& origin_cv, const cv::Vec3d& dir
 }
 
 void SimCameraRenderer::render(const geometry::Pose& T_world_cam, const std::vector<TexturedPlane>& planes,
-                               const std::vector<drivers::sim::OrientedBox>& boxes, cv::Mat& out) {
+                               const std::vector<drivers::sim::OrientedBox>& boxes, cv::Mat& out,
+                               const Eigen::Vector3d& camera_velocity_world) {
   const cv::Size size = params_.camera.size;
   cv::Mat img(size, CV_32F);
   const Eigen::Matrix3d R = T_world_cam.linear();
   const Eigen::Vector3d t = T_world_cam.translation();
-  const cv::Vec3d origin(t.x(), t.y(), t.z());
   auto world_dir = [&](const cv::Vec3d& r) {
     const Eigen::Vector3d w = R * Eigen::Vector3d(r[0], r[1], r[2]);
     return cv::Vec3d(w.x(), w.y(), w.z());
@@ -160,8 +169,13 @@ void SimCameraRenderer::render(const geometry::Pose& T_world_cam, const std::vec
     if (r.area() > 0) dense(r).setTo(1);
   }
   const int ss = std::max(1, params_.supersample);
+  const double row_s = params_.webcam ? params_.effects.row_readout_s : 0.0;
   for (int v = 0; v < size.height; ++v) {
     float* row = img.ptr<float>(v);
+    // Rolling shutter: each row is read this much later than the middle one, from where the
+    // camera has moved to by then.
+    const Eigen::Vector3d shift = camera_velocity_world * (row_s * (v - 0.5 * size.height));
+    const cv::Vec3d origin(t.x() + shift.x(), t.y() + shift.y(), t.z() + shift.z());
     const std::uint8_t* dense_row = dense.ptr<std::uint8_t>(v);
     for (int u = 0; u < size.width; ++u) {
       if (!dense_row[u]) {
@@ -176,6 +190,11 @@ void SimCameraRenderer::render(const geometry::Pose& T_world_cam, const std::vec
     }
   }
   std::uniform_real_distribution<double> u01(0.0, 1.0);
+  if (params_.webcam) {
+    degrade_like_a_webcam(T_world_cam, planes, camera_velocity_world, img);
+    img.copyTo(out);
+    return;
+  }
   // Lighting gradient in a random direction.
   const double angle = 2 * geometry::kPi * u01(rng_);
   const double gx = std::cos(angle) * params_.lighting_gradient, gy = std::sin(angle) * params_.lighting_gradient;
@@ -227,6 +246,76 @@ void SimCameraRenderer::render(const geometry::Pose& T_world_cam, const std::vec
     img += noise;
   }
   img.convertTo(out, CV_8U);  // saturating
+}
+
+void SimCameraRenderer::degrade_like_a_webcam(const geometry::Pose& T_world_cam, const std::vector<TexturedPlane>& planes,
+                                              const Eigen::Vector3d& v_world, cv::Mat& img) {
+  const drivers::sim::SimCameraEffects& e = params_.effects;
+  const cv::Size size = params_.camera.size;
+  const double f = params_.camera.K(0, 0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  // The scene's depth: the first textured plane's centre (what the frame is of), else 0.5 m.
+  double depth_m = 0.5;
+  if (!planes.empty()) depth_m = std::max(0.05, (T_world_cam.inverse() * planes.front().T_world_plane.translation()).z());
+  // Lab lighting: a gradient across the view and a level that changes frame to frame.
+  const double angle = 2 * geometry::kPi * u01(rng_);
+  const double gx = std::cos(angle) * params_.lighting_gradient, gy = std::sin(angle) * params_.lighting_gradient;
+  const double level = std::clamp(1.0 + e.lighting_level_sigma * n01(rng_), 0.3, 2.0);
+  for (int v = 0; v < size.height; ++v) {
+    float* row = img.ptr<float>(v);
+    for (int x = 0; x < size.width; ++x)
+      row[x] *= static_cast<float>(level * (1.0 + gx * (2.0 * x / size.width - 1.0) + gy * (2.0 * v / size.height - 1.0)));
+  }
+  // Fixed focus: the blur circle of a point at depth_m, c = A f |1/z - 1/z_focus| pixels
+  // across; a uniform disc of diameter c has sigma c / 4. Added to the lens's own softness.
+  double sigma = e.lens_blur_sigma_px;
+  if (e.focus_distance_m > 0.0) {
+    const double c = e.aperture_m * f * std::abs(1.0 / depth_m - 1.0 / e.focus_distance_m);
+    sigma = std::hypot(sigma, c / 4.0);
+  }
+  if (sigma > 0.05) cv::GaussianBlur(img, img, cv::Size(0, 0), sigma);
+  // Motion blur: the scene's image moves by the camera's speed across the view for the
+  // exposure (auto exposure lengthens it in dim light).
+  const double exposure = e.exposure_s / level;
+  const Eigen::Vector3d v_cam = T_world_cam.linear().transpose() * v_world;
+  const cv::Point2d smear(f * v_cam.x() / depth_m * exposure, f * v_cam.y() / depth_m * exposure);
+  const double length = std::hypot(smear.x, smear.y);
+  if (length >= 0.3) {
+    const int k = 2 * static_cast<int>(std::ceil(length)) + 3;
+    cv::Mat kernel = cv::Mat::zeros(k, k, CV_32F);
+    const cv::Point2d c((k - 1) / 2.0, (k - 1) / 2.0);
+    for (int i = 0; i <= 64; ++i) {
+      const cv::Point2d q = c + smear * (i / 64.0 - 0.5);
+      const int x0 = static_cast<int>(std::floor(q.x)), y0 = static_cast<int>(std::floor(q.y));
+      const double fx = q.x - x0, fy = q.y - y0;
+      kernel.at<float>(y0, x0) += static_cast<float>((1 - fx) * (1 - fy));
+      kernel.at<float>(y0, x0 + 1) += static_cast<float>(fx * (1 - fy));
+      kernel.at<float>(y0 + 1, x0) += static_cast<float>((1 - fx) * fy);
+      kernel.at<float>(y0 + 1, x0 + 1) += static_cast<float>(fx * fy);
+    }
+    kernel /= cv::sum(kernel)[0];
+    cv::filter2D(img, img, -1, kernel);
+  }
+  // The sensor: photon (shot) noise on the light it got and read noise, then the auto
+  // exposure's gain that brings the level back (and amplifies both).
+  const double gain = 1.0 / level;
+  for (int v = 0; v < size.height; ++v) {
+    float* row = img.ptr<float>(v);
+    for (int x = 0; x < size.width; ++x) {
+      const double signal = std::max(0.0, static_cast<double>(row[x]));
+      const double sd = std::sqrt(e.read_noise * e.read_noise + e.shot_noise_per_level * signal);
+      row[x] = static_cast<float>(gain * (signal + sd * n01(rng_)));
+    }
+  }
+  cv::Mat frame;
+  img.convertTo(frame, CV_8U);  // saturating
+  if (e.jpeg_quality > 0) {  // the camera's MJPEG stream
+    std::vector<std::uint8_t> jpeg;
+    cv::imencode(".jpg", frame, jpeg, {cv::IMWRITE_JPEG_QUALITY, e.jpeg_quality});
+    frame = cv::imdecode(jpeg, cv::IMREAD_GRAYSCALE);
+  }
+  img = frame;
 }
 
 namespace {

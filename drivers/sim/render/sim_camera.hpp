@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "drivers/sim/world/box_contact.hpp"
+#include "drivers/sim/world/sim_params.hpp"
 #include "geometry/marker/camera_model.hpp"
 #include "geometry/se3.hpp"
 
@@ -36,20 +37,33 @@ struct SimCameraParams {
   double background = 95.0;
   double box_grey = 150.0;
   static geometry::marker::CameraModel default_camera();  // 640x480, 600 px focal, mild barrel
+  // webcam: the frame's blur, noise and motion come from `effects` and the scene (its depth,
+  // the camera's speed, the lighting), not from defocus_sigma_px, noise_sigma and
+  // motion_blur_max_px above.
+  bool webcam = false;
+  drivers::sim::SimCameraEffects effects;
 };
+
+// The renderer's parameters for a world's camera: its real lens, and its profile's webcam.
+SimCameraParams camera_params_for(const drivers::sim::SimWorldParams& world);
 
 class SimCameraRenderer {
  public:
   SimCameraRenderer(const SimCameraParams& params, std::uint64_t seed);
 
+  // camera_velocity_world: the camera's speed during the exposure (the webcam's motion
+  // blur and rolling shutter).
   void render(const geometry::Pose& T_world_cam, const std::vector<TexturedPlane>& planes,
-              const std::vector<drivers::sim::OrientedBox>& boxes, cv::Mat& out_gray);
+              const std::vector<drivers::sim::OrientedBox>& boxes, cv::Mat& out_gray,
+              const Eigen::Vector3d& camera_velocity_world = Eigen::Vector3d::Zero());
 
   const SimCameraParams& params() const noexcept { return params_; }
   SimCameraParams& params() noexcept { return params_; }
 
  private:
   cv::Vec3d ray(double u, double v) const;  // normalised camera ray at pixel coordinates
+  void degrade_like_a_webcam(const geometry::Pose& T_world_cam, const std::vector<TexturedPlane>& planes,
+                             const Eigen::Vector3d& camera_velocity_world, cv::Mat& img);
   double shade(const cv::Vec3d& origin, const cv::Vec3d& direction, const std::vector<TexturedPlane>& planes,
                const std::vector<drivers::sim::OrientedBox>& boxes) const;
   SimCameraParams params_;

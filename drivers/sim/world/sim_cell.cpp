@@ -56,7 +56,9 @@ SimCell::SimCell(const SimCellParams& params) : params_(params) {
     arms_[i].truth.position_base_m = arms_[i].params.workspace_centre_base_m + Eigen::Vector3d(0.3, 0, 0);
     arms_[i].truth.R_base_tcp = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
     arms_[i].command.mode = hal::ArmMode::kIdle;
+    update_physical(arms_[i]);
   }
+  plate_grip_error_m_ = params_.grip.position_sigma_m;
   gripper_rng_.seed(params_.seed * 0x9E3779B97F4A7C15ULL + 7);
   grip_rng_.seed(params_.seed * 0x9E3779B97F4A7C15ULL + 13);
   gripper_width_m_ = params_.gripper.max_width_m;
@@ -79,26 +81,49 @@ void SimCell::set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::i
   a.command.mode = hal::ArmMode::kIdle;
   a.time_ns = t_ns;
   a.time_initialised = true;
+  update_physical(a);
+}
+
+TcpPose SimCell::kinematic_tcp(const ArmSim& a, const Eigen::Vector3d& p_base) const noexcept {
+  return physical_tcp(a.params.kinematics, a.params.workspace_centre_base_m, p_base, a.truth.R_base_tcp);
+}
+
+void SimCell::update_physical(ArmSim& a) noexcept {
+  const TcpPose real = kinematic_tcp(a, a.truth.position_base_m);
+  a.truth.physical_position_base_m = real.position_base_m;
+  a.truth.R_base_tcp_physical = real.R_base_tcp;
+  if (a.params.structural_stiffness_npm > 0.0)  // the structure gives way to the contact's push
+    a.truth.physical_position_base_m += a.truth.contact_force_base_n / a.params.structural_stiffness_npm;
 }
 
 void SimCell::latch_arm_command(ArmId id, const hal::ArmCommand& command) noexcept { arm(id).command = command; }
 
 Eigen::Vector3d SimCell::contact_push(ArmSim& a, std::size_t obstacle_index, double depth_m, const Eigen::Vector3d& normal,
                                       const Eigen::Vector3d& v_world) noexcept {
-  // Hunt-Crossley: F = k d (1 + 1.5 alpha d'), never pulling.
+  // Hunt-Crossley: F = k d (1 + 1.5 alpha d'), never pulling. A compliant arm's structure
+  // is a spring in series with the face's: the depth is shared between the two.
+  const double k_face = params_.contact.stiffness_npm, k_arm = a.params.structural_stiffness_npm;
+  const double k = k_arm > 0.0 ? k_face * k_arm / (k_face + k_arm) : k_face;
   const double depth_rate = -v_world.dot(normal);
-  const double f =
-      std::max(0.0, params_.contact.stiffness_npm * depth_m * (1.0 + 1.5 * params_.contact.hunt_crossley_alpha_spm * depth_rate));
+  const double f = std::max(0.0, k * depth_m * (1.0 + 1.5 * params_.contact.hunt_crossley_alpha_spm * depth_rate));
   a.truth.in_contact = true;
   a.truth.contact_depth_m = std::max(a.truth.contact_depth_m, depth_m);
   a.truth.contact_box = static_cast<int>(obstacle_index);
-  return f * normal;
+  Eigen::Vector3d push = f * normal;
+  if (params_.contact.friction_coefficient > 0.0) {  // Coulomb, against the sliding
+    const Eigen::Vector3d slide = v_world - v_world.dot(normal) * normal;
+    const double speed = slide.norm();
+    if (speed > 1e-12)
+      push -= params_.contact.friction_coefficient * f * slide / std::max(speed, params_.contact.friction_slip_speed_mps);
+  }
+  return push;
 }
 
 OrientedBox SimCell::carried_plate(const ArmSim& a, const Eigen::Vector3d& p_base) const noexcept {
+  const TcpPose real = kinematic_tcp(a, p_base);
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
-  T_base_tcp.linear() = a.truth.R_base_tcp;
-  T_base_tcp.translation() = p_base;
+  T_base_tcp.linear() = real.R_base_tcp;
+  T_base_tcp.translation() = real.position_base_m;
   return OrientedBox{a.params.T_world_base * T_base_tcp * T_tcp_plate_,
                      0.5 * Eigen::Vector3d(kPlateLengthM, kPlateWidthM, kPlateHeightM)};
 }
@@ -118,7 +143,7 @@ Eigen::Vector3d SimCell::plate_contact_force(ArmSim& a, const Eigen::Vector3d& p
 
 void SimCell::settle_carried_plate() noexcept {
   const ArmSim& r2 = arms_[1];
-  const Eigen::Matrix3d R_world_tcp = r2.params.T_world_base.linear() * r2.truth.R_base_tcp;
+  const Eigen::Matrix3d R_world_tcp = r2.params.T_world_base.linear() * kinematic_tcp(r2, r2.truth.position_base_m).R_base_tcp;
   for (int pass = 0; pass < 4; ++pass) {
     bool moved = false;
     for (std::size_t i = 0; i < plate_obstacle_count(); ++i) {
@@ -142,7 +167,7 @@ bool SimCell::near_any_box(const ArmSim& a, double margin_m) const noexcept {
     return false;
   }
   if (!a.params.has_probe) return false;
-  const Eigen::Vector3d c = a.params.T_world_base * a.truth.position_base_m;
+  const Eigen::Vector3d c = a.params.T_world_base * kinematic_tcp(a, a.truth.position_base_m).position_base_m;
   for (const OrientedBox& b : boxes_)
     if (signed_distance_to_box(b, c) < a.params.probe_sphere_radius_m + margin_m) return true;
   return has_transient_obstacle_ &&
@@ -156,7 +181,7 @@ Eigen::Vector3d SimCell::contact_force(ArmSim& a, const Eigen::Vector3d& p_base,
   if (carries_plate(a)) return plate_contact_force(a, p_base, v_base);
   if (!a.params.has_probe) return Eigen::Vector3d::Zero();
   const Eigen::Matrix3d& R_wb = a.params.T_world_base.linear();
-  const Eigen::Vector3d c_world = a.params.T_world_base * p_base;
+  const Eigen::Vector3d c_world = a.params.T_world_base * kinematic_tcp(a, p_base).position_base_m;
   const Eigen::Vector3d v_world = R_wb * v_base;
   Eigen::Vector3d f_world = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < obstacle_count(); ++i) {
@@ -231,6 +256,7 @@ void SimCell::integrate(ArmSim& a, double dt_s) noexcept {
       ++a.workspace_violations;
     }
   }
+  update_physical(a);
 }
 
 void SimCell::apply_edits() noexcept {
@@ -260,6 +286,7 @@ void SimCell::apply_edits() noexcept {
         a.truth.R_base_tcp = e.T_base_tcp.linear();
         a.truth.velocity_base_mps.setZero();
         a.command.mode = hal::ArmMode::kIdle;
+        update_physical(a);
         break;
       }
       case SceneEdit::Kind::kResetContactStats:
@@ -279,7 +306,7 @@ void SimCell::apply_edits() noexcept {
         std::normal_distribution<double> n(0.0, 1.0);
         T_tcp_plate_ = Eigen::Isometry3d::Identity();
         T_tcp_plate_.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
-                                 Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(grip_rng_),
+                                 Eigen::AngleAxisd(params_.grip.yaw_sigma_rad * n(grip_rng_),
                                                    Eigen::Vector3d::UnitZ())).toRotationMatrix();
         T_tcp_plate_.translation() = Eigen::Vector3d(plate_grip_error_m_ * n(grip_rng_), plate_grip_error_m_ * n(grip_rng_), 0.0);
         plate_state_ = PlateState::kGripped;
@@ -295,8 +322,8 @@ void SimCell::apply_edits() noexcept {
 Eigen::Isometry3d SimCell::T_world_tcp_true(ArmId id) const noexcept {
   const ArmSim& a = arm(id);
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();
-  T_base_tcp.linear() = a.truth.R_base_tcp;
-  T_base_tcp.translation() = a.truth.position_base_m;
+  T_base_tcp.linear() = a.truth.R_base_tcp_physical;
+  T_base_tcp.translation() = a.truth.physical_position_base_m;
   return a.params.T_world_base * T_base_tcp;
 }
 
@@ -325,7 +352,7 @@ void SimCell::update_plate() noexcept {
       std::normal_distribution<double> n(0.0, 1.0);
       T_tcp_plate_ = Eigen::Isometry3d::Identity();
       T_tcp_plate_.linear() = (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(0.1 * 3.14159265358979323846 / 180.0 * n(grip_rng_),
+                               Eigen::AngleAxisd(params_.grip.yaw_sigma_rad * n(grip_rng_),
                                                  Eigen::Vector3d::UnitZ())).toRotationMatrix();
       T_tcp_plate_.translation() = Eigen::Vector3d(d.x() + plate_grip_error_m_ * n(grip_rng_),
                                                    plate_grip_error_m_ * n(grip_rng_), d.z());

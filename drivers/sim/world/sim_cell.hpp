@@ -7,6 +7,7 @@
 #include <random>
 #include <vector>
 
+#include "drivers/sim/world/arm_kinematics.hpp"
 #include "drivers/sim/world/box_contact.hpp"
 #include "drivers/sim/world/sim_params.hpp"
 #include "hal/arm.hpp"
@@ -27,6 +28,11 @@ struct ArmTruth {
   bool in_contact = false;
   double contact_depth_m = 0.0;
   int contact_box = -1;
+  // Where the TCP really is: the reported pose above through the arm's real kinematics
+  // (drivers/sim/world/arm_kinematics.hpp), moved by the structure's deflection under the
+  // contact force. The camera, the contacts and the plate use these; the arm reports the above.
+  Eigen::Vector3d physical_position_base_m = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_base_tcp_physical = Eigen::Matrix3d::Identity();
 };
 
 // Scene changes made while the RT thread runs the cell go through a ring and are
@@ -104,6 +110,8 @@ class SimCell {
   // Non-RT scene edits and queries.
   void set_arm_pose(ArmId id, const Eigen::Isometry3d& T_base_tcp, std::int64_t t_ns);
   const ArmTruth& arm_truth(ArmId id) const noexcept { return arm(id).truth; }
+  // Where the arm's TCP really is, in the world (the referee's and the renderers' view).
+  Eigen::Isometry3d T_world_tcp_physical(ArmId id) const noexcept { return T_world_tcp_true(id); }
   ArmFaultInjection& arm_faults(ArmId id) noexcept { return arm(id).faults; }
   std::size_t box_count() const noexcept { return boxes_.size(); }
   const OrientedBox& box(std::size_t i) const noexcept { return boxes_[i]; }
@@ -180,6 +188,10 @@ class SimCell {
   Eigen::Vector3d contact_push(ArmSim& a, std::size_t obstacle_index, double depth_m, const Eigen::Vector3d& normal,
                                const Eigen::Vector3d& v_world) noexcept;
   bool near_any_box(const ArmSim& a, double margin_m) const noexcept;
+  // The real TCP for reported position p_base (the arm's present orientation), without the
+  // structure's deflection: where contacts are computed.
+  TcpPose kinematic_tcp(const ArmSim& a, const Eigen::Vector3d& p_base) const noexcept;
+  void update_physical(ArmSim& a) noexcept;  // truth.physical_* from the truth and its contact force
 
   SimCellParams params_;
   std::array<ArmSim, 2> arms_;

@@ -1,5 +1,8 @@
 #include "drivers/sim/world/sim_params.hpp"
 
+#include <cmath>
+#include <random>
+
 #include "config/yaml_reader.hpp"
 
 namespace platehand::drivers::sim {
@@ -38,7 +41,7 @@ void read_arm(const YamlReader& node, SimArmParams& arm, bool is_probe_arm) {
 }
 
 void read_sim(const YamlReader& sim, SimCellParams& p) {
-  sim.only_keys({"seed", "contact", "arms", "gripper", "boxes", "camera_mount", "camera", "hil"});  // hil: drivers/sim/hil/hil_world
+  sim.only_keys({"seed", "profile", "contact", "arms", "gripper", "boxes", "camera_mount", "camera", "hil"});  // hil: drivers/sim/hil/hil_world
   const long seed = sim.integer_or("seed", static_cast<long>(p.seed));
   if (seed < 0) sim.fail("seed", "must not be negative");
   p.seed = static_cast<std::uint64_t>(seed);
@@ -87,7 +90,87 @@ void read_camera(const YamlReader& cam, hal::CameraIntrinsics& c) {
     for (std::size_t i = 0; i < 5; ++i) c.distortion[i] = d[i];
   }
 }
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// The study profile's magnitudes; docs/sim.md gives each one's cause and source.
+namespace study {
+constexpr double kJointOffsetSigmaRad = 0.015 * kDeg;  // shoulder and elbow zero offsets
+constexpr double kWristOffsetSigmaRad = 0.02 * kDeg;
+constexpr double kLinkLengthSigmaM = 0.15e-3;
+constexpr double kStructuralStiffnessNpm = 20.0e3;     // 20 N/mm at the TCP
+constexpr double kFriction = 0.3;                      // printed PLA probe on a printed or painted face
+constexpr double kBaseCalibrationSigmaM = 0.5e-3;      // R2 against R1
+constexpr double kBaseCalibrationSigmaRad = 0.1 * kDeg;
+constexpr double kGripPositionSigmaM = 0.5e-3;         // silicone bands on the fingers
+constexpr double kGripYawSigmaRad = 0.5 * kDeg;
+}  // namespace study
+
+// One robot's own errors, drawn once from the world's seed: the same seed is the same robot.
+void draw_robot_errors(SimWorldParams& p) {
+  std::mt19937_64 rng(p.cell.seed * 0x9E3779B97F4A7C15ULL + 0xC0FFEE);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (SimArmParams* arm : {&p.cell.r1, &p.cell.r2}) {
+    ArmKinematicErrors& k = arm->kinematics;
+    for (std::size_t j = 0; j < 6; ++j)
+      k.joint_offset_rad[j] = n(rng) * (j < 3 ? study::kJointOffsetSigmaRad : study::kWristOffsetSigmaRad);
+    k.upper_arm_error_m = n(rng) * study::kLinkLengthSigmaM;
+    k.forearm_error_m = n(rng) * study::kLinkLengthSigmaM;
+  }
+  const Eigen::Vector3d dp(n(rng), n(rng), n(rng));
+  const Eigen::Vector3d dr(n(rng), n(rng), n(rng));
+  const Eigen::Vector3d rot = dr * p.base_calibration_sigma_rad;
+  Eigen::Isometry3d error = Eigen::Isometry3d::Identity();
+  if (rot.norm() > 0) error.linear() = Eigen::AngleAxisd(rot.norm(), rot.normalized()).toRotationMatrix();
+  error.translation() = dp * p.base_calibration_sigma_m;
+  p.cell.r2.T_world_base = p.cell.r2.T_world_base * error;
+}
 }  // namespace
+
+bool ArmKinematicErrors::any() const noexcept {
+  if (upper_arm_error_m != 0.0 || forearm_error_m != 0.0) return true;
+  for (double o : joint_offset_rad)
+    if (o != 0.0) return true;
+  return false;
+}
+
+const char* to_string(SimProfile profile) noexcept { return profile == SimProfile::kStudy ? "study" : "ideal"; }
+
+bool parse_sim_profile(std::string_view text, SimProfile& out) noexcept {
+  if (text == "study") out = SimProfile::kStudy;
+  else if (text == "ideal") out = SimProfile::kIdeal;
+  else return false;
+  return true;
+}
+
+void apply_profile(SimProfile profile, SimWorldParams& p) {
+  p.profile = profile;
+  if (profile == SimProfile::kIdeal) return;  // the defaults are the ideal world
+  for (SimArmParams* arm : {&p.cell.r1, &p.cell.r2}) arm->structural_stiffness_npm = study::kStructuralStiffnessNpm;
+  p.cell.r1.kinematics.tool_length_m = 0.20;  // 2FG7 and the probe tool
+  p.cell.r2.kinematics.tool_length_m = 0.18;  // RG2 with its long fingers
+  p.cell.contact.friction_coefficient = study::kFriction;
+  p.cell.grip.position_sigma_m = study::kGripPositionSigmaM;
+  p.cell.grip.yaw_sigma_rad = study::kGripYawSigmaRad;
+  p.base_calibration_sigma_m = study::kBaseCalibrationSigmaM;
+  p.base_calibration_sigma_rad = study::kBaseCalibrationSigmaRad;
+  p.base_errors_gaussian = true;
+  // The Logitech c505 webcam: fixed focus, MJPEG, a small sensor under lab lighting.
+  SimCameraEffects& c = p.camera_effects;
+  c.jpeg_quality = 80;
+  c.focus_distance_m = 0.8;
+  c.aperture_m = 1.4e-3;
+  c.lens_blur_sigma_px = 0.8;
+  c.read_noise = 2.5;
+  c.shot_noise_per_level = 0.05;
+  c.lighting_level_sigma = 0.08;
+  c.exposure_s = 1.0 / 60.0;
+  c.row_readout_s = (1.0 / 30.0) / 480.0;
+  // A marker printed on an office printer and stuck on by hand.
+  p.marker.print_scale_sigma = 0.003;
+  p.marker.placement_sigma_m = 0.5e-3;
+  p.marker.placement_yaw_sigma_rad = 0.5 * kDeg;
+  p.marker.tilt_sigma_rad = 0.3 * kDeg;
+}
 
 Eigen::Isometry3d SimWorldParams::default_camera_mount() {
   return Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.060, -0.040));
@@ -104,13 +187,22 @@ hal::CameraIntrinsics SimWorldParams::default_camera_lens() {
   return c;
 }
 
-SimWorldParams parse_sim_params(const config::RobotConfig& config) {
-  // The world's own defaults, then the sim: block. The robot: and vision: blocks are the
-  // controller's beliefs and play no part here.
+SimWorldParams parse_sim_params(const config::RobotConfig& config, std::optional<SimProfile> profile_override) {
+  // The world's own defaults, the profile's, then the sim: block. The robot: and vision:
+  // blocks are the controller's beliefs and play no part here.
   SimWorldParams p;
   p.cell = default_cell_params();
   const YamlReader sim(config.sim.node, config.sim.file, config.sim.path);
+  // ideal until the study profile's CV+TF passes the lab's protocol (docs/sim.md).
+  SimProfile profile = SimProfile::kIdeal;
+  if (sim.has("profile")) {
+    const std::string text = sim.text("profile");
+    if (!parse_sim_profile(text, profile)) sim.fail("profile", "must be study or ideal, got '" + text + "'");
+  }
+  if (profile_override) profile = *profile_override;
+  apply_profile(profile, p);
   read_sim(sim, p.cell);
+  if (p.profile == SimProfile::kStudy) draw_robot_errors(p);
   if (sim.has("camera_mount")) p.T_R1tool_cam = read_pose(sim, "camera_mount");
   if (sim.has("camera")) read_camera(sim.child("camera"), p.camera);
   return p;

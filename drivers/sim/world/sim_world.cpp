@@ -1,6 +1,7 @@
 #include "drivers/sim/world/sim_world.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "geometry/se3.hpp"
@@ -18,9 +19,27 @@ SimWorld::SimWorld(const SimWorldParams& params, const config::LabConfig& lab, s
   cell.seed = seed;
   cell.boxes.clear();  // the scene comes from the lab, station by station
   cell_ = std::make_unique<SimCell>(cell);
-  cell_->set_plate_grip_error(lab_.plate_grip_error_m);
+  // Silicone-banded fingers (the study profile) hold no better than the lab file says.
+  cell_->set_plate_grip_error(params_.profile == SimProfile::kStudy
+                                  ? std::max(lab_.plate_grip_error_m, params_.cell.grip.position_sigma_m)
+                                  : lab_.plate_grip_error_m);
+  // Each instrument's marker as really printed and stuck on: drawn once from the world's
+  // own seed (the lab's stickers do not change with an experiment's seed).
+  std::mt19937_64 sticker_rng(params_.cell.seed * 0xD6E8FEB86659FD93ULL + 0x5EED);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const SimMarkerErrors& me = params_.marker;
   for (const auto& i : lab_.instruments) {
     T_map_inst_[i.name] = i.T_map_inst;
+    MarkerAsStuck stuck;
+    stuck.scale = 1.0 + me.print_scale_sigma * n01(sticker_rng);
+    const double x = me.placement_sigma_m * n01(sticker_rng), y = me.placement_sigma_m * n01(sticker_rng);
+    const double yaw = me.placement_yaw_sigma_rad * n01(sticker_rng);
+    const double tilt_x = me.tilt_sigma_rad * n01(sticker_rng), tilt_y = me.tilt_sigma_rad * n01(sticker_rng);
+    // A tilted sticker rests on its low edge: lifted so that no part of it (quiet zone
+    // included, up to 1.5 sides across) sinks into the face.
+    const double lift = 0.75 * i.marker_size_m * (std::abs(tilt_x) + std::abs(tilt_y));
+    stuck.T_nominal_marker = geometry::make_pose_rpy(x, y, lift, tilt_x, tilt_y, yaw);
+    markers_as_stuck_[i.name] = stuck;
     const bool store = i.kind != config::InstrumentKind::kProcessor;
     instruments_.emplace(i.name, SimInstrument(i.run_s, i.slots, store));
   }
@@ -188,8 +207,9 @@ std::optional<SimWorld::MarkerInView> SimWorld::marker_in_view() {
   MarkerInView m;
   m.id = inst.marker_id;
   m.family = inst.marker_family;
-  m.size_m = inst.marker_size_m;
-  m.T_world_marker = T_world_map_locked() * T_map_inst_.at(inst.name) * inst.T_inst_marker;
+  const MarkerAsStuck& stuck = markers_as_stuck_.at(inst.name);
+  m.size_m = inst.marker_size_m * stuck.scale;
+  m.T_world_marker = T_world_map_locked() * T_map_inst_.at(inst.name) * inst.T_inst_marker * stuck.T_nominal_marker;
   return m;
 }
 

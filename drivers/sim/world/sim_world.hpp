@@ -158,6 +158,11 @@ class SimWorld {
   Eigen::Isometry3d T_map_base_true_ = Eigen::Isometry3d::Identity();
   std::map<std::string, Eigen::Isometry3d> T_map_inst_;
   std::map<std::string, SimInstrument> instruments_;
+  struct MarkerAsStuck {
+    double scale = 1.0;                                                   // printed size over the lab file's
+    Eigen::Isometry3d T_nominal_marker = Eigen::Isometry3d::Identity();  // against where the lab file puts it
+  };
+  std::map<std::string, MarkerAsStuck> markers_as_stuck_;
   std::string station_;
   std::vector<OrientedBox> boxes_;
   CellTruth truth_;

@@ -1,0 +1,17 @@
+#pragma once
+// --profile study|ideal on the eval and experiment commands: the simulated world's realism
+// profile (docs/sim.md), over robot.yaml's sim.profile. Non-RT.
+#include <string>
+
+#include "config/robot_config.hpp"
+#include "tools/cli/args.hpp"
+
+namespace platehand::tools {
+
+inline constexpr const char* kProfileOption = "--profile";
+
+// Sets robot.sim's profile from --profile when given; UsageError naming --profile for
+// anything but study or ideal. Returns the profile in force ("study" or "ideal").
+std::string apply_profile_option(const Args& args, config::RobotConfig& robot);
+
+}  // namespace platehand::tools
