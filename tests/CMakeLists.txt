@@ -25,6 +25,7 @@ platehand_test(geometry_test geometry/se3_test.cpp geometry/trajectory_test.cpp 
   geometry/pose_filter_test.cpp geometry/hand_eye_test.cpp geometry/cell_planner_test.cpp
   LIBS platehand_geometry LABELS unit)
 platehand_test(sim_test drivers/sim/world/box_contact_test.cpp drivers/sim/world/sim_cell_test.cpp drivers/sim/world/lab_sim_test.cpp
+  drivers/sim/world/study_profile_test.cpp
   drivers/sim/in_process/sim_lab_drivers_test.cpp
   LIBS platehand_drivers_sim LABELS unit)
 platehand_test(can_test drivers/can/candump_log_test.cpp drivers/can/udp_wire_test.cpp

@@ -32,6 +32,11 @@ STUDY_TABLE_1 = {"F": 16.5372, "p": 1.9038e-06, "n": 63,
 # The study's section 4.2: each instrument 10 times, ±10 mm / ±5° re-posing, all seated.
 STUDY_SECTION_4_2 = {"plate_sealer": (1.0, 10), "plate_reader": (1.0, 10), "pipetting_station": (1.0, 10)}
 
+# The study's mean scores (section 4.1, Figure 8; n = 21 each): CV+TF's 95.14 %, and CV and VL
+# from Table 1's mean differences to it.
+STUDY_MEAN_SCORE = {"CV+TF": 0.9514, "CV": 0.9514 - 0.2619, "VL": 0.9514 - 0.6190}
+STUDY_N_PER_STRATEGY = 21
+
 
 def wilson(k, n, z=1.959964):
     """Wilson score 95% interval of a binomial rate k/n; None when n is 0."""
@@ -93,6 +98,7 @@ def provenance_md(results):
     """The lines that let a reader reproduce and judge the report."""
     p = results.get("provenance", {})
     lines = ["- command: `{}`".format(p.get("command_line", "?")),
+             "- the simulated world's realism profile: {} (docs/sim.md)".format(p.get("profile", "ideal")),
              "- build: platehand {} (commit {})".format(p.get("version", "?"), p.get("commit", "?")),
              "- seed: {}; robot config: {}; lab: {}".format(results.get("seed"), p.get("robot_config", "?"), p.get("lab", "?"))]
     n = p.get("noise_model")
@@ -201,7 +207,7 @@ def mockup(results, out):
                         "interval": "wilson, each trial two half-trials"} for o, c in zip(orient, cis)]
         means = [c[0] for c in cis]
         xs = x + (k - 1) * 0.27
-        ax.bar(xs, means, 0.27, yerr=[[m - c[1][0] for m, c in zip(means, cis)], [c[1][1] - m for m, c in zip(means, cis)]],
+        ax.bar(xs, means, 0.27, yerr=[[max(0.0, m - c[1][0]) for m, c in zip(means, cis)], [max(0.0, c[1][1] - m) for m, c in zip(means, cis)]],
                capsize=2, label=s, color=colors[k])
         mark_values(ax, xs, means, [colors[k]] * len(xs))
     ax.set_xticks(x, [f"{int(o)}" for o in orient])
@@ -223,13 +229,13 @@ def mockup(results, out):
     for off, axis, label in ((-0.2, "dx_mm", "X"), (0.2, "dy_mm", "Y")):
         vals = [std_ci95([t[axis] for t in released(trials, s)]) for s in STRATEGIES]
         ax_mm.bar(xs + off, [v[0] for v in vals], 0.4, label=label,
-                  yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
+                  yerr=[[max(0.0, v[0] - v[1]) for v in vals], [max(0.0, v[2] - v[0]) for v in vals]], capsize=3)
     ax_mm.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
     ax_mm.set_ylabel("std of the plate's offset (mm)")
     ax_mm.legend(loc="upper left", bbox_to_anchor=(0.0, -0.2), ncol=2)
     vals = [std_ci95([t["dyaw_deg"] for t in released(trials, s)]) for s in STRATEGIES]
     ax_deg.bar(xs, [v[0] for v in vals], 0.5, color="tab:green",
-               yerr=[[v[0] - v[1] for v in vals], [v[2] - v[0] for v in vals]], capsize=3)
+               yerr=[[max(0.0, v[0] - v[1]) for v in vals], [max(0.0, v[2] - v[0]) for v in vals]], capsize=3)
     ax_deg.set_xticks(xs, ["{}\n(n = {})".format(s, n_per[s]) for s in STRATEGIES])
     ax_deg.set_ylabel("std of the plate's angle (deg)")
     fig.suptitle("Spread of the plate against the instrument")
@@ -289,6 +295,15 @@ def mockup(results, out):
                 s, r["n"], g3(r["success_rate"]), g3(r["success_rate_ci95"][0]), g3(r["success_rate_ci95"][1]),
                 g3(r["mean_score"]), spreads[s]["x_mm"]["n"], g3(std_mm[s]["x"]), g3(std_mm[s]["y"]), g3(std_deg[s]),
                 g3(time_s[s]["total"])))
+        f.write("\nOurs against the study: each strategy's mean score beside the study's (Figure 8 and Table 1), "
+                "and whether ours lies in the study's 95% interval (Wilson, n = {}).\n\n"
+                "| strategy | mean_score (ours) | the study | the study's 95% interval | inside |\n|---|---|---|---|---|\n".format(
+                    STUDY_N_PER_STRATEGY))
+        for s in STRATEGIES:
+            lo, hi = wilson(round(STUDY_MEAN_SCORE[s] * STUDY_N_PER_STRATEGY), STUDY_N_PER_STRATEGY)
+            ours = per_strategy[s]["mean_score"]
+            f.write("| {} | {} | {} | [{}, {}] | {} |\n".format(s, g3(ours), g3(STUDY_MEAN_SCORE[s]), g3(lo), g3(hi),
+                                                          "yes" if lo <= ours <= hi else "no"))
         f.write("\nBy orientation (success_rate [95% CI] / mean_score, n = {} each):\n\n| strategy | ".format(results["reps"])
                 + " | ".join("{} deg".format(int(o)) for o in orient) + " |\n|---|" + "---|" * len(orient) + "\n")
         for s in STRATEGIES:
@@ -341,7 +356,8 @@ def instruments(results, out):
     cis = [per_instrument[n]["success_rate_ci95"] for n in names]
     heights = [success_rate[n] for n in names]
     ax.bar(range(len(names)), heights,
-           yerr=[[success_rate[n] - c[0] for n, c in zip(names, cis)], [c[1] - success_rate[n] for n, c in zip(names, cis)]],
+           yerr=[[max(0.0, success_rate[n] - c[0]) for n, c in zip(names, cis)],
+                 [max(0.0, c[1] - success_rate[n]) for n, c in zip(names, cis)]],
            capsize=4)
     mark_values(ax, range(len(names)), heights, ["tab:blue"] * len(names))
     ax.set_xticks(range(len(names)), ["{}\n(n = {})".format(readable(n), per_instrument[n]["n"]) for n in names])

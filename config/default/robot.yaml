@@ -52,10 +52,10 @@ jobs:
   solve_ms: 5
 
 sim:
-  # ideal: the clean world below. study: the study's robot on top of it (its webcam,
-  # printed marker, uncalibrated arms and their compliance, R1-R2 base error, silicone
-  # fingers); docs/sim.md. Every eval and experiment command takes --profile.
-  profile: ideal
+  # study: the study's robot on top of the world below (its webcam, printed marker,
+  # uncalibrated arms and their compliance, R1-R2 base error, silicone fingers); ideal:
+  # the world below alone. docs/sim.md. Every eval and experiment command takes --profile.
+  profile: study
   seed: 1
   contact:
     stiffness_n_per_mm: 1000.0

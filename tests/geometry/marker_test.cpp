@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "drivers/opencv_camera/capture_thread.hpp"
 #include "drivers/opencv_camera/frame_source.hpp"
@@ -55,6 +56,68 @@ TEST_F(MarkerPipeline, PoseAtSeveralDistancesAndAnglesAfterFiltering) {
       EXPECT_LT(translation_error(r.mean, truth), 0.0015) << dist << " m, " << angle_deg << " deg";
       EXPECT_LT(rad_to_deg(rotation_error_rad(r.mean, truth)), 1.0) << dist << " m, " << angle_deg << " deg";
     }
+}
+
+// The strongest edge in the frame over the marker's black-to-white contrast: 1 for a
+// perfectly sharp edge, less the more the frame is blurred.
+double edge_sharpness(const cv::Mat& gray) {
+  cv::Mat f, gx, gy, mag;
+  gray.convertTo(f, CV_32F);
+  cv::Sobel(f, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(f, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  cv::magnitude(gx, gy, mag);
+  double lo, hi, max_gradient;
+  cv::minMaxLoc(f, &lo, &hi);
+  cv::minMaxLoc(mag, nullptr, &max_gradient);
+  return max_gradient / (hi - lo);
+}
+
+// The frame's gradient energy over the contrast squared: blur in any direction lowers it.
+double gradient_energy(const cv::Mat& gray) {
+  cv::Mat f, gx, gy;
+  gray.convertTo(f, CV_32F);
+  cv::Sobel(f, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(f, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  double lo, hi;
+  cv::minMaxLoc(f, &lo, &hi);
+  return (gx.dot(gx) + gy.dot(gy)) / ((hi - lo) * (hi - lo));
+}
+
+// The study profile's webcam: fixed focus (sharpest at its focus distance, softer nearer),
+// motion blur from the camera's speed, and MJPEG frames the detector still reads.
+TEST_F(MarkerPipeline, TheStudyWebcamBlursNearerThanItsFocusAndWhileMovingAndStaysReadable) {
+  drivers::sim::SimWorldParams world;
+  drivers::sim::apply_profile(drivers::sim::SimProfile::kStudy, world);
+  drivers::sim_camera::SimCameraParams webcam = params;
+  webcam.webcam = true;
+  webcam.effects = world.camera_effects;
+  drivers::sim_camera::SimCameraParams clean = webcam;  // no noise, light changes or JPEG: the blur alone
+  clean.effects.read_noise = clean.effects.shot_noise_per_level = clean.effects.lighting_level_sigma = 0.0;
+  clean.effects.jpeg_quality = 0;
+  clean.lighting_gradient = 0.0;
+  drivers::sim_camera::SimCameraRenderer renderer(clean, 1);
+  const auto view = [&](double dist) {
+    return look_at(T_world_marker.translation() + Eigen::Vector3d(0, 0, dist), T_world_marker.translation(), 0.4);
+  };
+  cv::Mat near_img, focus_img, moving_img;
+  renderer.render(view(0.25), planes, {}, near_img);
+  renderer.render(view(world.camera_effects.focus_distance_m), planes, {}, focus_img);
+  renderer.render(view(0.25), planes, {}, moving_img, Eigen::Vector3d(0.05, 0.0, 0.0));  // 50 mm/s sideways
+  EXPECT_GT(edge_sharpness(focus_img), 1.1 * edge_sharpness(near_img));
+  EXPECT_LT(gradient_energy(moving_img), 0.9 * gradient_energy(near_img));
+  // The whole webcam (noise, lighting, MJPEG) at a working distance: still a good pose.
+  drivers::sim_camera::SimCameraRenderer full(webcam, 2);
+  const Pose T_world_cam = view(0.30);
+  const Pose truth = T_world_cam.inverse() * T_world_marker;
+  cv::Mat img;
+  full.render(T_world_cam, planes, {}, img);
+  const auto obs = detector.detect(img, params.camera, sizes);
+  ASSERT_EQ(obs.size(), 1u);
+  ASSERT_TRUE(obs[0].has_pose);
+  EXPECT_LT(translation_error(obs[0].T_cam_marker, truth), 0.003);
+  cv::Mat again;
+  full.render(T_world_cam, planes, {}, again);
+  EXPECT_GT(cv::norm(img, again, cv::NORM_L1), 0.0);  // each frame its own noise and light
 }
 
 TEST_F(MarkerPipeline, NoMarkerWrongIdAndOcclusionNeverGiveAPose) {

@@ -63,6 +63,23 @@ def main():
         fail("report.md prints figures beyond three significant figures: %s" % long_numbers[:5])
     if "n released" not in report:
         fail("report.md does not say the n behind its spreads")
+    if "realism profile: study" not in report or "Ours against the study" not in report:
+        fail("report.md does not name the realism profile or set the study's mean scores beside ours")
+    # Every trial seated (the study profile's instruments): Wilson's upper bound of 10/10 is
+    # 1 - 1e-16 in floating point; the plots must take it (their error bars are never negative).
+    template = cv[2]
+    perfect = {"experiment": "instruments", "seed": 1, "trials_per_instrument": 10, "provenance": results["provenance"],
+               "trials": [dict(template, group=name, score=1.0, released=True)
+                          for name in ("pipetting_station", "plate_sealer", "plate_reader") for _ in range(10)]}
+    perfect_file = os.path.join(work, "results_perfect.json")
+    with open(perfect_file, "w") as f:
+        json.dump(perfect, f)
+    perfect_out = os.path.join(work, "perfect")
+    os.makedirs(perfect_out, exist_ok=True)
+    proc = subprocess.run(["/usr/bin/python3", os.path.join(source, "tools", "experiment_stats.py"), "instruments", perfect_file,
+                           perfect_out], capture_output=True, text=True)
+    if proc.returncode != 0:
+        fail("the statistics failed on instruments that all scored 1: " + proc.stderr[-400:])
     print("experiment_stats: spreads over %d released CV trials of %d, std X %.3f mm (%.3f with the zeros)"
           % (len(released), len(cv), spread["x_mm"]["std"], with_zeros))
 

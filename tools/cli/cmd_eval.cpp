@@ -27,13 +27,13 @@ using geometry::Pose;
 constexpr const char* kHelp =
     "usage: platehand eval <what> [options] [--json]\n"
     "  localize [--config FILE] [--trials N] [--seed S] [--outlier-rate R] [--plan A,B,C]\n"
-    "           [--prior-error-mm E] [--prior-error-deg D] [--tilt-deg T]\n"
+    "           [--prior-error-mm E] [--prior-error-deg D] [--tilt-deg T] [--profile ideal|study]\n"
     "      Random instrument poses (nominal yaw over +-90 deg, then +-10 mm and +-5 deg yaw);\n"
     "      contacts from the real RT touch routine in the simulated cell; pose error of the solve.\n"
     "      --outlier-rate turns that fraction of touches into false early contacts (debris 2-5 mm\n"
     "      before the face); outlier detection needs redundancy, so the plan then defaults to 4,3,3.\n"
     "      Defaults: --trials 1000, --seed 1, --outlier-rate 0, --plan 3,2,1, --prior-error-mm 3,\n"
-    "      --prior-error-deg 1, --tilt-deg 0.\n"
+    "      --prior-error-deg 1, --tilt-deg 0, --profile: robot.yaml's sim.profile (ideal; docs/sim.md).\n"
     "  handeye [--poses N] [--datasets D] [--seed S] [--noise-mm M] [--noise-deg G]\n"
     "      N simulated R1 poses per dataset, D datasets; ours against OpenCV's methods.\n"
     "      Defaults: --poses 15, --datasets 50, --seed 1, --noise-mm 0.5, --noise-deg 0.2.\n"
@@ -223,6 +223,7 @@ int eval_localize(const Argv& argv) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   nlohmann::json report = {
       {"trials", trials},
+      {"profile", profile},
       {"failed", failed},
       {"failure_causes", failure_causes},
       {"plan", plan},
@@ -243,7 +244,7 @@ int eval_localize(const Argv& argv) {
   if (args.flag("--json")) {
     std::cout << report.dump(2) << std::endl;
   } else {
-    std::printf("eval localize: %ld trials, plan %d-%d-%d, %ld failed %s\n", trials, plan[0], plan[1], plan[2], failed,
+    std::printf("eval localize (profile %s): %ld trials, plan %d-%d-%d, %ld failed %s\n", profile.c_str(), trials, plan[0], plan[1], plan[2], failed,
                 failed ? failure_causes.dump().c_str() : "");
     std::printf("  position error  mean %.4f  p95 %.4f  max %.4f mm\n", mean_of(pos_err_mm),
                 percentile_of(pos_err_mm, 95), max_of(pos_err_mm));

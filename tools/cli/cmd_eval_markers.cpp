@@ -57,9 +57,9 @@ int eval_markers(const Argv& argv) {
   const std::uint64_t seed = args.seed("--seed", 1);
   const double size = args.number("--marker-mm", 40.0, 5.0, 500.0) * 1e-3;
   drivers::sim_camera::SimCameraParams params;
-  // --profile study: the study's webcam (its blur, sensor noise, lighting
-  // and MJPEG) and a marker printed at its printer's scale; ideal (the default): the clean renderer.
-  drivers::sim::SimProfile profile = drivers::sim::SimProfile::kIdeal;
+  // --profile study (the default): the study's webcam (its blur, sensor noise, lighting
+  // and MJPEG) and a marker printed at its printer's scale; ideal: the clean renderer.
+  drivers::sim::SimProfile profile = drivers::sim::SimProfile::kStudy;
   if (args.has("--profile") && !drivers::sim::parse_sim_profile(args.text("--profile", ""), profile))
     throw UsageError("--profile: must be study or ideal, got '" + args.text("--profile", "") + "'");
   drivers::sim::SimWorldParams world;
@@ -98,6 +98,18 @@ int eval_markers(const Argv& argv) {
   // The printed marker is this much larger than its nominal size (drawn once per seed).
   std::mt19937_64 print_rng(seed * 0x94D049BB133111EBULL + 3);
   const double print_scale = 1.0 + world.marker.print_scale_sigma * std::normal_distribution<double>(0.0, 1.0)(print_rng);
+  // The study's lens: the believed one above is its calibration; frames come from the real one.
+  drivers::sim_camera::SimCameraParams render_params = params;
+  if (profile == drivers::sim::SimProfile::kStudy) {
+    const drivers::sim::LensResidual lens = drivers::sim::draw_lens_residual(seed);
+    cv::Matx33d& K = render_params.camera.K;
+    K(0, 0) *= lens.focal_scale;
+    K(1, 1) *= lens.focal_scale * lens.aspect_scale;
+    K(0, 2) += lens.dcx_px;
+    K(1, 2) += lens.dcy_px;
+    render_params.camera.distortion = params.camera.distortion.clone();
+    render_params.camera.distortion.at<double>(0) += lens.dk1;
+  }
   EvalMarkersSetup setup{params, options, size, seed, per_view, args.flag("--json")};
   setup.print_scale = print_scale;
   setup.profile = drivers::sim::to_string(profile);
@@ -107,12 +119,12 @@ int eval_markers(const Argv& argv) {
   marker::DetectorOptions plain = options;
   plain.refinement = marker::CornerRefinement::kSubpix;
   const marker::MarkerDetector detector(options), plain_detector(plain);
-  drivers::sim_camera::SimCameraRenderer renderer(params, seed);
+  drivers::sim_camera::SimCameraRenderer renderer(render_params, seed);
   // Another family is judged on the views where AprilTag 36h11 (our default) detects: the
   // same view rendered with that marker, through its own renderer (its own noise).
   const bool against_apriltag = options.dictionary != "apriltag_36h11";
   const marker::MarkerDetector apriltag_detector{marker::DetectorOptions{}};
-  drivers::sim_camera::SimCameraRenderer apriltag_renderer(params, seed + 1000003);
+  drivers::sim_camera::SimCameraRenderer apriltag_renderer(render_params, seed + 1000003);
   const std::vector<drivers::sim_camera::TexturedPlane> apriltag_planes = {
       drivers::sim_camera::make_marker_plane("apriltag_36h11", 0, size * print_scale, Pose::Identity())};
   long apriltag_detected = 0, detected_where_apriltag = 0;
@@ -137,7 +149,7 @@ int eval_markers(const Argv& argv) {
     const Eigen::Vector3d aim = Eigen::Vector3d(u(rng), u(rng), 0) * 0.25 * dist * 0.5;
     const Pose T_world_cam = look_at(eye, aim, geometry::kPi * u(rng));
     const Pose T_cam_marker = T_world_cam.inverse() * T_world_marker;
-    const auto truth = true_corners(T_cam_marker, size * print_scale, params.camera);  // as printed
+    const auto truth = true_corners(T_cam_marker, size * print_scale, render_params.camera);  // as printed, through the real lens
     bool in_view = true;
     for (const auto& c : truth)
       if (c.x < 4 || c.y < 4 || c.x > params.camera.size.width - 5 || c.y > params.camera.size.height - 5) in_view = false;
@@ -259,7 +271,7 @@ int eval_markers(const Argv& argv) {
 constexpr const char* kEvalMarkersHelp =
     "usage: platehand eval markers [--frames N] [--frames-per-view K] [--seed S] [--resolution WxH] [--noise SIGMA]\n"
     "                              [--marker-mm S] [--refinement none|subpixel|contour|apriltag|edge_fit] [--dict NAME]\n"
-    "                              [--no-ellipse] [--json]\n"
+    "                              [--no-ellipse] [--profile ideal|study] [--json]\n"
     "       platehand eval markers --jitter [--frames-per-view K] [--dict NAME] [--seed S] [--noise SIGMA] [--json]\n"
     "       platehand eval markers --false-positives N [--images DIR] [--dict NAME] [--seed S] [--json]\n"
     "  Renders frames of one marker from random viewpoints with the simulated camera and reports detection\n"
@@ -274,7 +286,11 @@ constexpr const char* kEvalMarkersHelp =
     "  with the sides sampled to 0.05 of the side from the corners, and without the inner corners), and the median\n"
     "  ratio over the views.\n"
     "  --false-positives N: N marker-free frames (white noise, blobs, clutter of boxes, discs and dark squares;\n"
-    "  --images DIR adds crops of those photos); exit 1 when any frame gives an id.\n";
+    "  --images DIR adds crops of those photos); exit 1 when any frame gives an id.\n"
+    "  --profile study (the default; every mode): the study profile's webcam (fixed-focus blur by depth, sensor\n"
+    "  noise under auto exposure, MJPEG; --noise does not apply) and, for the random views, its real lens against\n"
+    "  the believed one and the marker printed at its printer's scale error (both drawn per --seed; docs/sim.md).\n"
+    "  --profile ideal: the clean renderer, the algorithms' own figures.\n";
 }  // namespace
 
 int cmd_eval_markers(const Argv& argv) {

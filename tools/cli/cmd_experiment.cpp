@@ -41,10 +41,11 @@ namespace platehand::tools {
 
 namespace {
 constexpr const char* kHelp =
-    "usage: platehand experiment mockup [--reps N] [--seed S] [--out DIR] [--config FILE] [--json]\n"
-    "       platehand experiment instruments [--trials N] [--seed S] [--out DIR] [--config FILE] [--lab FILE] [--json]\n"
+    "usage: platehand experiment mockup [--reps N] [--seed S] [--out DIR] [--config FILE] [--profile ideal|study] [--json]\n"
+    "       platehand experiment instruments [--trials N] [--seed S] [--out DIR] [--config FILE] [--lab FILE]\n"
+    "                                        [--profile ideal|study] [--json]\n"
     "       platehand experiment throughput [--plates 1,2,4,8] [--seed S] [--out DIR] [--config FILE] [--lab FILE]\n"
-    "                                       [--localize on_change|every_visit] [--json]\n"
+    "                                       [--localize on_change|every_visit] [--profile ideal|study] [--json]\n"
     "  mockup: mockup1 at seven orientations (-90..+90 deg) x N reps x strategies VL, CV, CV+TF (section 4.1).\n"
     "  instruments: each real instrument re-posed with +-10 mm / +-5 deg noise per trial, CV+TF (section 4.2).\n"
     "  throughput: batches of N copies of the lab's protocol run on the simulated robot, scheduled (dispatch) and\n"
@@ -54,6 +55,8 @@ constexpr const char* kHelp =
     "  at every visit, as the study does).\n"
     "  mockup and instruments write results.json (every trial), stats.json (the statistics: rates and intervals, spreads, ANOVA\n"
     "  and Tukey for mockup), report.md and PNG plots into --out (default out/experiment-<name>).\n"
+    "  --profile: the simulated world's realism profile over robot.yaml's sim.profile (ideal; study: the study's\n"
+    "  robot, docs/sim.md); the reports name it, and mockup's and instruments' put the study's figures beside ours.\n"
     "  Defaults: --reps 3 (1..1000), --trials 10 (1..10000), --seed 1, the built-in robot.yaml and lab.\n";
 
 std::string stats_script() { return helper_script("experiment_stats.py"); }
@@ -157,6 +160,7 @@ nlohmann::json provenance(const std::string& kind, const Argv& argv, const confi
           {"commit", PLATEHAND_GIT_COMMIT},
           {"robot_config", robot.source.empty() ? "<built-in robot.yaml>" : robot.source},
           {"lab", lab.source.empty() ? "<built-in>" : lab.source},
+          {"profile", drivers::sim::to_string(world.profile)},
           {"noise_model", noise}};
 }
 

@@ -32,7 +32,8 @@ namespace platehand::tools {
 namespace {
 using geometry::Pose;
 constexpr const char* kHelp =
-    "usage: platehand calibrate handeye [--config FILE] [--poses N] [--seed S] [--write FILE [--force]] [--json]\n"
+    "usage: platehand calibrate handeye [--config FILE] [--poses N] [--seed S] [--write FILE [--force]] [--profile ideal|study]\n"
+    "                                   [--json]\n"
     "  In the simulated cell: drives R1 through N generated poses (default 15, 4..200) looking at a\n"
     "  calibration marker, detects it in rendered images, solves for T_R1tool_cam and compares with\n"
     "  the cell's truth. --seed defaults to sim.seed (1).\n"

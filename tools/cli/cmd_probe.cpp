@@ -11,6 +11,7 @@
 #include "tools/session/sim_touch_session.hpp"
 #include "tools/bringup/device_table.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/schema_args.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/stats.hpp"
@@ -19,7 +20,7 @@ namespace platehand::tools {
 
 namespace {
 constexpr const char* kHelp =
-    "usage: platehand probe [--config FILE] [--trials N] [--seed S] [--speed MM_S] [--json]\n"
+    "usage: platehand probe [--config FILE] [--trials N] [--seed S] [--speed MM_S] [--profile ideal|study] [--json]\n"
     "  Touches random points on the top and side faces of the configured sim boxes with the\n"
     "  real touch routine and reports contact error (along the face normal, probe radius\n"
     "  removed), detection delay after first true contact, misses and peak contact force.\n"
@@ -37,9 +38,9 @@ const Face kFaces[] = {
 
 int cmd_probe(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
-  const Args args(argv, {"--json"}, {"--config", "--trials", "--seed", "--speed"});
-  const config::RobotConfig cfg =
-      bringup::load_robot_config_checked(args.text("--config", ""));
+  const Args args(argv, {"--json"}, {"--config", "--trials", "--seed", "--speed", "--profile"});
+  config::RobotConfig cfg = bringup::load_robot_config_checked(args.text("--config", ""));
+  const std::string profile = apply_profile_option(args, cfg);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(cfg);
   const long trials = args.integer("--trials", 200, 1, 1'000'000);
   const std::uint64_t seed = args.seed("--seed", sim_world.cell.seed);
@@ -92,6 +93,7 @@ int cmd_probe(const Argv& argv) {
       {"misses", misses},
       {"failures", failures},
       {"seed", seed},
+      {"profile", profile},
       {"speed_mm_s", speed_mps * 1e3},
       {"contact_error_mm",
        {{"mean", mean_of(errors_mm)}, {"std", std_of(errors_mm)}, {"p95", percentile_of(abs_errors_mm, 95)},

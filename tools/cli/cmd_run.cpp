@@ -13,6 +13,7 @@
 #include "tools/bringup/device_table.hpp"
 #include "config/batch_config.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/batch_report.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/run_report.hpp"
@@ -23,7 +24,7 @@ namespace platehand::tools {
 namespace {
 constexpr const char* kHelp =
     "usage: platehand run [--lab FILE] [--config FILE] [--runs N] [--seed S] [--strategy VL|CV|CV+TF] [--json] [--quiet]\n"
-    "                    [--trace FILE] [--plates N | --batch FILE] [--schedule dispatch|sequential]\n"
+    "                    [--trace FILE] [--plates N | --batch FILE] [--schedule dispatch|sequential] [--profile ideal|study]\n"
     "  Runs the lab's protocol (built-in: the CMC protocol storage -> pipetting station (Run) ->\n"
     "  plate sealer (Run) -> plate reader (Run) -> discard) N times in the simulated lab. The RT loop runs\n"
     "  on its own thread for the whole session, on robot.yaml's loop.clock (virtual: lockstep, faster than\n"
@@ -44,7 +45,8 @@ constexpr const char* kHelp =
     "  after another (--schedule sequential, the baseline); the summary gives the makespan and plates/h.\n"
     "  Against platehand hil, start it with the same --plates N or --batch FILE (it puts those plates in its\n"
     "  stores); the batch is refused before anything moves when a store's report of its slots disagrees.\n"
-    "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF.\n";
+    "  Defaults: the built-in lab and robot.yaml, --runs 1 (1..1000), --seed sim.seed (1), --strategy CV+TF,\n"
+    "  --profile: robot.yaml's sim.profile (ideal; study: the study's robot, docs/sim.md).\n";
 }  // namespace
 
 fsm::Strategy parse_strategy_arg(const Args& args, fsm::Strategy fallback) {
@@ -119,14 +121,14 @@ void print_driver_summary(const nlohmann::json& drivers) {
 int cmd_run(const Argv& argv) {
   if (wants_help(argv, kHelp)) return kExitOk;
   const Args args(argv, {"--json", "--quiet"},
-                  {"--lab", "--config", "--runs", "--seed", "--strategy", "--trace", "--plates", "--batch", "--schedule"});
+                  {"--lab", "--config", "--runs", "--seed", "--strategy", "--trace", "--plates", "--batch", "--schedule", "--profile"});
   std::FILE* trace_file = nullptr;
   if (args.has("--trace")) {
     trace_file = std::fopen(args.text("--trace", "").c_str(), "w");
     if (trace_file == nullptr) throw UsageError("--trace: cannot write '" + args.text("--trace", "") + "'");
   }
-  const config::RobotConfig robot =
-      bringup::load_robot_config_checked(args.text("--config", ""));
+  config::RobotConfig robot = bringup::load_robot_config_checked(args.text("--config", ""));
+  (void)apply_profile_option(args, robot);
   const drivers::sim::SimWorldParams sim_world = drivers::sim::parse_sim_params(robot);
   const config::LabConfig lab = args.has("--lab") ? config::load_lab_config(args.text("--lab", "")) : config::default_lab_config();
   const bool batch_mode = args.has("--plates") || args.has("--batch");

@@ -66,6 +66,25 @@ cv::Vec3d SimCameraRenderer::ray(double u, double v) const {
 namespace {
 Eigen::Vector3d to_eigen(const cv::Vec3d& v) { return {v[0], v[1], v[2]}; }
 
+// Motion blur by `smear` pixels: a line segment through the kernel's middle texel,
+// splatted bilinearly at many points, so the blur smears symmetrically and moves no edge.
+void smear_along(cv::Mat& img, const cv::Point2d& smear) {
+  const int k = 2 * static_cast<int>(std::ceil(std::hypot(smear.x, smear.y))) + 1;
+  cv::Mat kernel = cv::Mat::zeros(k, k, CV_32F);
+  const cv::Point2d c((k - 1) / 2.0, (k - 1) / 2.0);
+  for (int i = 0; i <= 64; ++i) {
+    const cv::Point2d q = c + smear * (i / 64.0 - 0.5);
+    const int x0 = static_cast<int>(std::floor(q.x)), y0 = static_cast<int>(std::floor(q.y));
+    const double fx = q.x - x0, fy = q.y - y0;
+    kernel.at<float>(y0, x0) += static_cast<float>((1 - fx) * (1 - fy));
+    kernel.at<float>(y0, x0 + 1) += static_cast<float>(fx * (1 - fy));
+    kernel.at<float>(y0 + 1, x0) += static_cast<float>((1 - fx) * fy);
+    kernel.at<float>(y0 + 1, x0 + 1) += static_cast<float>(fx * fy);
+  }
+  kernel /= cv::sum(kernel)[0];
+  cv::filter2D(img, img, -1, kernel);
+}
+
 // Ray vs oriented box (slab method): distance along the ray and the hit face's normal.
 bool hit_box(const drivers::sim::OrientedBox& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double& t_hit,
              Eigen::Vector3d& normal_world) {
@@ -218,23 +237,8 @@ void SimCameraRenderer::render(const geometry::Pose& T_world_cam, const std::vec
   if (params_.defocus_sigma_px > 0) cv::GaussianBlur(img, img, cv::Size(0, 0), params_.defocus_sigma_px);
   const double length = params_.motion_blur_max_px * u01(rng_);
   if (length >= 0.5) {
-    const int k = 2 * static_cast<int>(std::ceil(length)) + 1;
-    cv::Mat kernel = cv::Mat::zeros(k, k, CV_32F);
     const double a = geometry::kPi * u01(rng_);
-    // A line segment through the middle texel ((k - 1) / 2), splatted bilinearly at many
-    // points, so the blur smears symmetrically and moves no edge.
-    const cv::Point2d c((k - 1) / 2.0, (k - 1) / 2.0), dir(std::cos(a) * length / 2, std::sin(a) * length / 2);
-    for (int i = 0; i <= 64; ++i) {
-      const cv::Point2d q = c + dir * (2.0 * i / 64 - 1.0);
-      const int x0 = static_cast<int>(std::floor(q.x)), y0 = static_cast<int>(std::floor(q.y));
-      const double fx = q.x - x0, fy = q.y - y0;
-      kernel.at<float>(y0, x0) += static_cast<float>((1 - fx) * (1 - fy));
-      kernel.at<float>(y0, x0 + 1) += static_cast<float>(fx * (1 - fy));
-      kernel.at<float>(y0 + 1, x0) += static_cast<float>((1 - fx) * fy);
-      kernel.at<float>(y0 + 1, x0 + 1) += static_cast<float>(fx * fy);
-    }
-    kernel /= cv::sum(kernel)[0];
-    cv::filter2D(img, img, -1, kernel);
+    smear_along(img, cv::Point2d(std::cos(a) * length, std::sin(a) * length));
   }
   if (params_.noise_sigma > 0) {
     cv::Mat noise(size, CV_32F);
@@ -281,22 +285,7 @@ void SimCameraRenderer::degrade_like_a_webcam(const geometry::Pose& T_world_cam,
   const Eigen::Vector3d v_cam = T_world_cam.linear().transpose() * v_world;
   const cv::Point2d smear(f * v_cam.x() / depth_m * exposure, f * v_cam.y() / depth_m * exposure);
   const double length = std::hypot(smear.x, smear.y);
-  if (length >= 0.3) {
-    const int k = 2 * static_cast<int>(std::ceil(length)) + 3;
-    cv::Mat kernel = cv::Mat::zeros(k, k, CV_32F);
-    const cv::Point2d c((k - 1) / 2.0, (k - 1) / 2.0);
-    for (int i = 0; i <= 64; ++i) {
-      const cv::Point2d q = c + smear * (i / 64.0 - 0.5);
-      const int x0 = static_cast<int>(std::floor(q.x)), y0 = static_cast<int>(std::floor(q.y));
-      const double fx = q.x - x0, fy = q.y - y0;
-      kernel.at<float>(y0, x0) += static_cast<float>((1 - fx) * (1 - fy));
-      kernel.at<float>(y0, x0 + 1) += static_cast<float>(fx * (1 - fy));
-      kernel.at<float>(y0 + 1, x0) += static_cast<float>((1 - fx) * fy);
-      kernel.at<float>(y0 + 1, x0 + 1) += static_cast<float>(fx * fy);
-    }
-    kernel /= cv::sum(kernel)[0];
-    cv::filter2D(img, img, -1, kernel);
-  }
+  if (length >= 0.3) smear_along(img, smear);
   // The sensor: photon (shot) noise on the light it got and read noise, then the auto
   // exposure's gain that brings the level back (and amplifies both).
   const double gain = 1.0 / level;

@@ -94,15 +94,19 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 // The study profile's magnitudes; docs/sim.md gives each one's cause and source.
 namespace study {
-constexpr double kJointOffsetSigmaRad = 0.015 * kDeg;  // shoulder and elbow zero offsets
-constexpr double kWristOffsetSigmaRad = 0.02 * kDeg;
-constexpr double kLinkLengthSigmaM = 0.15e-3;
+constexpr double kJointOffsetSigmaRad = 0.03 * kDeg;   // shoulder and elbow zero offsets
+constexpr double kWristOffsetSigmaRad = 0.03 * kDeg;
+constexpr double kLinkLengthSigmaM = 0.2e-3;
 constexpr double kStructuralStiffnessNpm = 20.0e3;     // 20 N/mm at the TCP
 constexpr double kFriction = 0.3;                      // printed PLA probe on a printed or painted face
-constexpr double kBaseCalibrationSigmaM = 0.5e-3;      // R2 against R1
-constexpr double kBaseCalibrationSigmaRad = 0.1 * kDeg;
-constexpr double kGripPositionSigmaM = 0.5e-3;         // silicone bands on the fingers
-constexpr double kGripYawSigmaRad = 0.5 * kDeg;
+constexpr double kBaseCalibrationSigmaM = 0.2e-3;      // R2 against R1
+constexpr double kBaseCalibrationSigmaRad = 0.02 * kDeg;
+constexpr double kGripPositionSigmaM = 0.3e-3;         // silicone bands on the fingers
+constexpr double kGripYawSigmaRad = 0.2 * kDeg;
+constexpr double kFocalSigma = 0.004;                   // the lens against its calibration
+constexpr double kAspectSigma = 0.001;
+constexpr double kPrincipalPointSigmaPx = 1.5;
+constexpr double kRadialK1Sigma = 0.01;
 }  // namespace study
 
 // One robot's own errors, drawn once from the world's seed: the same seed is the same robot.
@@ -123,8 +127,28 @@ void draw_robot_errors(SimWorldParams& p) {
   if (rot.norm() > 0) error.linear() = Eigen::AngleAxisd(rot.norm(), rot.normalized()).toRotationMatrix();
   error.translation() = dp * p.base_calibration_sigma_m;
   p.cell.r2.T_world_base = p.cell.r2.T_world_base * error;
+  // The webcam's real lens against its calibration (the belief, vision.camera).
+  const LensResidual lens = draw_lens_residual(p.cell.seed);
+  p.camera.fx *= lens.focal_scale;
+  p.camera.fy *= lens.focal_scale * lens.aspect_scale;
+  p.camera.cx += lens.dcx_px;
+  p.camera.cy += lens.dcy_px;
+  p.camera.distortion[0] += lens.dk1;
 }
 }  // namespace
+
+LensResidual draw_lens_residual(std::uint64_t seed) {
+  // What a checkerboard calibration of a cheap lens leaves (docs/sim.md).
+  std::mt19937_64 rng(seed * 0xBF58476D1CE4E5B9ULL + 0x1E45);
+  std::normal_distribution<double> n(0.0, 1.0);
+  LensResidual r;
+  r.focal_scale = 1.0 + n(rng) * study::kFocalSigma;
+  r.aspect_scale = 1.0 + n(rng) * study::kAspectSigma;
+  r.dcx_px = n(rng) * study::kPrincipalPointSigmaPx;
+  r.dcy_px = n(rng) * study::kPrincipalPointSigmaPx;
+  r.dk1 = n(rng) * study::kRadialK1Sigma;
+  return r;
+}
 
 bool ArmKinematicErrors::any() const noexcept {
   if (upper_arm_error_m != 0.0 || forearm_error_m != 0.0) return true;
@@ -167,8 +191,8 @@ void apply_profile(SimProfile profile, SimWorldParams& p) {
   c.row_readout_s = (1.0 / 30.0) / 480.0;
   // A marker printed on an office printer and stuck on by hand.
   p.marker.print_scale_sigma = 0.003;
-  p.marker.placement_sigma_m = 0.5e-3;
-  p.marker.placement_yaw_sigma_rad = 0.5 * kDeg;
+  p.marker.placement_sigma_m = 0.75e-3;
+  p.marker.placement_yaw_sigma_rad = 0.75 * kDeg;
   p.marker.tilt_sigma_rad = 0.3 * kDeg;
 }
 
@@ -193,8 +217,7 @@ SimWorldParams parse_sim_params(const config::RobotConfig& config, std::optional
   SimWorldParams p;
   p.cell = default_cell_params();
   const YamlReader sim(config.sim.node, config.sim.file, config.sim.path);
-  // ideal until the study profile's CV+TF passes the lab's protocol (docs/sim.md).
-  SimProfile profile = SimProfile::kIdeal;
+  SimProfile profile = SimProfile::kStudy;
   if (sim.has("profile")) {
     const std::string text = sim.text("profile");
     if (!parse_sim_profile(text, profile)) sim.fail("profile", "must be study or ideal, got '" + text + "'");
@@ -202,9 +225,9 @@ SimWorldParams parse_sim_params(const config::RobotConfig& config, std::optional
   if (profile_override) profile = *profile_override;
   apply_profile(profile, p);
   read_sim(sim, p.cell);
-  if (p.profile == SimProfile::kStudy) draw_robot_errors(p);
   if (sim.has("camera_mount")) p.T_R1tool_cam = read_pose(sim, "camera_mount");
   if (sim.has("camera")) read_camera(sim.child("camera"), p.camera);
+  if (p.profile == SimProfile::kStudy) draw_robot_errors(p);
   return p;
 }
 

@@ -105,7 +105,7 @@ SimCellParams default_cell_params();
 
 // A named set of the world's error sources (docs/sim.md). `study` models the study's
 // robot (its webcam, printed marker, uncalibrated arms, silicone fingers); `ideal` is the
-// clean world of the algorithms' own figures, and for now the default.
+// clean world of the algorithms' own figures. A sim: block without profile: is study.
 enum class SimProfile : std::uint8_t { kStudy, kIdeal };
 const char* to_string(SimProfile profile) noexcept;
 bool parse_sim_profile(std::string_view text, SimProfile& out) noexcept;
@@ -139,7 +139,7 @@ struct SimWorldParams {
   SimCellParams cell;
   Eigen::Isometry3d T_R1tool_cam = default_camera_mount();  // the real camera mount
   hal::CameraIntrinsics camera = default_camera_lens();    // the real lens
-  SimProfile profile = SimProfile::kIdeal;
+  SimProfile profile = SimProfile::kStudy;
   SimCameraEffects camera_effects;
   SimMarkerErrors marker;
   // R2's base against R1's: the world puts R2 this far (drawn per seed) from where the
@@ -155,6 +155,14 @@ struct SimWorldParams {
   static Eigen::Isometry3d default_camera_mount();
   static hal::CameraIntrinsics default_camera_lens();
 };
+// The study profile's webcam lens against its calibration, drawn from a seed: the real
+// focal length is focal_scale times the believed one (fy also by aspect_scale), the
+// principal point and the first radial term off by the rest.
+struct LensResidual {
+  double focal_scale = 1.0, aspect_scale = 1.0, dcx_px = 0.0, dcy_px = 0.0, dk1 = 0.0;
+};
+LensResidual draw_lens_residual(std::uint64_t seed);
+
 // Throws config::ConfigError naming the key. `profile_override` (a CLI's --profile) wins
 // over the block's profile: key.
 SimWorldParams parse_sim_params(const config::RobotConfig& config, std::optional<SimProfile> profile_override = std::nullopt);

@@ -1,6 +1,7 @@
 # cli.probe_json (tests/tools/cli_checks.cmake includes this with its helpers: run_expect,
 # expect_contains, json_number).
-run_expect(0 probe --trials 12 --seed 3 --json)
+# The detector's own spec, on the ideal world (the study profile's compliant arm stops later).
+run_expect(0 probe --trials 12 --seed 3 --profile ideal --json)
 json_number("${LAST_OUT}" trials trials)
 json_number("${LAST_OUT}" misses misses)
 json_number("${LAST_OUT}" p95 contact_error_mm p95)

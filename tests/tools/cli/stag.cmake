@@ -1,8 +1,9 @@
 # cli.stag (tests/tools/cli_checks.cmake includes this with its helpers: run_expect,
 # expect_contains, json_number).
-# The study's STag markers: read on the simulated camera's views where AprilTag is read,
+# The study's STag markers (the algorithm's own figures, on the ideal profile): read on the
+# simulated camera's views where AprilTag is read,
 # no id from marker-free frames, and the whole protocol on a lab that prints them.
-run_expect(0 eval markers --dict stag_hd21 --frames 60 --seed 1 --json)
+run_expect(0 eval markers --dict stag_hd21 --frames 60 --seed 1 --profile ideal --json)
 json_number("${LAST_OUT}" rate detection_where_apriltag_detects)
 json_number("${LAST_OUT}" p95 pos_err_mm p95)
 json_number("${LAST_OUT}" rot95 rot_err_deg p95)
@@ -11,7 +12,7 @@ if(rate LESS 0.99 OR p95 GREATER 1.0 OR rot95 GREATER 0.5)
 endif()
 # The disc's point: a steadier pose than AprilTag's on the same static views (a loose
 # bound on 8 frames a view; the issue's 0.6 is measured with 100, see architecture.md).
-run_expect(0 eval markers --dict stag_hd21 --jitter --frames-per-view 8 --seed 1 --json)
+run_expect(0 eval markers --dict stag_hd21 --jitter --frames-per-view 8 --seed 1 --profile ideal --json)
 json_number("${LAST_OUT}" jitter_pos median_ratios "apriltag_36h11 (edge fit)" stag_hd21 position)
 json_number("${LAST_OUT}" jitter_rot median_ratios "apriltag_36h11 (edge fit)" stag_hd21 rotation)
 if(jitter_pos GREATER 0.8 OR jitter_rot GREATER 0.8)
