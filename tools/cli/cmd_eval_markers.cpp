@@ -18,6 +18,7 @@
 #include "geometry/marker/stag.hpp"
 #include "geometry/pose_filter.hpp"
 #include "tools/cli/args.hpp"
+#include "tools/cli/profile_option.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/cli/eval_markers_modes.hpp"
 #include "tools/cli/stats.hpp"
@@ -59,9 +60,7 @@ int eval_markers(const Argv& argv) {
   drivers::sim_camera::SimCameraParams params;
   // --profile study (the default): the study's webcam (its blur, sensor noise, lighting
   // and MJPEG) and a marker printed at its printer's scale; ideal: the clean renderer.
-  drivers::sim::SimProfile profile = drivers::sim::SimProfile::kStudy;
-  if (args.has("--profile") && !drivers::sim::parse_sim_profile(args.text("--profile", ""), profile))
-    throw UsageError("--profile: must be study or ideal, got '" + args.text("--profile", "") + "'");
+  const drivers::sim::SimProfile profile = profile_option(args, drivers::sim::SimProfile::kStudy);
   drivers::sim::SimWorldParams world;
   drivers::sim::apply_profile(profile, world);
   params.webcam = profile == drivers::sim::SimProfile::kStudy;
@@ -101,14 +100,9 @@ int eval_markers(const Argv& argv) {
   // The study's lens: the believed one above is its calibration; frames come from the real one.
   drivers::sim_camera::SimCameraParams render_params = params;
   if (profile == drivers::sim::SimProfile::kStudy) {
-    const drivers::sim::LensResidual lens = drivers::sim::draw_lens_residual(seed);
-    cv::Matx33d& K = render_params.camera.K;
-    K(0, 0) *= lens.focal_scale;
-    K(1, 1) *= lens.focal_scale * lens.aspect_scale;
-    K(0, 2) += lens.dcx_px;
-    K(1, 2) += lens.dcy_px;
-    render_params.camera.distortion = params.camera.distortion.clone();
-    render_params.camera.distortion.at<double>(0) += lens.dk1;
+    hal::CameraIntrinsics lens = params.camera.to_intrinsics();
+    drivers::sim::draw_lens_residual(seed).apply_to(lens);
+    render_params.camera = marker::CameraModel::from_intrinsics(lens);
   }
   EvalMarkersSetup setup{params, options, size, seed, per_view, args.flag("--json")};
   setup.print_scale = print_scale;

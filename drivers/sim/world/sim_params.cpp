@@ -128,12 +128,7 @@ void draw_robot_errors(SimWorldParams& p) {
   error.translation() = dp * p.base_calibration_sigma_m;
   p.cell.r2.T_world_base = p.cell.r2.T_world_base * error;
   // The webcam's real lens against its calibration (the belief, vision.camera).
-  const LensResidual lens = draw_lens_residual(p.cell.seed);
-  p.camera.fx *= lens.focal_scale;
-  p.camera.fy *= lens.focal_scale * lens.aspect_scale;
-  p.camera.cx += lens.dcx_px;
-  p.camera.cy += lens.dcy_px;
-  p.camera.distortion[0] += lens.dk1;
+  draw_lens_residual(p.cell.seed).apply_to(p.camera);
 }
 }  // namespace
 
@@ -148,6 +143,14 @@ LensResidual draw_lens_residual(std::uint64_t seed) {
   r.dcy_px = n(rng) * study::kPrincipalPointSigmaPx;
   r.dk1 = n(rng) * study::kRadialK1Sigma;
   return r;
+}
+
+void LensResidual::apply_to(hal::CameraIntrinsics& lens) const noexcept {
+  lens.fx *= focal_scale;
+  lens.fy *= focal_scale * aspect_scale;
+  lens.cx += dcx_px;
+  lens.cy += dcy_px;
+  lens.distortion[0] += dk1;
 }
 
 bool ArmKinematicErrors::any() const noexcept {

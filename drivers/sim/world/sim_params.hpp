@@ -160,6 +160,7 @@ struct SimWorldParams {
 // principal point and the first radial term off by the rest.
 struct LensResidual {
   double focal_scale = 1.0, aspect_scale = 1.0, dcx_px = 0.0, dcy_px = 0.0, dk1 = 0.0;
+  void apply_to(hal::CameraIntrinsics& lens) const noexcept;  // the believed lens becomes the real one
 };
 LensResidual draw_lens_residual(std::uint64_t seed);
 
